@@ -1,0 +1,2 @@
+//! The `dreamuv` command line.
+fn main() {}

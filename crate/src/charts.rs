@@ -1,0 +1,4 @@
+//! Charts (placeholder).
+/// A chart.
+#[derive(Debug, Clone, Default)]
+pub struct Chart;

@@ -1,0 +1,287 @@
+//! The mesh and UV-layout types every stage shares, and the geometry helpers they need.
+//!
+//! - [`Mesh`]: what [`crate::io::load`] produces. Source vertices (as the file stores them, split by UV and
+//!   normal) are kept with their link back to the glTF primitive; `positions`/`faces` are the same triangles
+//!   over *welded* positions (equal coordinates merged), which recovers the 3D connectivity across UV seams.
+//! - [`UvLayout`]: UV vertices plus, for every mesh face, its three UV-vertex indices. A seam is a UV-vertex
+//!   split: two faces share a 3D edge but not its UV vertices.
+//!
+//! Conventions: positions in model units, world space (node transforms applied). UV with **v up** (u right),
+//! as artists author them, so a triangle whose UV winding matches its 3D winding has positive signed UV area.
+//! glTF stores TEXCOORD with the origin top-left, i.e. `(u, 1 - v)`; [`crate::io`] converts at the boundary.
+
+use glam::{DVec2, DVec3, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+use crate::error::{Error, Result};
+
+/// Where a glTF primitive's data went in a [`Mesh`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PrimitiveInfo {
+    /// glTF mesh index.
+    pub mesh: usize,
+    /// Primitive index within that mesh.
+    pub primitive: usize,
+    /// The first node of the default scene that instances the mesh (its world transform was applied).
+    pub node: Option<usize>,
+    /// Material index, if any.
+    pub material: Option<usize>,
+    /// Range of this primitive's source vertices in [`Mesh::source`].
+    pub vertices: std::ops::Range<usize>,
+    /// Range of this primitive's faces in [`Mesh::faces`].
+    pub faces: std::ops::Range<usize>,
+    /// Number of TEXCOORD_n sets the primitive has.
+    pub uv_sets: usize,
+}
+
+/// One vertex as the file stores it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SourceVertex {
+    /// Index into [`Mesh::primitives`].
+    pub primitive: u32,
+    /// Vertex index within the glTF primitive (its accessor element).
+    pub index: u32,
+    /// Welded position id (index into [`Mesh::positions`]).
+    pub position: u32,
+}
+
+/// A triangle mesh with its link back to the source file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Welded 3D positions, world space, model units.
+    pub positions: Vec<Vec3>,
+    /// Triangles over `positions` (counter-clockwise seen from the front).
+    pub faces: Vec<[u32; 3]>,
+    /// For every face, its three corners as indices into `source` (same order as `faces`).
+    pub corners: Vec<[u32; 3]>,
+    /// Source vertices, all primitives concatenated.
+    pub source: Vec<SourceVertex>,
+    /// Per source vertex unit normal (from the file, or computed from the faces when absent).
+    pub normals: Vec<Vec3>,
+    /// `uv_sets[k][v]` = TEXCOORD_k of source vertex `v`, v up. NaN where that vertex's primitive lacks set k.
+    pub uv_sets: Vec<Vec<Vec2>>,
+    /// The primitives that were loaded.
+    pub primitives: Vec<PrimitiveInfo>,
+    /// What was skipped or repaired while loading (one line each, naming the primitive).
+    pub warnings: Vec<String>,
+}
+
+impl Mesh {
+    /// Build a mesh from plain arrays: one primitive, positions used as-is (they are welded), optional UVs (v up).
+    ///
+    /// Useful for procedural meshes and tests. Faces must index `positions`; NaN coordinates are rejected.
+    pub fn from_triangles(positions: &[Vec3], faces: &[[u32; 3]], uv: Option<&[Vec2]>) -> Result<Mesh> {
+        let n = positions.len();
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(Error::Primitive { mesh: 0, primitive: 0, reason: format!("position {i} is not finite") });
+        }
+        for (f, t) in faces.iter().enumerate() {
+            if t.iter().any(|&i| i as usize >= n) {
+                return Err(Error::Primitive {
+                    mesh: 0,
+                    primitive: 0,
+                    reason: format!("face {f} indexes vertex {:?}, but there are {n} vertices", t),
+                });
+            }
+        }
+        if let Some(uv) = uv {
+            if uv.len() != n {
+                return Err(Error::Primitive {
+                    mesh: 0,
+                    primitive: 0,
+                    reason: format!("{} UVs for {n} vertices", uv.len()),
+                });
+            }
+        }
+        let (weld, welded) = weld_positions(positions);
+        let mut mesh = Mesh {
+            positions: welded,
+            faces: faces.iter().map(|t| t.map(|i| weld[i as usize])).collect(),
+            corners: faces.to_vec(),
+            source: (0..n)
+                .map(|i| SourceVertex { primitive: 0, index: i as u32, position: weld[i] })
+                .collect(),
+            normals: Vec::new(),
+            uv_sets: uv.map(|u| vec![u.to_vec()]).unwrap_or_default(),
+            primitives: vec![PrimitiveInfo {
+                mesh: 0,
+                primitive: 0,
+                node: None,
+                material: None,
+                vertices: 0..n,
+                faces: 0..faces.len(),
+                uv_sets: usize::from(uv.is_some()),
+            }],
+            warnings: Vec::new(),
+        };
+        mesh.normals = mesh.vertex_normals();
+        Ok(mesh)
+    }
+
+    /// Area-weighted vertex normals per source vertex, from the faces (unit length, +Y for isolated vertices).
+    pub fn vertex_normals(&self) -> Vec<Vec3> {
+        let mut acc = vec![Vec3::ZERO; self.positions.len()];
+        for f in &self.faces {
+            let [a, b, c] = f.map(|i| self.positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            for &i in f {
+                acc[i as usize] += n;
+            }
+        }
+        self.source
+            .iter()
+            .map(|s| acc[s.position as usize].try_normalize().unwrap_or(Vec3::Y))
+            .collect()
+    }
+
+    /// The primitive (index into [`Mesh::primitives`]) a face belongs to.
+    pub fn face_primitive(&self, face: usize) -> usize {
+        self.primitives.iter().position(|p| p.faces.contains(&face)).unwrap_or(0)
+    }
+
+    /// The mesh's own UV set `set` as a layout: source vertices welded on (position, UV), so UV vertices are
+    /// split exactly where the file's seams are.
+    pub fn uv_layout(&self, set: usize) -> Result<UvLayout> {
+        let uvs = match self.uv_sets.get(set) {
+            Some(u) => u,
+            None => {
+                let p = self.primitives.first();
+                return Err(Error::MissingUv {
+                    mesh: p.map_or(0, |p| p.mesh),
+                    primitive: p.map_or(0, |p| p.primitive),
+                    set,
+                });
+            }
+        };
+        if let Some(p) = self.primitives.iter().find(|p| p.uv_sets <= set) {
+            return Err(Error::MissingUv { mesh: p.mesh, primitive: p.primitive, set });
+        }
+        let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
+        let mut uv = Vec::new();
+        let mut vertex_of_source = Vec::with_capacity(self.source.len());
+        for (v, s) in self.source.iter().enumerate() {
+            let t = uvs[v];
+            let key = (s.position, t.x.to_bits(), t.y.to_bits());
+            let id = *ids.entry(key).or_insert_with(|| {
+                uv.push(t);
+                (uv.len() - 1) as u32
+            });
+            vertex_of_source.push(id);
+        }
+        let faces = self.corners.iter().map(|c| c.map(|v| vertex_of_source[v as usize])).collect();
+        Ok(UvLayout { uv, faces })
+    }
+
+    /// Total 3D surface area (model units²).
+    pub fn area_3d(&self) -> f64 {
+        self.faces.iter().map(|f| tri_area_3d(&self.positions, f)).sum()
+    }
+}
+
+/// UV coordinates for every face of a mesh.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct UvLayout {
+    /// UV vertices, v up. For a packed layout they lie in `[0,1]²`.
+    pub uv: Vec<Vec2>,
+    /// Per mesh face, the indices of its three UV vertices (same corner order as [`Mesh::faces`]).
+    pub faces: Vec<[u32; 3]>,
+}
+
+impl UvLayout {
+    /// Signed UV area of face `f` (positive when the UV winding matches the 3D winding).
+    pub fn signed_area(&self, f: usize) -> f64 {
+        signed_area_2d(&self.uv, &self.faces[f])
+    }
+
+    /// Axis-aligned bounding box `(min, max)` of the UV vertices that faces use; `None` without faces.
+    pub fn bounds(&self) -> Option<(Vec2, Vec2)> {
+        let mut it = self.faces.iter().flatten().map(|&i| self.uv[i as usize]);
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
+    }
+}
+
+/// Merge bit-identical positions (after turning -0.0 into 0.0). Returns `(id per input, unique positions)`.
+pub fn weld_positions(positions: &[Vec3]) -> (Vec<u32>, Vec<Vec3>) {
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut unique = Vec::new();
+    let ids_out = positions
+        .iter()
+        .map(|p| {
+            let key = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits());
+            *ids.entry(key).or_insert_with(|| {
+                unique.push(*p);
+                (unique.len() - 1) as u32
+            })
+        })
+        .collect();
+    (ids_out, unique)
+}
+
+/// Area of a 3D triangle given by indices into `p`, in f64.
+pub fn tri_area_3d(p: &[Vec3], f: &[u32; 3]) -> f64 {
+    let [a, b, c] = f.map(|i| p[i as usize].as_dvec3());
+    0.5 * (b - a).cross(c - a).length()
+}
+
+/// Signed area of a 2D triangle given by indices into `uv`, in f64 (counter-clockwise positive).
+pub fn signed_area_2d(uv: &[Vec2], f: &[u32; 3]) -> f64 {
+    let [a, b, c] = f.map(|i| uv[i as usize].as_dvec2());
+    0.5 * (b - a).perp_dot(c - a)
+}
+
+/// The 3D triangle `(a, b, c)` written in its own orthonormal 2D frame: `a` at the origin, e1 along a->b,
+/// e2 = n x e1. Returns the 2D images of b and c (a is at 0). Degenerate triangles give zeros.
+pub fn local_frame(a: DVec3, b: DVec3, c: DVec3) -> (DVec2, DVec2) {
+    let e1 = b - a;
+    let l = e1.length();
+    if l <= 0.0 {
+        return (DVec2::ZERO, DVec2::ZERO);
+    }
+    let x = e1 / l;
+    let n = e1.cross(c - a);
+    let nl = n.length();
+    if nl <= 0.0 {
+        return (DVec2::new(l, 0.0), DVec2::new((c - a).dot(x), 0.0));
+    }
+    let y = (n / nl).cross(x);
+    (DVec2::new(l, 0.0), DVec2::new((c - a).dot(x), (c - a).dot(y)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn welding_merges_equal_positions_and_signed_zero() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::new(-0.0, 0.0, 0.0), Vec3::X];
+        let (ids, u) = weld_positions(&p);
+        assert_eq!(ids, vec![0, 1, 0, 1]);
+        assert_eq!(u.len(), 2);
+    }
+
+    #[test]
+    fn uv_layout_splits_at_seams_only() {
+        // Two triangles sharing the edge (1,2) in 3D; source vertices duplicated, UVs equal on one side only.
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::X, Vec2::new(5.0, 5.0), Vec2::ONE];
+        let m = Mesh::from_triangles(&p, &[[0, 1, 2], [3, 5, 4]], Some(&uv)).unwrap();
+        assert_eq!(m.positions.len(), 4);
+        let l = m.uv_layout(0).unwrap();
+        // vertex 1 and 3 share position and UV -> one UV vertex; 2 and 4 differ in UV -> seam.
+        assert_eq!(l.uv.len(), 5);
+        assert_eq!(l.faces[0][1], l.faces[1][0]);
+        assert_ne!(l.faces[0][2], l.faces[1][2]);
+    }
+
+    #[test]
+    fn local_frame_preserves_lengths_and_area() {
+        let (a, b, c) = (DVec3::new(1.0, 2.0, 3.0), DVec3::new(2.0, 2.0, 4.0), DVec3::new(1.0, 5.0, 3.0));
+        let (b2, c2) = local_frame(a, b, c);
+        assert!((b2.length() - (b - a).length()).abs() < 1e-12);
+        assert!((c2.length() - (c - a).length()).abs() < 1e-12);
+        let area3 = 0.5 * (b - a).cross(c - a).length();
+        assert!((0.5 * b2.perp_dot(c2) - area3).abs() < 1e-12, "2D area must be positive and equal");
+    }
+}
