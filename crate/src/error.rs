@@ -16,7 +16,9 @@ pub enum Error {
     #[error("malformed glTF: {0}")]
     Malformed(String),
     /// A buffer the file refers to is not available (external `.bin` not supplied, bad data URI).
-    #[error("missing buffer {index} (uri {uri:?}): supply it in the file map or embed it in the GLB")]
+    #[error(
+        "missing buffer {index} (uri {uri:?}): supply it in the file map or embed it in the GLB"
+    )]
     MissingBuffer {
         /// Buffer index in the glTF.
         index: usize,

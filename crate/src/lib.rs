@@ -41,7 +41,8 @@ mod wasm;
 pub use charts::Chart;
 pub use error::{Error, Result};
 pub use mesh::{
-    local_frame, signed_area_2d, tri_area_3d, weld_positions, Mesh, PrimitiveInfo, SourceVertex, UvLayout,
+    boundary_loops, local_frame, signed_area_2d, tri_area_3d, weld_positions, Mesh, PrimitiveInfo,
+    SourceVertex, UvLayout,
 };
 pub use metrics::Metrics;
 pub use unwrap::{Method, UnwrapOptions};

@@ -71,17 +71,28 @@ impl Mesh {
     /// Build a mesh from plain arrays: one primitive, positions used as-is (they are welded), optional UVs (v up).
     ///
     /// Useful for procedural meshes and tests. Faces must index `positions`; NaN coordinates are rejected.
-    pub fn from_triangles(positions: &[Vec3], faces: &[[u32; 3]], uv: Option<&[Vec2]>) -> Result<Mesh> {
+    pub fn from_triangles(
+        positions: &[Vec3],
+        faces: &[[u32; 3]],
+        uv: Option<&[Vec2]>,
+    ) -> Result<Mesh> {
         let n = positions.len();
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(Error::Primitive { mesh: 0, primitive: 0, reason: format!("position {i} is not finite") });
+            return Err(Error::Primitive {
+                mesh: 0,
+                primitive: 0,
+                reason: format!("position {i} is not finite"),
+            });
         }
         for (f, t) in faces.iter().enumerate() {
             if t.iter().any(|&i| i as usize >= n) {
                 return Err(Error::Primitive {
                     mesh: 0,
                     primitive: 0,
-                    reason: format!("face {f} indexes vertex {:?}, but there are {n} vertices", t),
+                    reason: format!(
+                        "face {f} indexes vertex {:?}, but there are {n} vertices",
+                        t
+                    ),
                 });
             }
         }
@@ -100,7 +111,11 @@ impl Mesh {
             faces: faces.iter().map(|t| t.map(|i| weld[i as usize])).collect(),
             corners: faces.to_vec(),
             source: (0..n)
-                .map(|i| SourceVertex { primitive: 0, index: i as u32, position: weld[i] })
+                .map(|i| SourceVertex {
+                    primitive: 0,
+                    index: i as u32,
+                    position: weld[i],
+                })
                 .collect(),
             normals: Vec::new(),
             uv_sets: uv.map(|u| vec![u.to_vec()]).unwrap_or_default(),
@@ -137,7 +152,10 @@ impl Mesh {
 
     /// The primitive (index into [`Mesh::primitives`]) a face belongs to.
     pub fn face_primitive(&self, face: usize) -> usize {
-        self.primitives.iter().position(|p| p.faces.contains(&face)).unwrap_or(0)
+        self.primitives
+            .iter()
+            .position(|p| p.faces.contains(&face))
+            .unwrap_or(0)
     }
 
     /// The mesh's own UV set `set` as a layout: source vertices welded on (position, UV), so UV vertices are
@@ -155,7 +173,11 @@ impl Mesh {
             }
         };
         if let Some(p) = self.primitives.iter().find(|p| p.uv_sets <= set) {
-            return Err(Error::MissingUv { mesh: p.mesh, primitive: p.primitive, set });
+            return Err(Error::MissingUv {
+                mesh: p.mesh,
+                primitive: p.primitive,
+                set,
+            });
         }
         let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
         let mut uv = Vec::new();
@@ -169,13 +191,20 @@ impl Mesh {
             });
             vertex_of_source.push(id);
         }
-        let faces = self.corners.iter().map(|c| c.map(|v| vertex_of_source[v as usize])).collect();
+        let faces = self
+            .corners
+            .iter()
+            .map(|c| c.map(|v| vertex_of_source[v as usize]))
+            .collect();
         Ok(UvLayout { uv, faces })
     }
 
     /// Total 3D surface area (model units²).
     pub fn area_3d(&self) -> f64 {
-        self.faces.iter().map(|f| tri_area_3d(&self.positions, f)).sum()
+        self.faces
+            .iter()
+            .map(|f| tri_area_3d(&self.positions, f))
+            .sum()
     }
 }
 
@@ -246,12 +275,109 @@ pub fn local_frame(a: DVec3, b: DVec3, c: DVec3) -> (DVec2, DVec2) {
         return (DVec2::new(l, 0.0), DVec2::new((c - a).dot(x), 0.0));
     }
     let y = (n / nl).cross(x);
-    (DVec2::new(l, 0.0), DVec2::new((c - a).dot(x), (c - a).dot(y)))
+    (
+        DVec2::new(l, 0.0),
+        DVec2::new((c - a).dot(x), (c - a).dot(y)),
+    )
+}
+
+/// Topology of a triangle set over `n` vertices: the boundary loops, following each face's winding.
+///
+/// A boundary edge is a directed edge `(a, b)` of some face whose twin `(b, a)` appears in no face and which
+/// no other face uses in either direction. Returns the loops (each a vertex cycle, the chart interior on its
+/// left), or an error naming the first non-manifold edge (used by more than two faces, or twice in the same
+/// direction) or a boundary vertex where several loops touch.
+pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Vec<u32>>, String> {
+    let mut uses: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(tris.len() * 3);
+    for t in tris {
+        if t.iter().any(|&v| v as usize >= n) {
+            return Err(format!("triangle {t:?} indexes past {n} vertices"));
+        }
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a == b {
+                continue;
+            }
+            let key = (a.min(b), a.max(b));
+            let e = uses.entry(key).or_insert((0, 0));
+            if a < b {
+                e.0 += 1;
+            } else {
+                e.1 += 1;
+            }
+        }
+    }
+    let mut next: HashMap<u32, u32> = HashMap::new();
+    let mut keys: Vec<_> = uses.iter().collect();
+    keys.sort_unstable_by_key(|(k, _)| **k);
+    for (&(lo, hi), &(fwd, bwd)) in keys {
+        if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
+            return Err(format!(
+                "non-manifold edge ({lo}, {hi}): used {fwd}+{bwd} times"
+            ));
+        }
+        if fwd + bwd == 1 {
+            let (a, b) = if fwd == 1 { (lo, hi) } else { (hi, lo) };
+            if next.insert(a, b).is_some() {
+                return Err(format!(
+                    "non-manifold boundary vertex {a}: several boundary loops touch"
+                ));
+            }
+        }
+    }
+    let mut starts: Vec<u32> = next.keys().copied().collect();
+    starts.sort_unstable();
+    let mut seen = std::collections::HashSet::new();
+    let mut loops = Vec::new();
+    for s in starts {
+        if seen.contains(&s) {
+            continue;
+        }
+        let mut lp = vec![s];
+        seen.insert(s);
+        let mut v = s;
+        loop {
+            let Some(&w) = next.get(&v) else {
+                return Err(format!("open boundary at vertex {v}"));
+            };
+            if w == s {
+                break;
+            }
+            if !seen.insert(w) {
+                return Err(format!("boundary vertex {w} is visited twice"));
+            }
+            lp.push(w);
+            v = w;
+        }
+        loops.push(lp);
+    }
+    Ok(loops)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn boundary_of_a_quad_and_an_annulus() {
+        let quad = [[0, 1, 2], [0, 2, 3]];
+        assert_eq!(boundary_loops(&quad, 4).unwrap(), vec![vec![0, 1, 2, 3]]);
+        // square ring: outer 0..4, inner 4..8
+        let ring: Vec<[u32; 3]> = (0..4u32)
+            .flat_map(|i| {
+                let j = (i + 1) % 4;
+                [[i, j, 4 + j], [i, 4 + j, 4 + i]]
+            })
+            .collect();
+        let loops = boundary_loops(&ring, 8).unwrap();
+        assert_eq!(loops.len(), 2);
+        assert!(
+            boundary_loops(&[[0, 1, 2], [0, 1, 3]], 4).is_err(),
+            "same-direction edge is non-manifold"
+        );
+        let closed = [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
+        assert!(boundary_loops(&closed, 4).unwrap().is_empty());
+    }
 
     #[test]
     fn welding_merges_equal_positions_and_signed_zero() {
@@ -264,8 +390,22 @@ mod tests {
     #[test]
     fn uv_layout_splits_at_seams_only() {
         // Two triangles sharing the edge (1,2) in 3D; source vertices duplicated, UVs equal on one side only.
-        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
-        let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::X, Vec2::new(5.0, 5.0), Vec2::ONE];
+        let p = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(1.0, 1.0, 0.0),
+        ];
+        let uv = [
+            Vec2::ZERO,
+            Vec2::X,
+            Vec2::Y,
+            Vec2::X,
+            Vec2::new(5.0, 5.0),
+            Vec2::ONE,
+        ];
         let m = Mesh::from_triangles(&p, &[[0, 1, 2], [3, 5, 4]], Some(&uv)).unwrap();
         assert_eq!(m.positions.len(), 4);
         let l = m.uv_layout(0).unwrap();
@@ -277,11 +417,18 @@ mod tests {
 
     #[test]
     fn local_frame_preserves_lengths_and_area() {
-        let (a, b, c) = (DVec3::new(1.0, 2.0, 3.0), DVec3::new(2.0, 2.0, 4.0), DVec3::new(1.0, 5.0, 3.0));
+        let (a, b, c) = (
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(2.0, 2.0, 4.0),
+            DVec3::new(1.0, 5.0, 3.0),
+        );
         let (b2, c2) = local_frame(a, b, c);
         assert!((b2.length() - (b - a).length()).abs() < 1e-12);
         assert!((c2.length() - (c - a).length()).abs() < 1e-12);
         let area3 = 0.5 * (b - a).cross(c - a).length();
-        assert!((0.5 * b2.perp_dot(c2) - area3).abs() < 1e-12, "2D area must be positive and equal");
+        assert!(
+            (0.5 * b2.perp_dot(c2) - area3).abs() < 1e-12,
+            "2D area must be positive and equal"
+        );
     }
 }

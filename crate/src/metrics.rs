@@ -23,6 +23,11 @@ pub struct Metrics {
 }
 
 /// Score a layout: `positions`/`faces` in 3D, `uv`/`uv_faces` its UV (one UV face per 3D face).
-pub fn evaluate(_positions: &[Vec3], _faces: &[[u32; 3]], _uv: &[Vec2], _uv_faces: &[[u32; 3]]) -> Metrics {
+pub fn evaluate(
+    _positions: &[Vec3],
+    _faces: &[[u32; 3]],
+    _uv: &[Vec2],
+    _uv_faces: &[[u32; 3]],
+) -> Metrics {
     Metrics::default()
 }

@@ -10,7 +10,11 @@ pub fn lscm(_positions: &[Vec3], _tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
 }
 
 /// Fixed-boundary harmonic map: `fixed` vertices keep their UV, the interior is solved.
-pub fn harmonic(_positions: &[Vec3], _tris: &[[u32; 3]], _fixed: &[(u32, Vec2)]) -> Result<Vec<Vec2>> {
+pub fn harmonic(
+    _positions: &[Vec3],
+    _tris: &[[u32; 3]],
+    _fixed: &[(u32, Vec2)],
+) -> Result<Vec<Vec2>> {
     Err(Error::Internal("classic::harmonic is not built yet".into()))
 }
 

@@ -18,7 +18,9 @@ pub struct LoadOptions {
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { max_triangles: 2_000_000 }
+        LoadOptions {
+            max_triangles: 2_000_000,
+        }
     }
 }
 
@@ -56,7 +58,11 @@ pub fn load(bytes: &[u8], opts: &LoadOptions) -> Result<Asset> {
 }
 
 /// Load `main` from `files`, resolving external buffer URIs against the other entries of the map.
-pub fn load_files(_main: &str, _files: &HashMap<String, Vec<u8>>, _opts: &LoadOptions) -> Result<Asset> {
+pub fn load_files(
+    _main: &str,
+    _files: &HashMap<String, Vec<u8>>,
+    _opts: &LoadOptions,
+) -> Result<Asset> {
     Err(Error::Internal("io::load_files is not built yet".into()))
 }
 
