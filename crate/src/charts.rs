@@ -1,4 +1,449 @@
-//! Charts (placeholder).
-/// A chart.
-#[derive(Debug, Clone, Default)]
-pub struct Chart;
+//! Charts: the UV islands of a layout, each as a small submesh ready to flatten or score.
+//!
+//! A [`Chart`] is a connected set of faces of a [`UvLayout`] with its own local vertex numbering (one local
+//! vertex per UV vertex, so the chart is cut exactly along the layout's seams), its boundary loops, topology
+//! (disk, disk with holes, closed, non-manifold), 3D and UV areas, orientation (mirrored or not), and the map
+//! back to mesh faces, UV vertices and welded positions.
+//!
+//! Two notions of connectivity ([`Connectivity`]): faces sharing a UV *edge* (protocol A charts: every chart is
+//! a manifold surface) or sharing a UV *vertex* (the paper's `islands`).
+//!
+//! ```
+//! use dreamuv::{charts, Mesh};
+//! use glam::{Vec2, Vec3};
+//! let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+//! let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::ONE];
+//! let mesh = Mesh::from_triangles(&p, &[[0, 1, 2], [1, 3, 2]], Some(&uv)).unwrap();
+//! let layout = mesh.uv_layout(0).unwrap();
+//! let cs = charts::from_layout(&mesh, &layout, charts::Connectivity::Edge);
+//! assert_eq!(cs.len(), 1);
+//! assert_eq!(cs[0].topology, charts::Topology::Disk);
+//! ```
+
+use std::collections::HashMap;
+
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::mesh::{boundary_loops, signed_area_2d, tri_area_3d};
+use crate::{Mesh, UvLayout};
+
+/// Which faces belong to one chart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Connectivity {
+    /// Faces sharing a UV edge (both UV vertices): manifold pieces, protocol A's charts.
+    #[default]
+    Edge,
+    /// Faces sharing a UV vertex: the paper's islands (may be pinched at a vertex).
+    Vertex,
+}
+
+/// The shape of a chart as a surface.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Topology {
+    /// One boundary loop, Euler characteristic 1: flattens directly.
+    Disk,
+    /// One outer loop and `holes` inner loops, genus 0.
+    DiskWithHoles {
+        /// Number of inner boundary loops.
+        holes: usize,
+    },
+    /// Has a boundary but also handles (genus > 0): must be cut before it flattens without overlap.
+    Handles {
+        /// Number of boundary loops.
+        loops: usize,
+        /// Genus from the Euler characteristic.
+        genus: usize,
+    },
+    /// No boundary at all (a sphere- or torus-like piece): must be cut before it flattens.
+    Closed,
+    /// An edge used by more than two faces, or a vertex where boundary loops touch.
+    NonManifold(String),
+}
+
+/// One chart: a connected submesh of a layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    /// Index of the chart in the list it came from.
+    pub id: usize,
+    /// Mesh face ids, in increasing order.
+    pub faces: Vec<u32>,
+    /// Local vertex -> UV vertex of the source layout.
+    pub vertex_uv: Vec<u32>,
+    /// Local vertex -> welded position id ([`Mesh::positions`]).
+    pub vertex_pos: Vec<u32>,
+    /// Local vertex positions (model units).
+    pub positions: Vec<Vec3>,
+    /// Local triangles (same order as `faces`).
+    pub triangles: Vec<[u32; 3]>,
+    /// The source layout's UV per local vertex.
+    pub uv: Vec<Vec2>,
+    /// Boundary loops over local vertices (empty when closed or non-manifold).
+    pub boundary: Vec<Vec<u32>>,
+    /// Disk, disk with holes, closed, ...
+    pub topology: Topology,
+    /// V - E + F.
+    pub euler: i64,
+    /// Total 3D area (model units²).
+    pub area_3d: f64,
+    /// Sum of |UV area| of the source layout.
+    pub area_uv: f64,
+    /// Sum of signed UV area: negative when the island is mirrored.
+    pub signed_area_uv: f64,
+}
+
+impl Chart {
+    /// The island is mirrored in the source layout (total signed UV area < 0).
+    pub fn mirrored(&self) -> bool {
+        self.signed_area_uv < 0.0
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// No triangles.
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// Disk or disk with holes: a free-boundary flattener (LSCM) applies directly.
+    pub fn is_flattenable(&self) -> bool {
+        matches!(
+            self.topology,
+            Topology::Disk | Topology::DiskWithHoles { .. }
+        )
+    }
+
+    /// Number of faces whose signed UV area disagrees with the chart's majority orientation (by area).
+    pub fn flipped_faces(&self) -> usize {
+        count_flipped(&self.uv, &self.triangles)
+    }
+}
+
+/// Faces whose signed area sign disagrees with the sign of the total signed area (zero-area faces excluded).
+pub(crate) fn count_flipped(uv: &[Vec2], tris: &[[u32; 3]]) -> usize {
+    let areas: Vec<f64> = tris.iter().map(|t| signed_area_2d(uv, t)).collect();
+    let total: f64 = areas.iter().sum();
+    areas
+        .iter()
+        .filter(|&&a| a != 0.0 && (a > 0.0) != (total > 0.0))
+        .count()
+}
+
+/// Union-find with path halving.
+struct Dsu(Vec<u32>);
+
+impl Dsu {
+    fn new(n: usize) -> Self {
+        Dsu((0..n as u32).collect())
+    }
+    fn find(&mut self, mut x: u32) -> u32 {
+        while self.0[x as usize] != x {
+            let p = self.0[self.0[x as usize] as usize];
+            self.0[x as usize] = p;
+            x = p;
+        }
+        x
+    }
+    fn union(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            self.0[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+}
+
+/// Connected components of `faces` (UV-vertex indices) under `conn`: a component id per face, numbered in
+/// order of first appearance.
+pub fn components(faces: &[[u32; 3]], conn: Connectivity) -> Vec<u32> {
+    let mut dsu = Dsu::new(faces.len());
+    match conn {
+        Connectivity::Vertex => {
+            let mut first: HashMap<u32, u32> = HashMap::new();
+            for (f, t) in faces.iter().enumerate() {
+                for &v in t {
+                    match first.get(&v) {
+                        Some(&g) => dsu.union(g, f as u32),
+                        None => {
+                            first.insert(v, f as u32);
+                        }
+                    }
+                }
+            }
+        }
+        Connectivity::Edge => {
+            let mut first: HashMap<(u32, u32), u32> = HashMap::new();
+            for (f, t) in faces.iter().enumerate() {
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    if a == b {
+                        continue;
+                    }
+                    match first.get(&(a.min(b), a.max(b))) {
+                        Some(&g) => dsu.union(g, f as u32),
+                        None => {
+                            first.insert((a.min(b), a.max(b)), f as u32);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut ids: HashMap<u32, u32> = HashMap::new();
+    (0..faces.len() as u32)
+        .map(|f| {
+            let r = dsu.find(f);
+            let n = ids.len() as u32;
+            *ids.entry(r).or_insert(n)
+        })
+        .collect()
+}
+
+/// Split a layout into charts. Every face lands in exactly one chart; chart ids follow the first face.
+pub fn from_layout(mesh: &Mesh, layout: &UvLayout, conn: Connectivity) -> Vec<Chart> {
+    let comp = components(&layout.faces, conn);
+    let n = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (f, &c) in comp.iter().enumerate() {
+        groups[c as usize].push(f as u32);
+    }
+    groups
+        .into_iter()
+        .enumerate()
+        .map(|(id, faces)| build_chart(mesh, layout, id, faces))
+        .collect()
+}
+
+/// Build one chart from a set of mesh faces of `layout`.
+pub fn build_chart(mesh: &Mesh, layout: &UvLayout, id: usize, faces: Vec<u32>) -> Chart {
+    let mut local: HashMap<u32, u32> = HashMap::new();
+    let mut vertex_uv = Vec::new();
+    let mut vertex_pos = Vec::new();
+    let mut triangles = Vec::with_capacity(faces.len());
+    for &f in &faces {
+        let (t, p) = (layout.faces[f as usize], mesh.faces[f as usize]);
+        let mut lt = [0u32; 3];
+        for k in 0..3 {
+            lt[k] = *local.entry(t[k]).or_insert_with(|| {
+                vertex_uv.push(t[k]);
+                vertex_pos.push(p[k]);
+                (vertex_uv.len() - 1) as u32
+            });
+        }
+        triangles.push(lt);
+    }
+    let positions: Vec<Vec3> = vertex_pos
+        .iter()
+        .map(|&p| mesh.positions[p as usize])
+        .collect();
+    let uv: Vec<Vec2> = vertex_uv.iter().map(|&u| layout.uv[u as usize]).collect();
+    let (topology, boundary, euler) = classify(&triangles, positions.len());
+    let area_3d = triangles.iter().map(|t| tri_area_3d(&positions, t)).sum();
+    let signed: Vec<f64> = triangles.iter().map(|t| signed_area_2d(&uv, t)).collect();
+    Chart {
+        id,
+        faces,
+        vertex_uv,
+        vertex_pos,
+        positions,
+        triangles,
+        uv,
+        boundary,
+        topology,
+        euler,
+        area_3d,
+        area_uv: signed.iter().map(|a| a.abs()).sum(),
+        signed_area_uv: signed.iter().sum(),
+    }
+}
+
+/// Topology of a connected triangle set over `n` vertices: (kind, boundary loops, Euler characteristic).
+pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
+    let mut edges = std::collections::HashSet::new();
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a != b {
+                edges.insert((a.min(b), a.max(b)));
+            }
+        }
+    }
+    let used = {
+        let mut u = vec![false; n];
+        tris.iter().flatten().for_each(|&v| u[v as usize] = true);
+        u.iter().filter(|&&x| x).count() as i64
+    };
+    let euler = used - edges.len() as i64 + tris.len() as i64;
+    if let Some(t) = tris
+        .iter()
+        .find(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+    {
+        return (
+            Topology::NonManifold(format!("triangle {t:?} repeats a vertex")),
+            Vec::new(),
+            euler,
+        );
+    }
+    match boundary_loops(tris, n) {
+        Err(e) => (Topology::NonManifold(e), Vec::new(), euler),
+        Ok(loops) if loops.is_empty() => (Topology::Closed, loops, euler),
+        Ok(loops) => {
+            // chi = 2 - 2g - b
+            let b = loops.len() as i64;
+            let two_g = 2 - b - euler;
+            if two_g == 0 {
+                let topo = if b == 1 {
+                    Topology::Disk
+                } else {
+                    Topology::DiskWithHoles {
+                        holes: b as usize - 1,
+                    }
+                };
+                (topo, loops, euler)
+            } else if two_g > 0 && two_g % 2 == 0 {
+                (
+                    Topology::Handles {
+                        loops: b as usize,
+                        genus: (two_g / 2) as usize,
+                    },
+                    loops,
+                    euler,
+                )
+            } else {
+                let why = format!("Euler characteristic {euler} with {b} boundary loops (inconsistent orientation)");
+                (Topology::NonManifold(why), loops, euler)
+            }
+        }
+    }
+}
+
+/// A new layout made of per-chart UVs: chart `c`'s local vertex `v` becomes one UV vertex holding `uvs[c][v]`.
+/// Faces not covered by any chart keep UV vertex 0 at the origin (none are, for charts from [`from_layout`]).
+pub fn assemble(face_count: usize, charts: &[Chart], uvs: &[Vec<Vec2>]) -> UvLayout {
+    let mut out = UvLayout {
+        uv: Vec::new(),
+        faces: vec![[0; 3]; face_count],
+    };
+    for (chart, uv) in charts.iter().zip(uvs) {
+        let base = out.uv.len() as u32;
+        out.uv.extend_from_slice(uv);
+        for (t, &f) in chart.triangles.iter().zip(&chart.faces) {
+            out.faces[f as usize] = t.map(|v| v + base);
+        }
+    }
+    if out.uv.is_empty() {
+        out.uv.push(Vec2::ZERO);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2x1 strip of quads whose UVs are cut between the two quads.
+    fn two_islands() -> (Mesh, UvLayout) {
+        let p: Vec<Vec3> = [(0, 0), (1, 0), (2, 0), (0, 1), (1, 1), (2, 1)]
+            .iter()
+            .map(|&(x, y)| Vec3::new(x as f32, y as f32, 0.0))
+            .collect();
+        let mut pos = Vec::new();
+        let mut uv = Vec::new();
+        let mut faces = Vec::new();
+        // left quad: vertices 0,1,4,3 ; right quad: 1,2,5,4 with UV shifted by +10 (a seam along x = 1)
+        for (quad, off) in [([0usize, 1, 4, 3], 0.0f32), ([1, 2, 5, 4], 10.0)] {
+            let b = pos.len() as u32;
+            for &q in &quad {
+                pos.push(p[q]);
+                uv.push(Vec2::new(p[q].x + off, p[q].y));
+            }
+            faces.push([b, b + 1, b + 2]);
+            faces.push([b, b + 2, b + 3]);
+        }
+        let m = Mesh::from_triangles(&pos, &faces, Some(&uv)).unwrap();
+        let l = m.uv_layout(0).unwrap();
+        (m, l)
+    }
+
+    #[test]
+    fn seams_split_charts_and_each_is_a_disk() {
+        let (m, l) = two_islands();
+        let cs = from_layout(&m, &l, Connectivity::Edge);
+        assert_eq!(cs.len(), 2);
+        for c in &cs {
+            assert_eq!(c.topology, Topology::Disk);
+            assert_eq!(c.euler, 1);
+            assert_eq!(c.boundary.len(), 1);
+            assert_eq!(c.boundary[0].len(), 4);
+            assert!((c.area_3d - 1.0).abs() < 1e-9);
+            assert!(!c.mirrored());
+        }
+        // the seam vertices share a welded position across the two charts
+        let shared: Vec<_> = cs[0]
+            .vertex_pos
+            .iter()
+            .filter(|p| cs[1].vertex_pos.contains(p))
+            .collect();
+        assert_eq!(shared.len(), 2);
+    }
+
+    #[test]
+    fn vertex_and_edge_connectivity_differ_at_a_pinch() {
+        // two triangles touching at one vertex
+        let p = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+        ];
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let m = Mesh::from_triangles(&p, &[[0, 1, 2], [0, 3, 4]], Some(&uv)).unwrap();
+        let l = m.uv_layout(0).unwrap();
+        assert_eq!(components(&l.faces, Connectivity::Edge), vec![0, 1]);
+        assert_eq!(components(&l.faces, Connectivity::Vertex), vec![0, 0]);
+        let pinched = from_layout(&m, &l, Connectivity::Vertex);
+        assert!(matches!(pinched[0].topology, Topology::NonManifold(_)));
+    }
+
+    #[test]
+    fn closed_and_annulus_and_mirrored() {
+        let tet = [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
+        assert_eq!(classify(&tet, 4).0, Topology::Closed);
+        let ring: Vec<[u32; 3]> = (0..4u32)
+            .flat_map(|i| {
+                let j = (i + 1) % 4;
+                [[i, j, 4 + j], [i, 4 + j, 4 + i]]
+            })
+            .collect();
+        assert_eq!(classify(&ring, 8).0, Topology::DiskWithHoles { holes: 1 });
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let uv = [Vec2::ZERO, Vec2::Y, Vec2::X]; // reversed winding in UV
+        let m = Mesh::from_triangles(&p, &[[0, 1, 2]], Some(&uv)).unwrap();
+        let c = &from_layout(&m, &m.uv_layout(0).unwrap(), Connectivity::Edge)[0];
+        assert!(c.mirrored());
+        assert_eq!(
+            c.flipped_faces(),
+            0,
+            "a wholly mirrored island is not flipped within itself"
+        );
+    }
+
+    #[test]
+    fn assemble_round_trips_the_layout() {
+        let (m, l) = two_islands();
+        let cs = from_layout(&m, &l, Connectivity::Edge);
+        let uvs: Vec<Vec<Vec2>> = cs.iter().map(|c| c.uv.clone()).collect();
+        let out = assemble(m.faces.len(), &cs, &uvs);
+        for f in 0..m.faces.len() {
+            for k in 0..3 {
+                assert_eq!(
+                    out.uv[out.faces[f][k] as usize],
+                    l.uv[l.faces[f][k] as usize]
+                );
+            }
+        }
+    }
+}

@@ -1,1 +1,519 @@
-//! eval (being built).
+//! Evaluation protocols over meshes: **A** per chart (the paper's table) and **B** whole mesh (the product).
+//!
+//! Pure core: [`evaluate_mesh`] scores one mesh for several [`Method`]s and returns a [`MeshEval`]; [`summarize`]
+//! turns many of them into a [`Table`] (medians, 3D-area-weighted means, robust shares, size buckets) that
+//! prints as markdown ([`Table::markdown`]) or JSON ([`Table::to_json`]). The `dreamuv eval` command walks
+//! files and runs these on threads; the definitions are those of `docs/METRICS.md`.
+//!
+//! Protocol A: each edge-connected chart of the mesh's own layout (UV set 0) is one sample; charts with
+//! fewer than [`EvalOptions::min_triangles`] triangles, closed charts, non-manifold charts, charts with handles
+//! and charts without any UV area are skipped and counted by reason. A method flattens the chart alone (the
+//! artist's seams) and every metric, plus `artist_rmse`, is computed on the chart alone.
+//! Protocol B: the method unwraps the whole mesh ([`crate::unwrap::unwrap_mesh`], packing included) and the
+//! metrics judge the whole layout; a row is the mean over meshes.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+use crate::charts::{self, Connectivity, Topology};
+use crate::metrics::{self, Metrics};
+use crate::unwrap::{self, Method, UnwrapOptions};
+use crate::{classic, Mesh, Result};
+
+/// Which protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Protocol {
+    /// Per chart, on the artist's seams.
+    #[default]
+    A,
+    /// Whole mesh, complete layout.
+    B,
+}
+
+/// Options for [`evaluate_mesh`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EvalOptions {
+    /// Methods to score, in table order. Default: gt, lscm, lscm+align, harmonic.
+    pub methods: Vec<Method>,
+    /// Protocol A or B. Default A.
+    pub protocol: Protocol,
+    /// Protocol A: smallest chart (triangles) that is a sample. Default 4.
+    pub min_triangles: usize,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            methods: Method::ALL.to_vec(),
+            protocol: Protocol::A,
+            min_triangles: 4,
+        }
+    }
+}
+
+/// One scored sample: a chart (protocol A) or a whole mesh (protocol B), for one method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// The method.
+    pub method: Method,
+    /// Chart id (protocol A) or 0 (protocol B).
+    pub chart: usize,
+    /// Triangles in the sample.
+    pub triangles: usize,
+    /// 3D area, the weight of area-weighted means.
+    pub area_3d: f64,
+    /// The layout's metrics.
+    pub metrics: Metrics,
+    /// Protocol A: distance to the artist's layout (METRICS.md); NaN in protocol B.
+    pub artist_rmse: f64,
+    /// The method failed and a planar projection was scored instead (counted in the table).
+    pub fallback: bool,
+}
+
+/// Everything measured on one mesh.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct MeshEval {
+    /// Charts in the artist layout (edge-connected).
+    pub charts: usize,
+    /// Skipped charts by reason (protocol A).
+    pub skipped: BTreeMap<String, usize>,
+    /// The samples, every method.
+    pub samples: Vec<Sample>,
+}
+
+fn skip_reason(c: &charts::Chart, min_triangles: usize) -> Option<&'static str> {
+    if c.len() < min_triangles {
+        return Some("too_small");
+    }
+    match c.topology {
+        Topology::Closed => Some("closed"),
+        Topology::NonManifold(_) => Some("non_manifold"),
+        Topology::Handles { .. } => Some("handles"),
+        _ if c.area_uv <= 0.0 || !c.area_uv.is_finite() => Some("no_uv_area"),
+        _ => None,
+    }
+}
+
+/// Score one mesh (its UV set 0 is the artist's layout) with every method of `opts`.
+pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
+    let layout = mesh.uv_layout(0)?;
+    let all = charts::from_layout(mesh, &layout, Connectivity::Edge);
+    let mut out = MeshEval {
+        charts: all.len(),
+        ..Default::default()
+    };
+    match opts.protocol {
+        Protocol::A => {
+            for c in &all {
+                if let Some(r) = skip_reason(c, opts.min_triangles) {
+                    *out.skipped.entry(r.to_string()).or_default() += 1;
+                    continue;
+                }
+                for &method in &opts.methods {
+                    let (uv, fallback) = match unwrap::flatten_chart(c, method) {
+                        Ok(uv) => (uv, false),
+                        Err(_) => (classic::planar_projection(&c.positions, &c.triangles), true),
+                    };
+                    let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+                    let rmse = metrics::artist_rmse(&uv, &c.uv, &c.triangles);
+                    out.samples.push(Sample {
+                        method,
+                        chart: c.id,
+                        triangles: c.len(),
+                        area_3d: c.area_3d,
+                        metrics: m,
+                        artist_rmse: rmse,
+                        fallback,
+                    });
+                }
+            }
+        }
+        Protocol::B => {
+            let area = mesh.area_3d();
+            for &method in &opts.methods {
+                let (lay, fallback) = if method == Method::Gt {
+                    (layout.clone(), false)
+                } else {
+                    let u = unwrap::unwrap_mesh(
+                        mesh,
+                        &UnwrapOptions {
+                            method,
+                            ..Default::default()
+                        },
+                    )?;
+                    let fb = u.charts.iter().any(|c| c.fallback.is_some());
+                    (u.layout, fb)
+                };
+                let m = metrics::evaluate(&mesh.positions, &mesh.faces, &lay.uv, &lay.faces);
+                out.samples.push(Sample {
+                    method,
+                    chart: 0,
+                    triangles: mesh.faces.len(),
+                    area_3d: area,
+                    metrics: m,
+                    artist_rmse: f64::NAN,
+                    fallback,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Chart size buckets of METRICS.md, by triangle count.
+pub const BUCKETS: [(&str, usize, usize); 3] =
+    [("<16", 0, 16), ("16-39", 16, 40), (">=40", 40, usize::MAX)];
+
+/// Aggregates of one method over samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Row {
+    /// Samples scored.
+    pub samples: usize,
+    /// Samples where the method failed and the planar fallback was scored.
+    pub fallbacks: usize,
+    /// Per metric: (median over samples, 3D-area-weighted mean over samples; plain mean in protocol B).
+    pub stats: BTreeMap<String, (f64, f64)>,
+    /// Share of samples with E_conf > 2.
+    pub share_e_conf_gt2: f64,
+    /// Share of samples with any flipped face.
+    pub share_flipped: f64,
+    /// Share of samples with any overlap.
+    pub share_overlap: f64,
+    /// Per size bucket (protocol A): samples and medians of pack, artist_rmse, e_conf, s_rect, and the
+    /// share of samples with a flip.
+    pub buckets: BTreeMap<String, BTreeMap<String, f64>>,
+}
+
+/// A results table: one [`Row`] per method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Table {
+    /// The protocol.
+    pub protocol: Protocol,
+    /// Files evaluated (that loaded).
+    pub files: usize,
+    /// Charts in those files (protocol A: before skipping).
+    pub charts: usize,
+    /// Skipped charts by reason.
+    pub skipped: BTreeMap<String, usize>,
+    /// Files that failed to load or score, with the error.
+    pub failed: Vec<(String, String)>,
+    /// Rows in method order.
+    pub rows: Vec<(Method, Row)>,
+}
+
+/// Names of the per-sample values a [`Row`] aggregates, in the order [`values`] returns them.
+const VALUE_NAMES: [&str; 13] = [
+    "e_conf",
+    "e_iso",
+    "overlap",
+    "s_rect",
+    "islands",
+    "pack",
+    "flipped",
+    "artist_rmse",
+    "e_conf_max",
+    "e_iso_max",
+    "e_conf_fmedian",
+    "e_iso_fmedian",
+    "degenerate_uv",
+];
+
+/// The per-sample values a row aggregates (see [`VALUE_NAMES`]).
+fn values(s: &Sample) -> [f64; 13] {
+    let m = &s.metrics;
+    [
+        m.e_conf,
+        m.e_iso,
+        m.overlap,
+        m.s_rect,
+        m.islands as f64,
+        m.pack,
+        m.flipped,
+        s.artist_rmse,
+        m.e_conf_max,
+        m.e_iso_max,
+        m.e_conf_median,
+        m.e_iso_median,
+        m.degenerate_uv as f64,
+    ]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn share(samples: &[&Sample], f: impl Fn(&Sample) -> bool) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
+    samples.iter().filter(|s| f(s)).count() as f64 / samples.len() as f64
+}
+
+fn row(samples: &[&Sample], protocol: Protocol) -> Row {
+    let mut stats = BTreeMap::new();
+    for (k, name) in VALUE_NAMES.iter().enumerate() {
+        let pairs: Vec<(f64, f64)> = samples
+            .iter()
+            .map(|s| {
+                (
+                    values(s)[k],
+                    if protocol == Protocol::A {
+                        s.area_3d
+                    } else {
+                        1.0
+                    },
+                )
+            })
+            .filter(|(v, w)| v.is_finite() && w.is_finite())
+            .collect();
+        let wsum: f64 = pairs.iter().map(|p| p.1).sum();
+        let mean = if wsum > 0.0 {
+            pairs.iter().map(|p| p.0 * p.1).sum::<f64>() / wsum
+        } else {
+            f64::NAN
+        };
+        stats.insert(
+            name.to_string(),
+            (median(pairs.iter().map(|p| p.0).collect()), mean),
+        );
+    }
+    let mut buckets = BTreeMap::new();
+    if protocol == Protocol::A {
+        for (name, lo, hi) in BUCKETS {
+            let b: Vec<&Sample> = samples
+                .iter()
+                .copied()
+                .filter(|s| s.triangles >= lo && s.triangles < hi)
+                .collect();
+            let med = |f: fn(&Sample) -> f64| median(b.iter().map(|s| f(s)).collect());
+            let mut e = BTreeMap::new();
+            e.insert("samples".to_string(), b.len() as f64);
+            e.insert("pack".to_string(), med(|s| s.metrics.pack));
+            e.insert("artist_rmse".to_string(), med(|s| s.artist_rmse));
+            e.insert("e_conf".to_string(), med(|s| s.metrics.e_conf));
+            e.insert("s_rect".to_string(), med(|s| s.metrics.s_rect));
+            e.insert(
+                "share_flipped".to_string(),
+                share(&b, |s| s.metrics.flipped > 0.0),
+            );
+            buckets.insert(name.to_string(), e);
+        }
+    }
+    Row {
+        samples: samples.len(),
+        fallbacks: samples.iter().filter(|s| s.fallback).count(),
+        stats,
+        share_e_conf_gt2: share(samples, |s| s.metrics.e_conf > 2.0),
+        share_flipped: share(samples, |s| s.metrics.flipped > 0.0),
+        share_overlap: share(samples, |s| s.metrics.overlap > 0.0),
+        buckets,
+    }
+}
+
+/// Aggregate per-mesh results (`Ok` or the file's error) into a table, rows in `methods` order.
+pub fn summarize(
+    protocol: Protocol,
+    methods: &[Method],
+    results: &[(String, Result<MeshEval>)],
+) -> Table {
+    let mut t = Table {
+        protocol,
+        ..Default::default()
+    };
+    let mut all: Vec<&Sample> = Vec::new();
+    for (name, r) in results {
+        match r {
+            Ok(e) => {
+                t.files += 1;
+                t.charts += e.charts;
+                for (k, v) in &e.skipped {
+                    *t.skipped.entry(k.clone()).or_default() += v;
+                }
+                all.extend(e.samples.iter());
+            }
+            Err(err) => t.failed.push((name.clone(), err.to_string())),
+        }
+    }
+    for &m in methods {
+        let s: Vec<&Sample> = all.iter().copied().filter(|s| s.method == m).collect();
+        t.rows.push((m, row(&s, protocol)));
+    }
+    t
+}
+
+fn fmt(x: f64) -> String {
+    if !x.is_finite() {
+        "–".into()
+    } else if x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-3) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+impl Table {
+    /// The table as markdown: medians (protocol A) or means (B) first, then area-weighted means, shares and
+    /// size buckets.
+    pub fn markdown(&self) -> String {
+        let cols = [
+            "e_conf",
+            "e_iso",
+            "overlap",
+            "s_rect",
+            "islands",
+            "pack",
+            "flipped",
+            "artist_rmse",
+        ];
+        let mut s = String::new();
+        let samples_name = if self.protocol == Protocol::A {
+            "charts"
+        } else {
+            "meshes"
+        };
+        s += &format!(
+            "Protocol {:?}: {} files, {} charts",
+            self.protocol, self.files, self.charts
+        );
+        if !self.skipped.is_empty() {
+            let sk: Vec<String> = self
+                .skipped
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect();
+            s += &format!(" (skipped: {})", sk.join(", "));
+        }
+        if !self.failed.is_empty() {
+            s += &format!(", {} files failed", self.failed.len());
+        }
+        s += "\n\n";
+        let (first, second) = match self.protocol {
+            Protocol::A => ("Medians over charts", "3D-area-weighted means over charts"),
+            Protocol::B => ("Means over meshes", "Medians over meshes"),
+        };
+        for (title, pick) in [(first, 0usize), (second, 1usize)] {
+            let pick = if self.protocol == Protocol::B {
+                1 - pick
+            } else {
+                pick
+            };
+            s += &format!(
+                "**{title}**\n\n| method | {samples_name} | {} |\n|---|---|{}\n",
+                cols.join(" | "),
+                "---|".repeat(cols.len())
+            );
+            for (m, r) in &self.rows {
+                let vals: Vec<String> = cols
+                    .iter()
+                    .map(|c| {
+                        r.stats
+                            .get(*c)
+                            .map_or("–".into(), |v| fmt(if pick == 0 { v.0 } else { v.1 }))
+                    })
+                    .collect();
+                s += &format!("| {m} | {} | {} |\n", r.samples, vals.join(" | "));
+            }
+            s += "\n";
+        }
+        s += &format!("**Robust shares** (fraction of {samples_name})\n\n| method | E_conf > 2 | any flip | any overlap | method failed (planar fallback) |\n|---|---|---|---|---|\n");
+        for (m, r) in &self.rows {
+            s += &format!(
+                "| {m} | {} | {} | {} | {} |\n",
+                fmt(r.share_e_conf_gt2),
+                fmt(r.share_flipped),
+                fmt(r.share_overlap),
+                r.fallbacks
+            );
+        }
+        s += "\n";
+        if self.protocol == Protocol::A {
+            s += "**By chart size** (medians; triangles per chart)\n\n| method | bucket | charts | pack | artist_rmse | e_conf | s_rect | share with a flip |\n|---|---|---|---|---|---|---|---|\n";
+            for (m, r) in &self.rows {
+                for (b, _, _) in BUCKETS {
+                    if let Some(e) = r.buckets.get(b) {
+                        let g = |k: &str| e.get(k).copied().unwrap_or(f64::NAN);
+                        s += &format!(
+                            "| {m} | {b} | {} | {} | {} | {} | {} | {} |\n",
+                            g("samples"),
+                            fmt(g("pack")),
+                            fmt(g("artist_rmse")),
+                            fmt(g("e_conf")),
+                            fmt(g("s_rect")),
+                            fmt(g("share_flipped"))
+                        );
+                    }
+                }
+            }
+            s += "\n";
+        }
+        s
+    }
+
+    /// The table as one JSON object: `{"protocol", "files", "charts", "skipped", "failed", "methods": {name:
+    /// {"e_conf": mean, "e_conf_median": median, ..., "samples", "fallbacks", "share_*", "buckets"}}}`.
+    /// Protocol A: plain keys are 3D-area-weighted means over charts; protocol B: means over meshes.
+    pub fn to_json(&self) -> Value {
+        let num = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
+        let mut methods = serde_json::Map::new();
+        for (m, r) in &self.rows {
+            let mut o = serde_json::Map::new();
+            for (k, (med, mean)) in &r.stats {
+                o.insert(k.clone(), num(*mean));
+                o.insert(format!("{k}_median"), num(*med));
+            }
+            o.insert("samples".into(), json!(r.samples));
+            o.insert("fallbacks".into(), json!(r.fallbacks));
+            o.insert("share_e_conf_gt2".into(), num(r.share_e_conf_gt2));
+            o.insert("share_flipped".into(), num(r.share_flipped));
+            o.insert("share_overlap".into(), num(r.share_overlap));
+            if !r.buckets.is_empty() {
+                let b: serde_json::Map<String, Value> = r
+                    .buckets
+                    .iter()
+                    .map(|(k, e)| {
+                        (
+                            k.clone(),
+                            Value::Object(e.iter().map(|(n, v)| (n.clone(), num(*v))).collect()),
+                        )
+                    })
+                    .collect();
+                o.insert("buckets".into(), Value::Object(b));
+            }
+            methods.insert(m.name().to_string(), Value::Object(o));
+        }
+        json!({
+            "protocol": format!("{:?}", self.protocol),
+            "files": self.files,
+            "charts": self.charts,
+            "skipped": self.skipped,
+            "failed": self.failed.iter().map(|(f, e)| json!({"file": f, "error": e})).collect::<Vec<_>>(),
+            "methods": methods,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_even_and_odd_and_nan() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert_eq!(median(vec![f64::NAN, 1.0]), 1.0);
+        assert!(median(vec![]).is_nan());
+    }
+}

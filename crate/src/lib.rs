@@ -33,6 +33,7 @@ pub mod eval;
 pub mod io;
 mod mesh;
 pub mod metrics;
+pub mod pack;
 pub mod render;
 pub mod unwrap;
 #[cfg(target_arch = "wasm32")]

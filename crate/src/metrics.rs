@@ -20,6 +20,41 @@ pub struct Metrics {
     pub pack: f64,
     /// Fraction of non-degenerate faces flipped against their island's majority.
     pub flipped: f64,
+    /// Faces.
+    pub faces: usize,
+    /// Valid faces.
+    pub valid_faces: usize,
+    /// Degenerate.
+    pub degenerate_uv: usize,
+    /// Median.
+    pub e_conf_median: f64,
+    /// Max.
+    pub e_conf_max: f64,
+    /// Median.
+    pub e_iso_median: f64,
+    /// Max.
+    pub e_iso_max: f64,
+    /// Mirrored islands.
+    pub mirrored_islands: usize,
+    /// 3D area.
+    pub area_3d: f64,
+    /// UV area.
+    pub area_uv: f64,
+}
+
+/// RMSE to artist.
+pub fn artist_rmse(_method_uv: &[Vec2], _artist_uv: &[Vec2], _tris: &[[u32; 3]]) -> f64 {
+    0.0
+}
+
+/// Per-face distortion.
+pub fn face_distortion(
+    _p: &[Vec3],
+    faces: &[[u32; 3]],
+    _uv: &[Vec2],
+    _uf: &[[u32; 3]],
+) -> Vec<[f64; 2]> {
+    vec![[1.0, 1.0]; faces.len()]
 }
 
 /// Score a layout: `positions`/`faces` in 3D, `uv`/`uv_faces` its UV (one UV face per 3D face).

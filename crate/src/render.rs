@@ -1,1 +1,406 @@
-//! render (being built).
+//! Drawing a UV layout as an image (tiny-skia): islands filled, seams, flipped triangles in red, and an
+//! optional distortion heat map or checker.
+//!
+//! [`render_layout`] returns a [`tiny_skia::Pixmap`] (premultiplied RGBA), [`render_png`] the PNG bytes.
+//! The view covers `[0,1]²` (v up, so the image's top is v = 1), widened to the layout's bounds if islands lie
+//! outside. Colours: each island (faces sharing a UV vertex) gets its own pastel colour; a triangle whose
+//! orientation disagrees with its island's majority is red; seams (UV edges used by one face) are dark lines.
+//! With [`Heat`] the fill is the per-face distortion instead: white at 1 to red at [`RenderOptions::heat_max`]
+//! and above, with a legend bar along the bottom edge.
+//!
+//! `dreamuv render in.glb -o layout.png --heat conformal` draws a file's own UVs.
+
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+
+use crate::charts::{components, Connectivity};
+use crate::mesh::signed_area_2d;
+use crate::{metrics, Error, Result};
+
+/// Which distortion the heat map shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Heat {
+    /// Conformal distortion s1/s2.
+    Conformal,
+    /// Isometric distortion max(s1, 1/s2) after area normalisation.
+    Isometric,
+}
+
+/// How a layout is drawn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RenderOptions {
+    /// Image width and height in pixels. Default 1024. Valid: 16..=8192.
+    pub size: u32,
+    /// Fill faces by distortion instead of island colour. Default none.
+    pub heat: Option<Heat>,
+    /// Distortion drawn fully red. Default 3. Valid: > 1.
+    pub heat_max: f64,
+    /// Draw an 8x8 checker of the unit square under the islands. Default false.
+    pub checker: bool,
+    /// Draw seams (boundary edges). Default true.
+    pub seams: bool,
+    /// Island (faces sharing a UV vertex, in order of first face) to highlight; others are dimmed. Default none.
+    pub highlight: Option<usize>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            size: 1024,
+            heat: None,
+            heat_max: 3.0,
+            checker: false,
+            seams: true,
+            highlight: None,
+        }
+    }
+}
+
+fn island_color(i: usize) -> Color {
+    // golden-ratio hue walk, pastel
+    let h = (i as f32 * 0.618_034).fract() * 6.0;
+    let (s, v) = (0.45, 0.92);
+    let c = v * s;
+    let x = c * (1.0 - ((h % 2.0) - 1.0).abs());
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    Color::from_rgba(r + m, g + m, b + m, 1.0).unwrap_or(Color::WHITE)
+}
+
+/// White at distortion 1, yellow half way, red at `max` (on a log scale).
+fn heat_color(v: f64, max: f64) -> Color {
+    if !v.is_finite() {
+        return Color::from_rgba8(120, 120, 120, 255);
+    }
+    let t = (v.max(1.0).ln() / max.max(1.0001).ln()).clamp(0.0, 1.0) as f32;
+    let (g, b) = if t < 0.5 {
+        (1.0, 1.0 - 2.0 * t)
+    } else {
+        (1.0 - (t - 0.5) * 2.0, 0.0)
+    };
+    Color::from_rgba(1.0, g, b, 1.0).unwrap_or(Color::WHITE)
+}
+
+/// Draw `uv`/`uv_faces` (with the 3D `positions`/`faces` for the heat map) into a new pixmap.
+pub fn render_layout(
+    positions: &[Vec3],
+    faces: &[[u32; 3]],
+    uv: &[Vec2],
+    uv_faces: &[[u32; 3]],
+    opts: &RenderOptions,
+) -> Result<Pixmap> {
+    if !(16..=8192).contains(&opts.size) {
+        return Err(Error::InvalidOption {
+            name: "size",
+            reason: format!("{} is outside 16..=8192", opts.size),
+        });
+    }
+    if uv_faces.iter().flatten().any(|&i| i as usize >= uv.len()) {
+        return Err(Error::InvalidOption {
+            name: "uv_faces",
+            reason: "a UV face indexes past the UV vertices".into(),
+        });
+    }
+    let size = opts.size as f32;
+    let mut pm = Pixmap::new(opts.size, opts.size)
+        .ok_or_else(|| Error::Internal("pixmap allocation".into()))?;
+    pm.fill(Color::from_rgba8(250, 250, 250, 255));
+    // view: [0,1]^2 widened to the finite bounds of the used UVs
+    let (mut lo, mut hi) = (Vec2::ZERO, Vec2::ONE);
+    for p in uv_faces
+        .iter()
+        .flatten()
+        .map(|&i| uv[i as usize])
+        .filter(|p| p.is_finite())
+    {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let margin = 4.0;
+    let scale = (size - 2.0 * margin) / (hi - lo).max_element().max(1e-12);
+    let to_px = |p: Vec2| {
+        (
+            (p.x - lo.x) * scale + margin,
+            size - margin - (p.y - lo.y) * scale,
+        )
+    };
+
+    if opts.checker {
+        let cell = scale / 8.0;
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(225, 225, 232, 255);
+        for i in 0..8 {
+            for j in 0..8 {
+                if (i + j) % 2 == 0 {
+                    let (x, y) = to_px(Vec2::new(i as f32 / 8.0, (j + 1) as f32 / 8.0));
+                    if let Some(r) = Rect::from_xywh(x, y, cell, cell) {
+                        pm.fill_rect(r, &paint, Transform::identity(), None);
+                    }
+                }
+            }
+        }
+    }
+    // unit square outline
+    let frame = {
+        let (x0, y0) = to_px(Vec2::new(0.0, 1.0));
+        Rect::from_xywh(x0, y0, scale, scale).map(PathBuilder::from_rect)
+    };
+    if let Some(frame) = &frame {
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(160, 160, 170, 255);
+        pm.stroke_path(
+            frame,
+            &paint,
+            &Stroke {
+                width: 1.0,
+                ..Default::default()
+            },
+            Transform::identity(),
+            None,
+        );
+    }
+
+    let island = components(uv_faces, Connectivity::Vertex);
+    let n_islands = island.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+    let mut orient = vec![0.0f64; n_islands];
+    let areas: Vec<f64> = uv_faces.iter().map(|t| signed_area_2d(uv, t)).collect();
+    for (f, &a) in areas.iter().enumerate() {
+        if a.is_finite() {
+            orient[island[f] as usize] += a;
+        }
+    }
+    let distortion = match opts.heat {
+        Some(_) if faces.len() == uv_faces.len() => {
+            Some(metrics::face_distortion(positions, faces, uv, uv_faces))
+        }
+        Some(_) => {
+            return Err(Error::InvalidOption {
+                name: "heat",
+                reason: "3D faces and UV faces differ in count".into(),
+            })
+        }
+        None => None,
+    };
+    let mut paint = Paint {
+        anti_alias: true,
+        ..Default::default()
+    };
+    for (f, t) in uv_faces.iter().enumerate() {
+        let pts = t.map(|i| uv[i as usize]);
+        if pts.iter().any(|p| !p.is_finite()) {
+            continue;
+        }
+        let isl = island[f] as usize;
+        let flipped = areas[f] != 0.0 && (areas[f] > 0.0) != (orient[isl] > 0.0);
+        let mut color = if flipped {
+            Color::from_rgba8(230, 30, 30, 255)
+        } else if let (Some(d), Some(h)) = (&distortion, opts.heat) {
+            heat_color(
+                d[f][if h == Heat::Conformal { 0 } else { 1 }],
+                opts.heat_max,
+            )
+        } else {
+            island_color(isl)
+        };
+        if opts.highlight.is_some_and(|h| h != isl) {
+            color.set_alpha(0.25);
+        }
+        paint.set_color(color);
+        let mut pb = PathBuilder::new();
+        let [a, b, c] = pts.map(to_px);
+        pb.move_to(a.0, a.1);
+        pb.line_to(b.0, b.1);
+        pb.line_to(c.0, c.1);
+        pb.close();
+        if let Some(path) = pb.finish() {
+            pm.fill_path(
+                &path,
+                &paint,
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
+        }
+    }
+    if opts.seams {
+        let mut count = std::collections::HashMap::<(u32, u32), u32>::new();
+        for t in uv_faces {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *count.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        let mut pb = PathBuilder::new();
+        let mut edges: Vec<_> = count
+            .into_iter()
+            .filter(|&(_, c)| c == 1)
+            .map(|(e, _)| e)
+            .collect();
+        edges.sort_unstable();
+        for (a, b) in edges {
+            let (pa, pb2) = (uv[a as usize], uv[b as usize]);
+            if pa.is_finite() && pb2.is_finite() {
+                let (p, q) = (to_px(pa), to_px(pb2));
+                pb.move_to(p.0, p.1);
+                pb.line_to(q.0, q.1);
+            }
+        }
+        if let Some(path) = pb.finish() {
+            let mut paint = Paint {
+                anti_alias: true,
+                ..Default::default()
+            };
+            paint.set_color_rgba8(40, 40, 60, 255);
+            pm.stroke_path(
+                &path,
+                &paint,
+                &Stroke {
+                    width: (size / 1024.0).max(1.0),
+                    ..Default::default()
+                },
+                Transform::identity(),
+                None,
+            );
+        }
+    }
+    if opts.heat.is_some() {
+        // legend: distortion 1 .. heat_max along the bottom edge
+        let (w, h) = (size * 0.4, (size * 0.02).max(4.0));
+        for i in 0..64 {
+            let v = (opts.heat_max.max(1.0001).ln() * i as f64 / 63.0).exp();
+            let mut p = Paint::default();
+            p.set_color(heat_color(v, opts.heat_max));
+            if let Some(r) = Rect::from_xywh(
+                margin + w * i as f32 / 64.0,
+                size - margin - h,
+                w / 64.0 + 0.5,
+                h,
+            ) {
+                pm.fill_rect(r, &p, Transform::identity(), None);
+            }
+        }
+    }
+    Ok(pm)
+}
+
+/// [`render_layout`] encoded as PNG.
+pub fn render_png(
+    positions: &[Vec3],
+    faces: &[[u32; 3]],
+    uv: &[Vec2],
+    uv_faces: &[[u32; 3]],
+    opts: &RenderOptions,
+) -> Result<Vec<u8>> {
+    render_layout(positions, faces, uv, uv_faces, opts)?
+        .encode_png()
+        .map_err(|e| Error::Internal(format!("PNG encoding: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pixel(pm: &Pixmap, x: u32, y: u32) -> [u8; 4] {
+        let p = pm.pixel(x, y).unwrap();
+        [p.red(), p.green(), p.blue(), p.alpha()]
+    }
+
+    #[test]
+    fn flipped_triangle_is_red_and_island_is_not() {
+        // island 1: a quad in the lower-left quarter; island 2: a big ccw triangle with one cw triangle inside.
+        let uv = vec![
+            Vec2::new(0.05, 0.05),
+            Vec2::new(0.45, 0.05),
+            Vec2::new(0.45, 0.45),
+            Vec2::new(0.05, 0.45),
+            Vec2::new(0.55, 0.55),
+            Vec2::new(0.95, 0.55),
+            Vec2::new(0.95, 0.95),
+            Vec2::new(0.55, 0.95),
+        ];
+        let faces = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7], [4, 7, 6]];
+        let pos: Vec<Vec3> = uv.iter().map(|p| p.extend(0.0)).collect();
+        let pm = render_layout(
+            &pos,
+            &faces,
+            &uv,
+            &faces,
+            &RenderOptions {
+                size: 200,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        // centre of island 1 (uv 0.25,0.25) -> pixel ~ (50, 150)
+        let a = pixel(&pm, 50, 150);
+        assert!(
+            !(a[0] > 200 && a[1] < 60),
+            "island 1 must not be red: {a:?}"
+        );
+        assert!(a != [250, 250, 250, 255], "island 1 must be filled");
+        // the second triangle of the upper island (uv ~ 0.65, 0.85) is covered by the flipped one drawn last
+        let b = pixel(&pm, 130, 40);
+        assert!(
+            b[0] > 200 && b[1] < 60 && b[2] < 60,
+            "flipped face must be red: {b:?}"
+        );
+        // background stays background
+        assert_eq!(pixel(&pm, 190, 190), [250, 250, 250, 255]);
+        let png = render_png(
+            &pos,
+            &faces,
+            &uv,
+            &faces,
+            &RenderOptions {
+                size: 64,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+
+    #[test]
+    fn bad_options_and_indices_are_errors() {
+        let uv = vec![Vec2::ZERO, Vec2::X, Vec2::Y];
+        let pos = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert!(render_layout(
+            &pos,
+            &[[0, 1, 2]],
+            &uv,
+            &[[0, 1, 2]],
+            &RenderOptions {
+                size: 4,
+                ..Default::default()
+            }
+        )
+        .is_err());
+        assert!(render_layout(
+            &pos,
+            &[[0, 1, 2]],
+            &uv,
+            &[[0, 1, 9]],
+            &RenderOptions::default()
+        )
+        .is_err());
+        let nan = vec![Vec2::NAN, Vec2::X, Vec2::Y];
+        assert!(render_layout(
+            &pos,
+            &[[0, 1, 2]],
+            &nan,
+            &[[0, 1, 2]],
+            &RenderOptions::default()
+        )
+        .is_ok());
+    }
+}

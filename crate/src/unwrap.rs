@@ -1,10 +1,239 @@
-//! Unwrap (placeholder).
-/// Method.
-#[derive(Debug, Clone, Copy)]
+//! Unwrapping a whole mesh: charts → per-chart flattening → alignment → packing, with per-chart fallbacks.
+//!
+//! [`unwrap_mesh`] takes a [`Mesh`] and [`UnwrapOptions`] and returns an [`Unwrapped`]: the new
+//! [`UvLayout`] (islands packed into `[0,1]²`), a report per chart (method used, fallback taken) and the
+//! warnings a user should see. One bad chart never fails the file: a chart the method cannot flatten (closed,
+//! non-manifold, solver failure) is projected onto its best-fit plane instead, and the warning names it.
+//!
+//! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
+//! UVs is split into its connected 3D pieces (automatic seams are a separate stage).
+//!
+//! ```no_run
+//! # let mesh: dreamuv::Mesh = unimplemented!();
+//! let out = dreamuv::unwrap::unwrap_mesh(&mesh, &dreamuv::UnwrapOptions::default()).unwrap();
+//! println!("{} charts, {} warnings", out.charts.len(), out.warnings.len());
+//! ```
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::charts::{self, Chart, Connectivity};
+use crate::classic;
+use crate::pack::{self, PackOptions};
+use crate::{Error, Mesh, Result, UvLayout};
+
+/// How each chart is flattened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
 pub enum Method {
-    /// LSCM.
+    /// The file's own UVs (the artist's layout): a reference in evaluation, nothing is computed.
+    #[serde(rename = "gt")]
+    Gt,
+    /// Least-squares conformal map, free boundary.
     Lscm,
+    /// LSCM, then each island rotated to its minimum-area bounding box.
+    #[default]
+    #[serde(rename = "lscm+align")]
+    LscmAlign,
+    /// Boundary on a circle by arc length, interior harmonic (cotangent, with a mean-value fallback).
+    Harmonic,
 }
-/// Options.
-#[derive(Debug, Clone, Default)]
-pub struct UnwrapOptions;
+
+impl Method {
+    /// Every method, in table order.
+    pub const ALL: [Method; 4] = [
+        Method::Gt,
+        Method::Lscm,
+        Method::LscmAlign,
+        Method::Harmonic,
+    ];
+
+    /// The name used on the command line, in JSON and in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Gt => "gt",
+            Method::Lscm => "lscm",
+            Method::LscmAlign => "lscm+align",
+            Method::Harmonic => "harmonic",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Method> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| {
+                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+                Error::InvalidOption {
+                    name: "method",
+                    reason: format!("unknown method {s:?}; use one of {}", names.join(", ")),
+                }
+            })
+    }
+}
+
+/// Options for [`unwrap_mesh`]. The same struct is shown by the CLI, the wasm API and result files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct UnwrapOptions {
+    /// Flattening method. Default [`Method::LscmAlign`].
+    pub method: Method,
+    /// The UV set whose seams define the charts when the mesh has one. Default 0.
+    pub uv_set: usize,
+    /// Packing into `[0,1]²`.
+    pub pack: PackOptions,
+}
+
+impl Default for UnwrapOptions {
+    fn default() -> Self {
+        UnwrapOptions {
+            method: Method::default(),
+            uv_set: 0,
+            pack: PackOptions::default(),
+        }
+    }
+}
+
+/// What happened to one chart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChartReport {
+    /// Chart id (order of first face).
+    pub id: usize,
+    /// Number of triangles.
+    pub faces: usize,
+    /// The method that produced the chart's UVs ("planar" for the fallback).
+    pub method: String,
+    /// Why the requested method was not used, if it was not.
+    pub fallback: Option<String>,
+}
+
+/// The result of [`unwrap_mesh`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unwrapped {
+    /// The new layout, one UV face per mesh face, islands packed into `[0,1]²`.
+    pub layout: UvLayout,
+    /// One report per chart.
+    pub charts: Vec<ChartReport>,
+    /// Everything the user should know (fallbacks, mesh-level notes), one line each.
+    pub warnings: Vec<String>,
+}
+
+/// Flatten one chart with `method`, at 3D scale (UV area = 3D area) for the computed methods.
+///
+/// Errors when the chart is not a disk (with holes) or the solver fails; [`unwrap_mesh`] then falls back.
+pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
+    if method == Method::Gt {
+        return Ok(chart.uv.clone());
+    }
+    if !chart.is_flattenable() {
+        return Err(Error::Chart {
+            chart: chart.id,
+            reason: format!("cannot be flattened: {:?}", chart.topology),
+        });
+    }
+    let relabel = |e: Error| match e {
+        Error::Chart { reason, .. } => Error::Chart {
+            chart: chart.id,
+            reason,
+        },
+        other => other,
+    };
+    let mut uv = match method {
+        Method::Lscm | Method::LscmAlign => {
+            classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?
+        }
+        Method::Harmonic => {
+            classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
+        }
+        Method::Gt => unreachable!("handled above"),
+    };
+    if uv.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
+    }
+    classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
+    if method == Method::LscmAlign {
+        classic::align_to_axes(&mut uv);
+    }
+    Ok(uv)
+}
+
+/// The charts [`unwrap_mesh`] flattens: the mesh's seams in `uv_set` if it has that set, else its connected
+/// 3D pieces (a note is added to `warnings`).
+pub fn mesh_charts(mesh: &Mesh, uv_set: usize, warnings: &mut Vec<String>) -> Vec<Chart> {
+    match mesh.uv_layout(uv_set) {
+        Ok(layout) => charts::from_layout(mesh, &layout, Connectivity::Edge),
+        Err(e) => {
+            warnings.push(format!("{e}; charts are the mesh's connected pieces"));
+            let layout = UvLayout {
+                uv: vec![Vec2::ZERO; mesh.positions.len()],
+                faces: mesh.faces.clone(),
+            };
+            charts::from_layout(mesh, &layout, Connectivity::Edge)
+        }
+    }
+}
+
+/// Unwrap a whole mesh: every chart flattened (with a planar fallback per chart), then packed.
+pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
+    if mesh.faces.is_empty() {
+        return Err(Error::NoGeometry("the mesh has no faces".into()));
+    }
+    let mut warnings = Vec::new();
+    let charts = mesh_charts(mesh, opts.uv_set, &mut warnings);
+    let mut reports = Vec::with_capacity(charts.len());
+    let mut uvs = Vec::with_capacity(charts.len());
+    for chart in &charts {
+        let (uv, method, fallback) = match flatten_chart(chart, opts.method) {
+            Ok(uv) => (uv, opts.method.name().to_string(), None),
+            Err(e) => {
+                let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);
+                classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
+                warnings.push(format!("{e}; used a planar projection instead"));
+                (uv, "planar".to_string(), Some(e.to_string()))
+            }
+        };
+        reports.push(ChartReport {
+            id: chart.id,
+            faces: chart.len(),
+            method,
+            fallback,
+        });
+        uvs.push(uv);
+    }
+    if opts.method != Method::Gt {
+        pack::pack(&mut uvs, &opts.pack);
+    }
+    Ok(Unwrapped {
+        layout: charts::assemble(mesh.faces.len(), &charts, &uvs),
+        charts: reports,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.name().parse::<Method>().unwrap(), m);
+            let json = serde_json::to_string(&m).unwrap();
+            assert_eq!(json, format!("\"{}\"", m.name()));
+        }
+        let err = "abf".parse::<Method>().unwrap_err().to_string();
+        assert!(err.contains("lscm+align"), "{err}");
+    }
+}

@@ -1,2 +1,569 @@
-//! The `dreamuv` command line.
-fn main() {}
+//! The `dreamuv` command line: a thin shell over the library (argument parsing, files, progress bars).
+//!
+//! ```text
+//! dreamuv eval ../shared/datasets/oad --split test --out docs/results.md
+//! dreamuv unwrap in.glb -o out.glb --method lscm+align
+//! dreamuv render in.glb -o layout.png --heat conformal
+//! dreamuv bench
+//! ```
+
+use std::collections::HashMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use dreamuv::eval::{self, EvalOptions, MeshEval, Protocol};
+use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
+use dreamuv::render::{self, Heat, RenderOptions};
+use dreamuv::unwrap::{self, Method, UnwrapOptions};
+use dreamuv::{Error, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(
+    name = "dreamuv",
+    version,
+    about = "Artist-like UV unwrapping: evaluate, unwrap, render, benchmark"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProtocolArg {
+    /// Per chart, on the artist's seams (the paper's table).
+    A,
+    /// Whole mesh, complete layout.
+    B,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum HeatArg {
+    /// Conformal distortion s1/s2.
+    Conformal,
+    /// Isometric distortion.
+    Isometric,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TargetArg {
+    /// New UVs in TEXCOORD_0, the originals moved up one set.
+    Replace,
+    /// New UVs in the next free TEXCOORD_n.
+    NextFree,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Score UV layouts with the METRICS.md metrics (protocol A per chart, B per mesh).
+    Eval {
+        /// A .glb/.gltf file, a folder of them, or a dataset folder with manifest.jsonl.
+        path: PathBuf,
+        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "gt,lscm,lscm+align,harmonic"
+        )]
+        method: Vec<String>,
+        /// Protocol A (per chart) or B (whole mesh).
+        #[arg(long, value_enum, default_value = "a", ignore_case = true)]
+        protocol: ProtocolArg,
+        /// Dataset split to use when the folder has a manifest.jsonl (train, val, test).
+        #[arg(long)]
+        split: Option<String>,
+        /// Only the first N files (in sorted order).
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Print one JSON object instead of the markdown table.
+        #[arg(long)]
+        json: bool,
+        /// Also write the markdown table, headed by the command that made it, to this file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Unwrap a mesh and write a GLB with the new UVs.
+    Unwrap {
+        /// Input .glb or .gltf (external buffers are read from beside it).
+        input: PathBuf,
+        /// Output .glb.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Flattening method: lscm, lscm+align, harmonic.
+        #[arg(long, default_value = "lscm+align")]
+        method: String,
+        /// Where the new UVs go.
+        #[arg(long, value_enum, default_value = "replace")]
+        uv_target: TargetArg,
+        /// Padding between islands in texels.
+        #[arg(long, default_value_t = 4.0)]
+        padding: f32,
+        /// Texture resolution the padding refers to.
+        #[arg(long, default_value_t = 1024)]
+        resolution: u32,
+        /// Also write the layout as PNG here.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// Draw a UV layout as PNG: the file's own UVs, or a method's unwrap.
+    Render {
+        /// Input .glb or .gltf.
+        input: PathBuf,
+        /// Output .png.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Draw this method's unwrap instead of the file's UV set.
+        #[arg(long)]
+        method: Option<String>,
+        /// The file's UV set to draw.
+        #[arg(long, default_value_t = 0)]
+        uv_set: usize,
+        /// Colour faces by distortion.
+        #[arg(long, value_enum)]
+        heat: Option<HeatArg>,
+        /// Draw a checker under the islands.
+        #[arg(long)]
+        checker: bool,
+        /// Image size in pixels.
+        #[arg(long, default_value_t = 1024)]
+        size: u32,
+    },
+    /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
+    Bench {
+        /// Files or folders to time (default: tests/fixtures).
+        #[arg(default_value = "tests/fixtures")]
+        paths: Vec<PathBuf>,
+        /// Repetitions per file.
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Eval {
+            path,
+            method,
+            protocol,
+            split,
+            limit,
+            json,
+            out,
+            threads,
+        } => cmd_eval(
+            &path,
+            &method,
+            protocol,
+            split.as_deref(),
+            limit,
+            json,
+            out.as_deref(),
+            threads,
+        ),
+        Command::Unwrap {
+            input,
+            output,
+            method,
+            uv_target,
+            padding,
+            resolution,
+            png,
+        } => cmd_unwrap(
+            &input,
+            &output,
+            &method,
+            uv_target,
+            padding,
+            resolution,
+            png.as_deref(),
+        ),
+        Command::Render {
+            input,
+            output,
+            method,
+            uv_set,
+            heat,
+            checker,
+            size,
+        } => cmd_render(
+            &input,
+            &output,
+            method.as_deref(),
+            uv_set,
+            heat,
+            checker,
+            size,
+        ),
+        Command::Bench { paths, reps } => cmd_bench(&paths, reps),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn progress(n: usize, what: &str) -> ProgressBar {
+    let pb = if std::io::stderr().is_terminal() {
+        ProgressBar::new(n as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {per_sec} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+/// Read a .glb, or a .gltf with the external buffers and images it names from beside it.
+fn read_asset(path: &Path) -> Result<Asset> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+    let is_json = bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{');
+    if !is_json {
+        return io::load(&bytes, &LoadOptions::default());
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let mut files = HashMap::new();
+    if let Ok(doc) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        for key in ["buffers", "images"] {
+            for b in doc
+                .get(key)
+                .and_then(|b| b.as_array())
+                .into_iter()
+                .flatten()
+            {
+                if let Some(uri) = b.get("uri").and_then(|u| u.as_str()) {
+                    if !uri.starts_with("data:") {
+                        if let Ok(data) = std::fs::read(dir.join(uri)) {
+                            files.insert(uri.to_string(), data);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    files.insert(name.clone(), bytes);
+    io::load_files(&name, &files, &LoadOptions::default())
+}
+
+/// The files an eval path names: one file, a folder (recursively), or a dataset folder with a manifest.
+fn list_files(path: &Path, split: Option<&str>) -> Result<Vec<PathBuf>> {
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let manifest = path.join("manifest.jsonl");
+    let mut files = Vec::new();
+    if manifest.is_file() {
+        let text = std::fs::read_to_string(&manifest)?;
+        for (i, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let row: serde_json::Value = serde_json::from_str(line)
+                .map_err(|e| Error::Io(format!("{}:{}: {e}", manifest.display(), i + 1)))?;
+            if split.is_some_and(|s| row.get("split").and_then(|v| v.as_str()) != Some(s)) {
+                continue;
+            }
+            if let Some(p) = row.get("path").and_then(|v| v.as_str()) {
+                files.push(path.join(p));
+            }
+        }
+    } else {
+        if split.is_some() {
+            return Err(Error::InvalidOption {
+                name: "split",
+                reason: format!("{} has no manifest.jsonl", path.display()),
+            });
+        }
+        let mut stack = vec![path.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in
+                std::fs::read_dir(&d).map_err(|e| Error::Io(format!("{}: {e}", d.display())))?
+            {
+                let p = e?.path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if p.extension().is_some_and(|x| x == "glb" || x == "gltf") {
+                    files.push(p);
+                }
+            }
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+fn parse_methods(names: &[String]) -> Result<Vec<Method>> {
+    names.iter().map(|m| m.parse()).collect()
+}
+
+/// Run `f` over `items` on `threads` threads, results in input order.
+fn par_map<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    pb: &ProgressBar,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let out: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(item) = items.get(i) else { break };
+                let r = f(item);
+                if let Ok(mut slot) = out[i].lock() {
+                    *slot = Some(r);
+                }
+                pb.inc(1);
+            });
+        }
+    });
+    out.into_iter()
+        .filter_map(|m| m.into_inner().ok().flatten())
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_eval(
+    path: &Path,
+    methods: &[String],
+    protocol: ProtocolArg,
+    split: Option<&str>,
+    limit: Option<usize>,
+    json: bool,
+    out: Option<&Path>,
+    threads: Option<usize>,
+) -> Result<()> {
+    let methods = parse_methods(methods)?;
+    let protocol = match protocol {
+        ProtocolArg::A => Protocol::A,
+        ProtocolArg::B => Protocol::B,
+    };
+    let mut files = list_files(path, split)?;
+    if let Some(n) = limit {
+        files.truncate(n);
+    }
+    if files.is_empty() {
+        return Err(Error::Io(format!(
+            "no .glb/.gltf files under {}",
+            path.display()
+        )));
+    }
+    let opts = EvalOptions {
+        methods: methods.clone(),
+        protocol,
+        ..Default::default()
+    };
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pb = progress(files.len(), "eval");
+    let t0 = Instant::now();
+    let results: Vec<(String, Result<MeshEval>)> = par_map(&files, threads, &pb, |f| {
+        let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
+        let r = read_asset(f).and_then(|a| eval::evaluate_mesh(&a.mesh, &opts));
+        (name, r)
+    });
+    pb.finish_and_clear();
+    let table = eval::summarize(protocol, &methods, &results);
+    let secs = t0.elapsed().as_secs_f64();
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&table.to_json())
+                .map_err(|e| Error::Internal(e.to_string()))?
+        );
+    } else {
+        print!("{}", table.markdown());
+        for (f, e) in &table.failed {
+            eprintln!("failed: {f}: {e}");
+        }
+        eprintln!("{} files in {secs:.1} s", files.len());
+    }
+    if let Some(out) = out {
+        let args: Vec<String> = std::env::args().skip(1).collect();
+        let mut doc = format!(
+            "<!-- generated by `dreamuv {}`; do not edit by hand -->\n\n# Results: protocol {:?}\n\nGenerated by:\n\n```sh\ndreamuv {}\n```\n\n",
+            args.join(" "),
+            protocol,
+            args.join(" ")
+        );
+        doc += &table.markdown();
+        if !table.failed.is_empty() {
+            doc += "**Files that failed**\n\n";
+            for (f, e) in &table.failed {
+                doc += &format!("- `{f}`: {e}\n");
+            }
+        }
+        std::fs::write(out, doc).map_err(|e| Error::Io(format!("{}: {e}", out.display())))?;
+    }
+    Ok(())
+}
+
+fn cmd_unwrap(
+    input: &Path,
+    output: &Path,
+    method: &str,
+    target: TargetArg,
+    padding: f32,
+    resolution: u32,
+    png: Option<&Path>,
+) -> Result<()> {
+    let asset = read_asset(input)?;
+    let mut opts = UnwrapOptions {
+        method: method.parse()?,
+        ..Default::default()
+    };
+    if opts.method == Method::Gt {
+        return Err(Error::InvalidOption {
+            name: "method",
+            reason: "gt is the file's own layout; pick a method that unwraps".into(),
+        });
+    }
+    opts.pack.padding = padding;
+    opts.pack.resolution = resolution;
+    let t0 = Instant::now();
+    let out = unwrap::unwrap_mesh(&asset.mesh, &opts)?;
+    for w in asset.mesh.warnings.iter().chain(&out.warnings) {
+        eprintln!("warning: {w}");
+    }
+    let target = match target {
+        TargetArg::Replace => UvTarget::ReplaceKeepOriginal,
+        TargetArg::NextFree => UvTarget::NextFree,
+    };
+    let glb = io::export_glb(&asset, &out.layout, &ExportOptions { target })?;
+    std::fs::write(output, glb).map_err(|e| Error::Io(format!("{}: {e}", output.display())))?;
+    let m = dreamuv::metrics::evaluate(
+        &asset.mesh.positions,
+        &asset.mesh.faces,
+        &out.layout.uv,
+        &out.layout.faces,
+    );
+    eprintln!(
+        "{} faces, {} charts, {:.0} ms: pack {:.3}, E_conf {:.3}, overlap {:.4}%, flipped {:.4}% -> {}",
+        asset.mesh.faces.len(),
+        out.charts.len(),
+        t0.elapsed().as_secs_f64() * 1e3,
+        m.pack,
+        m.e_conf,
+        m.overlap * 100.0,
+        m.flipped * 100.0,
+        output.display()
+    );
+    if let Some(png) = png {
+        let bytes = render::render_png(
+            &asset.mesh.positions,
+            &asset.mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+            &RenderOptions::default(),
+        )?;
+        std::fs::write(png, bytes).map_err(|e| Error::Io(format!("{}: {e}", png.display())))?;
+    }
+    Ok(())
+}
+
+fn cmd_render(
+    input: &Path,
+    output: &Path,
+    method: Option<&str>,
+    uv_set: usize,
+    heat: Option<HeatArg>,
+    checker: bool,
+    size: u32,
+) -> Result<()> {
+    let asset = read_asset(input)?;
+    let mesh = &asset.mesh;
+    let layout = match method {
+        Some(m) => {
+            unwrap::unwrap_mesh(
+                mesh,
+                &UnwrapOptions {
+                    method: m.parse()?,
+                    uv_set,
+                    ..Default::default()
+                },
+            )?
+            .layout
+        }
+        None => mesh.uv_layout(uv_set)?,
+    };
+    let heat = heat.map(|h| match h {
+        HeatArg::Conformal => Heat::Conformal,
+        HeatArg::Isometric => Heat::Isometric,
+    });
+    let opts = RenderOptions {
+        size,
+        heat,
+        checker,
+        ..Default::default()
+    };
+    let png = render::render_png(
+        &mesh.positions,
+        &mesh.faces,
+        &layout.uv,
+        &layout.faces,
+        &opts,
+    )?;
+    std::fs::write(output, png).map_err(|e| Error::Io(format!("{}: {e}", output.display())))?;
+    Ok(())
+}
+
+fn cmd_bench(paths: &[PathBuf], reps: usize) -> Result<()> {
+    let mut files = Vec::new();
+    for p in paths {
+        files.extend(list_files(p, None)?);
+    }
+    println!(
+        "| file | faces | charts | method | ms per mesh | ms per 1k vertices | ratio to lscm |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for f in &files {
+        let asset = read_asset(f)?;
+        let mut warnings = Vec::new();
+        let charts = unwrap::mesh_charts(&asset.mesh, 0, &mut warnings);
+        let verts: usize = charts.iter().map(|c| c.positions.len()).sum();
+        let mut base = f64::NAN;
+        for method in [Method::Lscm, Method::LscmAlign, Method::Harmonic] {
+            let opts = UnwrapOptions {
+                method,
+                ..Default::default()
+            };
+            let mut best = f64::INFINITY;
+            for _ in 0..reps.max(1) {
+                let t0 = Instant::now();
+                unwrap::unwrap_mesh(&asset.mesh, &opts)?;
+                best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            if method == Method::Lscm {
+                base = best;
+            }
+            println!(
+                "| {} | {} | {} | {method} | {best:.2} | {:.3} | {:.2} |",
+                f.file_name()
+                    .map(|n| n.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+                asset.mesh.faces.len(),
+                charts.len(),
+                best / (verts.max(1) as f64 / 1000.0),
+                best / base
+            );
+        }
+    }
+    Ok(())
+}

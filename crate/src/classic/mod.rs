@@ -20,3 +20,18 @@ pub fn harmonic(
 
 /// Rotate `uv` so its minimum-area bounding box is axis-aligned.
 pub fn align_to_axes(_uv: &mut [Vec2]) {}
+
+/// Boundary on a circle, interior harmonic.
+pub fn harmonic_disk(_positions: &[Vec3], _tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
+    Err(Error::Internal(
+        "classic::harmonic_disk is not built yet".into(),
+    ))
+}
+
+/// Fallback projection.
+pub fn planar_projection(positions: &[Vec3], _tris: &[[u32; 3]]) -> Vec<Vec2> {
+    positions.iter().map(|p| p.truncate()).collect()
+}
+
+/// Scale to 3D area.
+pub fn scale_to_area(_uv: &mut [Vec2], _positions: &[Vec3], _tris: &[[u32; 3]]) {}
