@@ -1,0 +1,383 @@
+#!/usr/bin/env bash
+# dreamuv: one entry point to build, test, serve and benchmark. `./build.sh help` lists the commands.
+#
+# Paths are relative to this file's directory. Environment:
+#   CARGO_TARGET_DIR          native build directory (default: ./target)
+#   DREAMUV_WASM_TARGET_DIR   wasm build directory (default: $CARGO_TARGET_DIR/wasm)
+#   DREAMUV_WASM_TOOLCHAIN    auto (default) | rustup | debian: how to get a wasm32 standard library
+#   DREAMUV_WASM_OPT          0 to skip wasm-opt even when it is installed
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$ROOT"
+
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+export CARGO_TARGET_DIR="$TARGET_DIR"
+WASM_TARGET_BASE="${DREAMUV_WASM_TARGET_DIR:-$TARGET_DIR/wasm}"
+WASM_TOOLCHAIN="${DREAMUV_WASM_TOOLCHAIN:-auto}"
+WASM_TRIPLE=wasm32-unknown-unknown
+WASM_PROFILE=wasm # [profile.wasm] in Cargo.toml: release + fat LTO, one codegen unit, panic = abort
+PKG_DIR="$ROOT/www/pkg"
+# getrandom's JS backend (needed once rand is in the tree) and wasm SIMD (candle's gemm kernels use it).
+WASM_RUSTFLAGS='--cfg getrandom_backend="wasm_js" -C target-feature=+simd128'
+# Debian 12 (security suite) ships Rust with the standard library's source: enough to build std for wasm32.
+DEBIAN_WASM_PACKAGES=(rustc-web cargo-web rust-web-src rust-web-llvm lld-22)
+
+CARGO_BIN_DIR="${CARGO_HOME:-$HOME/.cargo}/bin"
+case ":$PATH:" in *":$CARGO_BIN_DIR:"*) ;; *) [ -d "$CARGO_BIN_DIR" ] && PATH="$CARGO_BIN_DIR:$PATH" ;; esac
+export PATH
+
+# ---------------------------------------------------------------------------------------------- output
+
+if [ -t 1 ]; then BOLD=$'\033[1m' RED=$'\033[31m' GREEN=$'\033[32m' YELLOW=$'\033[33m' OFF=$'\033[0m'
+else BOLD='' RED='' GREEN='' YELLOW='' OFF=''; fi
+say() { printf '%s==> %s%s\n' "$BOLD" "$*" "$OFF"; }
+warn() { printf '%swarning: %s%s\n' "$YELLOW" "$*" "$OFF" >&2; }
+die() { printf '%serror: %s%s\n' "$RED" "$*" "$OFF" >&2; exit 1; }
+# Print a command, then run it.
+run() { printf '%s$ %s%s\n' "$BOLD" "$*" "$OFF"; "$@"; }
+have() { command -v "$1" >/dev/null 2>&1; }
+is_root() { [ "$(id -u)" -eq 0 ]; }
+now() { date +%s; }
+
+# ---------------------------------------------------------------------------------------- prerequisites
+
+APT_UPDATED=0
+# Install Debian packages when we may (root with apt), else stop and say what to install.
+apt_install() {
+    if ! is_root || ! have apt-get; then
+        die "missing packages: $*
+  install them with:  sudo apt-get update && sudo apt-get install -y $*"
+    fi
+    if [ "$APT_UPDATED" = 0 ]; then
+        DEBIAN_FRONTEND=noninteractive run apt-get update -q
+        APT_UPDATED=1
+    fi
+    DEBIAN_FRONTEND=noninteractive run apt-get install -y -q "$@"
+}
+
+ensure_cargo() {
+    if ! have cargo; then
+        # No rustup: Debian's Rust 1.96 builds the native side too.
+        say "cargo not found: using Debian's Rust (${DEBIAN_WASM_PACKAGES[*]})"
+        apt_install "${DEBIAN_WASM_PACKAGES[@]}"
+    fi
+    have cc || apt_install gcc libc6-dev
+}
+
+debian_wasm_ready() {
+    [ -x /usr/bin/cargo ] && [ -x /usr/bin/rustc ] && [ -e /usr/bin/rust-lld ] &&
+        [ -f /usr/lib/rustlib/src/rust/library/Cargo.lock ]
+}
+
+WASM_MODE=''
+# Pick how to build for wasm32, installing what is missing: rustup's prebuilt wasm32 standard library where
+# rustup can add it, else Debian's rustc-web, which builds std from source (-Z build-std).
+select_wasm_toolchain() {
+    [ -n "$WASM_MODE" ] && return
+    case "$WASM_TOOLCHAIN" in auto | rustup | debian) ;; *) die "DREAMUV_WASM_TOOLCHAIN must be auto, rustup or debian" ;; esac
+    local marker="$WASM_TARGET_BASE/.rustup-wasm32-unavailable"
+    if [ "$WASM_TOOLCHAIN" != debian ] && have rustup; then
+        if rustup target list --installed 2>/dev/null | grep -qx "$WASM_TRIPLE"; then
+            WASM_MODE=rustup
+        elif [ "$WASM_TOOLCHAIN" = rustup ] || [ ! -e "$marker" ]; then
+            say "adding the $WASM_TRIPLE target to the rustup toolchain"
+            if run timeout 300 rustup target add "$WASM_TRIPLE"; then
+                WASM_MODE=rustup
+            else
+                warn "rustup cannot add $WASM_TRIPLE here; falling back to Debian's rustc-web (delete $marker to retry rustup)"
+                mkdir -p "$WASM_TARGET_BASE" && : >"$marker"
+            fi
+        fi
+    fi
+    if [ -z "$WASM_MODE" ]; then
+        [ "$WASM_TOOLCHAIN" = rustup ] && die "rustup has no $WASM_TRIPLE target (DREAMUV_WASM_TOOLCHAIN=rustup)"
+        if ! debian_wasm_ready; then
+            say "no wasm32 standard library from rustup: installing Debian's Rust with its std source"
+            apt_install "${DEBIAN_WASM_PACKAGES[@]}"
+            debian_wasm_ready || die "Debian's rustc-web is installed but /usr/bin/rust-lld or the std source is missing"
+        fi
+        WASM_MODE=debian
+    fi
+    if [ "$WASM_MODE" = debian ]; then
+        say "wasm32 toolchain: Debian's $(/usr/bin/rustc --version) with -Z build-std"
+    else
+        say "wasm32 toolchain: rustup's $(rustc --version) with its $WASM_TRIPLE target"
+    fi
+}
+
+# cargo of the wasm toolchain: `wasm_cargo build ...`.
+wasm_cargo() {
+    if [ "$WASM_MODE" = debian ]; then
+        # rustup's shims come first on PATH: put Debian's cargo/rustc/rust-lld ahead of them.
+        PATH="/usr/bin:$PATH" RUSTC=/usr/bin/rustc RUSTDOC=/usr/bin/rustdoc RUSTC_BOOTSTRAP=1 /usr/bin/cargo "$@"
+    else
+        cargo "$@"
+    fi
+}
+
+# The wasm-bindgen crate version in Cargo.lock: the CLI must match it exactly.
+wasm_bindgen_lock_version() {
+    awk '$0 == "name = \"wasm-bindgen\"" { getline; gsub(/^version = "|"$/, ""); print; exit }' "$ROOT/Cargo.lock"
+}
+
+WASM_BINDGEN=''
+ensure_wasm_bindgen() {
+    [ -n "$WASM_BINDGEN" ] && return
+    local want have_version=''
+    want="$(wasm_bindgen_lock_version)"
+    [ -n "$want" ] || die "no wasm-bindgen entry in Cargo.lock"
+    for candidate in "$CARGO_BIN_DIR/wasm-bindgen" "$(command -v wasm-bindgen || true)"; do
+        [ -n "$candidate" ] && [ -x "$candidate" ] || continue
+        have_version="$("$candidate" --version 2>/dev/null | awk '{ print $2 }')"
+        if [ "$have_version" = "$want" ]; then WASM_BINDGEN="$candidate" && return; fi
+    done
+    ensure_cargo
+    say "installing wasm-bindgen-cli $want to match Cargo.lock${have_version:+ (found $have_version)}: once, several minutes"
+    # Prefer the CLI's own lock file; fall back when the registry lacks one of its pinned versions.
+    run env -u CARGO_TARGET_DIR cargo install --locked wasm-bindgen-cli --version "$want" ||
+        run env -u CARGO_TARGET_DIR cargo install wasm-bindgen-cli --version "$want"
+    WASM_BINDGEN="$CARGO_BIN_DIR/wasm-bindgen"
+    [ "$("$WASM_BINDGEN" --version | awk '{ print $2 }')" = "$want" ] || die "$WASM_BINDGEN is not version $want"
+}
+
+ensure_node() {
+    local pkgs=()
+    have node || pkgs+=(nodejs)
+    have npm || pkgs+=(npm)
+    [ "${#pkgs[@]}" = 0 ] || apt_install "${pkgs[@]}"
+}
+
+# ------------------------------------------------------------------------------------------------ build
+
+cmd_native() {
+    ensure_cargo
+    say "native release build"
+    run cargo build --release
+    say "built $TARGET_DIR/release/dreamuv"
+}
+
+cmd_wasm() {
+    local t0 dir wasm bg raw gz
+    t0="$(now)"
+    ensure_cargo
+    select_wasm_toolchain
+    dir="$WASM_TARGET_BASE/$WASM_MODE"
+    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv --lib)
+    [ "$WASM_MODE" = debian ] && args+=(-Z build-std=std,panic_abort)
+    say "wasm32 build ($WASM_MODE) into $dir"
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${args[*]}" "$OFF"
+    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${args[@]}"
+    wasm="$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv.wasm"
+    [ -f "$wasm" ] || die "the build produced no $wasm"
+
+    ensure_wasm_bindgen
+    say "JS glue into www/pkg"
+    rm -rf "$PKG_DIR"
+    run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" "$wasm"
+    bg="$PKG_DIR/dreamuv_bg.wasm"
+    if have wasm-opt && [ "${DREAMUV_WASM_OPT:-1}" != 0 ]; then
+        # The features rustc enables by default for wasm32, plus simd128.
+        if run wasm-opt -O3 --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
+            --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
+            -o "$bg.opt" "$bg"; then
+            mv "$bg.opt" "$bg"
+        else
+            rm -f "$bg.opt"
+            warn "wasm-opt failed; keeping the unoptimised module"
+        fi
+    fi
+    raw="$(wc -c <"$bg")"
+    gz="$(gzip -9c "$bg" | wc -c)"
+    say "www/pkg ready: dreamuv_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip), $(($(now) - t0)) s"
+}
+
+cmd_build() {
+    cmd_native
+    cmd_wasm
+}
+
+cmd_setup() {
+    say "installing what is missing: Rust, the wasm32 toolchain, wasm-bindgen-cli, Node.js"
+    ensure_cargo
+    select_wasm_toolchain
+    ensure_wasm_bindgen
+    ensure_node
+    say "setup done: $(cargo --version), $("$WASM_BINDGEN" --version), node $(node --version), npm $(npm --version)"
+}
+
+# ------------------------------------------------------------------------------------------------- test
+
+STEP_NAMES=()
+STEP_RESULTS=()
+# step NAME COMMAND...: run COMMAND in a subshell with errexit, record PASS or FAIL, keep going.
+step() {
+    local name="$1" rc t0
+    shift
+    say "[$name]"
+    t0="$(now)"
+    set +e
+    (set -e; "$@")
+    rc=$?
+    set -e
+    STEP_NAMES+=("$name")
+    if [ "$rc" = 0 ]; then STEP_RESULTS+=("PASS $(($(now) - t0))s"); else STEP_RESULTS+=("FAIL (exit $rc) $(($(now) - t0))s"); fi
+    return 0
+}
+skip() {
+    STEP_NAMES+=("$1")
+    STEP_RESULTS+=("SKIP ($2)")
+    say "[$1] skipped: $2"
+}
+step_failed() {
+    local i
+    for i in "${!STEP_NAMES[@]}"; do
+        [ "${STEP_NAMES[$i]}" = "$1" ] && [[ "${STEP_RESULTS[$i]}" == FAIL* ]] && return 0
+    done
+    return 1
+}
+
+npm_deps() {
+    local d
+    ensure_node
+    for d in "$@"; do
+        if [ -f "$d/package-lock.json" ]; then
+            run npm ci --prefix "$d" --no-audit --no-fund
+        else
+            run npm install --prefix "$d" --no-audit --no-fund
+        fi
+    done
+}
+
+node_tests() {
+    ensure_node
+    run node --test "$@"
+}
+
+cmd_test() {
+    local t0 i passed=0 failed=0 skipped=0 failures=() npm_dirs=() node_tests=()
+    t0="$(now)"
+
+    if cargo fmt --version >/dev/null 2>&1; then
+        step "rustfmt" run cargo fmt --all --check
+    else
+        skip "rustfmt" "rustfmt not installed"
+    fi
+    step "cargo test" run cargo test --workspace
+    step "wasm build" cmd_wasm
+
+    for i in tests/js tests/node; do [ -f "$i/package.json" ] && npm_dirs+=("$i"); done
+    if [ "${#npm_dirs[@]}" -gt 0 ]; then
+        step "npm deps" npm_deps "${npm_dirs[@]}"
+    else
+        skip "npm deps" "no package.json under tests/js or tests/node"
+    fi
+
+    shopt -s nullglob
+    node_tests=(tests/node/*.test.mjs tests/js/*.test.mjs)
+    shopt -u nullglob
+    if step_failed "wasm build"; then
+        skip "node tests" "the wasm build failed"
+    elif [ "${#node_tests[@]}" = 0 ]; then
+        skip "node tests" "no tests/node/*.test.mjs"
+    else
+        step "node tests" node_tests "${node_tests[@]}"
+    fi
+
+    printf '\n%stest summary%s\n' "$BOLD" "$OFF"
+    for i in "${!STEP_NAMES[@]}"; do
+        printf '  %-12s %s\n' "${STEP_NAMES[$i]}" "${STEP_RESULTS[$i]}"
+        case "${STEP_RESULTS[$i]}" in
+        PASS*) passed=$((passed + 1)) ;;
+        SKIP*) skipped=$((skipped + 1)) ;;
+        *) failed=$((failed + 1)) && failures+=("${STEP_NAMES[$i]}") ;;
+        esac
+    done
+    if [ "$failed" -gt 0 ]; then
+        printf '%sdreamuv test: FAILED: %d failed (%s), %d passed, %d skipped in %ds%s\n' "$RED" "$failed" \
+            "$(IFS=,; echo "${failures[*]}" | sed 's/,/, /g')" "$passed" "$skipped" "$(($(now) - t0))" "$OFF"
+        exit 1
+    fi
+    printf '%sdreamuv test: OK: %d passed, %d skipped in %ds%s\n' "$GREEN" "$passed" "$skipped" "$(($(now) - t0))" "$OFF"
+}
+
+# ------------------------------------------------------------------------------------------ serve, bench
+
+SERVE_PY='
+import functools, http.server, sys
+port, root = int(sys.argv[1]), sys.argv[2]
+class Handler(http.server.SimpleHTTPRequestHandler):
+    extensions_map = {**http.server.SimpleHTTPRequestHandler.extensions_map,
+                      ".wasm": "application/wasm", ".js": "text/javascript", ".mjs": "text/javascript"}
+    def end_headers(self):
+        self.send_header("Cache-Control", "no-store")  # always the freshly built package
+        super().end_headers()
+server = http.server.ThreadingHTTPServer(("127.0.0.1", port), functools.partial(Handler, directory=root))
+print(f"serving {root} at http://127.0.0.1:{port}/  (Ctrl-C to stop)", flush=True)
+try:
+    server.serve_forever()
+except KeyboardInterrupt:
+    pass
+'
+
+cmd_serve() {
+    local port="${1:-8080}"
+    [[ "$port" =~ ^[0-9]+$ ]] || die "port must be a number: $port"
+    if [ ! -f "$PKG_DIR/dreamuv.js" ] || [ ! -f "$PKG_DIR/dreamuv_bg.wasm" ]; then
+        say "www/pkg is missing: building it"
+        cmd_wasm
+    fi
+    have python3 || die "python3 is needed to serve www/ (or serve the folder with any static server)"
+    say "demo: http://127.0.0.1:$port/"
+    exec python3 -c "$SERVE_PY" "$port" "$ROOT/www"
+}
+
+cmd_bench() {
+    cmd_native
+    say "native benchmark"
+    run "$TARGET_DIR/release/dreamuv" bench "$@"
+    if [ -f "$PKG_DIR/dreamuv_bg.wasm" ]; then
+        ensure_node
+        say "wasm benchmark (Node $(node --version))"
+        run node tests/node/bench.mjs
+    else
+        say "www/pkg is not built (./build.sh wasm): skipping the wasm benchmark"
+    fi
+}
+
+cmd_help() {
+    cat <<EOF
+usage: ./build.sh [command] [args]
+
+  build            (default) native release build, then the wasm package: www/pkg/dreamuv.js + dreamuv_bg.wasm
+  native           native release build only: $TARGET_DIR/release/dreamuv
+  wasm             wasm32 build + JS glue (wasm-bindgen --target web) into www/pkg only
+  test             what CI runs: cargo fmt --check (if rustfmt is installed), cargo test --workspace,
+                   the wasm build, npm deps of tests/js and tests/node, node --test tests/node/*.test.mjs;
+                   ends with a summary line and exits non-zero on any failure
+  serve [port]     build www/pkg if missing, then serve www/ at http://127.0.0.1:PORT/ (default 8080)
+  bench [args]     target/release/dreamuv bench [args], then the wasm benchmark (tests/node/bench.mjs)
+                   when www/pkg is built
+  setup            install what is missing (needs root for apt): Rust, a wasm32 toolchain, wasm-bindgen-cli
+                   at the version in Cargo.lock, Node.js and npm
+  help             this text
+
+wasm32: rustup's target where 'rustup target add $WASM_TRIPLE' works, else Debian's
+${DEBIAN_WASM_PACKAGES[*]} with -Z build-std (installed with apt when run as root).
+Environment: CARGO_TARGET_DIR, DREAMUV_WASM_TARGET_DIR, DREAMUV_WASM_TOOLCHAIN=auto|rustup|debian, DREAMUV_WASM_OPT=0.
+EOF
+}
+
+cmd="${1:-build}"
+[ $# -gt 0 ] && shift
+case "$cmd" in
+build) cmd_build "$@" ;;
+native) cmd_native "$@" ;;
+wasm) cmd_wasm "$@" ;;
+test) cmd_test "$@" ;;
+serve) cmd_serve "$@" ;;
+bench) cmd_bench "$@" ;;
+setup) cmd_setup "$@" ;;
+help | -h | --help) cmd_help ;;
+*) cmd_help >&2 && die "unknown command: $cmd" ;;
+esac

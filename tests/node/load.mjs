@@ -1,0 +1,29 @@
+// Load the wasm package built by `./build.sh wasm` (www/pkg) into Node, synchronously from its bytes.
+import { existsSync, readFileSync, readdirSync } from "node:fs";
+import path from "node:path";
+import { fileURLToPath, pathToFileURL } from "node:url";
+
+export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+export const pkgDir = path.join(root, "www", "pkg");
+export const wasmPath = path.join(pkgDir, "dreamuv_bg.wasm");
+const gluePath = path.join(pkgDir, "dreamuv.js");
+
+/** The initialised `www/pkg/dreamuv.js` module. */
+export async function loadDreamuv() {
+  if (!existsSync(gluePath) || !existsSync(wasmPath)) {
+    throw new Error(`${path.relative(root, pkgDir)} is not built: run ./build.sh wasm`);
+  }
+  const mod = await import(pathToFileURL(gluePath).href);
+  mod.initSync({ module: readFileSync(wasmPath) });
+  return mod;
+}
+
+/** Paths of the `.glb` fixtures in tests/fixtures (empty when there are none). */
+export function fixtureFiles() {
+  const dir = path.join(root, "tests", "fixtures");
+  if (!existsSync(dir)) return [];
+  return readdirSync(dir)
+    .filter((f) => f.toLowerCase().endsWith(".glb"))
+    .sort()
+    .map((f) => path.join(dir, f));
+}
