@@ -251,7 +251,7 @@ npm_deps() {
 
 node_tests() {
     ensure_node
-    run node --test "$@"
+    run node --test --test-reporter=spec "$@"
 }
 
 cmd_test() {
