@@ -257,6 +257,7 @@ node_tests() {
 cmd_test() {
     local t0 i passed=0 failed=0 skipped=0 failures=() npm_dirs=() node_tests=()
     t0="$(now)"
+    ensure_cargo
 
     if cargo fmt --version >/dev/null 2>&1; then
         step "rustfmt" run cargo fmt --all --check
