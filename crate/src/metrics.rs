@@ -75,7 +75,8 @@ fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
 /// Scores of one layout (a whole mesh, or one chart). See the module docs for the exact definitions.
 ///
 /// Floating-point fields are `NaN` where undefined (e.g. `e_conf` without valid faces), so `PartialEq` on a
-/// value holding NaN is false.
+/// value holding NaN is false. `Default` is all zeros (a blank record to fill), not the score of an empty
+/// layout: [`evaluate`] on no faces gives `NaN` for the undefined fields.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Number of faces (the longer of the 3D and UV face lists).
@@ -158,7 +159,9 @@ impl Prepared {
             .map(|f| {
                 let c = [0, 1, 2].map(|k| positions.get(f[k] as usize).map(|p| p.as_dvec3()));
                 match c {
-                    [Some(a), Some(b), Some(c)] if a.is_finite() && b.is_finite() && c.is_finite() => {
+                    [Some(a), Some(b), Some(c)]
+                        if a.is_finite() && b.is_finite() && c.is_finite() =>
+                    {
                         Some([a, b, c])
                     }
                     _ => None,
@@ -170,7 +173,9 @@ impl Prepared {
             .map(|f| {
                 let c = [0, 1, 2].map(|k| uv.get(f[k] as usize).map(|p| p.as_dvec2()));
                 match c {
-                    [Some(a), Some(b), Some(c)] if a.is_finite() && b.is_finite() && c.is_finite() => {
+                    [Some(a), Some(b), Some(c)]
+                        if a.is_finite() && b.is_finite() && c.is_finite() =>
+                    {
                         Some([a, b, c])
                     }
                     _ => None,

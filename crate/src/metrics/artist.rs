@@ -28,7 +28,9 @@ pub fn artist_rmse(method_uv: &[Vec2], artist_uv: &[Vec2], tris: &[[u32; 3]]) ->
     let mut good: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
     for t in tris {
         if t.iter().all(|&i| {
-            (i as usize) < n && method_uv[i as usize].is_finite() && artist_uv[i as usize].is_finite()
+            (i as usize) < n
+                && method_uv[i as usize].is_finite()
+                && artist_uv[i as usize].is_finite()
         }) {
             good.push(*t);
             for &i in t {
@@ -55,7 +57,10 @@ pub fn artist_rmse(method_uv: &[Vec2], artist_uv: &[Vec2], tris: &[[u32; 3]]) ->
         }
         let k = 1.0 / abs.sqrt();
         Some((
-            verts.iter().map(|&i| (uv[i].as_dvec2() - mean) * k).collect(),
+            verts
+                .iter()
+                .map(|&i| (uv[i].as_dvec2() - mean) * k)
+                .collect(),
             signed,
         ))
     };

@@ -82,7 +82,11 @@ fn walk(edges: &[(u32, u32)], uv: &dyn Fn(u32) -> DVec2) -> Vec<Path> {
             let agrees = if forward { a == cur } else { b == cur };
             let d = uv(other) - uv(cur);
             let turn = dir_in.perp_dot(d).abs().atan2(dir_in.dot(d));
-            let turn = if turn.is_finite() { turn } else { f64::INFINITY };
+            let turn = if turn.is_finite() {
+                turn
+            } else {
+                f64::INFINITY
+            };
             let better = match best {
                 None => true,
                 Some((ba, bt, _)) => (agrees && !ba) || (agrees == ba && turn < bt),
@@ -265,7 +269,9 @@ mod tests {
 
     #[test]
     fn pca_of_collinear_and_known_points() {
-        let line: Vec<DVec2> = (0..5).map(|i| DVec2::new(i as f64, 2.0 * i as f64)).collect();
+        let line: Vec<DVec2> = (0..5)
+            .map(|i| DVec2::new(i as f64, 2.0 * i as f64))
+            .collect();
         assert!(pca_rmse(&line) < 1e-15);
         // (0,0), (1,h), (2,0): principal axis x, residuals -h/3, 2h/3, -h/3 -> RMSE h sqrt(2)/3
         let h = 0.3;

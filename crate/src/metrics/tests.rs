@@ -44,7 +44,10 @@ fn unit_square() -> (Vec<Vec2>, Vec<[u32; 3]>) {
 fn unit_square_is_ideal() {
     let (uv, f) = unit_square();
     let m = evaluate(&flat(&uv), &f, &uv, &f);
-    assert_eq!((m.faces, m.valid_faces, m.degenerate_uv, m.bad_faces), (2, 2, 0, 0));
+    assert_eq!(
+        (m.faces, m.valid_faces, m.degenerate_uv, m.bad_faces),
+        (2, 2, 0, 0)
+    );
     assert_close!(m.e_conf, 1.0);
     assert_close!(m.e_conf_median, 1.0);
     assert_close!(m.e_conf_max, 1.0);
@@ -55,7 +58,10 @@ fn unit_square_is_ideal() {
     assert_close!(m.pack, 1.0);
     assert_eq!(m.s_rect, 0.0);
     assert_eq!(m.boundary_chains, 4);
-    assert_eq!((m.islands, m.flipped, m.flipped_faces, m.mirrored_islands), (1, 0.0, 0, 0));
+    assert_eq!(
+        (m.islands, m.flipped, m.flipped_faces, m.mirrored_islands),
+        (1, 0.0, 0, 0)
+    );
     assert_close!(m.area_3d, 1.0);
     assert_close!(m.area_uv, 1.0);
 }
@@ -65,7 +71,10 @@ fn tilted_scaled_square_is_still_isometric_after_normalisation() {
     // 3D: a square of side 2 in the plane spanned by (1,0,1)/sqrt2 and (0,1,0); UV: the unit square.
     let (uv, f) = unit_square();
     let ea = Vec3::new(1.0, 0.0, 1.0).normalize();
-    let p: Vec<Vec3> = uv.iter().map(|t| 2.0 * (t.x * ea + t.y * Vec3::Y)).collect();
+    let p: Vec<Vec3> = uv
+        .iter()
+        .map(|t| 2.0 * (t.x * ea + t.y * Vec3::Y))
+        .collect();
     let m = evaluate(&p, &f, &uv, &f);
     assert!((m.e_conf - 1.0).abs() < 1e-6, "{}", m.e_conf);
     assert!((m.e_iso - 1.0).abs() < 1e-6, "{}", m.e_iso);
@@ -242,7 +251,10 @@ fn mirrored_island_is_counted_but_not_flipped() {
     let (sq, f) = unit_square();
     let uv: Vec<Vec2> = sq.iter().map(|t| Vec2::new(-t.x, t.y)).collect();
     let m = evaluate(&flat(&sq), &f, &uv, &f);
-    assert_eq!((m.mirrored_islands, m.flipped, m.flipped_faces), (1, 0.0, 0));
+    assert_eq!(
+        (m.mirrored_islands, m.flipped, m.flipped_faces),
+        (1, 0.0, 0)
+    );
     assert_close!(m.e_conf, 1.0);
     assert_close!(m.e_iso, 1.0);
     assert_eq!(m.overlap, 0.0);
@@ -293,7 +305,10 @@ fn degenerate_faces_are_counted_and_excluded() {
     let fuv = f.clone();
     // for face 3 the 3D corners are 0, 1 and the collinear point 5; its UV corner 5 is (0.5, 0.5)
     let m = evaluate(&p, &f, &uv, &fuv);
-    assert_eq!((m.faces, m.valid_faces, m.degenerate_uv, m.degenerate_3d), (4, 2, 2, 1));
+    assert_eq!(
+        (m.faces, m.valid_faces, m.degenerate_uv, m.degenerate_3d),
+        (4, 2, 2, 1)
+    );
     assert_eq!(m.bad_faces, 0);
     assert_close!(m.e_conf, 1.0);
     assert_close!(m.e_conf_max, 1.0);
@@ -323,7 +338,10 @@ fn bad_inputs_do_not_panic() {
     let mut nan_uv = uv.clone();
     nan_uv[0] = Vec2::new(f32::NAN, 0.0);
     let m = evaluate(&p, &f, &nan_uv, &f);
-    assert_eq!((m.valid_faces, m.bad_faces, m.degenerate_uv, m.islands), (0, 2, 2, 0));
+    assert_eq!(
+        (m.valid_faces, m.bad_faces, m.degenerate_uv, m.islands),
+        (0, 2, 2, 0)
+    );
     assert!(m.e_conf.is_nan() && m.overlap.is_nan());
 
     // NaN in a vertex only one face uses: the other face is scored normally.
@@ -398,7 +416,10 @@ fn speed_20k_triangles() {
         for i in 0..=n {
             // a gentle wave so edges are not axis aligned
             let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
-            uv.push(Vec2::new(x + 0.003 * (7.0 * y).sin(), y + 0.003 * (5.0 * x).cos()));
+            uv.push(Vec2::new(
+                x + 0.003 * (7.0 * y).sin(),
+                y + 0.003 * (5.0 * x).cos(),
+            ));
         }
     }
     let mut f = Vec::new();
@@ -423,7 +444,8 @@ fn speed_20k_triangles() {
         .map(|q| {
             if q.x > 0.5 {
                 let d = *q - Vec2::splat(0.5);
-                Vec2::splat(0.5) + Vec2::new(c * d.x - s * d.y, s * d.x + c * d.y) - Vec2::new(0.4, 0.0)
+                Vec2::splat(0.5) + Vec2::new(c * d.x - s * d.y, s * d.x + c * d.y)
+                    - Vec2::new(0.4, 0.0)
             } else {
                 *q
             }
@@ -441,3 +463,66 @@ fn speed_20k_triangles() {
     assert!(o2 > 0.0);
 }
 
+/// A wavy `n x n` quad grid over the unit square (no overlaps, no axis-aligned interior edges).
+fn wavy_grid(n: u32) -> (Vec<Vec2>, Vec<[u32; 3]>) {
+    let mut uv = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+            uv.push(Vec2::new(
+                x + 0.003 * (7.0 * y).sin(),
+                y + 0.003 * (5.0 * x).cos(),
+            ));
+        }
+    }
+    let mut f = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            f.push([a, a + 1, a + n + 2]);
+            f.push([a, a + n + 2, a + n + 1]);
+        }
+    }
+    (uv, f)
+}
+
+#[test]
+fn fine_layout_without_overlap_scores_exactly_zero() {
+    let (uv, f) = wavy_grid(40);
+    assert_eq!(overlap(&uv, &f), 0.0);
+    // the same layout twice over: exactly half is excess
+    let mut f2 = f.clone();
+    f2.extend(f.iter().map(|t| [t[0], t[2], t[1]]));
+    assert_eq!(overlap(&uv, &f2), 0.5);
+}
+
+#[test]
+fn random_triangle_soup_does_not_panic() {
+    // Deterministic pseudo-random soup: coincident vertices, slivers, repeated and out-of-range indices.
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    let uv: Vec<Vec2> = (0..300)
+        .map(|_| {
+            let (a, b) = (next() % 17, next() % 13);
+            Vec2::new(a as f32 / 16.0, b as f32 / 12.0)
+        })
+        .collect();
+    let p: Vec<Vec3> = (0..300)
+        .map(|_| Vec3::new((next() % 100) as f32, (next() % 100) as f32, (next() % 7) as f32))
+        .collect();
+    let f: Vec<[u32; 3]> = (0..2000)
+        .map(|_| [0, 1, 2].map(|_| (next() % 305) as u32))
+        .collect();
+    let m = evaluate(&p, &f, &uv, &f);
+    assert!(m.overlap > 0.0 && m.overlap < 1.0, "{}", m.overlap);
+    assert!(m.s_rect.is_finite() && m.pack.is_finite() && m.flipped.is_finite());
+    assert!(m.e_conf >= 1.0 && m.e_conf_max >= m.e_conf_median && m.e_iso >= 1.0);
+    assert!(m.valid_faces > 0 && m.bad_faces > 0 && m.islands >= 1);
+    let _ = face_distortion(&p, &f, &uv, &f);
+    let _ = artist_rmse(&uv, &uv, &f);
+}
