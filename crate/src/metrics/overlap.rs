@@ -7,16 +7,38 @@
 //! layout without overlaps exactly 0 (no floating-point residue). Every triangle is oriented counter-clockwise,
 //! the union is taken with the non-zero fill rule, and the area of each result shape is its outer contour minus
 //! its holes.
+//!
+//! Speed: the union is built divide-and-conquer (batches of spatially close triangles in Z-order, then pairwise
+//! merges of the partial unions), so a layout that overlaps everywhere costs about its union's boundary per
+//! level rather than all pairwise edge crossings at once. Measured (dev profile, i_overlay at opt-level 3):
+//! a clean 20,000-triangle grid about 20 ms, a 20,000-triangle soup of random full-size triangles under 1 s.
 
 use glam::DVec2;
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay::{Overlay, ShapeType};
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::i_float::int::point::IntPoint;
+use i_overlay::i_shape::int::shape::IntShapes;
 
 /// Grid extent: the bounding box's longest side maps to at most `2^GRID_BITS` units (i_overlay's i32 engine
 /// accepts coordinates up to `2^30`).
 const GRID_BITS: i32 = 29;
+
+/// Triangles per batch of the divide-and-conquer union.
+const LEAF: usize = 16;
+
+/// Interleave the bits of two 16-bit values (Z-order), for a spatially coherent triangle order.
+fn morton(x: u32, y: u32) -> u64 {
+    fn spread(v: u32) -> u64 {
+        let mut v = (v & 0xffff) as u64;
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555;
+        v
+    }
+    spread(x) | (spread(y) << 1)
+}
 
 /// Twice the signed area of an integer polygon (shoelace, exact).
 fn area2(c: &[IntPoint<i32>]) -> i128 {
@@ -49,7 +71,7 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
         let q = ((p - lo) * scale).round();
         IntPoint::new(q.x as i32, q.y as i32)
     };
-    let mut overlay = Overlay::<i32>::new(3 * tris.len());
+    let mut snapped: Vec<(u64, [IntPoint<i32>; 3])> = Vec::with_capacity(tris.len());
     let mut sum: i128 = 0;
     for t in tris {
         let mut c = [snap(t[0]), snap(t[1]), snap(t[2])];
@@ -61,12 +83,46 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
             c.swap(1, 2);
         }
         sum += a.abs();
-        overlay.add_contour(&c, ShapeType::Subject);
+        let cx = (c[0].x as i64 + c[1].x as i64 + c[2].x as i64) / 3;
+        let cy = (c[0].y as i64 + c[1].y as i64 + c[2].y as i64) / 3;
+        snapped.push((morton((cx >> 14) as u32, (cy >> 14) as u32), c));
     }
     if sum == 0 {
         return (0, 0);
     }
-    let shapes = overlay.overlay(OverlayRule::Subject, FillRule::NonZero);
+    // Divide and conquer: union spatially coherent batches, then merge the partial unions pairwise. Crossings
+    // inside a partial union are resolved once and never seen again, so a heavily overlapping layout costs
+    // about its union's boundary per level instead of all pairwise edge crossings at once.
+    snapped.sort_unstable_by_key(|e| e.0);
+    let mut parts: Vec<IntShapes<i32>> = snapped
+        .chunks(LEAF)
+        .map(|chunk| {
+            let mut overlay = Overlay::<i32>::new(3 * chunk.len());
+            for (_, c) in chunk {
+                overlay.add_contour(c, ShapeType::Subject);
+            }
+            overlay.overlay(OverlayRule::Subject, FillRule::NonZero)
+        })
+        .collect();
+    while parts.len() > 1 {
+        let mut merged = Vec::with_capacity(parts.len().div_ceil(2));
+        let mut it = parts.into_iter();
+        while let Some(a) = it.next() {
+            match it.next() {
+                None => merged.push(a),
+                Some(b) => {
+                    let cap = a.iter().chain(&b).flatten().map(Vec::len).sum();
+                    let mut overlay = Overlay::<i32>::new(cap);
+                    for contour in a.iter().chain(&b).flatten() {
+                        overlay.add_contour(contour, ShapeType::Subject);
+                    }
+                    merged.push(overlay.overlay(OverlayRule::Subject, FillRule::NonZero));
+                }
+            }
+        }
+        parts = merged;
+    }
+    let shapes = parts.pop().unwrap_or_default();
     let mut union: i128 = 0;
     for shape in &shapes {
         for (k, contour) in shape.iter().enumerate() {

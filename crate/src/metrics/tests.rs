@@ -454,9 +454,25 @@ fn speed_20k_triangles() {
     let t = std::time::Instant::now();
     let o2 = overlap(&folded, &f);
     let t_folded = t.elapsed();
+    // Worst case: a soup of 20,000 random triangles spanning the whole square (millions of edge crossings).
+    let mut st: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut next = move || {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        (st % 10_000) as f32 / 10_000.0
+    };
+    let soup_uv: Vec<Vec2> = (0..60_000).map(|_| Vec2::new(next(), next())).collect();
+    let soup: Vec<[u32; 3]> = (0..20_000u32)
+        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+        .collect();
+    let t = std::time::Instant::now();
+    let o3 = overlap(&soup_uv, &soup);
+    let t_soup = t.elapsed();
     println!(
         "20k triangles: overlap {o} in {t_overlap:?}; evaluate (all metrics) in {t_eval:?}; \
-         heavily overlapping layout: overlap {o2:.4} in {t_folded:?}; e_conf {}",
+         heavily overlapping layout: overlap {o2:.4} in {t_folded:?}; e_conf {}; \
+         20k-triangle random soup: overlap {o3:.4} in {t_soup:?}",
         m.e_conf
     );
     assert_eq!(o, 0.0);
@@ -513,7 +529,13 @@ fn random_triangle_soup_does_not_panic() {
         })
         .collect();
     let p: Vec<Vec3> = (0..300)
-        .map(|_| Vec3::new((next() % 100) as f32, (next() % 100) as f32, (next() % 7) as f32))
+        .map(|_| {
+            Vec3::new(
+                (next() % 100) as f32,
+                (next() % 100) as f32,
+                (next() % 7) as f32,
+            )
+        })
         .collect();
     let f: Vec<[u32; 3]> = (0..2000)
         .map(|_| [0, 1, 2].map(|_| (next() % 305) as u32))
