@@ -241,20 +241,6 @@ fn values(s: &Sample) -> [f64; 13] {
     ]
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 fn share(samples: &[&Sample], f: impl Fn(&Sample) -> bool) -> f64 {
     if samples.is_empty() {
         return f64::NAN;
@@ -265,29 +251,20 @@ fn share(samples: &[&Sample], f: impl Fn(&Sample) -> bool) -> f64 {
 fn row(samples: &[&Sample], protocol: Protocol) -> Row {
     let mut stats = BTreeMap::new();
     for (k, name) in VALUE_NAMES.iter().enumerate() {
-        let pairs: Vec<(f64, f64)> = samples
+        let v: Vec<f64> = samples.iter().map(|s| values(s)[k]).collect();
+        let w: Vec<f64> = samples
             .iter()
             .map(|s| {
-                (
-                    values(s)[k],
-                    if protocol == Protocol::A {
-                        s.area_3d
-                    } else {
-                        1.0
-                    },
-                )
+                if protocol == Protocol::A {
+                    s.area_3d
+                } else {
+                    1.0
+                }
             })
-            .filter(|(v, w)| v.is_finite() && w.is_finite())
             .collect();
-        let wsum: f64 = pairs.iter().map(|p| p.1).sum();
-        let mean = if wsum > 0.0 {
-            pairs.iter().map(|p| p.0 * p.1).sum::<f64>() / wsum
-        } else {
-            f64::NAN
-        };
         stats.insert(
             name.to_string(),
-            (median(pairs.iter().map(|p| p.0).collect()), mean),
+            (metrics::median(&v), metrics::mean_weighted(&v, &w)),
         );
     }
     let mut buckets = BTreeMap::new();
@@ -298,7 +275,9 @@ fn row(samples: &[&Sample], protocol: Protocol) -> Row {
                 .copied()
                 .filter(|s| s.triangles >= lo && s.triangles < hi)
                 .collect();
-            let med = |f: fn(&Sample) -> f64| median(b.iter().map(|s| f(s)).collect());
+            let med = |f: fn(&Sample) -> f64| {
+                metrics::median(&b.iter().map(|s| f(s)).collect::<Vec<_>>())
+            };
             let mut e = BTreeMap::new();
             e.insert("samples".to_string(), b.len() as f64);
             e.insert("pack".to_string(), med(|s| s.metrics.pack));
@@ -508,12 +487,82 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::{Vec2, Vec3};
+
+    /// A 4x4-quad grid with its UVs equal to its (flat) positions: one disk chart of 32 triangles.
+    fn grid_mesh() -> Mesh {
+        let n = 5;
+        let mut p = Vec::new();
+        let mut uv = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                p.push(Vec3::new(i as f32, j as f32, 0.0));
+                uv.push(Vec2::new(i as f32, j as f32) * 0.1);
+            }
+        }
+        let mut f = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let v = (j * n + i) as u32;
+                f.push([v, v + 1, v + n as u32 + 1]);
+                f.push([v, v + n as u32 + 1, v + n as u32]);
+            }
+        }
+        Mesh::from_triangles(&p, &f, Some(&uv)).unwrap()
+    }
 
     #[test]
-    fn median_of_even_and_odd_and_nan() {
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert_eq!(median(vec![f64::NAN, 1.0]), 1.0);
-        assert!(median(vec![]).is_nan());
+    fn protocol_a_scores_a_flat_chart_as_ideal_for_every_method() {
+        let mesh = grid_mesh();
+        let e = evaluate_mesh(
+            &mesh,
+            &EvalOptions {
+                methods: vec![Method::Gt, Method::Lscm],
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(e.charts, 1);
+        assert_eq!(e.samples.len(), 2);
+        for s in &e.samples {
+            assert!(
+                (s.metrics.e_conf - 1.0).abs() < 1e-4,
+                "{:?} e_conf {}",
+                s.method,
+                s.metrics.e_conf
+            );
+            assert!(
+                s.artist_rmse < 1e-4,
+                "{:?} rmse {}",
+                s.method,
+                s.artist_rmse
+            );
+            assert!(!s.fallback);
+        }
+        let t = summarize(
+            Protocol::A,
+            &[Method::Gt, Method::Lscm],
+            &[("grid".into(), Ok(e))],
+        );
+        assert_eq!(t.files, 1);
+        let j = t.to_json();
+        assert_eq!(j["methods"]["lscm"]["samples"], 1);
+        assert!((j["methods"]["gt"]["pack_median"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+        assert!(t.markdown().contains("| lscm | 1 |"));
+    }
+
+    #[test]
+    fn small_charts_are_skipped_and_counted() {
+        let mesh = grid_mesh();
+        let e = evaluate_mesh(
+            &mesh,
+            &EvalOptions {
+                min_triangles: 33,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(e.samples.is_empty());
+        assert_eq!(e.skipped.get("too_small"), Some(&1));
     }
 }
