@@ -296,7 +296,7 @@ fn load_buffers(
         let mut data = match (uri, bin) {
             (None, Some(bin)) if i == 0 => bin.to_vec(),
             // A meshopt fallback buffer holds no data; views onto it are refused when read.
-            (None, _) if fallback => vec![0u8; len],
+            (None, _) if fallback || len == 0 => vec![0u8; len],
             (None, _) => return Err(Error::MissingBuffer { index: i, uri: None }),
             (Some(u), _) if u.starts_with("data:") => {
                 decode_data_uri(u).ok_or_else(|| Error::MissingBuffer {
