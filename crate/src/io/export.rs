@@ -317,7 +317,7 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             let mut nt = Map::new();
             for (name, a) in t.as_object().into_iter().flatten() {
                 let d = dense(a)?;
-                let acc = out.attribute(&d, &verts, false).map_err(perr)?;
+                let acc = out.attribute(&d, &verts, name == "POSITION").map_err(perr)?;
                 nt.insert(rename(name), json!(acc));
             }
             new_targets.push(Value::Object(nt));
@@ -388,7 +388,35 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         }
     }
 
-    // 4. One buffer, appended views and accessors.
+    // 4. Images embedded as data URIs move into the BIN chunk (a GLB should not carry data URIs).
+    if let Some(images) = json.get_mut("images").and_then(Value::as_array_mut) {
+        for img in images.iter_mut() {
+            let Some(uri) = img.get("uri").and_then(Value::as_str) else {
+                continue;
+            };
+            let mime = uri
+                .strip_prefix("data:")
+                .and_then(|r| r.split([';', ',']).next())
+                .filter(|m| m.starts_with("image/"))
+                .map(str::to_string);
+            let (Some(mime), Some(bytes)) = (mime, super::import::decode_data_uri(uri)) else {
+                continue;
+            };
+            let align = out.bin.len().div_ceil(4) * 4;
+            out.bin.resize(align, 0);
+            let view = json!({"buffer": 0, "byteOffset": out.bin.len(), "byteLength": bytes.len()});
+            out.bin.extend_from_slice(&bytes);
+            out.views.push(view);
+            let v = out.view_base + out.views.len() - 1;
+            if let Some(o) = img.as_object_mut() {
+                o.remove("uri");
+                o.insert("bufferView".into(), json!(v));
+                o.insert("mimeType".into(), json!(mime));
+            }
+        }
+    }
+
+    // 5. One buffer, appended views and accessors.
     out.align();
     let Out { bin, views, accessors, .. } = out;
     for (key, new) in [("bufferViews", views), ("accessors", accessors)] {

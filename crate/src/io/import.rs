@@ -214,7 +214,7 @@ pub(crate) fn percent_decode(s: &str) -> Vec<u8> {
 }
 
 /// The bytes of a `data:` URI (base64 or percent-encoded), or `None` when it is not one.
-fn decode_data_uri(uri: &str) -> Option<Vec<u8>> {
+pub(crate) fn decode_data_uri(uri: &str) -> Option<Vec<u8>> {
     let rest = uri.strip_prefix("data:")?;
     let (head, payload) = rest.split_once(',')?;
     if head.ends_with(";base64") {

@@ -445,7 +445,11 @@ fn rich_file() -> B {
     accs.push(json!({"bufferView": view, "byteOffset": 12, "componentType": FLOAT, "type": "VEC2", "count": 4}));
     let (n, t) = (accs.len() - 2, accs.len() - 1);
     let col = b.acc(&[255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 9, 9, 9, 9], UNSIGNED_BYTE, "VEC4", 4, json!({"normalized": true}));
-    let t1 = b.acc(&[0, 0, 255, 0, 255, 255, 0, 255], UNSIGNED_BYTE, "VEC2", 4, json!({"normalized": true}));
+    // u8 VEC2 padded to a 4-byte stride, as vertex attributes must be.
+    let t1v = b.view(&[0, 0, 0, 0, 255, 0, 0, 0, 255, 255, 0, 0, 0, 255, 0, 0], json!({"byteStride": 4}));
+    let accs = b.json["accessors"].as_array_mut().unwrap();
+    accs.push(json!({"bufferView": t1v, "componentType": UNSIGNED_BYTE, "type": "VEC2", "count": 4, "normalized": true}));
+    let t1 = accs.len() - 1;
     // Sparse morph target: vertex 2 moves by +1 z.
     let si = b.view(&[2u8, 0, 0, 0], json!({}));
     let sv = b.view(&f32_bytes(&[0.0, 0.0, 1.0]), json!({}));
@@ -457,16 +461,16 @@ fn rich_file() -> B {
     b.json["materials"] = json!([{
         "name": "painted",
         "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}},
-        "normalTexture": {"index": 0, "texCoord": 1, "extensions": {"KHR_texture_transform": {"texCoord": 1, "scale": [2, 2]}}},
+        "occlusionTexture": {"index": 0, "texCoord": 1, "extensions": {"KHR_texture_transform": {"texCoord": 1, "scale": [2, 2]}}},
         "extensions": {"VENDOR_custom": {"sheenTexture": {"index": 0}}},
     }]);
     b.json["textures"] = json!([{"source": 0}]);
-    b.json["images"] = json!([{"uri": "data:image/png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8DwHwAFBQIAX8jx0gAAAABJRU5ErkJggg=="}]);
+    b.json["images"] = json!([{"uri": "data:image/png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR4nGP438AAAAQBAYDFKhhdAAAAAElFTkSuQmCC"}]);
     b.json["extensionsUsed"] = json!(["KHR_texture_transform", "VENDOR_custom"]);
     b.json["extras"] = json!({"keep": "me"});
     let prim = json!({"attributes": {"POSITION": p, "NORMAL": n, "TEXCOORD_0": t, "TEXCOORD_1": t1, "COLOR_0": col},
         "indices": i, "material": 0, "targets": [{"POSITION": morph}], "extras": {"tag": 1}});
-    let pts = json!({"attributes": {"POSITION": p}, "mode": 0, "material": 0});
+    let pts = json!({"attributes": {"POSITION": p, "TEXCOORD_0": t, "TEXCOORD_1": t1}, "mode": 0, "material": 0, "targets": [{"POSITION": morph}]});
     let m = b.mesh(vec![prim, pts]);
     b.json["meshes"][m]["weights"] = json!([0.0]);
     b.node(json!({"mesh": m, "scale": [-1.0, 1.0, 1.0]}), true);
@@ -499,7 +503,8 @@ fn export_replace_keep_original_round_trip() {
     assert_eq!(j["extras"], json!({"keep": "me"}));
     assert_eq!(j["meshes"][0]["primitives"][0]["extras"], json!({"tag": 1}));
     assert_eq!(j["meshes"][0]["weights"], json!([0.0]));
-    assert!(j["images"][0]["uri"].as_str().unwrap().starts_with("data:image/png"));
+    assert_eq!(j["images"][0]["mimeType"], json!("image/png"));
+    assert!(j["images"][0].get("uri").is_none(), "data URI images move into the BIN chunk");
     assert_eq!(j["buffers"].as_array().unwrap().len(), 1);
     // The points primitive is untouched; the material it shares was cloned for the shifted primitive.
     assert_eq!(j["meshes"][0]["primitives"][1], b.json["meshes"][0]["primitives"][1]);
@@ -507,8 +512,8 @@ fn export_replace_keep_original_round_trip() {
     assert_eq!(j["meshes"][0]["primitives"][0]["material"], json!(1));
     let mat = &j["materials"][1];
     assert_eq!(mat["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"], json!(1));
-    assert_eq!(mat["normalTexture"]["texCoord"], json!(2));
-    assert_eq!(mat["normalTexture"]["extensions"]["KHR_texture_transform"]["texCoord"], json!(2));
+    assert_eq!(mat["occlusionTexture"]["texCoord"], json!(2));
+    assert_eq!(mat["occlusionTexture"]["extensions"]["KHR_texture_transform"]["texCoord"], json!(2));
     assert_eq!(mat["extensions"]["VENDOR_custom"]["sheenTexture"]["texCoord"], json!(1));
     let prim = &j["meshes"][0]["primitives"][0];
     let mut names: Vec<&String> = prim["attributes"].as_object().unwrap().keys().collect();
@@ -602,4 +607,16 @@ fn export_of_gltf_with_external_buffer_embeds_it() {
     let r = load(&out, &opts()).unwrap();
     assert_eq!(r.mesh.faces.len(), 2);
     assert!(r.json["buffers"][0].get("uri").is_none());
+}
+
+/// Writes `tests/fixtures/synthetic_rich.gltf` (the file [`rich_file`] builds) for the integration tests:
+/// `cargo test -p dreamuv --lib io::tests::write_synthetic_fixture -- --ignored`.
+#[test]
+#[ignore]
+fn write_synthetic_fixture() {
+    let b = rich_file();
+    let mut j: Value = serde_json::from_slice(&b.gltf_data_uri()).unwrap();
+    j["asset"]["generator"] = json!("dreamuv io unit tests (synthetic)");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/fixtures/synthetic_rich.gltf");
+    std::fs::write(path, serde_json::to_string_pretty(&j).unwrap()).unwrap();
 }
