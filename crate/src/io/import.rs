@@ -104,6 +104,7 @@ pub(crate) fn load(
     // Count triangles from accessor counts, before reading anything.
     let mut plan = Vec::new();
     let mut total = 0usize;
+    let mut most_vertices = 0usize;
     for inst in &instances {
         let n = json
             .get("meshes")
@@ -115,7 +116,9 @@ pub(crate) fn load(
             warnings.push(format!("mesh {} has no primitives", inst.mesh));
         }
         for p in 0..n {
-            total = total.saturating_add(triangle_estimate(&json, inst.mesh, p));
+            let (tris, verts) = counts(&json, inst.mesh, p);
+            total = total.saturating_add(tris);
+            most_vertices = most_vertices.max(verts);
             plan.push((inst, p));
         }
     }
@@ -125,6 +128,16 @@ pub(crate) fn load(
             value: total,
             limit: opts.max_triangles,
             option: "max_triangles",
+        });
+    }
+    // Vertices are bounded too (an accessor without a bufferView reads as zeros, from no data).
+    let max_vertices = opts.max_triangles.saturating_mul(3);
+    if most_vertices > max_vertices {
+        return Err(Error::TooLarge {
+            what: "vertices in one primitive",
+            value: most_vertices,
+            limit: max_vertices,
+            option: "max_triangles (vertices are limited to 3x)",
         });
     }
 
@@ -163,31 +176,36 @@ pub(crate) fn load(
     })
 }
 
-/// Triangles a primitive would give, from accessor counts only (0 when unknown).
-fn triangle_estimate(json: &Value, mesh: usize, p: usize) -> usize {
+/// `count` of accessor `a` (from the JSON alone; 0 when unknown).
+fn accessor_count(json: &Value, a: Option<&Value>) -> usize {
+    a.and_then(Value::as_u64)
+        .and_then(|a| json.get("accessors")?.get(usize::try_from(a).ok()?))
+        .and_then(|a| a.get("count"))
+        .and_then(Value::as_u64)
+        .map_or(0, |c| usize::try_from(c).unwrap_or(usize::MAX))
+}
+
+/// Triangles a primitive would give and its vertex count, from accessor counts only (0 when unknown).
+fn counts(json: &Value, mesh: usize, p: usize) -> (usize, usize) {
     let Some(prim) = json
         .get("meshes")
         .and_then(|m| m.get(mesh))
         .and_then(|m| m.get("primitives"))
         .and_then(|a| a.get(p))
     else {
-        return 0;
+        return (0, 0);
     };
-    let acc = prim.get("indices").or_else(|| {
-        prim.get("attributes")
-            .and_then(|a| a.get("POSITION"))
-    });
-    let count = acc
-        .and_then(Value::as_u64)
-        .and_then(|a| json.get("accessors")?.get(usize::try_from(a).ok()?))
-        .and_then(|a| a.get("count"))
-        .and_then(Value::as_u64)
-        .map_or(0, |c| usize::try_from(c).unwrap_or(usize::MAX));
-    match prim.get("mode").and_then(Value::as_u64).unwrap_or(4) {
+    let verts = accessor_count(json, prim.get("attributes").and_then(|a| a.get("POSITION")));
+    let count = match prim.get("indices") {
+        Some(i) => accessor_count(json, Some(i)),
+        None => verts,
+    };
+    let tris = match prim.get("mode").and_then(Value::as_u64).unwrap_or(4) {
         4 => count / 3,
         5 | 6 => count.saturating_sub(2),
         _ => 0,
-    }
+    };
+    (tris, verts)
 }
 
 /// Decode `%XX` escapes (invalid escapes are kept as they are).
@@ -587,6 +605,32 @@ fn read_primitive(
                 format!("NORMAL has {} elements for {n} vertices; normals computed", nrm.len()),
             ),
             Err(e) => note(warnings, format!("NORMAL: {e}; normals computed")),
+        }
+    }
+
+    // Every other attribute and morph target must be readable for export to copy it.
+    let raw = doc
+        .json
+        .pointer(&format!("/meshes/{m}/primitives/{p}"))
+        .cloned()
+        .unwrap_or_default();
+    let targets = raw.get("targets").and_then(Value::as_array).cloned().unwrap_or_default();
+    let maps = std::iter::once(("", raw.get("attributes").cloned().unwrap_or_default()))
+        .chain(targets.into_iter().map(|t| ("morph target ", t)));
+    for (what, map) in maps {
+        let Some(map) = map.as_object().cloned() else {
+            return Err(format!("a {what}attribute map is not an object"));
+        };
+        for (name, a) in map {
+            let a = a
+                .as_u64()
+                .and_then(|a| usize::try_from(a).ok())
+                .ok_or_else(|| format!("{what}attribute {name} is not an accessor index"))?;
+            let c = accessor_count(doc.json, Some(&Value::from(a)));
+            if c != n {
+                return Err(format!("{what}attribute {name} has {c} elements, POSITION has {n}"));
+            }
+            doc.dense(a, max).map_err(|e| format!("{what}attribute {name}: {e}"))?;
         }
     }
 

@@ -256,6 +256,64 @@ fn limits_are_checked_before_reading() {
     b.json["accessors"][i]["count"] = json!(3_000_000_000u64);
     b.mesh_node(vec![json!({"attributes": {"POSITION": p}, "indices": i})]);
     assert!(matches!(load(&b.glb(), &opts()), Err(Error::TooLarge { what: "triangles", value: 1_000_000_000, .. })));
+    // A huge POSITION accessor without a bufferView (zeros) is refused before it is allocated.
+    let mut b = B::new();
+    let i = b.idx(&[0, 1, 2]);
+    b.json["accessors"].as_array_mut().unwrap().push(json!({"componentType": FLOAT, "type": "VEC3", "count": 40_000_000}));
+    b.mesh_node(vec![json!({"attributes": {"POSITION": i + 1}, "indices": i})]);
+    assert!(matches!(load(&b.glb(), &opts()), Err(Error::TooLarge { what: "vertices in one primitive", .. })));
+}
+
+#[test]
+fn missing_uv_sets_are_nan_and_other_attributes_are_checked() {
+    let mut b = B::new();
+    let q = quad_prim(&mut b);
+    let p = b.pos(&[[5.0, 0.0, 0.0], [6.0, 0.0, 0.0], [5.0, 1.0, 0.0]]);
+    let short = b.floats(&[1.0; 8], "VEC4", 4); // 2 colours for 3 vertices
+    let meshopt = b.view(&[0; 12], json!({"extensions": {"EXT_meshopt_compression": {"buffer": 0, "byteLength": 12, "count": 1, "byteStride": 12, "mode": "ATTRIBUTES"}}}));
+    let accs = b.json["accessors"].as_array_mut().unwrap();
+    accs.push(json!({"bufferView": meshopt, "componentType": FLOAT, "type": "VEC3", "count": 1}));
+    let mo = accs.len() - 1;
+    b.mesh_node(vec![
+        q,
+        json!({"attributes": {"POSITION": p}}),
+        json!({"attributes": {"POSITION": p, "COLOR_0": short}}),
+        json!({"attributes": {"POSITION": mo}}),
+    ]);
+    let m = load(&b.glb(), &opts()).unwrap().mesh;
+    assert_eq!(m.primitives.len(), 2);
+    assert_eq!(m.uv_sets.len(), 1);
+    assert!(m.uv_sets[0][..4].iter().all(|u| u.is_finite()));
+    assert!(m.uv_sets[0][4..].iter().all(|u| u.is_nan()));
+    assert!(matches!(m.uv_layout(0), Err(Error::MissingUv { mesh: 0, primitive: 1, set: 0 })));
+    assert_eq!(m.normals[4], Vec3::Z, "computed from the faces");
+    let w = m.warnings.join("\n");
+    assert!(w.contains("primitive 2: attribute COLOR_0 has 2 elements"), "{w}");
+    assert!(w.contains("primitive 3: POSITION: accessor 6: bufferView 6 is meshopt-compressed"), "{w}");
+}
+
+#[test]
+fn export_uses_u32_indices_past_65535_vertices() {
+    let n = 22_000usize;
+    let mut p = Vec::with_capacity(3 * n);
+    for i in 0..n {
+        let x = i as f32;
+        p.extend([[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 1.0, 0.0]]);
+    }
+    let mut b = B::new();
+    let pa = b.pos(&p);
+    b.mesh_node(vec![json!({"attributes": {"POSITION": pa}})]);
+    let a = load(&b.glb(), &opts()).unwrap();
+    assert_eq!(a.mesh.faces.len(), n);
+    let uv = (0..3 * n).map(|i| Vec2::new(i as f32 / (3 * n) as f32, 0.5)).collect();
+    let layout = UvLayout { uv, faces: (0..n as u32).map(|f| [3 * f, 3 * f + 1, 3 * f + 2]).collect() };
+    let out = export_glb(&a, &layout, &ExportOptions::default()).unwrap();
+    let j = exported_json(&out);
+    let ia = j["meshes"][0]["primitives"][0]["indices"].as_u64().unwrap() as usize;
+    assert_eq!(j["accessors"][ia]["componentType"], json!(access::UNSIGNED_INT));
+    let r = load(&out, &opts()).unwrap();
+    assert_eq!(r.mesh.faces.len(), n);
+    assert_eq!(r.mesh.source.len(), 3 * n);
 }
 
 #[test]
