@@ -453,16 +453,20 @@ fn no_scenes_loads_every_mesh() {
 
 #[test]
 fn no_panic_on_mutated_bytes() {
-    let mut b = B::new();
-    let q = quad_prim(&mut b);
-    b.mesh_node(vec![q]);
-    let g = b.glb();
+    let rounds: usize = std::env::var("DREAMUV_FUZZ_ROUNDS").ok().and_then(|r| r.parse().ok()).unwrap_or(3000);
+    for g in [quad_glb(), rich_file().glb()] {
+        mutate(&g, rounds);
+    }
+}
+
+/// Load (and export, when that works) `rounds` random 4-byte mutations and every prefix of `g`.
+fn mutate(g: &[u8], rounds: usize) {
     for n in 0..g.len() {
         let _ = load(&g[..n], &opts());
     }
     let mut seed = 0x2545_f491_4f6c_dd1du64;
-    for _ in 0..3000 {
-        let mut m = g.clone();
+    for _ in 0..rounds {
+        let mut m = g.to_vec();
         for _ in 0..4 {
             seed ^= seed << 13;
             seed ^= seed >> 7;
