@@ -1,0 +1,315 @@
+//! Least-squares conformal map (Lévy, Petitjean, Ray, Maillot 2002) with a free boundary.
+//!
+//! Per triangle, written in its own orthonormal frame ([`crate::mesh::local_frame`]) as complex corners
+//! `p_0, p_1, p_2`, the conformal residual of UVs `U_j = u_j + i v_j` is `sum_j W_j U_j / sqrt(2A)` with
+//! `W_j = p_{j+2} - p_{j+1}`; it vanishes exactly for orientation-preserving similarities. Two boundary
+//! vertices (the pair farthest apart in 3D) are pinned at `(0, 0)` and `(d, 0)`, `d` their 3D distance, and
+//! the real least-squares problem is solved by its normal equations (a 6 x 6 block per triangle, symmetric
+//! positive definite) with faer's sparse Cholesky. Unknowns are interleaved `(u_i, v_i)` per free vertex.
+
+use faer::sparse::Triplet;
+use glam::{DVec2, Vec2, Vec3};
+
+use super::sparse::{solve, Factor};
+use super::{fill_unused, prepare_chart, tri_geom, DEGENERATE_EDGE_WEIGHT};
+use crate::mesh::local_frame;
+use crate::{Error, Result};
+
+/// Exact farthest pair up to this many boundary vertices; beyond, three rounds of the double sweep.
+const EXACT_PIN_LIMIT: usize = 1500;
+
+/// Least-squares conformal map of one chart, free boundary, two pins.
+///
+/// Returns one UV per vertex of `positions`, v up, oriented so most triangles have positive signed area (the
+/// result is reflected if needed). The scale is that of the pins (their UV distance equals their 3D distance)
+/// but is not area-preserving: follow with [`super::scale_to_area`]. Errors: [`Error::Chart`] (chart id 0,
+/// for the caller to re-label) when a position is not finite, an index is out of range, or the chart is
+/// closed, non-manifold, not edge-connected, or has zero area; [`Error::Solver`] on numerical failure.
+/// Degenerate triangles and unused vertices are handled as the [module docs](super) describe.
+pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
+    let chart = prepare_chart(positions, tris)?;
+    let n = positions.len();
+    let mut boundary: Vec<u32> = chart.loops.iter().flatten().copied().collect();
+    boundary.sort_unstable();
+    boundary.dedup();
+    let (pa, pb) = farthest_pair(positions, &boundary)
+        .ok_or_else(|| Error::Internal("lscm: a boundary with fewer than two vertices".into()))?;
+    let d = positions[pa as usize]
+        .as_dvec3()
+        .distance(positions[pb as usize].as_dvec3());
+    let d = if d > 0.0 && d.is_finite() { d } else { 1.0 };
+    let mut pinned: Vec<Option<DVec2>> = vec![None; n];
+    pinned[pa as usize] = Some(DVec2::ZERO);
+    pinned[pb as usize] = Some(DVec2::new(d, 0.0));
+
+    // Free-vertex numbering (used, not pinned).
+    let mut var = vec![u32::MAX; n];
+    let mut nfree = 0u32;
+    for v in 0..n {
+        if chart.used[v] && pinned[v].is_none() {
+            var[v] = nfree;
+            nfree += 1;
+        }
+    }
+    let m = 2 * nfree as usize;
+    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(chart.tris.len() * 21);
+    let mut rhs = vec![0.0f64; m];
+    // Index of scalar unknown k (0..6: u0 v0 u1 v1 u2 v2) of triangle t, or the pinned value.
+    let slot = |t: &[u32; 3], k: usize| -> std::result::Result<u32, f64> {
+        let v = t[k / 2] as usize;
+        match pinned[v] {
+            Some(p) => Err(if k % 2 == 0 { p.x } else { p.y }),
+            None => Ok(2 * var[v] + (k % 2) as u32),
+        }
+    };
+    let mut add_block = |t: &[u32; 3], kmat: &[[f64; 6]; 6]| {
+        for r in 0..6 {
+            let Ok(ir) = slot(t, r) else { continue };
+            for c in 0..6 {
+                match slot(t, c) {
+                    Ok(ic) if ic <= ir => trip.push(Triplet::new(ir, ic, kmat[r][c])),
+                    Ok(_) => {}
+                    Err(val) => rhs[ir as usize] -= kmat[r][c] * val,
+                }
+            }
+        }
+    };
+    for t in &chart.tris {
+        let g = tri_geom(positions, t);
+        let mut kmat = [[0.0f64; 6]; 6];
+        if g.degenerate {
+            // Uniform regulariser on the triangle's edges, for u and v alike.
+            let w = DEGENERATE_EDGE_WEIGHT;
+            for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
+                for o in 0..2 {
+                    let (ia, ib) = (2 * a + o, 2 * b + o);
+                    kmat[ia][ia] += w;
+                    kmat[ib][ib] += w;
+                    kmat[ia][ib] -= w;
+                    kmat[ib][ia] -= w;
+                }
+            }
+        } else {
+            let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
+            let p = [DVec2::ZERO, b, c];
+            let s = 1.0 / g.area2.sqrt();
+            // Rows r1 (real part) and r2 (imaginary part) of W U / sqrt(2A).
+            let mut r1 = [0.0f64; 6];
+            let mut r2 = [0.0f64; 6];
+            for j in 0..3 {
+                let w = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
+                r1[2 * j] = w.x;
+                r1[2 * j + 1] = -w.y;
+                r2[2 * j] = w.y;
+                r2[2 * j + 1] = w.x;
+            }
+            for r in 0..6 {
+                for c in 0..6 {
+                    kmat[r][c] = r1[r] * r1[c] + r2[r] * r2[c];
+                }
+            }
+        }
+        add_block(t, &kmat);
+    }
+    let x = solve(m, &trip, &[rhs], Factor::Cholesky)?;
+    let x = &x[0];
+    let mut uv = vec![Vec2::ZERO; n];
+    for v in 0..n {
+        if let Some(p) = pinned[v] {
+            uv[v] = p.as_vec2();
+        } else if var[v] != u32::MAX {
+            let k = 2 * var[v] as usize;
+            uv[v] = DVec2::new(x[k], x[k + 1]).as_vec2();
+        }
+    }
+    orient_positive(&mut uv, &chart.tris);
+    fill_unused(&mut uv, &chart.used);
+    if uv.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Solver("lscm: non-finite UV".into()));
+    }
+    Ok(uv)
+}
+
+/// Reflect `u -> -u` when more triangles have negative than positive signed area (ties: by total area).
+pub(super) fn orient_positive(uv: &mut [Vec2], tris: &[[u32; 3]]) {
+    let (mut pos, mut neg, mut total) = (0usize, 0usize, 0.0f64);
+    for t in tris {
+        let a = crate::mesh::signed_area_2d(uv, t);
+        total += a;
+        if a > 0.0 {
+            pos += 1;
+        } else if a < 0.0 {
+            neg += 1;
+        }
+    }
+    if neg > pos || (neg == pos && total < 0.0) {
+        for p in uv.iter_mut() {
+            p.x = -p.x;
+        }
+    }
+}
+
+/// The two of `verts` farthest apart in 3D (exact for small sets, iterated double sweep for large ones).
+fn farthest_pair(positions: &[Vec3], verts: &[u32]) -> Option<(u32, u32)> {
+    if verts.len() < 2 {
+        return None;
+    }
+    let p = |v: u32| positions[v as usize].as_dvec3();
+    if verts.len() <= EXACT_PIN_LIMIT {
+        let mut best = (verts[0], verts[1], -1.0f64);
+        for (i, &a) in verts.iter().enumerate() {
+            for &b in &verts[i + 1..] {
+                let d = p(a).distance_squared(p(b));
+                if d > best.2 {
+                    best = (a, b, d);
+                }
+            }
+        }
+        return Some((best.0, best.1));
+    }
+    let farthest = |from: u32| {
+        verts
+            .iter()
+            .copied()
+            .filter(|&v| v != from)
+            .max_by(|&x, &y| p(from).distance_squared(p(x)).total_cmp(&p(from).distance_squared(p(y))))
+            .unwrap_or(from)
+    };
+    let (mut a, mut b) = (verts[0], farthest(verts[0]));
+    for _ in 0..3 {
+        let c = farthest(b);
+        if p(b).distance_squared(p(c)) <= p(a).distance_squared(p(b)) {
+            break;
+        }
+        a = b;
+        b = c;
+    }
+    Some((a.min(b), a.max(b)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testmesh::*;
+    use super::*;
+    use crate::mesh::signed_area_2d;
+
+    /// Rotate a flat mesh into a general 3D pose.
+    fn pose(p: &[Vec3]) -> Vec<Vec3> {
+        let rot = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.4, 1.2, -0.5);
+        p.iter().map(|q| rot * *q + Vec3::new(0.5, -2.0, 1.0)).collect()
+    }
+
+    #[test]
+    fn flat_grid_is_reproduced_up_to_similarity() {
+        let (p, t) = grid(9, 7, 0.3);
+        let uv = lscm(&pose(&p), &t).unwrap();
+        let truth: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let err = procrustes_rms(&uv, &truth);
+        assert!(err < 1e-6, "relative RMS {err}");
+        assert!(t.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
+    }
+
+    #[test]
+    fn flat_disk_is_reproduced_up_to_similarity() {
+        let (p, t) = disk(6, 16);
+        let uv = lscm(&pose(&p), &t).unwrap();
+        let truth: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        assert!(procrustes_rms(&uv, &truth) < 1e-6);
+    }
+
+    #[test]
+    fn mirrored_winding_still_gives_positive_orientation() {
+        let (p, t) = grid(5, 5, 0.2);
+        let flipped: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
+        let uv = lscm(&p, &flipped).unwrap();
+        assert!(flipped.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
+    }
+
+    #[test]
+    fn developable_cylinder_is_isometric_up_to_scale() {
+        let (p, t) = quarter_cylinder(12, 5);
+        let uv = lscm(&p, &t).unwrap();
+        let sv = singular_values(&p, &t, &uv);
+        let scale = sv[0].0;
+        for &(s1, s2) in &sv {
+            assert!((s1 / s2 - 1.0).abs() < 1e-5, "conformal {s1} {s2}");
+            assert!((s1 / scale - 1.0).abs() < 1e-5, "isometric {s1} vs {scale}");
+        }
+    }
+
+    #[test]
+    fn curved_cap_has_no_flips_and_low_distortion() {
+        let (p, t) = cap(8, 20, 1.2);
+        let uv = lscm(&p, &t).unwrap();
+        assert!(t.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
+        let sv = singular_values(&p, &t, &uv);
+        let worst = sv.iter().map(|(a, b)| a / b).fold(1.0, f64::max);
+        assert!(worst < 1.5, "conformal distortion {worst}");
+    }
+
+    #[test]
+    fn degenerate_triangles_and_unused_vertices_are_handled() {
+        let (mut p, mut t) = grid(6, 6, 0.25);
+        // A zero-area triangle on the boundary edge (0, 1) with a new vertex m at its midpoint: m is touched
+        // by that triangle only.
+        let m = p.len() as u32;
+        p.push((p[0] + p[1]) * 0.5);
+        t.push([m, 1, 0]);
+        // An index-degenerate triangle and an unused vertex.
+        t.push([3, 3, 4]);
+        p.push(Vec3::new(100.0, 100.0, 100.0));
+        let uv = lscm(&p, &t).unwrap();
+        assert!(uv.iter().all(|u| u.is_finite()));
+        let mid = (uv[0] + uv[1]) * 0.5;
+        assert!((uv[m as usize] - mid).length() < 1e-5 * (uv[0] - uv[1]).length());
+        let n = m as usize;
+        let truth: Vec<Vec2> = p[..n].iter().map(|q| q.truncate()).collect();
+        assert!(procrustes_rms(&uv[..n], &truth) < 1e-5);
+        // the unused vertex lies inside the chart's bounding box
+        let (lo, hi) = uv[..n]
+            .iter()
+            .fold((Vec2::MAX, Vec2::MIN), |(l, h), u| (l.min(*u), h.max(*u)));
+        let u = uv[n + 1];
+        assert!(u.cmpge(lo).all() && u.cmple(hi).all());
+    }
+
+    #[test]
+    fn a_single_triangle_is_flattened_exactly() {
+        let p = [Vec3::ZERO, Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 0.0)];
+        let uv = lscm(&p, &[[0, 1, 2]]).unwrap();
+        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+            let l3 = p[i].distance(p[j]);
+            assert!((uv[i].distance(uv[j]) - l3).abs() < 1e-5);
+        }
+        assert!(signed_area_2d(&uv, &[0, 1, 2]) > 0.0);
+    }
+
+    #[test]
+    fn farthest_pair_sweep_agrees_on_a_circle() {
+        let p: Vec<Vec3> = (0..4000)
+            .map(|i| {
+                let a = i as f32 / 4000.0 * std::f32::consts::TAU;
+                Vec3::new(a.cos() * 2.0, a.sin(), 0.0)
+            })
+            .collect();
+        let v: Vec<u32> = (0..4000).collect();
+        let (a, b) = farthest_pair(&p, &v).unwrap();
+        assert!((p[a as usize].distance(p[b as usize]) - 4.0).abs() < 1e-3);
+    }
+
+    /// Median-free timing of LSCM on a ~10k-vertex grid chart (run with `--ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn bench_lscm_10k() {
+        let (p, t) = grid(100, 100, 0.3);
+        let p = pose(&p);
+        let _ = lscm(&p, &t).unwrap();
+        let runs = 5;
+        let start = std::time::Instant::now();
+        for _ in 0..runs {
+            std::hint::black_box(lscm(&p, &t).unwrap());
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3 / runs as f64;
+        println!("lscm: {} vertices, {} triangles: {ms:.1} ms", p.len(), t.len());
+    }
+}
