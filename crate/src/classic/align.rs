@@ -194,7 +194,10 @@ mod tests {
         let r = min_area_rect_angle(&rectangle(4.0, 1.5, 0.3));
         assert!((r + 0.3).abs() < 1e-6, "{r}");
         let r = min_area_rect_angle(&rectangle(4.0, 1.5, 1.2));
-        assert!((r - (std::f64::consts::FRAC_PI_2 - 1.2)).abs() < 1e-6, "{r}");
+        assert!(
+            (r - (std::f64::consts::FRAC_PI_2 - 1.2)).abs() < 1e-6,
+            "{r}"
+        );
     }
 
     #[test]
@@ -216,7 +219,9 @@ mod tests {
     fn calipers_agree_with_brute_force() {
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 33) as f64 / (1u64 << 31) as f64) as f32
         };
         for _ in 0..20 {
@@ -237,7 +242,11 @@ mod tests {
                 .fold(f64::MAX, f64::min);
             let mut q = p.clone();
             align_to_axes(&mut q);
-            assert!((bbox_area(&q) - best).abs() < 1e-4 * best, "{} vs {best}", bbox_area(&q));
+            assert!(
+                (bbox_area(&q) - best).abs() < 1e-4 * best,
+                "{} vs {best}",
+                bbox_area(&q)
+            );
         }
     }
 
@@ -246,7 +255,12 @@ mod tests {
         assert_eq!(min_area_rect_angle(&[]), 0.0);
         assert_eq!(min_area_rect_angle(&[Vec2::ONE]), 0.0);
         assert_eq!(min_area_rect_angle(&[Vec2::NAN, Vec2::INFINITY]), 0.0);
-        let mut seg = vec![Vec2::ZERO, Vec2::new(1.0, 1.0), Vec2::new(2.0, 2.0), Vec2::NAN];
+        let mut seg = vec![
+            Vec2::ZERO,
+            Vec2::new(1.0, 1.0),
+            Vec2::new(2.0, 2.0),
+            Vec2::NAN,
+        ];
         align_to_axes(&mut seg);
         assert!(seg[..3].iter().all(|p| p.is_finite()));
         assert!(bbox_area(&seg[..3]) < 1e-6);

@@ -7,7 +7,8 @@
 //!   the map can fold.
 //! - **Mean-value** weights (Floater 2003) `w_ij = (tan(g_ij/2) + tan(d_ij/2)) / |x_i - x_j|` (the angles at
 //!   `i` beside edge ij, in 3D) are always positive, so with a convex fixed boundary the map is an embedding
-//!   (Tutte, Floater); the system is not symmetric (rows normalised, sparse LU).
+//!   (Tutte, Floater); the system is not symmetric: BiCGSTAB preconditioned by the Cholesky factor of the
+//!   symmetrised weights (a few steps to a relative residual of 1e-12), sparse LU if that does not converge.
 //!
 //! Both reproduce linear functions on a flat mesh, so a planar chart with its boundary fixed at its true
 //! positions gets its interior back exactly. [`HarmonicWeights::Auto`] uses cotangent weights unless one of
@@ -18,7 +19,7 @@
 use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
-use super::sparse::{solve, Factor};
+use super::sparse::{solve, solve_preconditioned, Factor};
 use super::{
     chart_err, check_input, index_degenerate, prepare_chart, tri_geom, Dsu, DEGENERATE_EDGE_WEIGHT,
 };
@@ -89,7 +90,11 @@ pub fn harmonic_with(
     if fixed.is_empty() {
         return Err(chart_err("harmonic map without fixed vertices"));
     }
-    let good: Vec<[u32; 3]> = tris.iter().copied().filter(|t| !index_degenerate(t)).collect();
+    let good: Vec<[u32; 3]> = tris
+        .iter()
+        .copied()
+        .filter(|t| !index_degenerate(t))
+        .collect();
     solve_fixed(positions, &good, &fix, weights)
 }
 
@@ -169,7 +174,11 @@ fn mean_value_edges(positions: &[Vec3], tris: &[[u32; 3]]) -> Vec<(u32, u32, f64
         }
     }
     // Regulariser on degenerate triangles' edges, scaled like the weights (1 / length).
-    let mean_len = if len_cnt > 0 { len_sum / len_cnt as f64 } else { 1.0 };
+    let mean_len = if len_cnt > 0 {
+        len_sum / len_cnt as f64
+    } else {
+        1.0
+    };
     let w = DEGENERATE_EDGE_WEIGHT / mean_len.max(f64::MIN_POSITIVE);
     for t in tris {
         if tri_geom(positions, t).degenerate {
@@ -232,19 +241,28 @@ fn solve_fixed(
         }
     }
     let x = if nfree == 0 {
-        (vec![Vec::new(), Vec::new()], match weights {
-            HarmonicWeights::MeanValue => HarmonicWeights::MeanValue,
-            _ => HarmonicWeights::Cotangent,
-        })
+        (
+            vec![Vec::new(), Vec::new()],
+            match weights {
+                HarmonicWeights::MeanValue => HarmonicWeights::MeanValue,
+                _ => HarmonicWeights::Cotangent,
+            },
+        )
     } else {
         let mv = |()| -> Result<_> {
-            Ok((solve_mean_value(positions, tris, fix, &var, nfree)?, HarmonicWeights::MeanValue))
+            Ok((
+                solve_mean_value(positions, tris, fix, &var, nfree)?,
+                HarmonicWeights::MeanValue,
+            ))
         };
         match weights {
             HarmonicWeights::MeanValue => mv(())?,
             HarmonicWeights::Cotangent => {
                 let e = cotangent_edges(positions, tris);
-                (solve_cotangent(&e, fix, &var, nfree)?, HarmonicWeights::Cotangent)
+                (
+                    solve_cotangent(&e, fix, &var, nfree)?,
+                    HarmonicWeights::Cotangent,
+                )
             }
             HarmonicWeights::Auto => {
                 let e = cotangent_edges(positions, tris);
@@ -326,38 +344,37 @@ fn solve_mean_value(
 ) -> Result<Vec<Vec<f64>>> {
     let edges = mean_value_edges(positions, tris);
     let m = nfree as usize;
-    let mut rowsum = vec![0.0f64; positions.len()];
-    for &(i, _, w) in &edges {
-        rowsum[i as usize] += w;
-    }
-    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() + m);
+    // Rows `sum_j w_ij (x_i - x_j) = 0` (not symmetric), and their symmetrised weights as preconditioner.
+    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() * 2);
+    let mut sym: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() * 3);
     let mut bu = vec![0.0f64; m];
     let mut bv = vec![0.0f64; m];
-    for r in 0..m as u32 {
-        trip.push(Triplet::new(r, r, 1.0));
-    }
     for &(i, j, w) in &edges {
-        let vi = var[i as usize];
-        if vi == u32::MAX {
-            continue;
-        }
-        let s = rowsum[i as usize];
-        if !(s > 0.0) || !s.is_finite() {
+        if !(w >= 0.0) || !w.is_finite() {
             return Err(Error::Solver(format!(
-                "mean-value weights of vertex {i} do not sum to a positive value"
+                "mean-value weight of edge ({i}, {j}) is {w}"
             )));
         }
-        let l = w / s;
-        match (var[j as usize], fix[j as usize]) {
-            (vj, _) if vj != u32::MAX => trip.push(Triplet::new(vi, vj, -l)),
-            (_, Some(x)) => {
-                bu[vi as usize] += l * x.x;
-                bv[vi as usize] += l * x.y;
+        let (vi, vj) = (var[i as usize], var[j as usize]);
+        let half = 0.5 * w;
+        if vi != u32::MAX {
+            trip.push(Triplet::new(vi, vi, w));
+            sym.push(Triplet::new(vi, vi, half));
+            if vj != u32::MAX {
+                trip.push(Triplet::new(vi, vj, -w));
+            } else if let Some(x) = fix[j as usize] {
+                bu[vi as usize] += w * x.x;
+                bv[vi as usize] += w * x.y;
             }
-            _ => {}
+        }
+        if vj != u32::MAX {
+            sym.push(Triplet::new(vj, vj, half));
+        }
+        if vi != u32::MAX && vj != u32::MAX {
+            sym.push(Triplet::new(vi.max(vj), vi.min(vj), -half));
         }
     }
-    solve(m, &trip, &[bu, bv], Factor::Lu)
+    solve_preconditioned(m, &trip, &sym, &[bu, bv])
 }
 
 #[cfg(test)]
@@ -400,7 +417,10 @@ mod tests {
         // A sheared grid split along the long diagonals: angles of ~153 degrees face each other.
         let (p, t) = sheared_grid(8, 8, 2.0);
         let e = cotangent_edges(&p, &t);
-        assert!(e.iter().any(|x| x.2 < -0.1), "the test mesh must have negative cotangent weights");
+        assert!(
+            e.iter().any(|x| x.2 < -0.1),
+            "the test mesh must have negative cotangent weights"
+        );
         // Exact with its true boundary, and mean-value weights were chosen.
         let h = harmonic_with(&p, &t, &boundary_fixed(&p, &t), HarmonicWeights::Auto).unwrap();
         assert_eq!(h.weights, HarmonicWeights::MeanValue);
@@ -409,7 +429,10 @@ mod tests {
         }
         // On a circle (convex), no triangle flips.
         let uv = harmonic_disk(&p, &t).unwrap();
-        let worst = t.iter().map(|f| signed_area_2d(&uv, f)).fold(f64::MAX, f64::min);
+        let worst = t
+            .iter()
+            .map(|f| signed_area_2d(&uv, f))
+            .fold(f64::MAX, f64::min);
         assert!(worst > 0.0, "min signed area {worst}");
     }
 
@@ -443,7 +466,11 @@ mod tests {
         // a second piece with no fixed vertex
         let mut p2 = p.clone();
         let base = p2.len() as u32;
-        p2.extend([Vec3::new(5.0, 0.0, 0.0), Vec3::new(6.0, 0.0, 0.0), Vec3::new(5.0, 1.0, 0.0)]);
+        p2.extend([
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(6.0, 0.0, 0.0),
+            Vec3::new(5.0, 1.0, 0.0),
+        ]);
         let mut t2 = t.clone();
         t2.push([base, base + 1, base + 2]);
         assert!(harmonic(&p2, &t2, &boundary_fixed(&p, &t)).is_err());
@@ -452,7 +479,9 @@ mod tests {
     #[test]
     fn all_fixed_unused_and_degenerate_vertices() {
         let (mut p, mut t) = grid(5, 5, 0.2);
-        let all: Vec<(u32, Vec2)> = (0..p.len() as u32).map(|v| (v, Vec2::splat(v as f32))).collect();
+        let all: Vec<(u32, Vec2)> = (0..p.len() as u32)
+            .map(|v| (v, Vec2::splat(v as f32)))
+            .collect();
         let uv = harmonic(&p, &t, &all).unwrap();
         assert_eq!(uv[7], Vec2::splat(7.0));
         let fixed = boundary_fixed(&p, &t);
@@ -470,19 +499,25 @@ mod tests {
     #[test]
     #[ignore]
     fn bench_harmonic_10k() {
-        let (p, t) = grid(100, 100, 0.3);
-        let fixed = boundary_fixed(&p, &t);
-        let (ps, ts) = sheared_grid(100, 100, 2.0);
-        let fixed_s = boundary_fixed(&ps, &ts);
-        for (name, p, t, f) in [("cotangent", &p, &t, &fixed), ("mean-value", &ps, &ts, &fixed_s)] {
+        let cases: Vec<(&str, (Vec<Vec3>, Vec<[u32; 3]>))> = vec![
+            ("regular grid", grid(100, 100, 0.0)),
+            ("jittered grid", grid(100, 100, 0.2)),
+            ("sheared grid", sheared_grid(100, 100, 2.0)),
+        ];
+        for (name, (p, t)) in &cases {
+            let f = boundary_fixed(p, t);
             let runs = 5;
             let start = std::time::Instant::now();
             let mut w = HarmonicWeights::Auto;
             for _ in 0..runs {
-                w = std::hint::black_box(harmonic_with(p, t, f, HarmonicWeights::Auto).unwrap()).weights;
+                w = std::hint::black_box(harmonic_with(p, t, &f, HarmonicWeights::Auto).unwrap())
+                    .weights;
             }
             let ms = start.elapsed().as_secs_f64() * 1e3 / runs as f64;
-            println!("harmonic ({name}, used {w:?}): {} vertices: {ms:.1} ms", p.len());
+            println!(
+                "harmonic ({name}, {w:?} weights): {} vertices: {ms:.1} ms",
+                p.len()
+            );
         }
     }
 }

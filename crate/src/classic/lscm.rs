@@ -4,13 +4,16 @@
 //! `p_0, p_1, p_2`, the conformal residual of UVs `U_j = u_j + i v_j` is `sum_j W_j U_j / sqrt(2A)` with
 //! `W_j = p_{j+2} - p_{j+1}`; it vanishes exactly for orientation-preserving similarities. Two boundary
 //! vertices (the pair farthest apart in 3D) are pinned at `(0, 0)` and `(d, 0)`, `d` their 3D distance, and
-//! the real least-squares problem is solved by its normal equations (a 6 x 6 block per triangle, symmetric
-//! positive definite) with faer's sparse Cholesky. Unknowns are interleaved `(u_i, v_i)` per free vertex.
+//! the least-squares problem is solved by its normal equations in complex form: `H U = -H_pinned U_pinned`
+//! with the Hermitian positive definite `H_jk = sum_t conj(W_j) W_k / (2A)`, one complex unknown per free
+//! vertex, by faer's sparse Cholesky. (This is the real 2n x 2n normal system written with complex numbers;
+//! it has a quarter of the entries and factors about twice as fast.)
 
+use faer::c64;
 use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
-use super::sparse::{solve, Factor};
+use super::sparse::solve_hermitian;
 use super::{fill_unused, prepare_chart, tri_geom, DEGENERATE_EDGE_WEIGHT};
 use crate::mesh::local_frame;
 use crate::{Error, Result};
@@ -51,75 +54,62 @@ pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
             nfree += 1;
         }
     }
-    let m = 2 * nfree as usize;
-    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(chart.tris.len() * 21);
-    let mut rhs = vec![0.0f64; m];
-    // Index of scalar unknown k (0..6: u0 v0 u1 v1 u2 v2) of triangle t, or the pinned value.
-    let slot = |t: &[u32; 3], k: usize| -> std::result::Result<u32, f64> {
-        let v = t[k / 2] as usize;
-        match pinned[v] {
-            Some(p) => Err(if k % 2 == 0 { p.x } else { p.y }),
-            None => Ok(2 * var[v] + (k % 2) as u32),
-        }
-    };
-    let mut add_block = |t: &[u32; 3], kmat: &[[f64; 6]; 6]| {
-        for r in 0..6 {
-            let Ok(ir) = slot(t, r) else { continue };
-            for c in 0..6 {
-                match slot(t, c) {
-                    Ok(ic) if ic <= ir => trip.push(Triplet::new(ir, ic, kmat[r][c])),
-                    Ok(_) => {}
-                    Err(val) => rhs[ir as usize] -= kmat[r][c] * val,
-                }
-            }
-        }
-    };
+    // Complex Hermitian normal equations: H_jk = conj(W_j) W_k / (2A) per triangle, lower triangle only.
+    let m = nfree as usize;
+    let mut trip: Vec<Triplet<u32, u32, c64>> = Vec::with_capacity(chart.tris.len() * 6);
+    let mut rhs = vec![c64::new(0.0, 0.0); m];
+    let pin = |v: u32| pinned[v as usize].map(|p| c64::new(p.x, p.y));
     for t in &chart.tris {
         let g = tri_geom(positions, t);
-        let mut kmat = [[0.0f64; 6]; 6];
+        let mut h = [[c64::new(0.0, 0.0); 3]; 3];
         if g.degenerate {
-            // Uniform regulariser on the triangle's edges, for u and v alike.
-            let w = DEGENERATE_EDGE_WEIGHT;
+            // Uniform regulariser on the triangle's edges.
+            let w = c64::new(DEGENERATE_EDGE_WEIGHT, 0.0);
             for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
-                for o in 0..2 {
-                    let (ia, ib) = (2 * a + o, 2 * b + o);
-                    kmat[ia][ia] += w;
-                    kmat[ib][ib] += w;
-                    kmat[ia][ib] -= w;
-                    kmat[ib][ia] -= w;
-                }
+                h[a][a] += w;
+                h[b][b] += w;
+                h[a][b] -= w;
+                h[b][a] -= w;
             }
         } else {
             let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
             let p = [DVec2::ZERO, b, c];
             let s = 1.0 / g.area2.sqrt();
-            // Rows r1 (real part) and r2 (imaginary part) of W U / sqrt(2A).
-            let mut r1 = [0.0f64; 6];
-            let mut r2 = [0.0f64; 6];
+            let w: [c64; 3] = std::array::from_fn(|j| {
+                let d = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
+                c64::new(d.x, d.y)
+            });
             for j in 0..3 {
-                let w = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
-                r1[2 * j] = w.x;
-                r1[2 * j + 1] = -w.y;
-                r2[2 * j] = w.y;
-                r2[2 * j + 1] = w.x;
-            }
-            for r in 0..6 {
-                for c in 0..6 {
-                    kmat[r][c] = r1[r] * r1[c] + r2[r] * r2[c];
+                for k in 0..3 {
+                    h[j][k] = w[j].conj() * w[k];
                 }
             }
         }
-        add_block(t, &kmat);
+        for j in 0..3 {
+            let vj = var[t[j] as usize];
+            if vj == u32::MAX {
+                continue;
+            }
+            for k in 0..3 {
+                let vk = var[t[k] as usize];
+                if vk != u32::MAX {
+                    if vj >= vk {
+                        trip.push(Triplet::new(vj, vk, h[j][k]));
+                    }
+                } else if let Some(z) = pin(t[k]) {
+                    rhs[vj as usize] -= h[j][k] * z;
+                }
+            }
+        }
     }
-    let x = solve(m, &trip, &[rhs], Factor::Cholesky)?;
-    let x = &x[0];
+    let x = solve_hermitian(m, &trip, &rhs)?;
     let mut uv = vec![Vec2::ZERO; n];
     for v in 0..n {
         if let Some(p) = pinned[v] {
             uv[v] = p.as_vec2();
         } else if var[v] != u32::MAX {
-            let k = 2 * var[v] as usize;
-            uv[v] = DVec2::new(x[k], x[k + 1]).as_vec2();
+            let z = x[var[v] as usize];
+            uv[v] = DVec2::new(z.re, z.im).as_vec2();
         }
     }
     orient_positive(&mut uv, &chart.tris);
@@ -172,7 +162,11 @@ fn farthest_pair(positions: &[Vec3], verts: &[u32]) -> Option<(u32, u32)> {
             .iter()
             .copied()
             .filter(|&v| v != from)
-            .max_by(|&x, &y| p(from).distance_squared(p(x)).total_cmp(&p(from).distance_squared(p(y))))
+            .max_by(|&x, &y| {
+                p(from)
+                    .distance_squared(p(x))
+                    .total_cmp(&p(from).distance_squared(p(y)))
+            })
             .unwrap_or(from)
     };
     let (mut a, mut b) = (verts[0], farthest(verts[0]));
@@ -196,7 +190,9 @@ mod tests {
     /// Rotate a flat mesh into a general 3D pose.
     fn pose(p: &[Vec3]) -> Vec<Vec3> {
         let rot = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.4, 1.2, -0.5);
-        p.iter().map(|q| rot * *q + Vec3::new(0.5, -2.0, 1.0)).collect()
+        p.iter()
+            .map(|q| rot * *q + Vec3::new(0.5, -2.0, 1.0))
+            .collect()
     }
 
     #[test]
@@ -275,7 +271,11 @@ mod tests {
 
     #[test]
     fn a_single_triangle_is_flattened_exactly() {
-        let p = [Vec3::ZERO, Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 0.0)];
+        let p = [
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 1.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
         let uv = lscm(&p, &[[0, 1, 2]]).unwrap();
         for (i, j) in [(0, 1), (1, 2), (2, 0)] {
             let l3 = p[i].distance(p[j]);
@@ -301,7 +301,7 @@ mod tests {
     #[test]
     #[ignore]
     fn bench_lscm_10k() {
-        let (p, t) = grid(100, 100, 0.3);
+        let (p, t) = grid(100, 100, 0.2);
         let p = pose(&p);
         let _ = lscm(&p, &t).unwrap();
         let runs = 5;
@@ -310,6 +310,10 @@ mod tests {
             std::hint::black_box(lscm(&p, &t).unwrap());
         }
         let ms = start.elapsed().as_secs_f64() * 1e3 / runs as f64;
-        println!("lscm: {} vertices, {} triangles: {ms:.1} ms", p.len(), t.len());
+        println!(
+            "lscm: {} vertices, {} triangles: {ms:.1} ms",
+            p.len(),
+            t.len()
+        );
     }
 }

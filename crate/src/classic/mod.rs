@@ -141,7 +141,11 @@ struct Chart {
 fn prepare_chart(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Chart> {
     check_input(positions, tris)?;
     let n = positions.len();
-    let good: Vec<[u32; 3]> = tris.iter().copied().filter(|t| !index_degenerate(t)).collect();
+    let good: Vec<[u32; 3]> = tris
+        .iter()
+        .copied()
+        .filter(|t| !index_degenerate(t))
+        .collect();
     if good.is_empty() {
         return Err(chart_err("no triangles"));
     }
@@ -400,7 +404,10 @@ mod tests {
     fn planar_projection_of_a_plane_is_an_isometry_and_oriented() {
         let (p, t) = grid(6, 5, 0.25);
         let rot = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 0.7);
-        let p3: Vec<Vec3> = p.iter().map(|q| rot * *q + Vec3::new(1.0, 2.0, 3.0)).collect();
+        let p3: Vec<Vec3> = p
+            .iter()
+            .map(|q| rot * *q + Vec3::new(1.0, 2.0, 3.0))
+            .collect();
         let uv = planar_projection(&p3, &t);
         for f in &t {
             let a3 = tri_area_3d(&p3, f);
@@ -417,8 +424,14 @@ mod tests {
         assert_eq!(uv.len(), 4);
         assert!(uv.iter().all(|u| u.is_finite()));
         assert!(planar_projection(&[], &[]).is_empty());
-        let big = [Vec3::splat(3e38), Vec3::new(-3e38, 3e38, 0.0), Vec3::new(0.0, -3e38, 3e38)];
-        assert!(planar_projection(&big, &[[0, 1, 2]]).iter().all(|u| u.is_finite()));
+        let big = [
+            Vec3::splat(3e38),
+            Vec3::new(-3e38, 3e38, 0.0),
+            Vec3::new(0.0, -3e38, 3e38),
+        ];
+        assert!(planar_projection(&big, &[[0, 1, 2]])
+            .iter()
+            .all(|u| u.is_finite()));
     }
 
     #[test]
@@ -426,7 +439,10 @@ mod tests {
         let (p, t) = quarter_cylinder(8, 4);
         let mut uv = lscm(&p, &t).unwrap();
         scale_to_area(&mut uv, &p, &t);
-        let a2: f64 = t.iter().map(|f| crate::mesh::signed_area_2d(&uv, f).abs()).sum();
+        let a2: f64 = t
+            .iter()
+            .map(|f| crate::mesh::signed_area_2d(&uv, f).abs())
+            .sum();
         let a3: f64 = t.iter().map(|f| tri_area_3d(&p, f)).sum();
         assert!((a2 - a3).abs() < 1e-5 * a3);
         let mut zero = vec![Vec2::ZERO; p.len()];
@@ -447,12 +463,25 @@ mod tests {
         let (p, mut t) = grid(4, 4, 0.2);
         t.push([0, 1, 99]);
         assert!(matches!(lscm(&p, &t), Err(Error::Chart { .. })));
-        assert!(matches!(harmonic(&p, &t, &[(0, Vec2::ZERO)]), Err(Error::Chart { .. })));
+        assert!(matches!(
+            harmonic(&p, &t, &[(0, Vec2::ZERO)]),
+            Err(Error::Chart { .. })
+        ));
         assert!(lscm(&p, &[]).is_err());
         assert!(lscm(&[], &[]).is_err());
         // disconnected: two separate triangles
-        let p2 = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, Vec3::Z + Vec3::X, Vec3::Z + Vec3::Y];
-        assert!(matches!(lscm(&p2, &[[0, 1, 2], [3, 4, 5]]), Err(Error::Chart { .. })));
+        let p2 = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::Z + Vec3::X,
+            Vec3::Z + Vec3::Y,
+        ];
+        assert!(matches!(
+            lscm(&p2, &[[0, 1, 2], [3, 4, 5]]),
+            Err(Error::Chart { .. })
+        ));
         // non-manifold: three triangles on one edge
         let p3 = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, -Vec3::Y];
         assert!(matches!(

@@ -1,9 +1,14 @@
 //! Thin wrappers over faer's sparse solvers: assemble from triplets (duplicates are summed), factor, solve a
 //! few right-hand sides at once, and turn every failure into [`Error::Solver`].
+//!
+//! - [`solve`]: real systems, sparse Cholesky (SPD) or sparse LU (general).
+//! - [`solve_hermitian`]: complex Hermitian positive definite systems (LSCM in complex form).
+//! - [`solve_preconditioned`]: a non-symmetric system close to a symmetric one (mean-value Laplacians):
+//!   BiCGSTAB preconditioned by the Cholesky factor of the symmetric one, with sparse LU as the fallback.
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::{c64, Mat, Side};
 
 use crate::{Error, Result};
 
@@ -29,7 +34,9 @@ pub(crate) fn solve(
         return Ok(rhs.iter().map(|_| Vec::new()).collect());
     }
     if rhs.iter().any(|c| c.len() != n) {
-        return Err(Error::Internal("sparse solve: right-hand side length".into()));
+        return Err(Error::Internal(
+            "sparse solve: right-hand side length".into(),
+        ));
     }
     let a = SparseColMat::<u32, f64>::try_new_from_triplets(n, n, triplets)
         .map_err(|e| Error::Solver(format!("sparse assembly: {e:?}")))?;
@@ -52,9 +59,211 @@ pub(crate) fn solve(
         .map(|j| (0..n).map(|i| b[(i, j)]).collect())
         .collect();
     if out.iter().flatten().any(|x| !x.is_finite()) {
-        return Err(Error::Solver("sparse solve produced non-finite values".into()));
+        return Err(Error::Solver(
+            "sparse solve produced non-finite values".into(),
+        ));
     }
     Ok(out)
+}
+
+/// Solve the Hermitian positive definite `A x = b`, `A` given by its lower triangle (`row >= col`).
+pub(crate) fn solve_hermitian(
+    n: usize,
+    lower: &[Triplet<u32, u32, c64>],
+    rhs: &[c64],
+) -> Result<Vec<c64>> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if rhs.len() != n {
+        return Err(Error::Internal(
+            "sparse solve: right-hand side length".into(),
+        ));
+    }
+    let a = SparseColMat::<u32, c64>::try_new_from_triplets(n, n, lower)
+        .map_err(|e| Error::Solver(format!("sparse assembly: {e:?}")))?;
+    let llt = a
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| Error::Solver(format!("sparse Cholesky: {e:?}")))?;
+    let mut b = Mat::<c64>::from_fn(n, 1, |i, _| rhs[i]);
+    llt.solve_in_place(b.as_mut());
+    let out: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+    if out.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+        return Err(Error::Solver(
+            "sparse solve produced non-finite values".into(),
+        ));
+    }
+    Ok(out)
+}
+
+/// Compressed sparse rows, for matrix-vector products.
+struct Csr {
+    ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl Csr {
+    fn from_triplets(n: usize, t: &[Triplet<u32, u32, f64>]) -> Csr {
+        let mut ptr = vec![0usize; n + 1];
+        for e in t {
+            ptr[e.row as usize + 1] += 1;
+        }
+        for i in 0..n {
+            ptr[i + 1] += ptr[i];
+        }
+        let mut fill = ptr.clone();
+        let mut col = vec![0u32; t.len()];
+        let mut val = vec![0.0f64; t.len()];
+        for e in t {
+            let k = &mut fill[e.row as usize];
+            col[*k] = e.col;
+            val[*k] = e.val;
+            *k += 1;
+        }
+        Csr { ptr, col, val }
+    }
+
+    fn mul(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for k in self.ptr[i]..self.ptr[i + 1] {
+                s += self.val[k] * x[self.col[k] as usize];
+            }
+            *yi = s;
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Right-preconditioned BiCGSTAB on all columns of `b` in lockstep (one preconditioner call serves them all);
+/// `None` when a column does not reach `tol` (relative residual) in `max_iter` steps or breaks down.
+fn bicgstab(
+    a: &Csr,
+    precond: &dyn Fn(&mut Mat<f64>),
+    b: &[Vec<f64>],
+    tol: f64,
+    max_iter: usize,
+) -> Option<Vec<Vec<f64>>> {
+    let k = b.len();
+    let n = a.ptr.len() - 1;
+    let col = |m: &Mat<f64>, c: usize| -> Vec<f64> { (0..n).map(|i| m[(i, c)]).collect() };
+    let bnorm: Vec<f64> = b.iter().map(|c| dot(c, c).sqrt()).collect();
+    let mut xm = Mat::<f64>::from_fn(n, k, |i, c| b[c][i]);
+    precond(&mut xm);
+    let mut x: Vec<Vec<f64>> = (0..k).map(|c| col(&xm, c)).collect();
+    let mut r: Vec<Vec<f64>> = vec![vec![0.0; n]; k];
+    for c in 0..k {
+        a.mul(&x[c], &mut r[c]);
+        for (ri, bi) in r[c].iter_mut().zip(&b[c]) {
+            *ri = bi - *ri;
+        }
+    }
+    let rhat = r.clone();
+    let mut rho = vec![1.0f64; k];
+    let mut alpha = vec![1.0f64; k];
+    let mut omega = vec![1.0f64; k];
+    let mut v = vec![vec![0.0; n]; k];
+    let mut p = vec![vec![0.0; n]; k];
+    let mut s = vec![vec![0.0; n]; k];
+    let mut t = vec![0.0; n];
+    let done = |r: &[f64], c: usize| dot(r, r).sqrt() <= tol * bnorm[c];
+    let mut active: Vec<bool> = (0..k).map(|c| !done(&r[c], c)).collect();
+    let mut ym = Mat::<f64>::zeros(n, k);
+    for _ in 0..max_iter {
+        if active.iter().all(|a| !a) {
+            return Some(x);
+        }
+        let live: Vec<usize> = (0..k).filter(|&c| active[c]).collect();
+        for c in live {
+            let rho_new = dot(&rhat[c], &r[c]);
+            if rho_new == 0.0 || !rho_new.is_finite() {
+                return None;
+            }
+            let beta = (rho_new / rho[c]) * (alpha[c] / omega[c]);
+            rho[c] = rho_new;
+            for i in 0..n {
+                p[c][i] = r[c][i] + beta * (p[c][i] - omega[c] * v[c][i]);
+                ym[(i, c)] = p[c][i];
+            }
+        }
+        precond(&mut ym);
+        let live: Vec<usize> = (0..k).filter(|&c| active[c]).collect();
+        for c in live {
+            let y = col(&ym, c);
+            a.mul(&y, &mut v[c]);
+            let rv = dot(&rhat[c], &v[c]);
+            if rv == 0.0 || !rv.is_finite() {
+                return None;
+            }
+            alpha[c] = rho[c] / rv;
+            for i in 0..n {
+                x[c][i] += alpha[c] * y[i];
+                s[c][i] = r[c][i] - alpha[c] * v[c][i];
+            }
+            if done(&s[c], c) {
+                active[c] = false;
+            }
+            for i in 0..n {
+                ym[(i, c)] = s[c][i];
+            }
+        }
+        if active.iter().all(|a| !a) {
+            return Some(x);
+        }
+        precond(&mut ym);
+        let live: Vec<usize> = (0..k).filter(|&c| active[c]).collect();
+        for c in live {
+            let z = col(&ym, c);
+            a.mul(&z, &mut t);
+            let tt = dot(&t, &t);
+            if tt == 0.0 || !tt.is_finite() {
+                return None;
+            }
+            omega[c] = dot(&t, &s[c]) / tt;
+            if omega[c] == 0.0 || !omega[c].is_finite() {
+                return None;
+            }
+            for i in 0..n {
+                x[c][i] += omega[c] * z[i];
+                r[c][i] = s[c][i] - omega[c] * t[i];
+            }
+            if done(&r[c], c) {
+                active[c] = false;
+            }
+        }
+    }
+    active.iter().all(|a| !a).then_some(x)
+}
+
+/// Solve the non-symmetric `A X = B` (`a`: all entries) with BiCGSTAB preconditioned by the Cholesky factor of
+/// the SPD matrix `m` (`m_lower`: its lower triangle), which should be close to `A`. Falls back to sparse LU
+/// when the preconditioner cannot be factored or the iteration does not converge to a relative residual of
+/// `1e-12` within 200 steps.
+pub(crate) fn solve_preconditioned(
+    n: usize,
+    a: &[Triplet<u32, u32, f64>],
+    m_lower: &[Triplet<u32, u32, f64>],
+    rhs: &[Vec<f64>],
+) -> Result<Vec<Vec<f64>>> {
+    if n == 0 {
+        return Ok(rhs.iter().map(|_| Vec::new()).collect());
+    }
+    let iterative = || -> Option<Vec<Vec<f64>>> {
+        let m = SparseColMat::<u32, f64>::try_new_from_triplets(n, n, m_lower).ok()?;
+        let llt = m.sp_cholesky(Side::Lower).ok()?;
+        let csr = Csr::from_triplets(n, a);
+        let precond = |x: &mut Mat<f64>| llt.solve_in_place(x.as_mut());
+        let out = bicgstab(&csr, &precond, rhs, 1e-12, 200)?;
+        out.iter().flatten().all(|v| v.is_finite()).then_some(out)
+    };
+    match iterative() {
+        Some(x) => Ok(x),
+        None => solve(n, a, rhs, Factor::Lu),
+    }
 }
 
 #[cfg(test)]
@@ -78,5 +287,42 @@ mod tests {
         }
         let singular = [Triplet::new(0u32, 0u32, 1.0), Triplet::new(1, 1, 0.0)];
         assert!(solve(2, &singular, &[vec![1.0, 1.0]], Factor::Cholesky).is_err());
+    }
+
+    #[test]
+    fn preconditioned_and_hermitian_solves() {
+        // Non-symmetric [[4,1],[2,3]] x = [1,2] -> x = [0.1, 0.6], preconditioned by its symmetric part.
+        let a = [
+            Triplet::new(0u32, 0u32, 4.0),
+            Triplet::new(0, 1, 1.0),
+            Triplet::new(1, 0, 2.0),
+            Triplet::new(1, 1, 3.0),
+        ];
+        let m = [
+            Triplet::new(0u32, 0u32, 4.0),
+            Triplet::new(1, 0, 1.5),
+            Triplet::new(1, 1, 3.0),
+        ];
+        let x = solve_preconditioned(2, &a, &m, &[vec![1.0, 2.0]]).unwrap();
+        assert!(
+            (x[0][0] - 0.1).abs() < 1e-12 && (x[0][1] - 0.6).abs() < 1e-12,
+            "{x:?}"
+        );
+        // A preconditioner that is not positive definite: the LU fallback answers.
+        let bad = [Triplet::new(0u32, 0u32, -1.0), Triplet::new(1, 1, 1.0)];
+        let x = solve_preconditioned(2, &a, &bad, &[vec![1.0, 2.0]]).unwrap();
+        assert!(
+            (x[0][0] - 0.1).abs() < 1e-12 && (x[0][1] - 0.6).abs() < 1e-12,
+            "{x:?}"
+        );
+        // Hermitian [[2, -i],[i, 2]] z = [1, 0] -> z = [2/3, -i/3]
+        let h = [
+            Triplet::new(0u32, 0u32, c64::new(2.0, 0.0)),
+            Triplet::new(1, 0, c64::new(0.0, 1.0)),
+            Triplet::new(1, 1, c64::new(2.0, 0.0)),
+        ];
+        let z = solve_hermitian(2, &h, &[c64::new(1.0, 0.0), c64::new(0.0, 0.0)]).unwrap();
+        assert!((z[0] - c64::new(2.0 / 3.0, 0.0)).norm() < 1e-12);
+        assert!((z[1] - c64::new(0.0, -1.0 / 3.0)).norm() < 1e-12, "{z:?}");
     }
 }

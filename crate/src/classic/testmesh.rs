@@ -52,7 +52,10 @@ pub fn grid(nx: usize, ny: usize, jitter: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     }
     let t = grid_tris(nx, ny);
     let flat: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
-    assert!(t.iter().all(|f| signed_area_2d(&flat, f) > 0.0), "grid folds");
+    assert!(
+        t.iter().all(|f| signed_area_2d(&flat, f) > 0.0),
+        "grid folds"
+    );
     (p, t)
 }
 
@@ -119,12 +122,16 @@ fn polar(
 
 /// A flat unit disk.
 pub fn disk(rings: usize, segs: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    polar(rings, segs, 0.0, |r, a| Vec3::new(r * a.cos(), r * a.sin(), 0.0))
+    polar(rings, segs, 0.0, |r, a| {
+        Vec3::new(r * a.cos(), r * a.sin(), 0.0)
+    })
 }
 
 /// A flat annulus, radii 0.5 and 1.
 pub fn annulus(rings: usize, segs: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    polar(rings, segs, 0.5, |r, a| Vec3::new(r * a.cos(), r * a.sin(), 0.0))
+    polar(rings, segs, 0.5, |r, a| {
+        Vec3::new(r * a.cos(), r * a.sin(), 0.0)
+    })
 }
 
 /// A spherical cap of the unit sphere up to polar angle `max_angle` (radians), facing outwards.
