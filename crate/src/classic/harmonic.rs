@@ -499,7 +499,7 @@ mod tests {
     #[test]
     #[ignore]
     fn bench_harmonic_10k() {
-        let cases: Vec<(&str, (Vec<Vec3>, Vec<[u32; 3]>))> = vec![
+        let cases = [
             ("regular grid", grid(100, 100, 0.0)),
             ("jittered grid", grid(100, 100, 0.2)),
             ("sheared grid", sheared_grid(100, 100, 2.0)),

@@ -8,10 +8,10 @@
 //!
 //! | what | item | how |
 //! |---|---|---|
-//! | free-boundary conformal map | [`lscm`] | Lévy et al. 2002, two pins, normal equations + sparse Cholesky ([`lscm.rs`](lscm)) |
+//! | free-boundary conformal map | [`lscm`] | Lévy et al. 2002, two pins, normal equations + sparse Cholesky (`lscm.rs`) |
 //! | fixed-boundary harmonic map | [`harmonic`], [`harmonic_with`] | cotangent weights, mean-value fallback (Floater 2003) |
 //! | disk baseline | [`harmonic_disk`] | longest loop on a circle by arc length, interior harmonic |
-//! | axis alignment | [`align_to_axes`], [`min_area_rect_angle`] | rotating calipers on the convex hull ([`align.rs`](align)) |
+//! | axis alignment | [`align_to_axes`], [`min_area_rect_angle`] | rotating calipers on the convex hull (`align.rs`) |
 //! | fallback for any input | [`planar_projection`] | onto the plane of the area-weighted normal (PCA when it cancels) |
 //! | scale | [`scale_to_area`] | total UV area = total 3D area |
 //!
@@ -24,6 +24,9 @@
 //! weight: a vertex touched only by degenerate triangles lands at the mean of its neighbours, and pieces that
 //! only degenerate triangles join are held together. Vertices that no triangle uses get the mean UV of the
 //! used vertices (inside the chart's convex hull, so they never change its bounding box).
+
+// `!(x > 0.0)` is how the code says "not positive, or NaN"; index loops mirror the formulas.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 mod align;
 mod harmonic;
@@ -370,7 +373,8 @@ pub fn scale_to_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]]) {
         a2 += 0.5 * (b - a).perp_dot(c - a).abs();
         a3 += tri_area_3d(positions, t);
     }
-    if !(a2 > 0.0 && a3 > 0.0) || !a2.is_finite() || !a3.is_finite() {
+    let ok = |x: f64| x > 0.0 && x.is_finite();
+    if !ok(a2) || !ok(a3) {
         return;
     }
     let s = (a3 / a2).sqrt();
