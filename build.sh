@@ -264,15 +264,16 @@ cmd_test() {
     else
         skip "rustfmt" "rustfmt not installed"
     fi
-    step "cargo test" run cargo test --workspace
-    step "wasm build" cmd_wasm
-
+    # first: tests/io.rs runs the Khronos validator from tests/js
     for i in tests/js tests/node; do [ -f "$i/package.json" ] && npm_dirs+=("$i"); done
     if [ "${#npm_dirs[@]}" -gt 0 ]; then
         step "npm deps" npm_deps "${npm_dirs[@]}"
     else
         skip "npm deps" "no package.json under tests/js or tests/node"
     fi
+
+    step "cargo test" run cargo test --workspace
+    step "wasm build" cmd_wasm
 
     shopt -s nullglob
     node_tests=(tests/node/*.test.mjs tests/js/*.test.mjs)

@@ -1,1 +1,317 @@
-//! Integration tests on real fixture meshes.
+//! End-to-end tests of the foundation on real meshes (`tests/fixtures`, 0 A.D. art, CC BY-SA 3.0): loading,
+//! charts against the dataset manifest's own counts, protocol A scoring, whole-mesh unwraps, export round trips,
+//! and the `dreamuv` command line.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use dreamuv::charts::{self, Connectivity, Topology};
+use dreamuv::eval::{self, EvalOptions};
+use dreamuv::io::{self, ExportOptions, LoadOptions};
+use dreamuv::metrics;
+use dreamuv::unwrap::{self, Method, UnwrapOptions};
+
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures")
+}
+
+fn load(name: &str) -> io::Asset {
+    let bytes = std::fs::read(fixtures().join(name)).unwrap();
+    io::load(&bytes, &LoadOptions::default()).unwrap()
+}
+
+/// (file, triangles, islands, mirrored islands) as `manifest.jsonl` of the dataset records them.
+const MANIFEST: [(&str, usize, usize, usize); 4] = [
+    ("acacia_bush_small_1.glb", 36, 18, 9),
+    ("tool_axe.glb", 104, 11, 6),
+    ("helmet__hele_corinthian_b.glb", 296, 1, 0),
+    ("han_bixie.glb", 1050, 10, 0),
+];
+
+#[test]
+fn charts_match_the_dataset_manifest() {
+    for (file, tris, islands, mirrored) in MANIFEST {
+        let a = load(file);
+        assert_eq!(a.mesh.faces.len(), tris, "{file}: triangles");
+        let layout = a.mesh.uv_layout(0).unwrap();
+        let cs = charts::from_layout(&a.mesh, &layout, Connectivity::Edge);
+        assert_eq!(cs.len(), islands, "{file}: edge-connected UV islands");
+        assert_eq!(
+            cs.iter().filter(|c| c.mirrored()).count(),
+            mirrored,
+            "{file}: mirrored islands (v-up convention)"
+        );
+        let faces: usize = cs.iter().map(|c| c.len()).sum();
+        assert_eq!(faces, tris, "{file}: every face in exactly one chart");
+        for c in &cs {
+            if c.is_flattenable() {
+                assert_eq!(
+                    c.euler,
+                    2 - c.boundary.len() as i64,
+                    "{file} chart {}: genus 0",
+                    c.id
+                );
+            }
+            if c.topology == Topology::Disk {
+                assert_eq!(c.boundary.len(), 1);
+            }
+        }
+    }
+}
+
+#[test]
+fn protocol_a_on_real_charts() {
+    let methods = vec![
+        Method::Gt,
+        Method::Lscm,
+        Method::LscmAlign,
+        Method::Harmonic,
+    ];
+    let mut results = Vec::new();
+    for (file, ..) in MANIFEST {
+        let a = load(file);
+        let e = eval::evaluate_mesh(
+            &a.mesh,
+            &EvalOptions {
+                methods: methods.clone(),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        for s in &e.samples {
+            assert!(
+                !s.fallback,
+                "{file} chart {} {}: the method failed on a disk chart",
+                s.chart, s.method
+            );
+            assert!(
+                s.metrics.e_conf.is_finite() && s.metrics.pack.is_finite(),
+                "{file} chart {}: {:?}",
+                s.chart,
+                s.metrics
+            );
+            if s.method == Method::Gt {
+                assert!(
+                    s.artist_rmse < 1e-6,
+                    "the artist's layout is at distance 0 from itself"
+                );
+            } else {
+                assert!(
+                    s.artist_rmse > 0.0 && s.artist_rmse.is_finite(),
+                    "{file} {}: rmse {}",
+                    s.method,
+                    s.artist_rmse
+                );
+            }
+        }
+        results.push((file.to_string(), Ok(e)));
+    }
+    let t = eval::summarize(eval::Protocol::A, &methods, &results);
+    assert_eq!(t.files, 4);
+    let get = |m: &str, k: &str| t.to_json()["methods"][m][k].as_f64().unwrap();
+    // LSCM is conformal up to discretisation; alignment packs tighter and changes no distortion.
+    assert!(
+        get("lscm", "e_conf_median") < 1.05,
+        "lscm E_conf median {}",
+        get("lscm", "e_conf_median")
+    );
+    assert!(get("lscm+align", "pack_median") > get("lscm", "pack_median"));
+    assert!((get("lscm+align", "e_conf_median") - get("lscm", "e_conf_median")).abs() < 1e-5);
+    assert_eq!(
+        get("harmonic", "share_overlap"),
+        0.0,
+        "a convex boundary harmonic map cannot overlap"
+    );
+    assert_eq!(t.skipped.get("too_small"), Some(&20));
+}
+
+#[test]
+fn whole_mesh_unwraps_are_packed_in_the_unit_square_and_export_round_trips() {
+    let dir = std::env::temp_dir().join(format!("dreamuv-foundation-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (file, ..) in MANIFEST {
+        let a = load(file);
+        for method in [Method::Lscm, Method::LscmAlign, Method::Harmonic] {
+            let out = unwrap::unwrap_mesh(
+                &a.mesh,
+                &UnwrapOptions {
+                    method,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert!(
+                out.charts.iter().all(|c| c.fallback.is_none()),
+                "{file} {method}: {:?}",
+                out.warnings
+            );
+            let used = out
+                .layout
+                .faces
+                .iter()
+                .flatten()
+                .map(|&i| out.layout.uv[i as usize]);
+            let pad = 4.0 / 1024.0 - 1e-6;
+            for p in used {
+                assert!(
+                    p.x >= pad && p.y >= pad && p.x <= 1.0 - pad && p.y <= 1.0 - pad,
+                    "{file} {method}: {p} outside the padded square"
+                );
+            }
+            let m = metrics::evaluate(
+                &a.mesh.positions,
+                &a.mesh.faces,
+                &out.layout.uv,
+                &out.layout.faces,
+            );
+            assert_eq!(
+                m.islands,
+                out.charts.len(),
+                "{file} {method}: packed charts are separate islands"
+            );
+            if method == Method::Harmonic {
+                assert_eq!(
+                    m.overlap, 0.0,
+                    "{file}: packed harmonic islands must not overlap"
+                );
+            }
+            let glb = io::export_glb(&a, &out.layout, &ExportOptions::default()).unwrap();
+            let back = io::load(&glb, &LoadOptions::default()).unwrap();
+            assert_eq!(back.mesh.faces.len(), a.mesh.faces.len());
+            let l2 = back.mesh.uv_layout(0).unwrap();
+            for (f, t) in out.layout.faces.iter().enumerate() {
+                for k in 0..3 {
+                    let (p, q) = (out.layout.uv[t[k] as usize], l2.uv[l2.faces[f][k] as usize]);
+                    assert!(
+                        (p - q).abs().max_element() < 1e-6,
+                        "{file}: face {f} corner {k}: {p} vs {q}"
+                    );
+                }
+            }
+            // the artist's UVs come back as TEXCOORD_1
+            let orig = a.mesh.uv_layout(0).unwrap();
+            let kept = back.mesh.uv_layout(1).unwrap();
+            for (f, t) in orig.faces.iter().enumerate() {
+                assert_eq!(orig.uv[t[0] as usize], kept.uv[kept.faces[f][0] as usize]);
+            }
+            std::fs::write(
+                dir.join(format!(
+                    "{}-{}.glb",
+                    file.trim_end_matches(".glb"),
+                    method.name().replace('+', "_")
+                )),
+                glb,
+            )
+            .unwrap();
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn dreamuv(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dreamuv"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_eval_json_has_the_documented_shape() {
+    let dir = fixtures();
+    let out = dreamuv(&[
+        "eval",
+        dir.to_str().unwrap(),
+        "--json",
+        "--method",
+        "gt,lscm",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["protocol"], "A");
+    // the four GLBs and the synthetic glTF
+    assert_eq!(j["files"], 5);
+    for m in ["gt", "lscm"] {
+        for k in [
+            "e_conf",
+            "e_iso",
+            "overlap",
+            "s_rect",
+            "islands",
+            "pack",
+            "flipped",
+            "e_conf_median",
+            "artist_rmse",
+        ] {
+            assert!(j["methods"][m].get(k).is_some(), "methods.{m}.{k} missing");
+        }
+    }
+    let b = dreamuv(&[
+        "eval",
+        dir.join("tool_axe.glb").to_str().unwrap(),
+        "--protocol",
+        "b",
+        "--json",
+    ]);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let jb: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(jb["protocol"], "B");
+    // 11 edge-connected charts, some touching at a vertex: 8 islands in the paper's (vertex) sense
+    assert_eq!(jb["methods"]["gt"]["islands"], 8.0);
+    assert_eq!(
+        jb["methods"]["lscm+align"]["islands"], 11.0,
+        "the unwrap keeps the artist's charts, packed apart"
+    );
+}
+
+#[test]
+fn cli_unwrap_and_render_write_files_and_bad_input_is_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("dreamuv-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (glb, png) = (dir.join("axe.glb"), dir.join("axe.png"));
+    let input = fixtures().join("tool_axe.glb");
+    let out = dreamuv(&[
+        "unwrap",
+        input.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let back: io::Asset = io::load(&std::fs::read(&glb).unwrap(), &LoadOptions::default()).unwrap();
+    assert_eq!(back.mesh.faces.len(), 104);
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    let heat = dir.join("heat.png");
+    let r = dreamuv(&[
+        "render",
+        input.to_str().unwrap(),
+        "-o",
+        heat.to_str().unwrap(),
+        "--heat",
+        "conformal",
+        "--size",
+        "256",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let garbage = dir.join("garbage.glb");
+    std::fs::write(&garbage, b"this is not a mesh").unwrap();
+    let bad = dreamuv(&[
+        "unwrap",
+        garbage.to_str().unwrap(),
+        "-o",
+        dir.join("x.glb").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("not a glTF"), "{msg}");
+    assert!(!msg.contains("panicked"), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

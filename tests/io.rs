@@ -81,7 +81,8 @@ fn fixtures_load_with_expected_counts() {
 /// Export with `layout` and check the re-import; returns the GLB.
 fn round_trip(name: &str, a: &Asset, layout: &UvLayout, target: UvTarget) -> Vec<u8> {
     let glb = export_glb(a, layout, &ExportOptions { target }).unwrap();
-    let r = load(&glb, &LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: re-import: {e}"));
+    let r =
+        load(&glb, &LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: re-import: {e}"));
     let (m, m2) = (&a.mesh, &r.mesh);
     assert_eq!(m2.faces.len(), m.faces.len(), "{name}");
     let sets = m.uv_sets.len();
@@ -94,10 +95,17 @@ fn round_trip(name: &str, a: &Asset, layout: &UvLayout, target: UvTarget) -> Vec
         for k in 0..3 {
             let want = layout.uv[layout.faces[f][k] as usize];
             let got = corner_uv(m2, new_set, f, k);
-            assert!((got - want).abs().max_element() <= 1e-6, "{name} face {f} corner {k}: {got} vs {want}");
+            assert!(
+                (got - want).abs().max_element() <= 1e-6,
+                "{name} face {f} corner {k}: {got} vs {want}"
+            );
             for s in 0..sets {
                 let s2 = if new_set == 0 { s + 1 } else { s };
-                assert_eq!(corner_uv(m2, s2, f, k), corner_uv(m, s, f, k), "{name} set {s} face {f}");
+                assert_eq!(
+                    corner_uv(m2, s2, f, k),
+                    corner_uv(m, s, f, k),
+                    "{name} set {s} face {f}"
+                );
             }
             let p = |mm: &Mesh| mm.positions[mm.faces[f][k] as usize];
             assert_eq!(p(m2), p(m), "{name} face {f} position");
@@ -113,7 +121,10 @@ fn round_trip(name: &str, a: &Asset, layout: &UvLayout, target: UvTarget) -> Vec
     assert_eq!(m2.source.len(), pairs.len(), "{name}");
     let attrs = &r.json()["meshes"][0]["primitives"][0]["attributes"];
     assert!(attrs.get(format!("TEXCOORD_{new_set}")).is_some(), "{name}");
-    assert!(attrs.get(format!("TEXCOORD_{}", sets + 1)).is_none(), "{name}");
+    assert!(
+        attrs.get(format!("TEXCOORD_{}", sets + 1)).is_none(),
+        "{name}"
+    );
     glb
 }
 
@@ -124,7 +135,10 @@ fn export_round_trips_and_passes_the_khronos_validator() {
     for (name, _, _) in FIXTURES {
         let a = load_fixture(name);
         let stem = name.split('.').next().unwrap_or(name);
-        for (lname, layout) in [("squeezed", squeezed(&a.mesh)), ("seams", all_seams(&a.mesh))] {
+        for (lname, layout) in [
+            ("squeezed", squeezed(&a.mesh)),
+            ("seams", all_seams(&a.mesh)),
+        ] {
             for target in [UvTarget::ReplaceKeepOriginal, UvTarget::NextFree] {
                 let glb = round_trip(name, &a, &layout, target);
                 let path = dir.join(format!("{stem}.{lname}.{target:?}.glb"));
@@ -134,9 +148,16 @@ fn export_round_trips_and_passes_the_khronos_validator() {
         }
         // Exporting the file's own layout reproduces its vertex count exactly (no new seams).
         let own = a.mesh.uv_layout(0).unwrap();
-        let r = load(&export_glb(&a, &own, &ExportOptions::default()).unwrap(), &LoadOptions::default()).unwrap();
+        let r = load(
+            &export_glb(&a, &own, &ExportOptions::default()).unwrap(),
+            &LoadOptions::default(),
+        )
+        .unwrap();
         assert_eq!(r.mesh.source.len(), a.mesh.source.len(), "{name}");
-        let close = r.mesh.uv_sets[0].iter().zip(&r.mesh.uv_sets[1]).all(|(x, y)| (*x - *y).abs().max_element() <= 1e-6);
+        let close = r.mesh.uv_sets[0]
+            .iter()
+            .zip(&r.mesh.uv_sets[1])
+            .all(|(x, y)| (*x - *y).abs().max_element() <= 1e-6);
         assert!(close, "{name}");
     }
     validate(&written);
@@ -146,7 +167,8 @@ fn export_round_trips_and_passes_the_khronos_validator() {
 /// Run `tests/js/validate.mjs` on `files`; fail on any error or warning it reports.
 fn validate(files: &[PathBuf]) {
     let js = root().join("tests/js");
-    let hint = "run `npm ci --prefix tests/js` (needs node and npm) to install the Khronos glTF validator";
+    let hint =
+        "run `npm ci --prefix tests/js` (needs node and npm) to install the Khronos glTF validator";
     let node = Command::new("node").arg("--version").output();
     assert!(
         node.as_ref().is_ok_and(|o| o.status.success()),
@@ -167,6 +189,15 @@ fn validate(files: &[PathBuf]) {
         String::from_utf8_lossy(&out.stderr)
     );
     println!("{text}");
-    assert!(out.status.success(), "glTF validator reported problems:\n{text}");
-    assert_eq!(text.lines().filter(|l| l.contains(": 0 errors, 0 warnings")).count(), files.len(), "{text}");
+    assert!(
+        out.status.success(),
+        "glTF validator reported problems:\n{text}"
+    );
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.contains(": 0 errors, 0 warnings"))
+            .count(),
+        files.len(),
+        "{text}"
+    );
 }

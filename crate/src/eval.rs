@@ -379,6 +379,10 @@ impl Table {
             s += &format!(", {} files failed", self.failed.len());
         }
         s += "\n\n";
+        s += match self.protocol {
+            Protocol::A => "Each chart of the artist's layout (edge-connected, >= 4 triangles, a disk or a disk with holes) is flattened alone on the artist's seams; `gt` is the artist's own layout. `artist_rmse`: distance to the artist's layout after centring, unit area, handedness and the best rotation.\n\n",
+            Protocol::B => "Each method unwraps the whole mesh on the mesh's own seams (UV set 0) and packs the islands into [0,1]²; `gt` is the artist's layout as stored (game art stacks and mirrors islands, so its overlap and pack are large).\n\n",
+        };
         let (first, second) = match self.protocol {
             Protocol::A => ("Medians over charts", "3D-area-weighted means over charts"),
             Protocol::B => ("Means over meshes", "Medians over meshes"),

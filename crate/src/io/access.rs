@@ -83,7 +83,9 @@ impl Dense {
     /// Component `k` of element `i` as stored (integers converted exactly, no normalization).
     pub fn raw(&self, i: usize, k: usize) -> Option<f64> {
         let size = component_size(self.component_type)?;
-        let start = i.checked_mul(self.elem)?.checked_add(k.checked_mul(size)?)?;
+        let start = i
+            .checked_mul(self.elem)?
+            .checked_add(k.checked_mul(size)?)?;
         let b = self.data.get(start..start.checked_add(size)?)?;
         Some(match (self.component_type, b) {
             (BYTE, [x]) => f64::from(*x as i8),
@@ -115,7 +117,10 @@ impl Dense {
     /// All elements as `N`-vectors of floats; the accessor must have exactly `N` components.
     pub fn to_f32<const N: usize>(&self) -> Result<Vec<[f32; N]>, String> {
         if self.comps != N {
-            return Err(format!("is {} but {N} components are needed", self.type_name));
+            return Err(format!(
+                "is {} but {N} components are needed",
+                self.type_name
+            ));
         }
         (0..self.count)
             .map(|i| {
@@ -132,7 +137,12 @@ impl Dense {
 
     /// All elements of an unsigned-integer SCALAR accessor (indices).
     pub fn to_u32(&self) -> Result<Vec<u32>, String> {
-        if self.comps != 1 || !matches!(self.component_type, UNSIGNED_BYTE | UNSIGNED_SHORT | UNSIGNED_INT) {
+        if self.comps != 1
+            || !matches!(
+                self.component_type,
+                UNSIGNED_BYTE | UNSIGNED_SHORT | UNSIGNED_INT
+            )
+        {
             return Err(format!(
                 "indices must be unsigned byte/short/int SCALAR, found componentType {} {}",
                 self.component_type, self.type_name
@@ -235,10 +245,14 @@ impl Doc<'_> {
             .ok_or_else(|| format!("accessor {a} ({count} elements) is larger than max_bytes"))?;
         let mut data;
         if let Some(v) = acc.buffer_view {
-            let (bytes, stride) = self.view(v.value()).map_err(|e| format!("accessor {a}: {e}"))?;
+            let (bytes, stride) = self
+                .view(v.value())
+                .map_err(|e| format!("accessor {a}: {e}"))?;
             let stride = stride.unwrap_or(elem);
             if stride < elem {
-                return Err(format!("accessor {a}: byteStride {stride} is smaller than its element ({elem} bytes)"));
+                return Err(format!(
+                    "accessor {a}: byteStride {stride} is smaller than its element ({elem} bytes)"
+                ));
             }
             let off = to_usize(acc.byte_offset.map_or(0, |o| o.0), "byteOffset")?;
             if count > 0 {
@@ -254,7 +268,10 @@ impl Doc<'_> {
                 }
             }
             if stride == elem {
-                data = bytes.get(off..off + total).map(<[u8]>::to_vec).unwrap_or_default();
+                data = bytes
+                    .get(off..off + total)
+                    .map(<[u8]>::to_vec)
+                    .unwrap_or_default();
             } else {
                 data = Vec::with_capacity(total);
                 for i in 0..count {
@@ -271,7 +288,9 @@ impl Doc<'_> {
         if let Some(sp) = acc.sparse {
             let n = to_usize(sp.count.0, "sparse count")?;
             if n > count {
-                return Err(format!("accessor {a}: sparse count {n} exceeds count {count}"));
+                return Err(format!(
+                    "accessor {a}: sparse count {n} exceeds count {count}"
+                ));
             }
             let ict = match sp.indices.component_type {
                 Checked::Valid(t) => t.0.as_gl_enum(),
@@ -299,7 +318,11 @@ impl Doc<'_> {
                 .get(voff..)
                 .and_then(|s| s.get(..n.checked_mul(elem)?))
                 .ok_or_else(|| format!("accessor {a}: sparse values run past their bufferView"))?;
-            for (j, (ic, vc)) in idx.chunks_exact(isize_).zip(vals.chunks_exact(elem)).enumerate() {
+            for (j, (ic, vc)) in idx
+                .chunks_exact(isize_)
+                .zip(vals.chunks_exact(elem))
+                .enumerate()
+            {
                 let i = match *ic {
                     [x] => usize::from(x),
                     [x, y] => usize::from(u16::from_le_bytes([x, y])),
@@ -309,7 +332,9 @@ impl Doc<'_> {
                 let dst = i
                     .checked_mul(elem)
                     .and_then(|s| data.get_mut(s..s.checked_add(elem)?))
-                    .ok_or_else(|| format!("accessor {a}: sparse index {j} = {i} is not below count {count}"))?;
+                    .ok_or_else(|| {
+                        format!("accessor {a}: sparse index {j} = {i} is not below count {count}")
+                    })?;
                 dst.copy_from_slice(vc);
             }
         }

@@ -56,7 +56,12 @@ impl Out {
     }
 
     /// Copy the elements `verts` of `d` into a new vertex accessor (elements padded to 4 bytes).
-    fn attribute(&mut self, d: &Dense, verts: &[u32], min_max: bool) -> std::result::Result<usize, String> {
+    fn attribute(
+        &mut self,
+        d: &Dense,
+        verts: &[u32],
+        min_max: bool,
+    ) -> std::result::Result<usize, String> {
         let stride = d.elem.div_ceil(4) * 4;
         let mut bytes = Vec::with_capacity(stride * verts.len());
         for &v in verts {
@@ -197,9 +202,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             return Err(Error::Malformed(format!("{what} is not an object")));
         }
         let b = v.get("buffer").and_then(Value::as_u64).unwrap_or(u64::MAX);
-        let off = base
-            .get(b as usize)
-            .ok_or_else(|| Error::Malformed(format!("{what} refers to buffer {b}, which does not exist")))?;
+        let off = base.get(b as usize).ok_or_else(|| {
+            Error::Malformed(format!("{what} refers to buffer {b}, which does not exist"))
+        })?;
         let old = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0);
         v["buffer"] = json!(0);
         v["byteOffset"] = json!(old + *off as u64);
@@ -225,7 +230,11 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
 
     // 2. Rewrite each loaded primitive.
     let mut cache: HashMap<usize, Dense> = HashMap::new();
-    let loaded: HashSet<(usize, usize)> = mesh.primitives.iter().map(|p| (p.mesh, p.primitive)).collect();
+    let loaded: HashSet<(usize, usize)> = mesh
+        .primitives
+        .iter()
+        .map(|p| (p.mesh, p.primitive))
+        .collect();
     for (pi, info) in mesh.primitives.iter().enumerate() {
         let (m, p) = (info.mesh, info.primitive);
         let perr = |reason: String| Error::Primitive {
@@ -240,7 +249,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         let mut indices: Vec<u32> = Vec::with_capacity(info.faces.len() * 3);
         for f in info.faces.clone() {
             let (Some(c), Some(l)) = (mesh.corners.get(f), layout.faces.get(f)) else {
-                return Err(Error::Internal(format!("face {f} of primitive {pi} is missing")));
+                return Err(Error::Internal(format!(
+                    "face {f} of primitive {pi} is missing"
+                )));
             };
             let mut tri = [0u32; 3];
             for k in 0..3 {
@@ -248,7 +259,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
                     .source
                     .get(c[k] as usize)
                     .filter(|s| s.primitive as usize == pi)
-                    .ok_or_else(|| Error::Internal(format!("face {f} corner {k} is not in primitive {pi}")))?;
+                    .ok_or_else(|| {
+                        Error::Internal(format!("face {f} corner {k} is not in primitive {pi}"))
+                    })?;
                 let next = verts.len() as u32;
                 tri[k] = *ids.entry((s.index, l[k])).or_insert_with(|| next);
                 if tri[k] == next {
@@ -257,7 +270,12 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
                         .get(l[k] as usize)
                         .copied()
                         .filter(|t| t.is_finite())
-                        .ok_or_else(|| bad_layout(format!("face {f} uses UV vertex {}, which is missing or not finite", l[k])))?;
+                        .ok_or_else(|| {
+                            bad_layout(format!(
+                                "face {f} uses UV vertex {}, which is missing or not finite",
+                                l[k]
+                            ))
+                        })?;
                     verts.push(s.index);
                     uv.extend_from_slice(&t.x.to_le_bytes());
                     uv.extend_from_slice(&(1.0 - t.y).to_le_bytes());
@@ -269,11 +287,17 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             indices.extend_from_slice(&tri);
         }
 
-        let Some(prim) = json.pointer(&format!("/meshes/{m}/primitives/{p}")).cloned() else {
+        let Some(prim) = json
+            .pointer(&format!("/meshes/{m}/primitives/{p}"))
+            .cloned()
+        else {
             return Err(perr("is missing from the JSON".into()));
         };
         let mut dense = |a: &Value| -> Result<Dense> {
-            let a = a.as_u64().map(|a| a as usize).ok_or_else(|| perr("an attribute is not an accessor index".into()))?;
+            let a = a
+                .as_u64()
+                .map(|a| a as usize)
+                .ok_or_else(|| perr("an attribute is not an accessor index".into()))?;
             if let Some(d) = cache.get(&a) {
                 return Ok(d.clone());
             }
@@ -293,7 +317,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         let mut new_attrs = Map::new();
         for (name, a) in &attrs {
             let d = dense(a)?;
-            let acc = out.attribute(&d, &verts, name == "POSITION").map_err(perr)?;
+            let acc = out
+                .attribute(&d, &verts, name == "POSITION")
+                .map_err(perr)?;
             new_attrs.insert(rename(name), json!(acc));
         }
         let uv_name = match opts.target {
@@ -313,11 +339,18 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         new_attrs.insert(uv_name, json!(uv_acc));
 
         let mut new_targets = Vec::new();
-        for t in prim.get("targets").and_then(Value::as_array).into_iter().flatten() {
+        for t in prim
+            .get("targets")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
             let mut nt = Map::new();
             for (name, a) in t.as_object().into_iter().flatten() {
                 let d = dense(a)?;
-                let acc = out.attribute(&d, &verts, name == "POSITION").map_err(perr)?;
+                let acc = out
+                    .attribute(&d, &verts, name == "POSITION")
+                    .map_err(perr)?;
                 nt.insert(rename(name), json!(acc));
             }
             new_targets.push(Value::Object(nt));
@@ -325,9 +358,18 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
 
         let max = indices.iter().copied().max().unwrap_or(0);
         let (ct, bytes): (u32, Vec<u8>) = if max < u32::from(u16::MAX) {
-            (UNSIGNED_SHORT, indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect())
+            (
+                UNSIGNED_SHORT,
+                indices
+                    .iter()
+                    .flat_map(|&i| (i as u16).to_le_bytes())
+                    .collect(),
+            )
         } else {
-            (UNSIGNED_INT, indices.iter().flat_map(|&i| i.to_le_bytes()).collect())
+            (
+                UNSIGNED_INT,
+                indices.iter().flat_map(|&i| i.to_le_bytes()).collect(),
+            )
         };
         let iv = out.view(&bytes, None, ELEMENT_ARRAY_BUFFER);
         let ia = out.accessor(json!({
@@ -355,7 +397,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         let mut used_other = HashSet::new();
         let nmesh = super::access::array_len(&json, "meshes");
         for m in 0..nmesh {
-            let prims = json.pointer(&format!("/meshes/{m}/primitives")).and_then(Value::as_array);
+            let prims = json
+                .pointer(&format!("/meshes/{m}/primitives"))
+                .and_then(Value::as_array);
             for (p, prim) in prims.into_iter().flatten().enumerate() {
                 let refs = material_refs(prim);
                 if loaded.contains(&(m, p)) {
@@ -418,7 +462,12 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
 
     // 5. One buffer, appended views and accessors.
     out.align();
-    let Out { bin, views, accessors, .. } = out;
+    let Out {
+        bin,
+        views,
+        accessors,
+        ..
+    } = out;
     for (key, new) in [("bufferViews", views), ("accessors", accessors)] {
         match json.get_mut(key).and_then(Value::as_array_mut) {
             Some(a) => a.extend(new),

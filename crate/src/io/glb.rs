@@ -35,13 +35,16 @@ pub(crate) fn split(bytes: &[u8]) -> Result<Chunks<'_>> {
     if u32_at(bytes, 0) != Some(MAGIC) {
         return Err(Error::NotGltf("no GLB magic".into()));
     }
-    let version = u32_at(bytes, 4).ok_or_else(|| Error::Malformed("GLB header is truncated".into()))?;
+    let version =
+        u32_at(bytes, 4).ok_or_else(|| Error::Malformed("GLB header is truncated".into()))?;
     if version != 2 {
         return Err(Error::NotGltf(format!(
             "GLB version {version}; only glTF 2.0 is supported"
         )));
     }
-    let length = u32_at(bytes, 8).ok_or_else(|| Error::Malformed("GLB header is truncated".into()))? as usize;
+    let length = u32_at(bytes, 8)
+        .ok_or_else(|| Error::Malformed("GLB header is truncated".into()))?
+        as usize;
     if length > bytes.len() {
         return Err(Error::Malformed(format!(
             "GLB header says {length} bytes but the file has {} (truncated?)",
@@ -55,7 +58,9 @@ pub(crate) fn split(bytes: &[u8]) -> Result<Chunks<'_>> {
     let mut index = 0usize;
     while at < body.len() {
         let (Some(len), Some(kind)) = (u32_at(body, at), u32_at(body, at + 4)) else {
-            return Err(Error::Malformed(format!("GLB chunk {index} header is truncated")));
+            return Err(Error::Malformed(format!(
+                "GLB chunk {index} header is truncated"
+            )));
         };
         let start = at + 8;
         let data = start
@@ -72,7 +77,9 @@ pub(crate) fn split(bytes: &[u8]) -> Result<Chunks<'_>> {
             (0, _) => return Err(Error::Malformed("the first GLB chunk is not JSON".into())),
             (1, BIN) => bin = Some(data),
             (_, JSON) | (_, BIN) => {
-                return Err(Error::Malformed(format!("GLB chunk {index} repeats a JSON/BIN chunk")))
+                return Err(Error::Malformed(format!(
+                    "GLB chunk {index} repeats a JSON/BIN chunk"
+                )))
             }
             _ => {} // unknown chunk types are skipped, as the spec requires
         }

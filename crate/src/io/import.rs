@@ -74,9 +74,11 @@ pub(crate) fn load(
         }
         (text, None)
     };
-    let json_bytes = json_bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(json_bytes);
-    let json: Value = serde_json::from_slice(json_bytes)
-        .map_err(|e| Error::Malformed(format!("JSON: {e}")))?;
+    let json_bytes = json_bytes
+        .strip_prefix(b"\xEF\xBB\xBF")
+        .unwrap_or(json_bytes);
+    let json: Value =
+        serde_json::from_slice(json_bytes).map_err(|e| Error::Malformed(format!("JSON: {e}")))?;
     if !json.is_object() {
         return Err(Error::NotGltf("the JSON is not an object".into()));
     }
@@ -315,7 +317,12 @@ fn load_buffers(
             (None, Some(bin)) if i == 0 => bin.to_vec(),
             // A meshopt fallback buffer holds no data; views onto it are refused when read.
             (None, _) if fallback || len == 0 => vec![0u8; len],
-            (None, _) => return Err(Error::MissingBuffer { index: i, uri: None }),
+            (None, _) => {
+                return Err(Error::MissingBuffer {
+                    index: i,
+                    uri: None,
+                })
+            }
             (Some(u), _) if u.starts_with("data:") => {
                 decode_data_uri(u).ok_or_else(|| Error::MissingBuffer {
                     index: i,
@@ -423,7 +430,11 @@ fn instances(json: &Value, warnings: &mut Vec<String>) -> Result<Vec<Instance>> 
 }
 
 /// The typed primitive `p` of mesh `m`.
-pub(crate) fn primitive_item(json: &Value, m: usize, p: usize) -> std::result::Result<json::mesh::Primitive, String> {
+pub(crate) fn primitive_item(
+    json: &Value,
+    m: usize,
+    p: usize,
+) -> std::result::Result<json::mesh::Primitive, String> {
     let v = json
         .get("meshes")
         .and_then(|a| a.get(m))
@@ -602,7 +613,10 @@ fn read_primitive(
             }
             Ok(nrm) => note(
                 warnings,
-                format!("NORMAL has {} elements for {n} vertices; normals computed", nrm.len()),
+                format!(
+                    "NORMAL has {} elements for {n} vertices; normals computed",
+                    nrm.len()
+                ),
             ),
             Err(e) => note(warnings, format!("NORMAL: {e}; normals computed")),
         }
@@ -614,7 +628,11 @@ fn read_primitive(
         .pointer(&format!("/meshes/{m}/primitives/{p}"))
         .cloned()
         .unwrap_or_default();
-    let targets = raw.get("targets").and_then(Value::as_array).cloned().unwrap_or_default();
+    let targets = raw
+        .get("targets")
+        .and_then(Value::as_array)
+        .cloned()
+        .unwrap_or_default();
     let maps = std::iter::once(("", raw.get("attributes").cloned().unwrap_or_default()))
         .chain(targets.into_iter().map(|t| ("morph target ", t)));
     for (what, map) in maps {
@@ -628,9 +646,12 @@ fn read_primitive(
                 .ok_or_else(|| format!("{what}attribute {name} is not an accessor index"))?;
             let c = accessor_count(doc.json, Some(&Value::from(a)));
             if c != n {
-                return Err(format!("{what}attribute {name} has {c} elements, POSITION has {n}"));
+                return Err(format!(
+                    "{what}attribute {name} has {c} elements, POSITION has {n}"
+                ));
             }
-            doc.dense(a, max).map_err(|e| format!("{what}attribute {name}: {e}"))?;
+            doc.dense(a, max)
+                .map_err(|e| format!("{what}attribute {name}: {e}"))?;
         }
     }
 

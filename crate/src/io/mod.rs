@@ -126,9 +126,16 @@ pub fn load(bytes: &[u8], opts: &LoadOptions) -> Result<Asset> {
 ///
 /// URIs are percent-decoded and taken relative to `main`'s folder (`"scene/a.gltf"` + `"bin/a.bin"` →
 /// `"scene/bin/a.bin"`); the bare URI is tried too. The main file itself may be a `.glb` or a `.gltf`.
-pub fn load_files(main: &str, files: &HashMap<String, Vec<u8>>, opts: &LoadOptions) -> Result<Asset> {
+pub fn load_files(
+    main: &str,
+    files: &HashMap<String, Vec<u8>>,
+    opts: &LoadOptions,
+) -> Result<Asset> {
     let bytes = files.get(main).ok_or_else(|| {
-        crate::Error::Io(format!("{main:?} is not among the {} files given", files.len()))
+        crate::Error::Io(format!(
+            "{main:?} is not among the {} files given",
+            files.len()
+        ))
     })?;
     import::load(bytes, main, Some(files), opts)
 }

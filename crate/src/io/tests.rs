@@ -60,11 +60,27 @@ impl B {
 
     fn pos(&mut self, p: &[[f32; 3]]) -> usize {
         let flat: Vec<f32> = p.iter().flatten().copied().collect();
-        let lo = (0..3).map(|k| p.iter().map(|q| q[k]).fold(f32::INFINITY, f32::min)).collect::<Vec<_>>();
-        let hi = (0..3).map(|k| p.iter().map(|q| q[k]).fold(f32::NEG_INFINITY, f32::max)).collect::<Vec<_>>();
-        let lo: Vec<Value> = lo.iter().map(|x| if x.is_finite() { json!(x) } else { json!(0) }).collect();
-        let hi: Vec<Value> = hi.iter().map(|x| if x.is_finite() { json!(x) } else { json!(0) }).collect();
-        self.acc(&f32_bytes(&flat), FLOAT, "VEC3", p.len(), json!({"min": lo, "max": hi}))
+        let lo = (0..3)
+            .map(|k| p.iter().map(|q| q[k]).fold(f32::INFINITY, f32::min))
+            .collect::<Vec<_>>();
+        let hi = (0..3)
+            .map(|k| p.iter().map(|q| q[k]).fold(f32::NEG_INFINITY, f32::max))
+            .collect::<Vec<_>>();
+        let lo: Vec<Value> = lo
+            .iter()
+            .map(|x| if x.is_finite() { json!(x) } else { json!(0) })
+            .collect();
+        let hi: Vec<Value> = hi
+            .iter()
+            .map(|x| if x.is_finite() { json!(x) } else { json!(0) })
+            .collect();
+        self.acc(
+            &f32_bytes(&flat),
+            FLOAT,
+            "VEC3",
+            p.len(),
+            json!({"min": lo, "max": hi}),
+        )
     }
 
     fn idx(&mut self, i: &[u16]) -> usize {
@@ -84,7 +100,10 @@ impl B {
         nodes.push(node);
         let n = nodes.len() - 1;
         if root {
-            self.json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(n));
+            self.json["scenes"][0]["nodes"]
+                .as_array_mut()
+                .unwrap()
+                .push(json!(n));
         }
         n
     }
@@ -112,7 +131,10 @@ impl B {
 
     fn gltf_data_uri(&self) -> Vec<u8> {
         let b64 = base64::engine::general_purpose::STANDARD.encode(&self.bin);
-        serde_json::to_vec(&self.finish(Some(format!("data:application/octet-stream;base64,{b64}")))).unwrap()
+        serde_json::to_vec(
+            &self.finish(Some(format!("data:application/octet-stream;base64,{b64}"))),
+        )
+        .unwrap()
     }
 
     fn gltf_external(&self, uri: &str) -> Vec<u8> {
@@ -120,7 +142,12 @@ impl B {
     }
 }
 
-const QUAD: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+const QUAD: [[f32; 3]; 4] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+];
 const QUAD_UV: [f32; 8] = [0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]; // glTF (s, t): t down
 
 /// A quad primitive (two triangles) with TEXCOORD_0 and NORMAL.
@@ -164,12 +191,27 @@ fn quad_loads_with_v_up_uvs_and_normals() {
 #[test]
 fn not_gltf_and_malformed_bytes() {
     assert!(matches!(load(b"", &opts()), Err(Error::NotGltf(_))));
-    assert!(matches!(load(b"\x89PNG....", &opts()), Err(Error::NotGltf(_))));
-    assert!(matches!(load(b"{\"foo\": 1}", &opts()), Err(Error::NotGltf(_))));
-    assert!(matches!(load(br#"{"asset":{"version":"1.0"}}"#, &opts()), Err(Error::NotGltf(_))));
-    assert!(matches!(load(b"{\"asset\": ", &opts()), Err(Error::Malformed(_))));
+    assert!(matches!(
+        load(b"\x89PNG....", &opts()),
+        Err(Error::NotGltf(_))
+    ));
+    assert!(matches!(
+        load(b"{\"foo\": 1}", &opts()),
+        Err(Error::NotGltf(_))
+    ));
+    assert!(matches!(
+        load(br#"{"asset":{"version":"1.0"}}"#, &opts()),
+        Err(Error::NotGltf(_))
+    ));
+    assert!(matches!(
+        load(b"{\"asset\": ", &opts()),
+        Err(Error::Malformed(_))
+    ));
     let g = quad_glb();
-    assert!(matches!(load(&g[..g.len() - 8], &opts()), Err(Error::Malformed(_))), "truncated");
+    assert!(
+        matches!(load(&g[..g.len() - 8], &opts()), Err(Error::Malformed(_))),
+        "truncated"
+    );
     assert!(matches!(load(&g[..10], &opts()), Err(Error::Malformed(_))));
     let mut bad = g.clone();
     bad[12..16].copy_from_slice(&9999u32.to_le_bytes()); // JSON chunk length past the end
@@ -221,7 +263,10 @@ fn bad_primitives_are_skipped_and_the_rest_loads() {
     ] {
         let line = format!("mesh 0 primitive {p}: ");
         assert!(
-            a.mesh.warnings.iter().any(|l| l.starts_with(&line) && l.contains(needle)),
+            a.mesh
+                .warnings
+                .iter()
+                .any(|l| l.starts_with(&line) && l.contains(needle)),
             "primitive {p} should warn {needle:?}:\n{w}"
         );
     }
@@ -231,10 +276,16 @@ fn bad_primitives_are_skipped_and_the_rest_loads() {
 fn no_usable_primitive_is_no_geometry_with_reasons() {
     let mut b = B::new();
     let p = b.pos(&QUAD);
-    b.mesh_node(vec![json!({"attributes": {"POSITION": p}, "mode": 1}), json!({"attributes": {}})]);
+    b.mesh_node(vec![
+        json!({"attributes": {"POSITION": p}, "mode": 1}),
+        json!({"attributes": {}}),
+    ]);
     match load(&b.glb(), &opts()) {
         Err(Error::NoGeometry(msg)) => {
-            assert!(msg.contains("LINES") && msg.contains("no POSITION"), "{msg}")
+            assert!(
+                msg.contains("LINES") && msg.contains("no POSITION"),
+                "{msg}"
+            )
         }
         other => panic!("{other:?}"),
     }
@@ -245,23 +296,60 @@ fn no_usable_primitive_is_no_geometry_with_reasons() {
 #[test]
 fn limits_are_checked_before_reading() {
     let g = quad_glb();
-    let small = LoadOptions { max_triangles: 1, ..opts() };
-    assert!(matches!(load(&g, &small), Err(Error::TooLarge { what: "triangles", value: 2, .. })));
-    let tiny = LoadOptions { max_bytes: 100, ..opts() };
-    assert!(matches!(load(&g, &tiny), Err(Error::TooLarge { option: "max_bytes", .. })));
+    let small = LoadOptions {
+        max_triangles: 1,
+        ..opts()
+    };
+    assert!(matches!(
+        load(&g, &small),
+        Err(Error::TooLarge {
+            what: "triangles",
+            value: 2,
+            ..
+        })
+    ));
+    let tiny = LoadOptions {
+        max_bytes: 100,
+        ..opts()
+    };
+    assert!(matches!(
+        load(&g, &tiny),
+        Err(Error::TooLarge {
+            option: "max_bytes",
+            ..
+        })
+    ));
     // A huge count with no data behind it is refused from the JSON alone.
     let mut b = B::new();
     let p = b.pos(&QUAD);
     let i = b.idx(&[0, 1, 2]);
     b.json["accessors"][i]["count"] = json!(3_000_000_000u64);
     b.mesh_node(vec![json!({"attributes": {"POSITION": p}, "indices": i})]);
-    assert!(matches!(load(&b.glb(), &opts()), Err(Error::TooLarge { what: "triangles", value: 1_000_000_000, .. })));
+    assert!(matches!(
+        load(&b.glb(), &opts()),
+        Err(Error::TooLarge {
+            what: "triangles",
+            value: 1_000_000_000,
+            ..
+        })
+    ));
     // A huge POSITION accessor without a bufferView (zeros) is refused before it is allocated.
     let mut b = B::new();
     let i = b.idx(&[0, 1, 2]);
-    b.json["accessors"].as_array_mut().unwrap().push(json!({"componentType": FLOAT, "type": "VEC3", "count": 40_000_000}));
-    b.mesh_node(vec![json!({"attributes": {"POSITION": i + 1}, "indices": i})]);
-    assert!(matches!(load(&b.glb(), &opts()), Err(Error::TooLarge { what: "vertices in one primitive", .. })));
+    b.json["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"componentType": FLOAT, "type": "VEC3", "count": 40_000_000}));
+    b.mesh_node(vec![
+        json!({"attributes": {"POSITION": i + 1}, "indices": i}),
+    ]);
+    assert!(matches!(
+        load(&b.glb(), &opts()),
+        Err(Error::TooLarge {
+            what: "vertices in one primitive",
+            ..
+        })
+    ));
 }
 
 #[test]
@@ -285,11 +373,24 @@ fn missing_uv_sets_are_nan_and_other_attributes_are_checked() {
     assert_eq!(m.uv_sets.len(), 1);
     assert!(m.uv_sets[0][..4].iter().all(|u| u.is_finite()));
     assert!(m.uv_sets[0][4..].iter().all(|u| u.is_nan()));
-    assert!(matches!(m.uv_layout(0), Err(Error::MissingUv { mesh: 0, primitive: 1, set: 0 })));
+    assert!(matches!(
+        m.uv_layout(0),
+        Err(Error::MissingUv {
+            mesh: 0,
+            primitive: 1,
+            set: 0
+        })
+    ));
     assert_eq!(m.normals[4], Vec3::Z, "computed from the faces");
     let w = m.warnings.join("\n");
-    assert!(w.contains("primitive 2: attribute COLOR_0 has 2 elements"), "{w}");
-    assert!(w.contains("primitive 3: POSITION: accessor 6: bufferView 6 is meshopt-compressed"), "{w}");
+    assert!(
+        w.contains("primitive 2: attribute COLOR_0 has 2 elements"),
+        "{w}"
+    );
+    assert!(
+        w.contains("primitive 3: POSITION: accessor 6: bufferView 6 is meshopt-compressed"),
+        "{w}"
+    );
 }
 
 #[test]
@@ -305,12 +406,22 @@ fn export_uses_u32_indices_past_65535_vertices() {
     b.mesh_node(vec![json!({"attributes": {"POSITION": pa}})]);
     let a = load(&b.glb(), &opts()).unwrap();
     assert_eq!(a.mesh.faces.len(), n);
-    let uv = (0..3 * n).map(|i| Vec2::new(i as f32 / (3 * n) as f32, 0.5)).collect();
-    let layout = UvLayout { uv, faces: (0..n as u32).map(|f| [3 * f, 3 * f + 1, 3 * f + 2]).collect() };
+    let uv = (0..3 * n)
+        .map(|i| Vec2::new(i as f32 / (3 * n) as f32, 0.5))
+        .collect();
+    let layout = UvLayout {
+        uv,
+        faces: (0..n as u32)
+            .map(|f| [3 * f, 3 * f + 1, 3 * f + 2])
+            .collect(),
+    };
     let out = export_glb(&a, &layout, &ExportOptions::default()).unwrap();
     let j = exported_json(&out);
     let ia = j["meshes"][0]["primitives"][0]["indices"].as_u64().unwrap() as usize;
-    assert_eq!(j["accessors"][ia]["componentType"], json!(access::UNSIGNED_INT));
+    assert_eq!(
+        j["accessors"][ia]["componentType"],
+        json!(access::UNSIGNED_INT)
+    );
     let r = load(&out, &opts()).unwrap();
     assert_eq!(r.mesh.faces.len(), n);
     assert_eq!(r.mesh.source.len(), 3 * n);
@@ -320,10 +431,21 @@ fn export_uses_u32_indices_past_65535_vertices() {
 fn normalized_u8_and_u16_texcoords() {
     let mut b = B::new();
     let p = b.pos(&QUAD[..3]);
-    let t8 = b.acc(&[0, 255, 255, 0, 51, 102], UNSIGNED_BYTE, "VEC2", 3, json!({"normalized": true}));
-    let t16: Vec<u8> = [0u16, 65535, 65535, 0, 32768, 13107].iter().flat_map(|x| x.to_le_bytes()).collect();
+    let t8 = b.acc(
+        &[0, 255, 255, 0, 51, 102],
+        UNSIGNED_BYTE,
+        "VEC2",
+        3,
+        json!({"normalized": true}),
+    );
+    let t16: Vec<u8> = [0u16, 65535, 65535, 0, 32768, 13107]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
     let t16 = b.acc(&t16, UNSIGNED_SHORT, "VEC2", 3, json!({"normalized": true}));
-    b.mesh_node(vec![json!({"attributes": {"POSITION": p, "TEXCOORD_0": t8, "TEXCOORD_1": t16}})]);
+    b.mesh_node(vec![
+        json!({"attributes": {"POSITION": p, "TEXCOORD_0": t8, "TEXCOORD_1": t16}}),
+    ]);
     let m = load(&b.glb(), &opts()).unwrap().mesh;
     let u8s = &m.uv_sets[0];
     assert_eq!(u8s[0], Vec2::new(0.0, 0.0));
@@ -332,7 +454,12 @@ fn normalized_u8_and_u16_texcoords() {
     let u16s = &m.uv_sets[1];
     assert_eq!(u16s[0], Vec2::new(0.0, 0.0));
     assert_eq!(u16s[1], Vec2::new(1.0, 1.0));
-    assert!((u16s[2] - Vec2::new(32768.0 / 65535.0, 0.8)).abs().max_element() < 1e-6);
+    assert!(
+        (u16s[2] - Vec2::new(32768.0 / 65535.0, 0.8))
+            .abs()
+            .max_element()
+            < 1e-6
+    );
 }
 
 #[test]
@@ -342,7 +469,10 @@ fn node_transforms_and_negative_determinant() {
     let n = b.floats(&[0.0, 0.0, 1.0].repeat(3), "VEC3", 3);
     let m = b.mesh(vec![json!({"attributes": {"POSITION": p, "NORMAL": n}})]);
     let child = b.node(json!({"mesh": m, "scale": [-2.0, 2.0, 2.0]}), false);
-    b.node(json!({"translation": [10.0, 0.0, 0.0], "children": [child]}), true);
+    b.node(
+        json!({"translation": [10.0, 0.0, 0.0], "children": [child]}),
+        true,
+    );
     // A second instance is ignored with a warning.
     b.node(json!({"mesh": m, "translation": [0.0, 5.0, 0.0]}), true);
     let a = load(&b.glb(), &opts()).unwrap();
@@ -351,13 +481,22 @@ fn node_transforms_and_negative_determinant() {
     assert_eq!(mesh.primitives[0].node, Some(child));
     // Source vertex 1 is file vertex 1 = (1,0,0) -> (-2,0,0) + (10,0,0).
     let v1 = mesh.source.iter().position(|s| s.index == 1).unwrap();
-    assert_eq!(mesh.positions[mesh.source[v1].position as usize], Vec3::new(8.0, 0.0, 0.0));
+    assert_eq!(
+        mesh.positions[mesh.source[v1].position as usize],
+        Vec3::new(8.0, 0.0, 0.0)
+    );
     // Winding swapped so the face still faces +Z after the mirror.
     let [a0, b0, c0] = mesh.faces[0].map(|i| mesh.positions[i as usize]);
     assert!((b0 - a0).cross(c0 - a0).z > 0.0);
     assert_eq!(mesh.corners[0], [0, 2, 1]);
     assert!((mesh.normals[0] - Vec3::Z).length() < 1e-6);
-    assert!(mesh.warnings.iter().any(|w| w.contains("instanced by node")), "{:?}", mesh.warnings);
+    assert!(
+        mesh.warnings
+            .iter()
+            .any(|w| w.contains("instanced by node")),
+        "{:?}",
+        mesh.warnings
+    );
     assert!(a.sources[0].flipped);
 
     // A matrix node.
@@ -415,26 +554,46 @@ fn external_buffers_and_data_uris() {
     files.insert("models/quad.gltf".to_string(), gltf.clone());
     assert!(matches!(
         load_files("models/quad.gltf", &files, &opts()),
-        Err(Error::MissingBuffer { index: 0, uri: Some(_) })
+        Err(Error::MissingBuffer {
+            index: 0,
+            uri: Some(_)
+        })
     ));
     files.insert("models/sub dir/quad 1.bin".to_string(), b.bin.clone());
     let a = load_files("models/quad.gltf", &files, &opts()).unwrap();
     assert_eq!(a.mesh.faces.len(), 2);
-    assert!(matches!(load(&gltf, &opts()), Err(Error::MissingBuffer { .. })));
+    assert!(matches!(
+        load(&gltf, &opts()),
+        Err(Error::MissingBuffer { .. })
+    ));
     // Buffer data shorter than byteLength.
     files.insert("models/sub dir/quad 1.bin".to_string(), b.bin[..8].to_vec());
-    assert!(matches!(load_files("models/quad.gltf", &files, &opts()), Err(Error::Malformed(_))));
+    assert!(matches!(
+        load_files("models/quad.gltf", &files, &opts()),
+        Err(Error::Malformed(_))
+    ));
 }
 
 #[test]
 fn zero_area_triangles_are_kept_and_counted() {
     let mut b = B::new();
-    let p = b.pos(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let p = b.pos(&[
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [2.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ]);
     let i = b.idx(&[0, 1, 2, 0, 1, 3]);
     b.mesh_node(vec![json!({"attributes": {"POSITION": p}, "indices": i})]);
     let m = load(&b.glb(), &opts()).unwrap().mesh;
     assert_eq!(m.faces.len(), 2);
-    assert!(m.warnings.iter().any(|w| w.contains("1 of 2 triangles have zero area")), "{:?}", m.warnings);
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("1 of 2 triangles have zero area")),
+        "{:?}",
+        m.warnings
+    );
 }
 
 #[test]
@@ -453,7 +612,10 @@ fn no_scenes_loads_every_mesh() {
 
 #[test]
 fn no_panic_on_mutated_bytes() {
-    let rounds: usize = std::env::var("DREAMUV_FUZZ_ROUNDS").ok().and_then(|r| r.parse().ok()).unwrap_or(3000);
+    let rounds: usize = std::env::var("DREAMUV_FUZZ_ROUNDS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(3000);
     for g in [quad_glb(), rich_file().glb()] {
         mutate(&g, rounds);
     }
@@ -506,9 +668,18 @@ fn rich_file() -> B {
     accs.push(json!({"bufferView": view, "componentType": FLOAT, "type": "VEC3", "count": 4}));
     accs.push(json!({"bufferView": view, "byteOffset": 12, "componentType": FLOAT, "type": "VEC2", "count": 4}));
     let (n, t) = (accs.len() - 2, accs.len() - 1);
-    let col = b.acc(&[255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 9, 9, 9, 9], UNSIGNED_BYTE, "VEC4", 4, json!({"normalized": true}));
+    let col = b.acc(
+        &[255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 9, 9, 9, 9],
+        UNSIGNED_BYTE,
+        "VEC4",
+        4,
+        json!({"normalized": true}),
+    );
     // u8 VEC2 padded to a 4-byte stride, as vertex attributes must be.
-    let t1v = b.view(&[0, 0, 0, 0, 255, 0, 0, 0, 255, 255, 0, 0, 0, 255, 0, 0], json!({"byteStride": 4}));
+    let t1v = b.view(
+        &[0, 0, 0, 0, 255, 0, 0, 0, 255, 255, 0, 0, 0, 255, 0, 0],
+        json!({"byteStride": 4}),
+    );
     let accs = b.json["accessors"].as_array_mut().unwrap();
     accs.push(json!({"bufferView": t1v, "componentType": UNSIGNED_BYTE, "type": "VEC2", "count": 4, "normalized": true}));
     let t1 = accs.len() - 1;
@@ -546,7 +717,11 @@ fn split_layout(m: &Mesh) -> UvLayout {
     for (f, _) in m.faces.iter().enumerate() {
         let o = f as f32 * 0.5;
         let base = uv.len() as u32;
-        uv.extend([Vec2::new(o, 0.0), Vec2::new(o + 0.4, 0.0), Vec2::new(o, 0.4)]);
+        uv.extend([
+            Vec2::new(o, 0.0),
+            Vec2::new(o + 0.4, 0.0),
+            Vec2::new(o, 0.4),
+        ]);
         faces.push([base, base + 1, base + 2]);
     }
     UvLayout { uv, faces }
@@ -566,21 +741,46 @@ fn export_replace_keep_original_round_trip() {
     assert_eq!(j["meshes"][0]["primitives"][0]["extras"], json!({"tag": 1}));
     assert_eq!(j["meshes"][0]["weights"], json!([0.0]));
     assert_eq!(j["images"][0]["mimeType"], json!("image/png"));
-    assert!(j["images"][0].get("uri").is_none(), "data URI images move into the BIN chunk");
+    assert!(
+        j["images"][0].get("uri").is_none(),
+        "data URI images move into the BIN chunk"
+    );
     assert_eq!(j["buffers"].as_array().unwrap().len(), 1);
     // The points primitive is untouched; the material it shares was cloned for the shifted primitive.
-    assert_eq!(j["meshes"][0]["primitives"][1], b.json["meshes"][0]["primitives"][1]);
+    assert_eq!(
+        j["meshes"][0]["primitives"][1],
+        b.json["meshes"][0]["primitives"][1]
+    );
     assert_eq!(j["materials"][0], b.json["materials"][0]);
     assert_eq!(j["meshes"][0]["primitives"][0]["material"], json!(1));
     let mat = &j["materials"][1];
-    assert_eq!(mat["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"], json!(1));
+    assert_eq!(
+        mat["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"],
+        json!(1)
+    );
     assert_eq!(mat["occlusionTexture"]["texCoord"], json!(2));
-    assert_eq!(mat["occlusionTexture"]["extensions"]["KHR_texture_transform"]["texCoord"], json!(2));
-    assert_eq!(mat["extensions"]["VENDOR_custom"]["sheenTexture"]["texCoord"], json!(1));
+    assert_eq!(
+        mat["occlusionTexture"]["extensions"]["KHR_texture_transform"]["texCoord"],
+        json!(2)
+    );
+    assert_eq!(
+        mat["extensions"]["VENDOR_custom"]["sheenTexture"]["texCoord"],
+        json!(1)
+    );
     let prim = &j["meshes"][0]["primitives"][0];
     let mut names: Vec<&String> = prim["attributes"].as_object().unwrap().keys().collect();
     names.sort();
-    assert_eq!(names, ["COLOR_0", "NORMAL", "POSITION", "TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2"]);
+    assert_eq!(
+        names,
+        [
+            "COLOR_0",
+            "NORMAL",
+            "POSITION",
+            "TEXCOORD_0",
+            "TEXCOORD_1",
+            "TEXCOORD_2"
+        ]
+    );
 
     // Re-import: 6 vertices (the diagonal is now a seam), new UVs per corner, old sets shifted.
     let r = load(&out, &opts()).unwrap();
@@ -604,10 +804,18 @@ fn export_replace_keep_original_round_trip() {
         }
     }
     // Morph target densified and copied: the new vertex for file vertex 2 moved, the others did not.
-    let doc = access::Doc { json: &r.json, buffers: &r.buffers };
+    let doc = access::Doc {
+        json: &r.json,
+        buffers: &r.buffers,
+    };
     let t = prim["targets"][0]["POSITION"].as_u64().unwrap() as usize;
     let d = doc.dense(t, usize::MAX).unwrap().to_f32::<3>().unwrap();
-    let moved: Vec<u32> = m2.source.iter().filter(|s| d[s.index as usize][2] == 1.0).map(|s| s.index).collect();
+    let moved: Vec<u32> = m2
+        .source
+        .iter()
+        .filter(|s| d[s.index as usize][2] == 1.0)
+        .map(|s| s.index)
+        .collect();
     assert_eq!(moved.len(), 2, "file vertex 2 is split in two by the seam");
     // u8 attributes were padded to 4-byte strides and keep their bytes.
     let t1 = prim["attributes"]["TEXCOORD_2"].as_u64().unwrap() as usize;
@@ -625,7 +833,14 @@ fn export_next_free_keeps_sets() {
     let b = rich_file();
     let a = load(&b.glb(), &opts()).unwrap();
     let layout = split_layout(&a.mesh);
-    let out = export_glb(&a, &layout, &ExportOptions { target: UvTarget::NextFree }).unwrap();
+    let out = export_glb(
+        &a,
+        &layout,
+        &ExportOptions {
+            target: UvTarget::NextFree,
+        },
+    )
+    .unwrap();
     let j = exported_json(&out);
     assert_eq!(j["materials"], b.json["materials"]);
     let r = load(&out, &opts()).unwrap();
@@ -646,13 +861,22 @@ fn export_rejects_a_layout_that_does_not_fit() {
     let a = load(&quad_glb(), &opts()).unwrap();
     let mut l = a.mesh.uv_layout(0).unwrap();
     l.faces.pop();
-    assert!(matches!(export_glb(&a, &l, &ExportOptions::default()), Err(Error::InvalidOption { .. })));
+    assert!(matches!(
+        export_glb(&a, &l, &ExportOptions::default()),
+        Err(Error::InvalidOption { .. })
+    ));
     let mut l = a.mesh.uv_layout(0).unwrap();
     l.faces[0][0] = 99;
-    assert!(matches!(export_glb(&a, &l, &ExportOptions::default()), Err(Error::InvalidOption { .. })));
+    assert!(matches!(
+        export_glb(&a, &l, &ExportOptions::default()),
+        Err(Error::InvalidOption { .. })
+    ));
     let mut l = a.mesh.uv_layout(0).unwrap();
     l.uv[0] = Vec2::NAN;
-    assert!(matches!(export_glb(&a, &l, &ExportOptions::default()), Err(Error::InvalidOption { .. })));
+    assert!(matches!(
+        export_glb(&a, &l, &ExportOptions::default()),
+        Err(Error::InvalidOption { .. })
+    ));
 }
 
 #[test]
@@ -679,6 +903,9 @@ fn write_synthetic_fixture() {
     let b = rich_file();
     let mut j: Value = serde_json::from_slice(&b.gltf_data_uri()).unwrap();
     j["asset"]["generator"] = json!("dreamuv io unit tests (synthetic)");
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/fixtures/synthetic_rich.gltf");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/synthetic_rich.gltf"
+    );
     std::fs::write(path, serde_json::to_string_pretty(&j).unwrap()).unwrap();
 }
