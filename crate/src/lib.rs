@@ -30,11 +30,16 @@ pub mod charts;
 pub mod classic;
 mod error;
 pub mod eval;
+pub mod features;
+pub mod flow;
 pub mod io;
 mod mesh;
 pub mod metrics;
+pub mod model;
 pub mod pack;
 pub mod render;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod train;
 pub mod unwrap;
 #[cfg(target_arch = "wasm32")]
 mod wasm;
