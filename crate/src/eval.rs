@@ -36,7 +36,8 @@ pub enum Protocol {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct EvalOptions {
-    /// Methods to score, in table order. Default: gt, lscm, lscm+align, harmonic.
+    /// Methods to score, in table order. Default: every method ([`Method::ALL`]: gt, lscm, lscm+align,
+    /// harmonic, lscm+rectify).
     pub methods: Vec<Method>,
     /// Protocol A or B. Default A.
     pub protocol: Protocol,

@@ -7,6 +7,8 @@
 //! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
+//! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
+//! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | unwrap a whole mesh | [`unwrap`] | [`Method`], [`UnwrapOptions`], [`unwrap::unwrap_mesh`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | protocols A and B over files | [`eval`] | [`eval::Table`] |
@@ -34,6 +36,8 @@ pub mod io;
 mod mesh;
 pub mod metrics;
 pub mod pack;
+pub mod post;
+pub mod rectify;
 pub mod render;
 pub mod unwrap;
 #[cfg(target_arch = "wasm32")]

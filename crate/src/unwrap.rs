@@ -23,6 +23,8 @@ use serde::{Deserialize, Serialize};
 use crate::charts::{self, Chart, Connectivity};
 use crate::classic;
 use crate::pack::{self, PackOptions};
+use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
+use crate::rectify::{self, RectifyOptions};
 use crate::{Error, Mesh, Result, UvLayout};
 
 /// How each chart is flattened.
@@ -40,15 +42,20 @@ pub enum Method {
     LscmAlign,
     /// Boundary on a circle by arc length, interior harmonic (cotangent, with a mean-value fallback).
     Harmonic,
+    /// LSCM, aligned, then the boundary straightened into axis-aligned runs ([`crate::rectify`]) where that
+    /// keeps the chart valid and packs it better.
+    #[serde(rename = "lscm+rectify")]
+    LscmRectify,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Gt,
         Method::Lscm,
         Method::LscmAlign,
         Method::Harmonic,
+        Method::LscmRectify,
     ];
 
     /// The name used on the command line, in JSON and in tables.
@@ -58,6 +65,7 @@ impl Method {
             Method::Lscm => "lscm",
             Method::LscmAlign => "lscm+align",
             Method::Harmonic => "harmonic",
+            Method::LscmRectify => "lscm+rectify",
         }
     }
 }
@@ -94,6 +102,9 @@ pub struct UnwrapOptions {
     pub uv_set: usize,
     /// Packing into `[0,1]²`.
     pub pack: PackOptions,
+    /// Make every flattened chart valid (no flipped triangle, no self-overlap) with [`post::finalize`] before
+    /// packing; repairs become warnings. Default true.
+    pub validate: bool,
 }
 
 impl Default for UnwrapOptions {
@@ -102,6 +113,7 @@ impl Default for UnwrapOptions {
             method: Method::default(),
             uv_set: 0,
             pack: PackOptions::default(),
+            validate: true,
         }
     }
 }
@@ -117,6 +129,9 @@ pub struct ChartReport {
     pub method: String,
     /// Why the requested method was not used, if it was not.
     pub fallback: Option<String>,
+    /// What [`post::finalize`] found and did (`None` when it did not run).
+    #[serde(default)]
+    pub validity: Option<FinalizeReport>,
 }
 
 /// The result of [`unwrap_mesh`].
@@ -151,7 +166,7 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         other => other,
     };
     let mut uv = match method {
-        Method::Lscm | Method::LscmAlign => {
+        Method::Lscm | Method::LscmAlign | Method::LscmRectify => {
             classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?
         }
         Method::Harmonic => {
@@ -163,8 +178,19 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
     }
     classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-    if method == Method::LscmAlign {
+    if matches!(method, Method::LscmAlign | Method::LscmRectify) {
         classic::align_to_axes(&mut uv);
+    }
+    if method == Method::LscmRectify {
+        // A rejection (or an error) keeps the aligned LSCM layout, which is this method's fallback by design.
+        if let Ok(r) = rectify::rectify(
+            &chart.positions,
+            &chart.triangles,
+            &uv,
+            &RectifyOptions::default(),
+        ) {
+            uv = r.uv;
+        }
     }
     Ok(uv)
 }
@@ -185,6 +211,31 @@ pub fn mesh_charts(mesh: &Mesh, uv_set: usize, warnings: &mut Vec<String>) -> Ve
     }
 }
 
+/// Run [`post::finalize`] on one flattened chart; a repair or a failure becomes a warning naming the chart.
+fn validate_chart(
+    chart: &Chart,
+    uv: &mut [Vec2],
+    warnings: &mut Vec<String>,
+) -> Option<FinalizeReport> {
+    match post::finalize(
+        &chart.positions,
+        &chart.triangles,
+        uv,
+        &FinalizeOptions::default(),
+    ) {
+        Ok(r) => {
+            if r.repair != Repair::None || !r.after.is_valid() {
+                warnings.push(format!("chart {}: {}", chart.id, r.describe()));
+            }
+            Some(r)
+        }
+        Err(e) => {
+            warnings.push(format!("chart {}: not validated: {e}", chart.id));
+            None
+        }
+    }
+}
+
 /// Unwrap a whole mesh: every chart flattened (with a planar fallback per chart), then packed.
 pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
     if mesh.faces.is_empty() {
@@ -195,8 +246,14 @@ pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
     let mut reports = Vec::with_capacity(charts.len());
     let mut uvs = Vec::with_capacity(charts.len());
     for chart in &charts {
+        let mut validity = None;
         let (uv, method, fallback) = match flatten_chart(chart, opts.method) {
-            Ok(uv) => (uv, opts.method.name().to_string(), None),
+            Ok(mut uv) => {
+                if opts.validate && opts.method != Method::Gt {
+                    validity = validate_chart(chart, &mut uv, &mut warnings);
+                }
+                (uv, opts.method.name().to_string(), None)
+            }
             Err(e) => {
                 let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);
                 classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
@@ -209,6 +266,7 @@ pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
             faces: chart.len(),
             method,
             fallback,
+            validity,
         });
         uvs.push(uv);
     }

@@ -63,11 +63,11 @@ enum Command {
     Eval {
         /// A .glb/.gltf file, a folder of them, or a dataset folder with manifest.jsonl.
         path: PathBuf,
-        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic.
+        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, lscm+rectify.
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "gt,lscm,lscm+align,harmonic"
+            default_value = "gt,lscm,lscm+align,harmonic,lscm+rectify"
         )]
         method: Vec<String>,
         /// Protocol A (per chart) or B (whole mesh).
@@ -96,7 +96,7 @@ enum Command {
         /// Output .glb.
         #[arg(short, long)]
         output: PathBuf,
-        /// Flattening method: lscm, lscm+align, harmonic.
+        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify.
         #[arg(long, default_value = "lscm+align")]
         method: String,
         /// Where the new UVs go.

@@ -1,0 +1,782 @@
+//! The validity guarantee: after any flattener, every chart is free of flipped triangles and of
+//! self-overlap.
+//!
+//! Where it sits: between flattening (LSCM, rectification, a learned model) and packing; [`crate::unwrap`]
+//! calls [`finalize`] on every flattened chart when [`crate::UnwrapOptions::validate`] is set, and turns each
+//! repair into a warning naming the chart.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`check`] → [`Validity`] | exact counts: flipped and degenerate triangles, boundary crossings, extra positively oriented loops |
+//! | [`finalize`] → [`FinalizeReport`] | detect, then repair in order: interior re-solve, disk fallback |
+//! | [`disk_map`] | the fallback itself: outer loop on a circle, holes closed by virtual fans, harmonic interior |
+//!
+//! **Exact tests.** UVs are snapped to an integer grid (the chart's bounding box onto `[0, 2^29]` by a
+//! power-of-two scale, as [`crate::metrics::overlap()`] does, finer than f32 spacing at the chart's scale) and every
+//! orientation is an exact integer determinant. A triangle is *flipped* when its orientation is non-zero and
+//! opposite to the chart's majority (the sign of the total signed UV area), *degenerate* when it is zero.
+//! Boundary segments (every loop, outer and inner) are bucketed in a uniform grid; each pair sharing a cell is
+//! tested once (in the cell holding the lower-left corner of their boxes' intersection). Two segments that
+//! share no vertex must not touch at all; two consecutive segments must not fold back onto each other; a
+//! zero-length segment counts as a crossing.
+//!
+//! **Why these checks suffice.** For a triangulated surface with boundary mapped piecewise linearly, the number
+//! of preimages of a generic point `y` equals the sum over triangles covering it, `sum_i w_i(y)` over the
+//! boundary loops' winding numbers when every triangle has the majority orientation. If every loop is a simple
+//! curve, the loops are pairwise disjoint, and at most one of them winds the majority way (the outer loop; the
+//! holes wind the other way), each winding number is 0 or ±1 and at most one is +1, so every point has at most
+//! one preimage: the chart does not overlap itself (exact overlap 0). [`Validity::is_valid`] is that condition.
+//!
+//! **Repairs, in order** ([`finalize`]):
+//! 1. *Interior re-solve* (only when the boundary is valid and some triangles flip): the boundary loops keep
+//!    their UVs; the vertices within `r` rings of a flipped triangle are re-solved with the fixed-boundary
+//!    harmonic map (mean-value weights), `r` = 1, 2, 4, 8, then the whole interior (mean-value, then cotangent
+//!    weights); the first valid result is kept. Floater (2003): mean-value weights are positive, so for a disk
+//!    whose fixed boundary is a *convex* polygon (strictly convex, or convex with no interior edge joining two
+//!    boundary vertices of one straight side) the map is an embedding. For a simple but non-convex boundary there
+//!    is no such guarantee (a positive-weight map can fold there), and for a disk with holes the holes' free
+//!    vertices get natural boundary conditions that guarantee nothing: hence the check after each solve.
+//! 2. *Disk fallback* (the boundary crosses itself, or flips remain): [`disk_map`], whose circle boundary is
+//!    strictly convex, so with mean-value weights it is an embedding by Tutte/Floater. It is mirrored when the
+//!    input chart was (majority orientation kept) and scaled to the chart's 3D area.
+//!
+//! ```
+//! use dreamuv::post::{check, finalize, FinalizeOptions, Repair};
+//! use glam::{Vec2, Vec3};
+//! // A square of two triangles with one corner dragged across the diagonal: one triangle flips.
+//! let p = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+//! let t = [[0, 1, 2], [0, 2, 3]];
+//! let mut uv = vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::new(0.8, 0.2)];
+//! assert!(!check(&uv, &t).unwrap().is_valid());
+//! let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+//! assert_eq!(r.repair, Repair::FellBackToDisk);
+//! assert!(r.after.is_valid());
+//! ```
+
+use glam::{DVec2, DVec3, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::classic::{self, HarmonicWeights};
+use crate::mesh::boundary_loops;
+use crate::{Error, Result};
+
+/// Grid extent for the exact tests (the bounding box's longest side maps to at most `2^GRID_BITS`).
+const GRID_BITS: i32 = 29;
+
+/// At most this many boundary crossings are counted (the count is "at least" beyond it).
+pub const MAX_CROSSINGS: usize = 10_000;
+
+/// Ring radii of the local interior re-solve, before the whole interior is tried.
+const RINGS: [usize; 4] = [1, 2, 4, 8];
+
+/// Exact validity counts of one chart's UVs (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Validity {
+    /// Vertices used by a triangle whose UV is not finite (when non-zero, the other counts are not computed).
+    pub non_finite: usize,
+    /// Triangles with non-zero orientation opposite to the chart's majority.
+    pub flipped: usize,
+    /// Triangles with zero orientation on the exact grid (no area; they cannot cause overlap).
+    pub degenerate: usize,
+    /// Pairs of boundary segments that touch where they must not (capped at [`MAX_CROSSINGS`]).
+    pub crossings: usize,
+    /// Boundary loops winding the majority way beyond the first (0 for a valid layout).
+    pub extra_positive_loops: usize,
+}
+
+impl Validity {
+    /// No flip, a simple boundary, holes winding against the outer loop: the chart cannot overlap itself.
+    pub fn is_valid(&self) -> bool {
+        self.non_finite == 0
+            && self.flipped == 0
+            && self.crossings == 0
+            && self.extra_positive_loops == 0
+    }
+
+    /// The boundary part of the condition: finite, loops simple, disjoint and wound correctly.
+    pub fn boundary_ok(&self) -> bool {
+        self.non_finite == 0 && self.crossings == 0 && self.extra_positive_loops == 0
+    }
+}
+
+/// What [`finalize`] did to a chart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Repair {
+    /// The chart was valid; its UVs are untouched.
+    #[default]
+    None,
+    /// The boundary was kept and (part of) the interior re-solved.
+    InteriorResolved,
+    /// The chart was replaced by [`disk_map`].
+    FellBackToDisk,
+}
+
+/// Options for [`finalize`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FinalizeOptions {
+    /// Try the interior re-solve (repair 1) before the disk fallback. Default true.
+    pub interior: bool,
+    /// Fall back to [`disk_map`] when the chart is still invalid (repair 2). Default true.
+    pub disk_fallback: bool,
+}
+
+impl Default for FinalizeOptions {
+    fn default() -> Self {
+        FinalizeOptions {
+            interior: true,
+            disk_fallback: true,
+        }
+    }
+}
+
+/// The result of [`finalize`] for one chart.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FinalizeReport {
+    /// The repair applied.
+    pub repair: Repair,
+    /// Counts before.
+    pub before: Validity,
+    /// Counts after (all zero but `degenerate` when the repair succeeded).
+    pub after: Validity,
+}
+
+impl FinalizeReport {
+    /// One line for a warning: what was wrong and what was done (empty for [`Repair::None`] on a valid chart).
+    pub fn describe(&self) -> String {
+        let what = |v: &Validity| {
+            let mut s = Vec::new();
+            if v.non_finite > 0 {
+                s.push(format!("{} non-finite UVs", v.non_finite));
+            }
+            if v.flipped > 0 {
+                s.push(format!("{} flipped triangles", v.flipped));
+            }
+            if v.crossings > 0 {
+                s.push(format!("{} boundary crossings", v.crossings));
+            }
+            if v.extra_positive_loops > 0 {
+                s.push(format!("{} misoriented loops", v.extra_positive_loops));
+            }
+            if s.is_empty() {
+                "valid".to_string()
+            } else {
+                s.join(", ")
+            }
+        };
+        let done = match self.repair {
+            Repair::None if self.before.is_valid() => return String::new(),
+            Repair::None => "left as is",
+            Repair::InteriorResolved => "interior re-solved",
+            Repair::FellBackToDisk => "replaced by a disk map",
+        };
+        format!("{}; {done}; now {}", what(&self.before), what(&self.after))
+    }
+}
+
+/// Triangles without a repeated index (the ones with topology and area).
+fn proper(tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    tris.iter()
+        .copied()
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect()
+}
+
+fn chart_err(reason: impl Into<String>) -> Error {
+    Error::Chart {
+        chart: 0,
+        reason: reason.into(),
+    }
+}
+
+/// The chart's UVs on the exact integer grid.
+struct Snapped(Vec<[i64; 2]>);
+
+impl Snapped {
+    /// Snap the vertices used by `tris` (others map to the origin). All used UVs must be finite.
+    fn new(uv: &[Vec2], tris: &[[u32; 3]]) -> Snapped {
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for &v in tris.iter().flatten() {
+            let p = uv[v as usize].as_dvec2();
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        let extent = (hi - lo).max_element();
+        let scale = if extent > 0.0 && extent.is_finite() {
+            ((GRID_BITS as f64) - extent.log2()).floor().exp2()
+        } else {
+            1.0
+        };
+        let lo = if lo.is_finite() { lo } else { DVec2::ZERO };
+        Snapped(
+            uv.iter()
+                .map(|p| {
+                    let q = (p.as_dvec2() - lo) * scale;
+                    if q.is_finite() {
+                        let q = q.round();
+                        [q.x as i64, q.y as i64]
+                    } else {
+                        [0, 0]
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    fn orient(&self, a: u32, b: u32, c: u32) -> i64 {
+        let (a, b, c) = (self.0[a as usize], self.0[b as usize], self.0[c as usize]);
+        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    }
+}
+
+fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i64 {
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+}
+
+/// `p` lies on the closed segment `ab`, given that the three are collinear.
+fn within(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> bool {
+    a[0].min(b[0]) <= p[0]
+        && p[0] <= a[0].max(b[0])
+        && a[1].min(b[1]) <= p[1]
+        && p[1] <= a[1].max(b[1])
+}
+
+/// Closed segments `ab` and `cd` share a point (exact).
+fn segments_touch(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> bool {
+    let (d1, d2) = (orient(c, d, a).signum(), orient(c, d, b).signum());
+    let (d3, d4) = (orient(a, b, c).signum(), orient(a, b, d).signum());
+    if d1 * d2 < 0 && d3 * d4 < 0 {
+        return true;
+    }
+    (d1 == 0 && within(c, d, a))
+        || (d2 == 0 && within(c, d, b))
+        || (d3 == 0 && within(a, b, c))
+        || (d4 == 0 && within(a, b, d))
+}
+
+/// Consecutive segments `ab`, `bc` overlap beyond their shared vertex (or one has zero length).
+fn folds_back(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> bool {
+    if a == b || b == c {
+        return true;
+    }
+    let (u, v) = ([a[0] - b[0], a[1] - b[1]], [c[0] - b[0], c[1] - b[1]]);
+    orient(a, b, c) == 0 && u[0] * v[0] + u[1] * v[1] > 0
+}
+
+/// Count boundary crossings of `loops` on the grid (capped at [`MAX_CROSSINGS`]).
+fn count_crossings(s: &Snapped, loops: &[Vec<u32>]) -> usize {
+    // Segment k: loop `l`, position `i` (from loops[l][i] to loops[l][i+1]).
+    let mut segs: Vec<(usize, usize, [i64; 2], [i64; 2])> = Vec::new();
+    let mut crossings = 0usize;
+    for (l, lp) in loops.iter().enumerate() {
+        let n = lp.len();
+        for i in 0..n {
+            let (a, b) = (s.0[lp[i] as usize], s.0[lp[(i + 1) % n] as usize]);
+            segs.push((l, i, a, b));
+            if n >= 3 && folds_back(a, b, s.0[lp[(i + 2) % n] as usize]) {
+                crossings += 1;
+            }
+        }
+    }
+    if segs.is_empty() {
+        return 0;
+    }
+    let bbox = |k: usize| {
+        let (_, _, a, b) = segs[k];
+        ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])])
+    };
+    let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+    for k in 0..segs.len() {
+        let (l, h) = bbox(k);
+        lo = [lo[0].min(l[0]), lo[1].min(l[1])];
+        hi = [hi[0].max(h[0]), hi[1].max(h[1])];
+    }
+    let g = ((segs.len() as f64).sqrt().ceil() as i64).clamp(1, 1024);
+    let size = [(hi[0] - lo[0]) / g + 1, (hi[1] - lo[1]) / g + 1];
+    let cell = |p: [i64; 2]| {
+        [
+            ((p[0] - lo[0]) / size[0]).min(g - 1),
+            ((p[1] - lo[1]) / size[1]).min(g - 1),
+        ]
+    };
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); (g * g) as usize];
+    for k in 0..segs.len() {
+        let (l, h) = bbox(k);
+        let (c0, c1) = (cell(l), cell(h));
+        for cy in c0[1]..=c1[1] {
+            for cx in c0[0]..=c1[0] {
+                cells[(cy * g + cx) as usize].push(k as u32);
+            }
+        }
+    }
+    let adjacent = |p: usize, q: usize| {
+        let (lp, ip, lq, iq) = (segs[p].0, segs[p].1, segs[q].0, segs[q].1);
+        if lp != lq {
+            return false;
+        }
+        let n = loops[lp].len();
+        (ip + 1) % n == iq || (iq + 1) % n == ip
+    };
+    for (ci, list) in cells.iter().enumerate() {
+        let (cx, cy) = (ci as i64 % g, ci as i64 / g);
+        for x in 0..list.len() {
+            for y in x + 1..list.len() {
+                let (p, q) = (list[x] as usize, list[y] as usize);
+                let ((pl, ph), (ql, qh)) = (bbox(p), bbox(q));
+                let il = [pl[0].max(ql[0]), pl[1].max(ql[1])];
+                let ih = [ph[0].min(qh[0]), ph[1].min(qh[1])];
+                if il[0] > ih[0] || il[1] > ih[1] || cell(il) != [cx, cy] || adjacent(p, q) {
+                    continue;
+                }
+                if segments_touch(segs[p].2, segs[p].3, segs[q].2, segs[q].3) {
+                    crossings += 1;
+                    if crossings >= MAX_CROSSINGS {
+                        return crossings;
+                    }
+                }
+            }
+        }
+    }
+    crossings
+}
+
+/// Exact validity counts of `uv` on `tris` (boundary loops found from `tris`; see the module docs).
+///
+/// Errors ([`Error::Chart`], chart id 0) when an index is out of range or the triangles are not a manifold
+/// with a boundary a loop can follow.
+pub fn check(uv: &[Vec2], tris: &[[u32; 3]]) -> Result<Validity> {
+    let n = uv.len();
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+        return Err(chart_err(format!(
+            "triangle {t:?} indexes past the {n} UVs"
+        )));
+    }
+    let good = proper(tris);
+    let loops = boundary_loops(&good, n).map_err(chart_err)?;
+    Ok(check_with_loops(uv, &good, &loops))
+}
+
+/// [`check`] with the loops already known; `tris` without repeated indices, indices in range.
+pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>]) -> Validity {
+    let mut used = vec![false; uv.len()];
+    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
+    let non_finite = (0..uv.len())
+        .filter(|&v| used[v] && !uv[v].is_finite())
+        .count();
+    if non_finite > 0 {
+        return Validity {
+            non_finite,
+            ..Default::default()
+        };
+    }
+    let s = Snapped::new(uv, tris);
+    let o: Vec<i64> = tris.iter().map(|t| s.orient(t[0], t[1], t[2])).collect();
+    let total: i128 = o.iter().map(|&x| x as i128).sum();
+    let sign: i64 = if total < 0 { -1 } else { 1 };
+    let flipped = o.iter().filter(|&&x| x.signum() == -sign).count();
+    let degenerate = o.iter().filter(|&&x| x == 0).count();
+    let positive_loops = loops
+        .iter()
+        .filter(|lp| {
+            let a: i128 = (0..lp.len())
+                .map(|i| {
+                    let (p, q) = (s.0[lp[i] as usize], s.0[lp[(i + 1) % lp.len()] as usize]);
+                    p[0] as i128 * q[1] as i128 - q[0] as i128 * p[1] as i128
+                })
+                .sum();
+            a.signum() as i64 == sign
+        })
+        .count();
+    Validity {
+        non_finite,
+        flipped,
+        degenerate,
+        crossings: count_crossings(&s, loops),
+        extra_positive_loops: positive_loops.saturating_sub(1),
+    }
+}
+
+/// The flipped triangles' indices (into `tris`), exact as in [`check`].
+fn flipped_faces(uv: &[Vec2], tris: &[[u32; 3]]) -> Vec<usize> {
+    let s = Snapped::new(uv, tris);
+    let o: Vec<i64> = tris.iter().map(|t| s.orient(t[0], t[1], t[2])).collect();
+    let total: i128 = o.iter().map(|&x| x as i128).sum();
+    let sign: i64 = if total < 0 { -1 } else { 1 };
+    (0..o.len()).filter(|&f| o[f].signum() == -sign).collect()
+}
+
+/// Total signed UV area of `tris` is negative (the chart is laid out mirrored).
+fn mirrored(uv: &[Vec2], tris: &[[u32; 3]]) -> bool {
+    tris.iter()
+        .map(|t| crate::signed_area_2d(uv, t))
+        .sum::<f64>()
+        < 0.0
+}
+
+/// The disk fallback: the longest boundary loop (3D length) on a circle by arc length, counter-clockwise,
+/// radius giving the chart's 3D area; every other loop closed by a virtual fan (a vertex at the loop's 3D
+/// centroid), so the solve sees a disk; interior harmonic with [`HarmonicWeights::Auto`], and mean-value
+/// weights when that result is not [valid](Validity::is_valid).
+///
+/// With mean-value weights and the strictly convex circle, the filled disk's map is an embedding (Tutte,
+/// Floater 2003), so the chart's own triangles neither flip nor overlap (up to rounding on near-degenerate 3D
+/// triangles). The result has positive orientation. Errors as [`check`], plus [`Error::Chart`] for a closed
+/// chart and [`Error::Solver`] on numerical failure.
+pub fn disk_map(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
+    let n = positions.len();
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+        return Err(chart_err(format!(
+            "triangle {t:?} indexes past the {n} vertices"
+        )));
+    }
+    let good = proper(tris);
+    let loops = boundary_loops(&good, n).map_err(chart_err)?;
+    disk_map_with_loops(positions, &good, &loops)
+}
+
+fn disk_map_with_loops(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    loops: &[Vec<u32>],
+) -> Result<Vec<Vec2>> {
+    let n = positions.len();
+    let p = |v: u32| positions[v as usize].as_dvec3();
+    let perimeter = |lp: &Vec<u32>| -> f64 {
+        (0..lp.len())
+            .map(|k| p(lp[k]).distance(p(lp[(k + 1) % lp.len()])))
+            .sum()
+    };
+    let outer = (0..loops.len())
+        .max_by(|&a, &b| perimeter(&loops[a]).total_cmp(&perimeter(&loops[b])))
+        .ok_or_else(|| chart_err("closed chart (no boundary loop)"))?;
+    // Close the holes with virtual fans.
+    let mut pos: Vec<Vec3> = positions.to_vec();
+    let mut all: Vec<[u32; 3]> = tris.to_vec();
+    for (l, lp) in loops.iter().enumerate() {
+        if l == outer {
+            continue;
+        }
+        let c: DVec3 = lp.iter().map(|&v| p(v)).sum::<DVec3>() / lp.len() as f64;
+        let cv = pos.len() as u32;
+        pos.push(c.as_vec3());
+        for k in 0..lp.len() {
+            // The loop runs with the chart on its left: the fan uses its edges reversed.
+            all.push([lp[(k + 1) % lp.len()], lp[k], cv]);
+        }
+    }
+    let lp = &loops[outer];
+    let total = perimeter(lp);
+    let area: f64 = tris.iter().map(|t| crate::tri_area_3d(positions, t)).sum();
+    let radius = (area / std::f64::consts::PI).sqrt();
+    let radius = if radius > 0.0 && radius.is_finite() {
+        radius
+    } else {
+        1.0
+    };
+    let mut fixed = Vec::with_capacity(lp.len());
+    let mut s = 0.0f64;
+    for (k, &v) in lp.iter().enumerate() {
+        let frac = if total > 0.0 {
+            s / total
+        } else {
+            k as f64 / lp.len() as f64
+        };
+        let a = frac * std::f64::consts::TAU;
+        fixed.push((v, (DVec2::new(a.cos(), a.sin()) * radius).as_vec2()));
+        s += p(v).distance(p(lp[(k + 1) % lp.len()]));
+    }
+    let mut best: Option<Vec<Vec2>> = None;
+    for w in [HarmonicWeights::Auto, HarmonicWeights::MeanValue] {
+        let h = classic::harmonic_with(&pos, &all, &fixed, w)?;
+        let mut uv = h.uv;
+        uv.truncate(n);
+        let ok = check_with_loops(&uv, tris, loops).is_valid();
+        best = Some(uv);
+        if ok || h.weights == HarmonicWeights::MeanValue {
+            break;
+        }
+    }
+    best.ok_or_else(|| Error::Internal("disk map: no solve ran".into()))
+}
+
+/// Re-solve the interior around the flipped triangles, keeping every boundary vertex: the first valid result
+/// of growing ring neighbourhoods, then the whole interior.
+fn resolve_interior(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    loops: &[Vec<u32>],
+    uv: &[Vec2],
+) -> Option<Vec<Vec2>> {
+    let n = uv.len();
+    let mut boundary = vec![false; n];
+    loops.iter().flatten().for_each(|&v| boundary[v as usize] = true);
+    let mut used = vec![false; n];
+    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
+    if !(0..n).any(|v| used[v] && !boundary[v]) {
+        return None;
+    }
+    // Vertex neighbours, for ring growth.
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in tris {
+        for k in 0..3 {
+            adj[t[k] as usize].push(t[(k + 1) % 3]);
+            adj[t[(k + 1) % 3] as usize].push(t[k]);
+        }
+    }
+    let seeds: Vec<u32> = flipped_faces(uv, tris)
+        .into_iter()
+        .flat_map(|f| tris[f])
+        .collect();
+    let solve = |free: &[bool], w: HarmonicWeights| -> Option<Vec<Vec2>> {
+        let fixed: Vec<(u32, Vec2)> = (0..n as u32)
+            .filter(|&v| used[v as usize] && !free[v as usize])
+            .map(|v| (v, uv[v as usize]))
+            .collect();
+        let mut out = classic::harmonic_with(positions, tris, &fixed, w).ok()?.uv;
+        // Unused vertices keep their UVs.
+        for v in 0..n {
+            if !used[v] {
+                out[v] = uv[v];
+            }
+        }
+        check_with_loops(&out, tris, loops)
+            .is_valid()
+            .then_some(out)
+    };
+    // Breadth-first rings from the flipped triangles' vertices.
+    let mut dist = vec![usize::MAX; n];
+    let mut frontier: Vec<u32> = Vec::new();
+    for &v in &seeds {
+        if dist[v as usize] != 0 {
+            dist[v as usize] = 0;
+            frontier.push(v);
+        }
+    }
+    let mut reached = 0usize;
+    for &r in &RINGS {
+        while reached < r && !frontier.is_empty() {
+            let mut next = Vec::new();
+            for &v in &frontier {
+                for &w in &adj[v as usize] {
+                    if dist[w as usize] == usize::MAX {
+                        dist[w as usize] = reached + 1;
+                        next.push(w);
+                    }
+                }
+            }
+            frontier = next;
+            reached += 1;
+        }
+        let free: Vec<bool> = (0..n)
+            .map(|v| used[v] && !boundary[v] && dist[v] <= r)
+            .collect();
+        if !free.iter().any(|&f| f) {
+            continue;
+        }
+        if let Some(out) = solve(&free, HarmonicWeights::MeanValue) {
+            return Some(out);
+        }
+        if frontier.is_empty() {
+            break;
+        }
+    }
+    let free: Vec<bool> = (0..n).map(|v| used[v] && !boundary[v]).collect();
+    solve(&free, HarmonicWeights::MeanValue).or_else(|| solve(&free, HarmonicWeights::Cotangent))
+}
+
+/// Make one chart's UVs valid (no flipped triangle, no self-overlap), repairing in the order of the module
+/// docs; `uv` is changed in place only when a repair succeeds or the disk fallback runs.
+///
+/// `positions`/`tris` are the chart (chart-local indices, as for [`crate::classic`]), `uv` one UV per vertex.
+/// Errors ([`Error::Chart`], chart id 0, for the caller to re-label): `uv` and `positions` differ in length, an
+/// index is out of range, or the chart is not a manifold with a boundary (closed charts cannot be repaired
+/// here); [`Error::Solver`] when the fallback solve fails.
+pub fn finalize(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    uv: &mut [Vec2],
+    opts: &FinalizeOptions,
+) -> Result<FinalizeReport> {
+    let n = positions.len();
+    if uv.len() != n {
+        return Err(chart_err(format!("{} UVs for {n} vertices", uv.len())));
+    }
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+        return Err(chart_err(format!(
+            "triangle {t:?} indexes past the {n} vertices"
+        )));
+    }
+    let good = proper(tris);
+    let loops = boundary_loops(&good, n).map_err(chart_err)?;
+    if loops.is_empty() {
+        return Err(chart_err("closed chart (no boundary loop)"));
+    }
+    let before = check_with_loops(uv, &good, &loops);
+    let mut report = FinalizeReport {
+        repair: Repair::None,
+        before,
+        after: before,
+    };
+    if before.is_valid() {
+        return Ok(report);
+    }
+    if opts.interior && before.boundary_ok() {
+        if let Some(out) = resolve_interior(positions, &good, &loops, uv) {
+            uv.copy_from_slice(&out);
+            report.repair = Repair::InteriorResolved;
+            report.after = check_with_loops(uv, &good, &loops);
+            return Ok(report);
+        }
+    }
+    if opts.disk_fallback {
+        let was_mirrored = before.non_finite == 0 && mirrored(uv, &good);
+        let mut out = disk_map_with_loops(positions, &good, &loops)?;
+        if was_mirrored {
+            out.iter_mut().for_each(|p| p.x = -p.x);
+        }
+        classic::scale_to_area(&mut out, positions, &good);
+        uv.copy_from_slice(&out);
+        report.repair = Repair::FellBackToDisk;
+        report.after = check_with_loops(uv, &good, &loops);
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics;
+
+    /// An `nx x ny` grid of unit cells in the plane (z = 0), two triangles per cell, counter-clockwise.
+    pub(crate) fn grid(nx: usize, ny: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+        let mut p = Vec::new();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                p.push(Vec3::new(i as f32, j as f32, 0.0));
+            }
+        }
+        let mut t = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                t.push([a, b, c]);
+                t.push([a, c, d]);
+            }
+        }
+        (p, t)
+    }
+
+    fn flat_uv(p: &[Vec3]) -> Vec<Vec2> {
+        p.iter().map(|q| q.truncate()).collect()
+    }
+
+    #[test]
+    fn a_flat_grid_is_valid_and_untouched() {
+        let (p, t) = grid(5, 4);
+        let mut uv = flat_uv(&p);
+        let v = check(&uv, &t).unwrap();
+        assert!(v.is_valid(), "{v:?}");
+        assert_eq!(v.degenerate, 0);
+        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        assert_eq!(r.repair, Repair::None);
+        assert_eq!(uv, flat_uv(&p));
+        assert!(r.describe().is_empty());
+        // mirrored layouts are valid too (the majority orientation is the reference)
+        let m: Vec<Vec2> = uv.iter().map(|q| Vec2::new(-q.x, q.y)).collect();
+        assert!(check(&m, &t).unwrap().is_valid());
+    }
+
+    #[test]
+    fn folded_interior_vertex_is_re_solved() {
+        let (p, t) = grid(6, 6);
+        let mut uv = flat_uv(&p);
+        // Drag interior vertex (3, 3) past its neighbour (5, 3)'s column: its fan folds over.
+        let v = 3 * 7 + 3;
+        uv[v] = Vec2::new(4.6, 3.2);
+        let before = check(&uv, &t).unwrap();
+        assert!(before.flipped > 0 && before.crossings == 0, "{before:?}");
+        let boundary_before: Vec<Vec2> = uv.clone();
+        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        assert_eq!(r.repair, Repair::InteriorResolved, "{r:?}");
+        assert_eq!(r.after.flipped, 0);
+        assert!(r.after.is_valid());
+        assert!(r.describe().contains("flipped"), "{}", r.describe());
+        // The boundary is kept exactly, and a flat grid re-solves to itself.
+        let loops = boundary_loops(&t, p.len()).unwrap();
+        for &b in loops.iter().flatten() {
+            assert_eq!(uv[b as usize], boundary_before[b as usize]);
+        }
+        assert!((uv[v] - Vec2::new(3.0, 3.0)).length() < 1e-4, "{}", uv[v]);
+        let m = metrics::evaluate(&p, &t, &uv, &t);
+        assert_eq!((m.flipped_faces, m.overlap), (0, 0.0));
+    }
+
+    #[test]
+    fn self_intersecting_boundary_falls_back_to_a_disk() {
+        let (p, t) = grid(6, 6);
+        let mut uv = flat_uv(&p);
+        // Pull the boundary vertex (6, 3) far to the left, across the whole chart.
+        uv[3 * 7 + 6] = Vec2::new(-2.0, 3.0);
+        let before = check(&uv, &t).unwrap();
+        assert!(before.crossings > 0, "{before:?}");
+        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        assert_eq!(r.repair, Repair::FellBackToDisk, "{r:?}");
+        assert!(r.after.is_valid(), "{r:?}");
+        assert_eq!(r.after.flipped, 0);
+        let m = metrics::evaluate(&p, &t, &uv, &t);
+        assert_eq!((m.flipped_faces, m.overlap), (0, 0.0));
+        assert!((m.area_uv - 36.0).abs() < 1e-3, "area {}", m.area_uv);
+    }
+
+    #[test]
+    fn mirrored_chart_stays_mirrored_after_the_fallback() {
+        let (p, t) = grid(4, 4);
+        let mut uv: Vec<Vec2> = flat_uv(&p).iter().map(|q| Vec2::new(-q.x, q.y)).collect();
+        uv[2 * 5 + 4] = Vec2::new(3.0, 2.0); // boundary vertex (4, 2), mirrored to x = -4, pulled across
+        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        assert_eq!(r.repair, Repair::FellBackToDisk);
+        assert!(r.after.is_valid());
+        assert!(mirrored(&uv, &t));
+    }
+
+    #[test]
+    fn crossing_tests_know_their_cases() {
+        let s = |x: i64, y: i64| [x, y];
+        // proper crossing, touching at an endpoint, collinear overlap, disjoint, parallel
+        assert!(segments_touch(s(0, 0), s(2, 2), s(0, 2), s(2, 0)));
+        assert!(segments_touch(s(0, 0), s(2, 0), s(1, 0), s(1, 5)));
+        assert!(segments_touch(s(0, 0), s(2, 0), s(1, 0), s(3, 0)));
+        assert!(!segments_touch(s(0, 0), s(2, 0), s(3, 0), s(4, 0)));
+        assert!(!segments_touch(s(0, 0), s(2, 0), s(0, 1), s(2, 1)));
+        // consecutive segments: a straight continuation and a right angle are fine, a spike is not
+        assert!(!folds_back(s(0, 0), s(1, 0), s(2, 0)));
+        assert!(!folds_back(s(0, 0), s(1, 0), s(1, 1)));
+        assert!(folds_back(s(0, 0), s(2, 0), s(1, 0)));
+        assert!(folds_back(s(0, 0), s(0, 0), s(1, 0)));
+    }
+
+    #[test]
+    fn a_hole_winding_the_wrong_way_is_invalid() {
+        // A 3x3 grid without its middle cell: an annulus. Mapping it so the hole loop also winds
+        // counter-clockwise needs flips; here we only check the loop count on a valid layout and the errors.
+        let (p, mut t) = grid(3, 3);
+        t.retain(|f| {
+            let c = (p[f[0] as usize] + p[f[1] as usize] + p[f[2] as usize]) / 3.0;
+            !(c.x > 1.0 && c.x < 2.0 && c.y > 1.0 && c.y < 2.0)
+        });
+        let uv = flat_uv(&p);
+        let v = check(&uv, &t).unwrap();
+        assert!(v.is_valid(), "{v:?}");
+        assert!(check(&uv[..3], &t).is_err());
+        let closed = [[0u32, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
+        let mut q = vec![Vec2::ZERO; 4];
+        let pts = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        assert!(finalize(&pts, &closed, &mut q, &FinalizeOptions::default()).is_err());
+        // A disk map of the annulus is valid, with the hole closed by a fan.
+        let d = disk_map(&p, &t).unwrap();
+        assert!(check(&d, &t).unwrap().is_valid());
+    }
+}

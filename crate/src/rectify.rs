@@ -1,0 +1,604 @@
+//! Rectification: straighten a chart's outer boundary into axis-aligned runs, as artists do by hand.
+//!
+//! Where it sits: after a flattener (`lscm+rectify` = LSCM → scale to area → align → [`rectify`], per chart),
+//! before [`crate::post::finalize`] and packing. Input and output are one chart's UVs at 3D scale.
+//!
+//! The recipe (`docs/DESIGN.md`, "What a first prototype showed"), step by step:
+//! 1. **Rotate** the UVs to their minimum-area bounding box ([`crate::classic::align_to_axes`]).
+//! 2. **Corners**: the outer loop (the boundary loop of largest |UV area|) is split at vertices whose turning
+//!    angle exceeds [`RectifyOptions::corner_angle`]; the pieces between corners are *chains*.
+//! 3. **Snap**: a chain whose chord (first to last vertex) lies within [`RectifyOptions::snap_angle`] of an
+//!    axis becomes a straight axis-aligned *run* of the same arc length, its vertices spaced along it by
+//!    their arc length. Other chains keep their shape and follow their endpoints (each vertex moves by the
+//!    endpoints' displacements interpolated by arc length).
+//! 4. **Close**: the runs' signed x-extents plus the other chains' chords must sum to zero (and the same for
+//!    y). The smallest length-weighted correction `min sum d_k^2 / L_k` (`L_k` the arc length of a run, or the
+//!    chord length of another chain) under that constraint changes every length on an axis by the same
+//!    relative amount `|r| / sum L_k` (`r` the residual); more than [`RectifyOptions::max_closure`] rejects.
+//!    Runs on one axis share their perpendicular coordinate exactly, so the polygon closes exactly.
+//! 5. **Re-fill** the interior with the fixed-boundary harmonic map ([`crate::classic::harmonic_with`],
+//!    automatic weights, then mean-value weights if that folds); inner loops (holes) are free vertices of that
+//!    solve.
+//! 6. **Accept** only if the result is [valid](crate::post::Validity::is_valid) (no flipped triangle, boundary
+//!    loops simple and disjoint: exact tests), has no more zero-area triangles than the input (unless
+//!    [`RectifyOptions::allow_degenerate`]), and its pack (UV area over bounding-box area) beats the input's.
+//!    Otherwise the input comes back unchanged with the reason.
+//!
+//! An accepted result is scaled back to the chart's 3D area.
+//!
+//! ```
+//! use dreamuv::rectify::{rectify, RectifyOptions};
+//! use glam::{Vec2, Vec3};
+//! // A 2x1 quad strip whose UV boundary bulges a little: rectified into an exact rectangle.
+//! let p: Vec<Vec3> = (0..6).map(|i| Vec3::new((i % 3) as f32, (i / 3) as f32, 0.0)).collect();
+//! let t = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]];
+//! let mut uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+//! uv[1].y = -0.1;
+//! let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+//! assert!(out.applied, "{:?}", out.reason);
+//! assert_eq!(out.uv[0].y, out.uv[1].y);
+//! ```
+
+use glam::{DVec2, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::classic::{self, HarmonicWeights};
+use crate::mesh::boundary_loops;
+use crate::post;
+use crate::{Error, Result};
+
+/// Options for [`rectify`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RectifyOptions {
+    /// A boundary vertex is a corner when its turning angle exceeds this (degrees). Default 30. Valid: (0, 180).
+    pub corner_angle: f64,
+    /// A chain is snapped when its chord is within this angle of an axis (degrees). Default 30. Valid: [0, 45].
+    pub snap_angle: f64,
+    /// Largest relative length change the closure may apply to the runs of one axis. Default 0.5. Valid: [0, 1).
+    pub max_closure: f64,
+    /// Accept results with more zero-area triangles than the input (a boundary vertex of degree 2 on a run
+    /// flattens its triangle). Default false.
+    pub allow_degenerate: bool,
+}
+
+impl Default for RectifyOptions {
+    fn default() -> Self {
+        RectifyOptions {
+            corner_angle: 30.0,
+            snap_angle: 30.0,
+            max_closure: 0.5,
+            allow_degenerate: false,
+        }
+    }
+}
+
+/// The result of [`rectify`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RectifyOutcome {
+    /// The rectified UVs (at 3D scale), or the input unchanged when not applied.
+    pub uv: Vec<Vec2>,
+    /// Whether the rectified layout was accepted.
+    pub applied: bool,
+    /// Why it was not accepted (`None` when applied).
+    pub reason: Option<String>,
+}
+
+fn chart_err(reason: impl Into<String>) -> Error {
+    Error::Chart {
+        chart: 0,
+        reason: reason.into(),
+    }
+}
+
+/// One piece of the outer loop between two corners.
+struct Chain {
+    /// Positions in the outer loop of its vertices, first corner to next corner inclusive.
+    idx: Vec<usize>,
+    /// Cumulative arc length at each vertex (0 at the first).
+    arc: Vec<f64>,
+    /// Chord, last minus first vertex.
+    chord: DVec2,
+    /// `Some((axis, sign))` when snapped: axis 0 = x, 1 = y; sign of the chord along it.
+    snap: Option<(usize, f64)>,
+}
+
+impl Chain {
+    fn length(&self) -> f64 {
+        self.arc.last().copied().unwrap_or(0.0)
+    }
+    fn on_axis(&self, a: usize) -> bool {
+        matches!(self.snap, Some((b, _)) if b == a)
+    }
+}
+
+/// Pack of one chart: total |UV area| over the area of the bounding box of the used UVs.
+fn chart_pack(uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for &v in tris.iter().flatten() {
+        lo = lo.min(uv[v as usize].as_dvec2());
+        hi = hi.max(uv[v as usize].as_dvec2());
+    }
+    let a: f64 = tris
+        .iter()
+        .map(|t| crate::signed_area_2d(uv, t).abs())
+        .sum();
+    let d = hi - lo;
+    if d.x > 0.0 && d.y > 0.0 && d.is_finite() {
+        a / (d.x * d.y)
+    } else {
+        0.0
+    }
+}
+
+/// Rectify one chart's UVs (see the module docs for the steps and the acceptance rule).
+///
+/// `positions`/`tris` are the chart in chart-local indices (as for [`crate::classic`]), `uv` its UVs at 3D
+/// scale. Errors: [`Error::InvalidOption`] for options out of range; [`Error::Chart`] (chart id 0, for the
+/// caller to re-label) when `uv` and `positions` differ in length, an index is out of range, a used UV is not
+/// finite, or the chart is not a manifold with a boundary. Everything else (no corner, nothing to snap, no
+/// closure, a folded or self-intersecting result, no gain) is a rejection: `Ok` with `applied: false`.
+pub fn rectify(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    uv: &[Vec2],
+    opts: &RectifyOptions,
+) -> Result<RectifyOutcome> {
+    let bad = |name: &'static str, reason: &str| {
+        Err(Error::InvalidOption {
+            name,
+            reason: reason.into(),
+        })
+    };
+    if !(opts.corner_angle > 0.0 && opts.corner_angle < 180.0) {
+        return bad("corner_angle", "must be in (0, 180) degrees");
+    }
+    if !(opts.snap_angle >= 0.0 && opts.snap_angle <= 45.0) {
+        return bad("snap_angle", "must be in [0, 45] degrees");
+    }
+    if !(opts.max_closure >= 0.0 && opts.max_closure < 1.0) {
+        return bad("max_closure", "must be in [0, 1)");
+    }
+    let n = positions.len();
+    if uv.len() != n {
+        return Err(chart_err(format!("{} UVs for {n} vertices", uv.len())));
+    }
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+        return Err(chart_err(format!(
+            "triangle {t:?} indexes past the {n} vertices"
+        )));
+    }
+    let good: Vec<[u32; 3]> = tris
+        .iter()
+        .copied()
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    if let Some(&v) = good.iter().flatten().find(|&&v| !uv[v as usize].is_finite()) {
+        return Err(chart_err(format!("UV of vertex {v} is not finite")));
+    }
+    let loops = boundary_loops(&good, n).map_err(chart_err)?;
+    if loops.is_empty() {
+        return Err(chart_err("closed chart (no boundary loop)"));
+    }
+    let reject = |reason: String| {
+        Ok(RectifyOutcome {
+            uv: uv.to_vec(),
+            applied: false,
+            reason: Some(reason),
+        })
+    };
+
+    // 1. Rotate to the minimum-area box.
+    let mut rot = uv.to_vec();
+    classic::align_to_axes(&mut rot);
+    let at = |v: u32| rot[v as usize].as_dvec2();
+
+    // 2. Outer loop and corners.
+    let loop_area = |lp: &Vec<u32>| -> f64 {
+        (0..lp.len())
+            .map(|i| at(lp[i]).perp_dot(at(lp[(i + 1) % lp.len()])))
+            .sum::<f64>()
+            .abs()
+    };
+    let outer = loops
+        .iter()
+        .max_by(|a, b| loop_area(a).total_cmp(&loop_area(b)))
+        .ok_or_else(|| chart_err("no boundary loop"))?;
+    let m = outer.len();
+    let pts: Vec<DVec2> = outer.iter().map(|&v| at(v)).collect();
+    let corner_rad = opts.corner_angle.to_radians();
+    let corners: Vec<usize> = (0..m)
+        .filter(|&i| {
+            let e_in = pts[i] - pts[(i + m - 1) % m];
+            let e_out = pts[(i + 1) % m] - pts[i];
+            e_in.perp_dot(e_out).atan2(e_in.dot(e_out)).abs() > corner_rad
+        })
+        .collect();
+    if corners.is_empty() {
+        return reject(format!(
+            "no boundary corner sharper than {} degrees",
+            opts.corner_angle
+        ));
+    }
+
+    // 3. Chains, and which of them snap.
+    let snap_cos = opts.snap_angle.to_radians().cos();
+    let k = corners.len();
+    let mut chains: Vec<Chain> = (0..k)
+        .map(|c| {
+            let (s, e) = (corners[c], corners[(c + 1) % k]);
+            let len = if e > s { e - s } else { e + m - s };
+            let idx: Vec<usize> = (0..=len).map(|j| (s + j) % m).collect();
+            let mut arc = Vec::with_capacity(idx.len());
+            let mut acc = 0.0f64;
+            for j in 0..idx.len() {
+                if j > 0 {
+                    acc += pts[idx[j]].distance(pts[idx[j - 1]]);
+                }
+                arc.push(acc);
+            }
+            let chord = pts[e] - pts[s];
+            let cl = chord.length();
+            let snap = if cl > 0.0 && acc > 0.0 {
+                let (ax, ay) = (chord.x.abs() / cl, chord.y.abs() / cl);
+                if ax >= snap_cos && ax >= ay {
+                    Some((0, chord.x.signum()))
+                } else if ay >= snap_cos {
+                    Some((1, chord.y.signum()))
+                } else {
+                    None
+                }
+            } else {
+                None
+            };
+            Chain {
+                idx,
+                arc,
+                chord,
+                snap,
+            }
+        })
+        .collect();
+    if chains.iter().all(|c| c.snap.is_none()) {
+        return reject(format!(
+            "no boundary chain within {} degrees of an axis",
+            opts.snap_angle
+        ));
+    }
+    // Start where the chain before and the chain after are not runs on the same axis, so that the closing
+    // corner can take the shared coordinates exactly (see step 4).
+    let same_axis = |a: &Chain, b: &Chain| matches!((a.snap, b.snap), (Some((x, _)), Some((y, _))) if x == y);
+    let Some(start) = (0..k).find(|&c| !same_axis(&chains[(c + k - 1) % k], &chains[c])) else {
+        return reject("every boundary run lies on one axis".into());
+    };
+    chains.rotate_left(start);
+
+    // 4. Closure: the smallest length-weighted correction, per axis.
+    let mut vecs: Vec<DVec2> = Vec::with_capacity(k);
+    let mut correction = [0.0f64; 2];
+    for a in 0..2 {
+        let mut r = 0.0f64;
+        let mut s = 0.0f64;
+        for c in &chains {
+            match c.snap {
+                Some((b, sign)) if b == a => {
+                    r += sign * c.length();
+                    s += c.length();
+                }
+                Some(_) => {}
+                None => {
+                    r += c.chord[a];
+                    s += c.chord.length();
+                }
+            }
+        }
+        if r != 0.0 {
+            if !(s > 0.0) || !(r.abs() / s <= opts.max_closure) {
+                return reject(format!(
+                    "closing the boundary needs a {:.0}% length change along {}",
+                    100.0 * r.abs() / s,
+                    ["x", "y"][a]
+                ));
+            }
+            correction[a] = r / s;
+        }
+    }
+    for c in &chains {
+        vecs.push(match c.snap {
+            Some((a, sign)) => {
+                let l = c.length() * (1.0 - correction[a] * sign);
+                let mut v = DVec2::ZERO;
+                v[a] = sign * l;
+                v
+            }
+            None => {
+                let cl = c.chord.length();
+                c.chord - DVec2::new(correction[0], correction[1]) * cl
+            }
+        });
+    }
+    // Corner positions: walk the runs; the last corner is the first; runs on one axis share the perpendicular
+    // coordinate exactly (adding 0.0 is exact; the closing runs take the first corner's coordinate).
+    let mut cp: Vec<DVec2> = Vec::with_capacity(k + 1);
+    cp.push(pts[chains[0].idx[0]]);
+    for j in 0..k {
+        let next = cp[j] + vecs[j];
+        cp.push(next);
+    }
+    cp[k] = cp[0];
+    if let Some((a, _)) = chains[k - 1].snap {
+        let mut j = k - 1;
+        while j > 0 && chains[j].on_axis(a) {
+            cp[j][1 - a] = cp[0][1 - a];
+            j -= 1;
+        }
+    }
+    let mut newpos: Vec<DVec2> = pts.clone();
+    for (j, c) in chains.iter().enumerate() {
+        let (s, e) = (cp[j], cp[j + 1]);
+        let l = c.length();
+        let q = c.idx.len() - 1;
+        for (i, &pi) in c.idx.iter().enumerate().take(q) {
+            let t = if l > 0.0 { c.arc[i] / l } else { i as f64 / q as f64 };
+            newpos[pi] = match c.snap {
+                Some((a, _)) => {
+                    let mut p = s + (e - s) * t;
+                    p[1 - a] = s[1 - a];
+                    p
+                }
+                None => {
+                    let (p0, p1) = (pts[c.idx[0]], pts[c.idx[q]]);
+                    pts[pi] + (s - p0) * (1.0 - t) + (e - p1) * t
+                }
+            };
+        }
+    }
+
+    // 5. Re-fill the interior.
+    let fixed: Vec<(u32, Vec2)> = outer
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| (v, newpos[i].as_vec2()))
+        .collect();
+    let before = post::check_with_loops(uv, &good, &loops);
+    let mut last = None;
+    for w in [HarmonicWeights::Auto, HarmonicWeights::MeanValue] {
+        let h = match classic::harmonic_with(positions, &good, &fixed, w) {
+            Ok(h) => h,
+            Err(e) => return reject(format!("interior re-fill failed: {e}")),
+        };
+        let v = post::check_with_loops(&h.uv, &good, &loops);
+        let mv = h.weights == HarmonicWeights::MeanValue;
+        last = Some((h.uv, v));
+        if v.is_valid() || mv {
+            break;
+        }
+    }
+    let Some((mut out, v)) = last else {
+        return Err(Error::Internal("rectify: no re-fill ran".into()));
+    };
+
+    // 6. Accept or reject.
+    if v.crossings > 0 || v.extra_positive_loops > 0 {
+        return reject(format!(
+            "the rectified boundary self-intersects ({} crossings)",
+            v.crossings + v.extra_positive_loops
+        ));
+    }
+    if v.flipped > 0 {
+        return reject(format!(
+            "the re-filled interior has {} flipped triangles",
+            v.flipped
+        ));
+    }
+    if !opts.allow_degenerate && v.degenerate > before.degenerate {
+        return reject(format!(
+            "{} triangles lose their area",
+            v.degenerate - before.degenerate
+        ));
+    }
+    let (p_in, p_out) = (chart_pack(uv, &good), chart_pack(&out, &good));
+    if !(p_out > p_in * (1.0 + 1e-9)) {
+        return reject(format!(
+            "pack {p_out:.4} does not beat the input's {p_in:.4}"
+        ));
+    }
+    classic::scale_to_area(&mut out, positions, &good);
+    Ok(RectifyOutcome {
+        uv: out,
+        applied: true,
+        reason: None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics;
+
+    /// Deterministic noise in `[-1, 1)`.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        }
+    }
+
+    /// Unit cells `(i, j)` for which `keep(i, j)`, over an `nx x ny` grid: positions (z = 0) and triangles.
+    fn cells(nx: usize, ny: usize, keep: impl Fn(usize, usize) -> bool) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+        let p: Vec<Vec3> = (0..=ny)
+            .flat_map(|j| (0..=nx).map(move |i| Vec3::new(i as f32, j as f32, 0.0)))
+            .collect();
+        let mut t = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                if keep(i, j) {
+                    let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                    t.push([a, b, c]);
+                    t.push([a, c, d]);
+                }
+            }
+        }
+        // Drop unused vertices.
+        let mut map = vec![u32::MAX; p.len()];
+        let mut q = Vec::new();
+        for f in &t {
+            for &v in f {
+                if map[v as usize] == u32::MAX {
+                    map[v as usize] = q.len() as u32;
+                    q.push(p[v as usize]);
+                }
+            }
+        }
+        let t = t.iter().map(|f| f.map(|v| map[v as usize])).collect();
+        (q, t)
+    }
+
+    /// UVs = positions with every boundary vertex except the corners moved by up to `amp` across its side,
+    /// then rotated by `angle` and shifted.
+    fn noisy_uv(p: &[Vec3], t: &[[u32; 3]], amp: f32, angle: f32) -> Vec<Vec2> {
+        let mut rng = Lcg(11);
+        let mut uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let loops = boundary_loops(t, p.len()).unwrap();
+        for lp in &loops {
+            let m = lp.len();
+            for i in 0..m {
+                let (a, b, c) = (uv[lp[(i + m - 1) % m] as usize], uv[lp[i] as usize], uv[lp[(i + 1) % m] as usize]);
+                let (d1, d2) = (b - a, c - b);
+                if d1.perp_dot(d2).abs() > 1e-6 {
+                    continue; // a corner
+                }
+                let normal = d1.normalize().perp();
+                uv[lp[i] as usize] = b + normal * amp * rng.next();
+            }
+        }
+        let r = Vec2::from_angle(angle);
+        uv.iter().map(|q| r.rotate(*q) + Vec2::new(5.0, -2.0)).collect()
+    }
+
+    fn boundary_edges_axis_aligned(uv: &[Vec2], t: &[[u32; 3]]) -> bool {
+        let loops = boundary_loops(t, uv.len()).unwrap();
+        loops.iter().all(|lp| {
+            (0..lp.len()).all(|i| {
+                let (a, b) = (uv[lp[i] as usize], uv[lp[(i + 1) % lp.len()] as usize]);
+                a.x == b.x || a.y == b.y
+            })
+        })
+    }
+
+    #[test]
+    fn noisy_rectangle_becomes_an_exact_rectangle() {
+        let (p, t) = cells(8, 4, |_, _| true);
+        let uv = noisy_uv(&p, &t, 0.06, 0.4);
+        let m0 = metrics::evaluate(&p, &t, &uv, &t);
+        assert!(m0.s_rect > 1e-3 && m0.pack < 0.9, "input {m0:?}");
+        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        assert!(out.applied, "{:?}", out.reason);
+        assert!(boundary_edges_axis_aligned(&out.uv, &t));
+        let m = metrics::evaluate(&p, &t, &out.uv, &t);
+        assert!(m.s_rect < 1e-6, "S_rect {}", m.s_rect);
+        assert!(m.pack > 1.0 - 1e-5, "pack {}", m.pack);
+        assert_eq!((m.flipped_faces, m.overlap, m.degenerate_uv), (0, 0.0, 0));
+        assert!((m.area_uv - 32.0).abs() < 1e-3, "area {}", m.area_uv);
+        // The sides keep their arc lengths up to one closure factor per axis: about 8 x 4.
+        let (lo, hi) = out
+            .uv
+            .iter()
+            .fold((Vec2::MAX, Vec2::MIN), |(l, h), q| (l.min(*q), h.max(*q)));
+        let d = hi - lo;
+        let (w, h) = (d.x.max(d.y), d.x.min(d.y));
+        assert!((w / h - 2.0).abs() < 0.05, "{w} x {h}");
+    }
+
+    #[test]
+    fn noisy_l_shape_gets_six_straight_runs() {
+        let (p, t) = cells(6, 6, |i, j| i < 3 || j < 3);
+        let uv = noisy_uv(&p, &t, 0.06, -0.25);
+        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        assert!(out.applied, "{:?}", out.reason);
+        assert!(boundary_edges_axis_aligned(&out.uv, &t));
+        let m = metrics::evaluate(&p, &t, &out.uv, &t);
+        assert!(m.s_rect < 1e-6, "S_rect {}", m.s_rect);
+        assert_eq!((m.flipped_faces, m.overlap), (0, 0.0));
+        assert_eq!(m.boundary_chains, 6);
+        // An L of three 3x3 squares fills 3/4 of its box.
+        assert!((m.pack - 0.75).abs() < 0.02, "pack {}", m.pack);
+        let loops = boundary_loops(&t, p.len()).unwrap();
+        let distinct_x: std::collections::BTreeSet<u32> =
+            loops[0].iter().map(|&v| out.uv[v as usize].x.to_bits()).collect();
+        let distinct_y: std::collections::BTreeSet<u32> =
+            loops[0].iter().map(|&v| out.uv[v as usize].y.to_bits()).collect();
+        // Closed exactly: the vertical runs sit on 3 x-values, the horizontal ones on 3 y-values, plus the
+        // vertices spaced along the other axis.
+        assert!(distinct_x.len() <= 3 + 12 && distinct_y.len() <= 3 + 12);
+    }
+
+    #[test]
+    fn a_spike_that_would_fold_onto_itself_is_rejected() {
+        // A 6x4 block with a thin spike on its right side: its two edges snap onto one horizontal line.
+        let p: Vec<Vec3> = [
+            (0.0, 0.0),
+            (6.0, 0.0),
+            (6.0, 1.0),
+            (10.0, 2.0),
+            (6.0, 3.0),
+            (6.0, 4.0),
+            (0.0, 4.0),
+        ]
+        .iter()
+        .map(|&(x, y)| Vec3::new(x, y, 0.0))
+        .collect();
+        let t = [[0, 1, 2], [0, 2, 4], [0, 4, 5], [0, 5, 6], [2, 3, 4]];
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        assert!(!out.applied);
+        assert_eq!(out.uv, uv, "the input comes back unchanged");
+        let reason = out.reason.unwrap();
+        assert!(reason.contains("self-intersects"), "{reason}");
+    }
+
+    #[test]
+    fn shapes_without_corners_or_gain_are_left_alone() {
+        // A regular 16-gon fan: no corner sharper than 30 degrees.
+        let mut p = vec![Vec3::ZERO];
+        p.extend((0..16).map(|i| {
+            let a = i as f32 * std::f32::consts::TAU / 16.0;
+            Vec3::new(a.cos(), a.sin(), 0.0)
+        }));
+        let t: Vec<[u32; 3]> = (0..16u32).map(|i| [0, 1 + i, 1 + (i + 1) % 16]).collect();
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        assert!(!out.applied);
+        assert!(out.reason.unwrap().contains("corner"));
+        // An exact rectangle is already perfect: no gain.
+        let (p, t) = cells(3, 2, |_, _| true);
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        assert!(!out.applied);
+        assert!(out.reason.unwrap().contains("pack"));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let (p, t) = cells(2, 2, |_, _| true);
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        assert!(rectify(&p, &t, &uv[..3], &RectifyOptions::default()).is_err());
+        let mut nan = uv.clone();
+        nan[0] = Vec2::NAN;
+        assert!(rectify(&p, &t, &nan, &RectifyOptions::default()).is_err());
+        let o = RectifyOptions {
+            snap_angle: 60.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            rectify(&p, &t, &uv, &o),
+            Err(Error::InvalidOption { .. })
+        ));
+    }
+}
