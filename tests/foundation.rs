@@ -315,3 +315,87 @@ fn cli_unwrap_and_render_write_files_and_bad_input_is_a_clear_error() {
     assert!(!msg.contains("panicked"), "{msg}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_flattened_fixture_chart_is_valid_after_finalize() {
+    use dreamuv::post::{self, FinalizeOptions};
+    let mut checked = 0usize;
+    let mut applied = 0usize;
+    for (file, ..) in MANIFEST {
+        let a = load(file);
+        let layout = a.mesh.uv_layout(0).unwrap();
+        for c in charts::from_layout(&a.mesh, &layout, Connectivity::Edge) {
+            if !c.is_flattenable() {
+                continue;
+            }
+            for method in [Method::Lscm, Method::LscmAlign, Method::LscmRectify] {
+                let mut uv = unwrap::flatten_chart(&c, method).unwrap();
+                if method == Method::LscmRectify {
+                    let aligned = unwrap::flatten_chart(&c, Method::LscmAlign).unwrap();
+                    applied += usize::from(uv != aligned);
+                }
+                let r = post::finalize(&c.positions, &c.triangles, &mut uv, &FinalizeOptions::default())
+                    .unwrap();
+                assert!(r.after.is_valid(), "{file} chart {} {method}: {r:?}", c.id);
+                let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+                assert_eq!(
+                    (m.flipped_faces, m.overlap),
+                    (0, 0.0),
+                    "{file} chart {} {method}: {r:?}",
+                    c.id
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 30, "{checked} charts checked");
+    assert!(applied > 0, "rectification never applied on the fixtures");
+}
+
+#[test]
+fn whole_mesh_unwraps_report_validity_per_chart() {
+    for (file, ..) in MANIFEST {
+        let a = load(file);
+        for method in [Method::LscmAlign, Method::LscmRectify] {
+            let out = unwrap::unwrap_mesh(
+                &a.mesh,
+                &UnwrapOptions {
+                    method,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            for c in &out.charts {
+                if c.fallback.is_some() {
+                    continue;
+                }
+                let v = c.validity.as_ref().expect("validated");
+                assert!(v.after.is_valid(), "{file} {method} chart {}: {v:?}", c.id);
+                if v.repair != dreamuv::post::Repair::None {
+                    let tag = format!("chart {}:", c.id);
+                    assert!(out.warnings.iter().any(|w| w.starts_with(&tag)), "{:?}", out.warnings);
+                }
+            }
+            let m = metrics::evaluate(
+                &a.mesh.positions,
+                &a.mesh.faces,
+                &out.layout.uv,
+                &out.layout.faces,
+            );
+            if out.charts.iter().all(|c| c.fallback.is_none()) {
+                assert_eq!(m.flipped_faces, 0, "{file} {method}");
+                assert_eq!(m.overlap, 0.0, "{file} {method}");
+            }
+            let off = unwrap::unwrap_mesh(
+                &a.mesh,
+                &UnwrapOptions {
+                    method,
+                    validate: false,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert!(off.charts.iter().all(|c| c.validity.is_none()));
+        }
+    }
+}

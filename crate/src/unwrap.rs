@@ -1,9 +1,13 @@
-//! Unwrapping a whole mesh: charts → per-chart flattening → alignment → packing, with per-chart fallbacks.
+//! Unwrapping a whole mesh: charts → per-chart flattening → alignment → validation → packing, with per-chart
+//! fallbacks.
 //!
 //! [`unwrap_mesh`] takes a [`Mesh`] and [`UnwrapOptions`] and returns an [`Unwrapped`]: the new
 //! [`UvLayout`] (islands packed into `[0,1]²`), a report per chart (method used, fallback taken) and the
 //! warnings a user should see. One bad chart never fails the file: a chart the method cannot flatten (closed,
 //! non-manifold, solver failure) is projected onto its best-fit plane instead, and the warning names it.
+//!
+//! Every flattened chart then goes through [`post::finalize`] (unless [`UnwrapOptions::validate`] is off):
+//! flipped triangles and self-overlap are repaired there, and each repair is a warning naming the chart.
 //!
 //! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
 //! UVs is split into its connected 3D pieces (automatic seams are a separate stage).
