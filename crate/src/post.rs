@@ -11,14 +11,15 @@
 //! | [`finalize`] → [`FinalizeReport`] | detect, then repair in order: interior re-solve, disk fallback |
 //! | [`disk_map`] | the fallback itself: outer loop on a circle, holes closed by virtual fans, harmonic interior |
 //!
-//! **Exact tests.** UVs are snapped to an integer grid (the chart's bounding box onto `[0, 2^29]` by a
-//! power-of-two scale, as [`crate::metrics::overlap()`] does, finer than f32 spacing at the chart's scale) and every
-//! orientation is an exact integer determinant. A triangle is *flipped* when its orientation is non-zero and
+//! **Exact tests.** Every orientation is exact on the f32 UVs themselves: the f64 determinant with Shewchuk's
+//! error bound, and an i128 determinant over the coordinates' common power of two when that bound does not
+//! decide (see `orient`). A triangle is *flipped* when its orientation is non-zero and
 //! opposite to the chart's majority (the sign of the total signed UV area), *degenerate* when it is zero.
-//! Boundary segments (every loop, outer and inner) are bucketed in a uniform grid; each pair sharing a cell is
-//! tested once (in the cell holding the lower-left corner of their boxes' intersection). Two segments that
-//! share no vertex must not touch at all; two consecutive segments must not fold back onto each other; a
-//! zero-length segment counts as a crossing.
+//! Boundary segments (every loop, outer and inner; consecutive vertices on one grid point merged, since a
+//! zero-length edge covers nothing) are bucketed in a uniform grid; each pair sharing a cell is tested once
+//! (in the cell holding the lower-left corner of their boxes' intersection). Two segments that are not
+//! consecutive must not touch at all; two consecutive segments must not fold back onto each other; a loop
+//! that collapses to fewer than three points counts as a crossing.
 //!
 //! **Why these checks suffice.** For a triangulated surface with boundary mapped piecewise linearly, the number
 //! of preimages of a generic point `y` equals the sum over triangles covering it, `sum_i w_i(y)` over the
@@ -59,9 +60,6 @@ use serde::{Deserialize, Serialize};
 use crate::classic::{self, HarmonicWeights};
 use crate::mesh::boundary_loops;
 use crate::{Error, Result};
-
-/// Grid extent for the exact tests (the bounding box's longest side maps to at most `2^GRID_BITS`).
-const GRID_BITS: i32 = 29;
 
 /// At most this many boundary crossings are counted (the count is "at least" beyond it).
 pub const MAX_CROSSINGS: usize = 10_000;
@@ -190,63 +188,68 @@ fn chart_err(reason: impl Into<String>) -> Error {
     }
 }
 
-/// The chart's UVs on the exact integer grid.
-struct Snapped(Vec<[i64; 2]>);
-
-impl Snapped {
-    /// Snap the vertices used by `tris` (others map to the origin). All used UVs must be finite.
-    fn new(uv: &[Vec2], tris: &[[u32; 3]]) -> Snapped {
-        let mut lo = DVec2::splat(f64::INFINITY);
-        let mut hi = DVec2::splat(f64::NEG_INFINITY);
-        for &v in tris.iter().flatten() {
-            let p = uv[v as usize].as_dvec2();
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-        let extent = (hi - lo).max_element();
-        let scale = if extent > 0.0 && extent.is_finite() {
-            ((GRID_BITS as f64) - extent.log2()).floor().exp2()
+/// Exact orientation of three f32 points: the sign (-1, 0, 1) of `(a - c) x (b - c)`.
+///
+/// The f64 determinant decides whenever it exceeds Shewchuk's forward error bound; otherwise the six
+/// coordinates are written as integers times a common power of two and the determinant is evaluated in i128.
+/// That is exact unless the coordinates of one triangle differ in magnitude by more than 2^36, where the
+/// smallest ones are rounded to 2^-36 of the largest (far below any texel).
+fn orient(a: Vec2, b: Vec2, c: Vec2) -> i64 {
+    let (ax, ay, bx, by, cx, cy) = (
+        a.x as f64, a.y as f64, b.x as f64, b.y as f64, c.x as f64, c.y as f64,
+    );
+    let l = (ax - cx) * (by - cy);
+    let r = (ay - cy) * (bx - cx);
+    let det = l - r;
+    let bound = 3.330_669_073_875_472e-16 * (l.abs() + r.abs());
+    if det > bound {
+        return 1;
+    }
+    if -det > bound {
+        return -1;
+    }
+    if l == 0.0 && r == 0.0 {
+        // fl(x - y) = 0 only when x = y, so one factor of each product is exactly zero.
+        return 0;
+    }
+    let v = [a.x, a.y, b.x, b.y, c.x, c.y];
+    // f32 = m * 2^e with |m| < 2^24: the exponent of the lowest mantissa bit.
+    let exp = |x: f32| -> i32 {
+        let bits = x.to_bits();
+        let e = ((bits >> 23) & 0xff) as i32;
+        if e == 0 {
+            -149
         } else {
-            1.0
-        };
-        let lo = if lo.is_finite() { lo } else { DVec2::ZERO };
-        Snapped(
-            uv.iter()
-                .map(|p| {
-                    let q = (p.as_dvec2() - lo) * scale;
-                    if q.is_finite() {
-                        let q = q.round();
-                        [q.x as i64, q.y as i64]
-                    } else {
-                        [0, 0]
-                    }
-                })
-                .collect(),
-        )
-    }
-
-    fn orient(&self, a: u32, b: u32, c: u32) -> i64 {
-        let (a, b, c) = (self.0[a as usize], self.0[b as usize], self.0[c as usize]);
-        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-    }
-}
-
-fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i64 {
-    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+            e - 150
+        }
+    };
+    let emax = v.iter().filter(|x| **x != 0.0).map(|&x| exp(x)).max().unwrap_or(0);
+    let emin = v
+        .iter()
+        .filter(|x| **x != 0.0)
+        .map(|&x| exp(x))
+        .min()
+        .unwrap_or(0)
+        .max(emax - 36);
+    let int = |x: f32| -> i128 {
+        // Exact when exp(x) >= emin (a shift left), rounded otherwise.
+        let scaled = x as f64 * (-(emin as f64)).exp2();
+        scaled.round() as i128
+    };
+    let [ax, ay, bx, by, cx, cy] = v.map(int);
+    let d = (ax - cx) * (by - cy) - (ay - cy) * (bx - cx);
+    d.signum() as i64
 }
 
 /// `p` lies on the closed segment `ab`, given that the three are collinear.
-fn within(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> bool {
-    a[0].min(b[0]) <= p[0]
-        && p[0] <= a[0].max(b[0])
-        && a[1].min(b[1]) <= p[1]
-        && p[1] <= a[1].max(b[1])
+fn within(a: Vec2, b: Vec2, p: Vec2) -> bool {
+    a.x.min(b.x) <= p.x && p.x <= a.x.max(b.x) && a.y.min(b.y) <= p.y && p.y <= a.y.max(b.y)
 }
 
 /// Closed segments `ab` and `cd` share a point (exact).
-fn segments_touch(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> bool {
-    let (d1, d2) = (orient(c, d, a).signum(), orient(c, d, b).signum());
-    let (d3, d4) = (orient(a, b, c).signum(), orient(a, b, d).signum());
+fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
     if d1 * d2 < 0 && d3 * d4 < 0 {
         return true;
     }
@@ -257,50 +260,86 @@ fn segments_touch(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> bool {
 }
 
 /// Consecutive segments `ab`, `bc` overlap beyond their shared vertex (or one has zero length).
-fn folds_back(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> bool {
+fn folds_back(a: Vec2, b: Vec2, c: Vec2) -> bool {
     if a == b || b == c {
         return true;
     }
-    let (u, v) = ([a[0] - b[0], a[1] - b[1]], [c[0] - b[0], c[1] - b[1]]);
-    orient(a, b, c) == 0 && u[0] * v[0] + u[1] * v[1] > 0
+    if orient(a, b, c) != 0 {
+        return false;
+    }
+    // Collinear: folding back means `a` and `c` lie on the same side of `b`.
+    let side = |p: Vec2| {
+        if a.x != b.x {
+            (p.x - b.x).signum()
+        } else {
+            (p.y - b.y).signum()
+        }
+    };
+    side(a) == side(c)
 }
 
 /// Count boundary crossings of `loops` on the grid (capped at [`MAX_CROSSINGS`]).
-fn count_crossings(s: &Snapped, loops: &[Vec<u32>]) -> usize {
-    // Segment k: loop `l`, position `i` (from loops[l][i] to loops[l][i+1]).
-    let mut segs: Vec<(usize, usize, [i64; 2], [i64; 2])> = Vec::new();
+///
+/// Consecutive boundary vertices on the same grid point (a zero-length edge, e.g. from a zero-length 3D edge)
+/// are merged first: such an edge covers nothing. A loop that collapses to fewer than three points counts as
+/// one crossing.
+fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
     let mut crossings = 0usize;
-    for (l, lp) in loops.iter().enumerate() {
+    let mut reduced: Vec<Vec<Vec2>> = Vec::with_capacity(loops.len());
+    for lp in loops {
+        let mut r: Vec<Vec2> = Vec::with_capacity(lp.len());
+        for &v in lp {
+            let p = uv[v as usize];
+            if r.last() != Some(&p) {
+                r.push(p);
+            }
+        }
+        while r.len() > 1 && r.first() == r.last() {
+            r.pop();
+        }
+        if r.len() < 3 {
+            crossings += 1;
+            r.clear();
+        }
+        reduced.push(r);
+    }
+    // Segment k: loop `l`, position `i` (from reduced[l][i] to reduced[l][i+1]).
+    let mut segs: Vec<(usize, usize, Vec2, Vec2)> = Vec::new();
+    for (l, lp) in reduced.iter().enumerate() {
         let n = lp.len();
         for i in 0..n {
-            let (a, b) = (s.0[lp[i] as usize], s.0[lp[(i + 1) % n] as usize]);
+            let (a, b) = (lp[i], lp[(i + 1) % n]);
             segs.push((l, i, a, b));
-            if n >= 3 && folds_back(a, b, s.0[lp[(i + 2) % n] as usize]) {
+            if folds_back(a, b, lp[(i + 2) % n]) {
                 crossings += 1;
             }
         }
     }
     if segs.is_empty() {
-        return 0;
+        return crossings;
     }
     let bbox = |k: usize| {
         let (_, _, a, b) = segs[k];
-        ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])])
+        let (a, b) = (a.as_dvec2(), b.as_dvec2());
+        ([a.x.min(b.x), a.y.min(b.y)], [a.x.max(b.x), a.y.max(b.y)])
     };
-    let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for k in 0..segs.len() {
         let (l, h) = bbox(k);
         lo = [lo[0].min(l[0]), lo[1].min(l[1])];
         hi = [hi[0].max(h[0]), hi[1].max(h[1])];
     }
     let g = ((segs.len() as f64).sqrt().ceil() as i64).clamp(1, 1024);
-    let size = [(hi[0] - lo[0]) / g + 1, (hi[1] - lo[1]) / g + 1];
-    let cell = |p: [i64; 2]| {
-        [
-            ((p[0] - lo[0]) / size[0]).min(g - 1),
-            ((p[1] - lo[1]) / size[1]).min(g - 1),
-        ]
-    };
+    let size = [0, 1].map(|a| {
+        let s = (hi[a] - lo[a]) / g as f64;
+        if s > 0.0 {
+            s
+        } else {
+            1.0
+        }
+    });
+    // The same monotone function of a coordinate for insertion and for the pair's home cell.
+    let cell = |p: [f64; 2]| [0, 1].map(|a| (((p[a] - lo[a]) / size[a]).floor() as i64).clamp(0, g - 1));
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); (g * g) as usize];
     for k in 0..segs.len() {
         let (l, h) = bbox(k);
@@ -316,7 +355,7 @@ fn count_crossings(s: &Snapped, loops: &[Vec<u32>]) -> usize {
         if lp != lq {
             return false;
         }
-        let n = loops[lp].len();
+        let n = reduced[lp].len();
         (ip + 1) % n == iq || (iq + 1) % n == ip
     };
     for (ci, list) in cells.iter().enumerate() {
@@ -358,6 +397,22 @@ pub fn check(uv: &[Vec2], tris: &[[u32; 3]]) -> Result<Validity> {
     Ok(check_with_loops(uv, &good, &loops))
 }
 
+/// Exact orientation of every triangle.
+fn orientations(uv: &[Vec2], tris: &[[u32; 3]]) -> Vec<i64> {
+    tris.iter()
+        .map(|t| orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]))
+        .collect()
+}
+
+/// The chart's majority orientation: the sign of its total signed UV area (1 when zero).
+fn majority(uv: &[Vec2], tris: &[[u32; 3]]) -> i64 {
+    if mirrored(uv, tris) {
+        -1
+    } else {
+        1
+    }
+}
+
 /// [`check`] with the loops already known; `tris` without repeated indices, indices in range.
 pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>]) -> Validity {
     let mut used = vec![false; uv.len()];
@@ -371,40 +426,39 @@ pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>
             ..Default::default()
         };
     }
-    let s = Snapped::new(uv, tris);
-    let o: Vec<i64> = tris.iter().map(|t| s.orient(t[0], t[1], t[2])).collect();
-    let total: i128 = o.iter().map(|&x| x as i128).sum();
-    let sign: i64 = if total < 0 { -1 } else { 1 };
-    let flipped = o.iter().filter(|&&x| x.signum() == -sign).count();
+    let o = orientations(uv, tris);
+    let sign = majority(uv, tris);
+    let flipped = o.iter().filter(|&&x| x == -sign).count();
     let degenerate = o.iter().filter(|&&x| x == 0).count();
     let positive_loops = loops
         .iter()
         .filter(|lp| {
-            let a: i128 = (0..lp.len())
+            let a: f64 = (0..lp.len())
                 .map(|i| {
-                    let (p, q) = (s.0[lp[i] as usize], s.0[lp[(i + 1) % lp.len()] as usize]);
-                    p[0] as i128 * q[1] as i128 - q[0] as i128 * p[1] as i128
+                    let (p, q) = (
+                        uv[lp[i] as usize].as_dvec2(),
+                        uv[lp[(i + 1) % lp.len()] as usize].as_dvec2(),
+                    );
+                    p.perp_dot(q)
                 })
-                .sum();
-            a.signum() as i64 == sign
+                .sum::<f64>();
+            (a > 0.0 && sign > 0) || (a < 0.0 && sign < 0)
         })
         .count();
     Validity {
         non_finite,
         flipped,
         degenerate,
-        crossings: count_crossings(&s, loops),
+        crossings: count_crossings(uv, loops),
         extra_positive_loops: positive_loops.saturating_sub(1),
     }
 }
 
 /// The flipped triangles' indices (into `tris`), exact as in [`check`].
 fn flipped_faces(uv: &[Vec2], tris: &[[u32; 3]]) -> Vec<usize> {
-    let s = Snapped::new(uv, tris);
-    let o: Vec<i64> = tris.iter().map(|t| s.orient(t[0], t[1], t[2])).collect();
-    let total: i128 = o.iter().map(|&x| x as i128).sum();
-    let sign: i64 = if total < 0 { -1 } else { 1 };
-    (0..o.len()).filter(|&f| o[f].signum() == -sign).collect()
+    let o = orientations(uv, tris);
+    let sign = majority(uv, tris);
+    (0..o.len()).filter(|&f| o[f] == -sign).collect()
 }
 
 /// Total signed UV area of `tris` is negative (the chart is laid out mirrored).
@@ -744,7 +798,7 @@ mod tests {
 
     #[test]
     fn crossing_tests_know_their_cases() {
-        let s = |x: i64, y: i64| [x, y];
+        let s = |x: i64, y: i64| Vec2::new(x as f32, y as f32);
         // proper crossing, touching at an endpoint, collinear overlap, disjoint, parallel
         assert!(segments_touch(s(0, 0), s(2, 2), s(0, 2), s(2, 0)));
         assert!(segments_touch(s(0, 0), s(2, 0), s(1, 0), s(1, 5)));
@@ -753,6 +807,18 @@ mod tests {
         assert!(!segments_touch(s(0, 0), s(2, 0), s(0, 1), s(2, 1)));
         // consecutive segments: a straight continuation and a right angle are fine, a spike is not
         assert!(!folds_back(s(0, 0), s(1, 0), s(2, 0)));
+        // a zero-length boundary edge (two boundary vertices on one point) is merged, not a crossing
+        let sn = vec![s(0, 0), s(4, 0), s(4, 0), s(4, 4), s(0, 4)];
+        assert_eq!(count_crossings(&sn, &[vec![0, 1, 2, 3, 4]]), 0);
+        assert_eq!(count_crossings(&sn, &[vec![1, 2]]), 1);
+        // orientation is exact where f64 cancels: a sliver 2^-40 off a line through large coordinates
+        let (p, q) = (Vec2::new(1.0, 1.0), Vec2::new(3.0, 3.0));
+        let off = Vec2::new(2.0, 2.0 + 2f32.powi(-22));
+        assert_eq!(orient(p, q, off), 1);
+        assert_eq!(orient(q, p, off), -1);
+        assert_eq!(orient(p, q, Vec2::new(2.0, 2.0)), 0);
+        let tiny = Vec2::new(1e-30, 1e-30);
+        assert_eq!(orient(Vec2::ZERO, tiny, Vec2::new(1e-30, 2e-30)), 1);
         assert!(!folds_back(s(0, 0), s(1, 0), s(1, 1)));
         assert!(folds_back(s(0, 0), s(2, 0), s(1, 0)));
         assert!(folds_back(s(0, 0), s(0, 0), s(1, 0)));
