@@ -15,7 +15,7 @@
 //! error bound, and an i128 determinant over the coordinates' common power of two when that bound does not
 //! decide (see `orient`). A triangle is *flipped* when its orientation is non-zero and
 //! opposite to the chart's majority (the sign of the total signed UV area), *degenerate* when it is zero.
-//! Boundary segments (every loop, outer and inner; consecutive vertices on one grid point merged, since a
+//! Boundary segments (every loop, outer and inner; consecutive vertices at one point merged, since a
 //! zero-length edge covers nothing) are bucketed in a uniform grid; each pair sharing a cell is tested once
 //! (in the cell holding the lower-left corner of their boxes' intersection). Two segments that are not
 //! consecutive must not touch at all; two consecutive segments must not fold back onto each other; a loop
@@ -74,7 +74,7 @@ pub struct Validity {
     pub non_finite: usize,
     /// Triangles with non-zero orientation opposite to the chart's majority.
     pub flipped: usize,
-    /// Triangles with zero orientation on the exact grid (no area; they cannot cause overlap).
+    /// Triangles with exactly zero orientation (no area; they cannot cause overlap).
     pub degenerate: usize,
     /// Pairs of boundary segments that touch where they must not (capped at [`MAX_CROSSINGS`]).
     pub crossings: usize,
@@ -278,9 +278,9 @@ fn folds_back(a: Vec2, b: Vec2, c: Vec2) -> bool {
     side(a) == side(c)
 }
 
-/// Count boundary crossings of `loops` on the grid (capped at [`MAX_CROSSINGS`]).
+/// Count boundary crossings of `loops` (capped at [`MAX_CROSSINGS`]).
 ///
-/// Consecutive boundary vertices on the same grid point (a zero-length edge, e.g. from a zero-length 3D edge)
+/// Consecutive boundary vertices at the same point (a zero-length edge, e.g. from a zero-length 3D edge)
 /// are merged first: such an edge covers nothing. A loop that collapses to fewer than three points counts as
 /// one crossing.
 fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
