@@ -1,83 +1,435 @@
-// The metrics page: load the wasm package, score a dropped or picked glTF file, show a table.
+// The demo page: pick or drop a glTF, the worker unwraps it, the page shows the layouts, the metrics of the
+// file's own UVs and of every method, and a 3D view with a checker. Every state has a visible message.
+import { MeshView } from "./view3d.js";
+
 const $ = (id) => document.getElementById(id);
 
-// What each field of the metrics object means, in display order.
-const FIELDS = [
-  ["islands", "UV islands"],
-  ["pack", "packing efficiency: UV area / bounding-box area (higher is better)"],
-  ["e_conf", "conformal distortion, area-weighted (ideal 1)"],
-  ["e_iso", "isometric distortion, area-weighted (ideal 1)"],
-  ["overlap", "overlapping UV area fraction (ideal 0)"],
-  ["flipped", "fraction of faces flipped against their island (ideal 0)"],
-  ["s_rect", "boundary straightness S_rect (0 = straight)"],
+const SAMPLES = [
+  ["tool_axe.glb", "axe (104 triangles)"],
+  ["helmet__hele_corinthian_b.glb", "helmet (296)"],
+  ["han_bixie.glb", "bixie (1050)"],
 ];
+const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic" };
+const STAGE_LABELS = {
+  parse: "reading the file",
+  charts: "finding the charts",
+  flatten: "flattening the charts",
+  pack: "packing the islands",
+  export: "writing the GLB",
+  metrics: "scoring the layout",
+  compare: "scoring every method",
+};
 
-function showError(message) {
-  $("error").textContent = message;
-  $("result").hidden = true;
+const state = {
+  worker: null,
+  ready: false,
+  nextId: 1,
+  current: 0, // id of the request whose replies are shown
+  name: "", // what is loaded, for messages and download names
+  t0: 0,
+  result: null, // last "result" message
+  mesh: null,
+  ownUv: null,
+  urls: {},
+  view: null,
+  defaults: null,
+};
+
+// ------------------------------------------------------------------------------------------ messages
+
+function setStatus(text, busy = false) {
+  $("status").textContent = text;
+  $("status").classList.toggle("busy", busy);
+  $("progress").hidden = !busy;
 }
 
-function showMetrics(m) {
-  const body = $("result").querySelector("tbody");
-  body.replaceChildren();
-  const known = new Set(FIELDS.map(([k]) => k));
-  const rows = [...FIELDS, ...Object.keys(m).filter((k) => !known.has(k)).map((k) => [k, ""])];
-  for (const [key, meaning] of rows) {
-    if (!(key in m)) continue;
-    const v = m[key];
-    const tr = document.createElement("tr");
-    const cells = [key, Number.isInteger(v) ? String(v) : Number(v).toFixed(4), meaning];
-    cells.forEach((text, i) => {
-      const td = document.createElement("td");
-      td.textContent = text;
-      if (i === 1) td.className = "num";
-      tr.append(td);
-    });
-    body.append(tr);
+function showError(text) {
+  $("error").textContent = text;
+  $("error").hidden = !text;
+}
+
+function showWarnings(list) {
+  const ul = $("warnings");
+  ul.replaceChildren(...list.map((w) => Object.assign(document.createElement("li"), { textContent: w })));
+  ul.hidden = list.length === 0;
+}
+
+function setImage(imgId, emptyId, buffer, emptyText) {
+  const img = $(imgId);
+  if (state.urls[imgId]) URL.revokeObjectURL(state.urls[imgId]);
+  state.urls[imgId] = null;
+  if (buffer) {
+    const url = URL.createObjectURL(new Blob([buffer], { type: "image/png" }));
+    state.urls[imgId] = url;
+    img.src = url;
   }
-  $("result").hidden = false;
+  img.hidden = !buffer;
+  $(emptyId).hidden = !!buffer;
+  if (emptyText) $(emptyId).textContent = emptyText;
 }
 
-async function main() {
-  let dreamuv;
-  try {
-    dreamuv = await import("./pkg/dreamuv.js");
-    await dreamuv.default();
-  } catch (e) {
-    showError(`The wasm package did not load (${e.message}). Build it with ./build.sh, then reload.`);
+// ---------------------------------------------------------------------------------------------- worker
+
+function startWorker() {
+  state.ready = false;
+  const w = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+  w.onmessage = (e) => onMessage(e.data);
+  w.onerror = (e) => {
+    e.preventDefault();
+    setStatus("The engine failed to start.");
+    showError(`The engine (a Web Worker) failed: ${e.message || "see the browser console"}. ` +
+      "Build the wasm package with ./build.sh wasm, then reload.");
+  };
+  state.worker = w;
+}
+
+function request(op, body = {}, transfer = []) {
+  const id = state.nextId++;
+  state.current = id;
+  state.t0 = performance.now();
+  state.worker.postMessage({ id, op, ...body }, transfer);
+  return id;
+}
+
+function options() {
+  const num = (id, fallback) => {
+    const v = Number($(id).value);
+    return Number.isFinite(v) && $(id).value !== "" ? v : fallback;
+  };
+  const d = state.defaults;
+  return {
+    ...d,
+    method: $("method").value || d.method,
+    pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)) },
+    uv_target: $("uv-target").value,
+    seed: Math.round(num("seed", 0)),
+    steps: Math.round(num("steps", 8)),
+  };
+}
+
+function renderOptions() {
+  return { size: 768, heat: $("heat").value || null };
+}
+
+function onMessage(msg) {
+  if (msg.type === "ready") return onReady(msg);
+  if (msg.type === "fatal") {
+    setStatus("The engine did not start.");
+    showError(`${msg.message}. Build it with ./build.sh wasm, then reload.`);
     return;
   }
-  $("version").textContent = `dreamuv ${dreamuv.version()}`;
-
-  async function score(file) {
-    $("error").textContent = "";
-    $("status").textContent = `${file.name}: scoring...`;
-    try {
-      const bytes = new Uint8Array(await file.arrayBuffer());
-      const t0 = performance.now();
-      const m = dreamuv.metrics(bytes);
-      const ms = performance.now() - t0;
-      $("status").textContent = `${file.name}: ${(bytes.length / 1024).toFixed(1)} KiB, scored in ${ms.toFixed(1)} ms`;
-      showMetrics(m);
-    } catch (e) {
-      $("status").textContent = "";
-      showError(`${file.name}: ${e.message}`);
+  if (msg.id !== state.current) return; // a reply to a request the user has replaced
+  switch (msg.type) {
+    case "progress": {
+      const label = STAGE_LABELS[msg.stage] ?? msg.stage;
+      const what = msg.method ? `: ${METHOD_LABELS[msg.method] ?? msg.method}` : "";
+      const count = msg.total > 1 ? ` (${msg.done}/${msg.total})` : "";
+      setStatus(`${state.name}: ${label}${what}${count}…`, true);
+      $("progress").value = msg.total ? msg.done / msg.total : 0;
+      break;
     }
+    case "mesh":
+      state.mesh = msg.mesh;
+      state.ownUv = msg.mesh.uv;
+      if (state.view) {
+        state.view.setMesh(msg.mesh);
+        updateView();
+      }
+      break;
+    case "own":
+      if (msg.png) setImage("own-layout", "own-empty", msg.png);
+      else setImage("own-layout", "own-empty", null, `No own UVs to draw: ${msg.error}`);
+      break;
+    case "table":
+      state.rows = msg.rows;
+      showTable();
+      break;
+    case "result":
+      state.result = msg;
+      setImage("layout", "layout-empty", msg.png);
+      $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}`;
+      $("download-glb").disabled = false;
+      $("download-png").disabled = false;
+      showWarnings(msg.warnings);
+      showCharts(msg);
+      upsertRow(msg);
+      updateView();
+      break;
+    case "result-png":
+      if (state.result) state.result.png = msg.png;
+      setImage("layout", "layout-empty", msg.png);
+      break;
+    case "done": {
+      const ms = performance.now() - state.t0;
+      const r = state.result;
+      const summary = r ? `, ${r.faces} triangles, ${r.charts.length} charts, pack ${fmt(r.metrics.pack)}` : "";
+      setStatus(`${state.name}: done in ${ms.toFixed(0)} ms${summary}.`);
+      $("options").disabled = false;
+      $("legend").hidden = !$("heat").value;
+      break;
+    }
+    case "error":
+      $("options").disabled = false;
+      setStatus(`${state.name}: failed.`);
+      if (msg.trap) {
+        showError(`${state.name}: internal error in the engine (${msg.message}). This is a bug, not a problem ` +
+          "with your file; the engine was restarted, so you can try again or try another file.");
+        state.worker.terminate();
+        startWorker();
+      } else {
+        showError(`${state.name}: ${msg.message}`);
+      }
+      break;
   }
+}
 
+function onReady(msg) {
+  state.ready = true;
+  state.defaults = msg.defaults;
+  $("version").textContent = `dreamuv ${msg.version}`;
+  const sel = $("method");
+  if (!sel.options.length) {
+    for (const m of msg.methods.filter((m) => m !== "gt")) sel.append(new Option(METHOD_LABELS[m] ?? m, m));
+    sel.value = msg.defaults.method;
+    $("padding").value = msg.defaults.pack.padding;
+    $("resolution").value = msg.defaults.pack.resolution;
+  }
+  $("options").disabled = false;
+  if (!state.name) setStatus("Ready: drop a file, pick one, or try a sample.");
+}
+
+// -------------------------------------------------------------------------------------------- results
+
+const fmt = (v, digits = 3) => (v === null || v === undefined || !Number.isFinite(v) ? "–" : v.toFixed(digits));
+
+function rowCells(metrics, ms) {
+  const m = metrics;
+  return [fmt(m.e_conf), fmt(m.e_iso), fmt(m.overlap * 100, 2), fmt(m.s_rect, 4), String(m.islands), fmt(m.pack),
+    fmt(m.flipped * 100, 2), ms === undefined ? "" : ms.toFixed(0)];
+}
+
+function showTable() {
+  const body = $("metrics").querySelector("tbody");
+  body.replaceChildren();
+  for (const r of state.rows) {
+    const tr = document.createElement("tr");
+    tr.dataset.method = r.method;
+    const th = document.createElement("th");
+    th.textContent = METHOD_LABELS[r.method] ?? r.method;
+    tr.append(th);
+    if (r.metrics) {
+      for (const text of rowCells(r.metrics, r.ms)) {
+        const td = document.createElement("td");
+        td.className = "num";
+        td.textContent = text;
+        tr.append(td);
+      }
+    } else {
+      const td = document.createElement("td");
+      td.colSpan = 8;
+      td.className = "missing";
+      td.textContent = r.error;
+      tr.append(td);
+    }
+    body.append(tr);
+  }
+  $("metrics").hidden = false;
+  highlightRow();
+}
+
+/** The chosen method's row from its own unwrap (same numbers as its compare row, with this run's options). */
+function upsertRow(result) {
+  if (!state.rows) return;
+  const row = state.rows.find((r) => r.method === result.method);
+  if (row) {
+    row.metrics = result.metrics;
+    row.error = null;
+  }
+  showTable();
+}
+
+function highlightRow() {
+  const chosen = state.result?.method ?? $("method").value;
+  for (const tr of $("metrics").querySelectorAll("tbody tr")) tr.classList.toggle("chosen", tr.dataset.method === chosen);
+}
+
+function showCharts(r) {
+  const fallbacks = r.charts.filter((c) => c.fallback);
+  let text = `${r.charts.length} charts, ${r.faces} triangles.`;
+  if (fallbacks.length) text += ` ${fallbacks.length} chart(s) used a planar projection instead of ${r.method}: ${fallbacks.map((c) => c.id).join(", ")}.`;
+  $("charts").textContent = text;
+}
+
+function updateView() {
+  if (!state.view || !state.mesh) return;
+  const own = $("view-uv").value === "own";
+  const uv = own ? state.ownUv : state.result ? new Float32Array(state.result.uv) : null;
+  state.view.setUv(uv);
+  $("view-error").hidden = !(own && !state.ownUv);
+  $("view-error").textContent = "The file has no UVs of its own: the mesh is shown untextured.";
+}
+
+// ---------------------------------------------------------------------------------------------- inputs
+
+/** Start on a new set of files: `{ name: ArrayBuffer }`. */
+function load(name, files) {
+  if (!state.ready) {
+    showError("The engine is still loading; try again in a moment.");
+    return;
+  }
+  state.name = name;
+  state.result = null;
+  state.rows = null;
+  state.mesh = null;
+  showError("");
+  showWarnings([]);
+  $("metrics").hidden = true;
+  $("charts").textContent = "";
+  $("download-glb").disabled = true;
+  $("download-png").disabled = true;
+  setImage("layout", "layout-empty", null, "Working…");
+  setImage("own-layout", "own-empty", null, "Working…");
+  $("options").disabled = true;
+  setStatus(`${name}: starting…`, true);
+  request("load", { files, options: options(), render: renderOptions() }, Object.values(files));
+}
+
+function describe(files) {
+  const models = files.filter((f) => /\.(glb|gltf)$/i.test(f.name));
+  return models.length === 1 ? models[0].name : models.length ? `${models.length} models` : files[0]?.name ?? "files";
+}
+
+async function loadFiles(list) {
+  const files = [...list].filter((f) => f && f.size >= 0);
+  if (files.length === 0) {
+    showError("No files were given.");
+    return;
+  }
+  const models = files.filter((f) => /\.(glb|gltf)$/i.test(f.name));
+  if (models.length === 0) {
+    showError(`None of these is a .glb or .gltf file: ${files.map((f) => f.name).join(", ")}.`);
+    return;
+  }
+  const map = {};
+  for (const f of files) {
+    const key = (f.relPath || f.webkitRelativePath || f.name).replace(/^\/+/, "");
+    map[key] = await f.arrayBuffer();
+  }
+  const main = models.length > 1 ? models[0] : null;
+  if (main) {
+    showWarnings([`${models.length} models were given; showing ${main.name}. Drop one model at a time to see the others.`]);
+    const keep = {};
+    const mainKey = (main.relPath || main.webkitRelativePath || main.name).replace(/^\/+/, "");
+    for (const [k, v] of Object.entries(map)) if (k === mainKey || !/\.(glb|gltf)$/i.test(k)) keep[k] = v;
+    load(main.name, keep);
+    return;
+  }
+  load(describe(files), map);
+}
+
+/** Every file under the dropped items (folders walked), each with `relPath` set. */
+async function droppedFiles(dt) {
+  const entries = [...dt.items].map((i) => i.webkitGetAsEntry?.()).filter(Boolean);
+  if (entries.length === 0) return [...dt.files];
+  const out = [];
+  const walk = async (entry) => {
+    if (entry.isFile) {
+      const file = await new Promise((res, rej) => entry.file(res, rej));
+      file.relPath = entry.fullPath;
+      out.push(file);
+    } else if (entry.isDirectory) {
+      const reader = entry.createReader();
+      for (;;) {
+        const batch = await new Promise((res, rej) => reader.readEntries(res, rej));
+        if (batch.length === 0) break;
+        for (const e of batch) await walk(e);
+      }
+    }
+  };
+  for (const e of entries) await walk(e);
+  return out;
+}
+
+async function loadSample(name) {
+  setStatus(`${name}: fetching the sample…`, true);
+  try {
+    const res = await fetch(`./samples/${name}`);
+    if (!res.ok) throw new Error(`HTTP ${res.status}`);
+    load(name, { [name]: await res.arrayBuffer() });
+  } catch (e) {
+    setStatus("");
+    showError(`The sample ${name} could not be fetched (${e.message}).`);
+  }
+}
+
+function download(buffer, name, type) {
+  const url = URL.createObjectURL(new Blob([buffer], { type }));
+  const a = Object.assign(document.createElement("a"), { href: url, download: name });
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+
+const baseName = () => state.name.replace(/\.(glb|gltf)$/i, "") || "mesh";
+
+function wire() {
   const drop = $("drop");
-  $("file").addEventListener("change", (e) => e.target.files[0] && score(e.target.files[0]));
-  drop.addEventListener("dragover", (e) => {
-    e.preventDefault();
-    drop.classList.add("over");
-  });
+  $("file").addEventListener("change", (e) => { loadFiles(e.target.files); e.target.value = ""; });
+  $("folder").addEventListener("change", (e) => { loadFiles(e.target.files); e.target.value = ""; });
+  $("pick-folder").addEventListener("click", () => $("folder").click());
+  drop.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") $("file").click(); });
+  drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
   drop.addEventListener("dragleave", () => drop.classList.remove("over"));
-  drop.addEventListener("drop", (e) => {
+  drop.addEventListener("drop", async (e) => {
     e.preventDefault();
     drop.classList.remove("over");
-    const file = e.dataTransfer.files[0];
-    if (file) score(file);
+    loadFiles(await droppedFiles(e.dataTransfer));
   });
+  for (const [file, label] of SAMPLES) {
+    const b = Object.assign(document.createElement("button"), { type: "button", textContent: label });
+    b.dataset.sample = file;
+    b.addEventListener("click", () => loadSample(file));
+    $("samples").append(b);
+  }
+  const rerun = () => {
+    if (!state.name || !state.rows) return;
+    showError("");
+    $("options").disabled = true;
+    setStatus(`${state.name}: unwrapping…`, true);
+    request("unwrap", { options: options(), render: renderOptions() });
+  };
+  $("run").addEventListener("click", rerun);
+  $("method").addEventListener("change", () => { highlightRow(); rerun(); });
+  $("heat").addEventListener("change", () => {
+    $("legend").hidden = !$("heat").value;
+    if (!state.result) return;
+    setStatus(`${state.name}: drawing…`, true);
+    request("render", { render: renderOptions() });
+  });
+  $("view-uv").addEventListener("change", updateView);
+  $("download-glb").addEventListener("click", () => {
+    if (state.result) download(state.result.glb, `${baseName()}.${state.result.method.replace("+", "_")}.glb`, "model/gltf-binary");
+  });
+  $("download-png").addEventListener("click", () => {
+    if (state.result) download(state.result.png, `${baseName()}.${state.result.method.replace("+", "_")}.png`, "image/png");
+  });
+}
+
+function main() {
+  wire();
+  try {
+    state.view = new MeshView($("view3d"));
+  } catch (e) {
+    $("view-error").hidden = false;
+    $("view-error").textContent = e.message;
+  }
+  if (typeof Worker === "undefined" || typeof WebAssembly === "undefined") {
+    setStatus("This browser cannot run the engine.");
+    showError("This page needs Web Workers and WebAssembly.");
+    return;
+  }
+  startWorker();
 }
 
 main();

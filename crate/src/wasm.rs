@@ -1,25 +1,59 @@
 //! The browser shell: the only module that knows wasm-bindgen.
 //!
-//! Converts JS values to and from the pure core and nothing more. Every fallible call returns
-//! `Result<_, JsError>`, so bad input reaches JS as a thrown `Error` carrying the crate's
-//! [`Error`](crate::Error) message ("not a glTF file: ...", "mesh 0 primitive 1 has no TEXCOORD_0", ...).
+//! Converts JS values to and from the pure core and nothing more: options and small results go through
+//! serde-wasm-bindgen (so JS sees the same field names and defaults as the CLI and the results files), big
+//! arrays as typed arrays. Every fallible call returns an `Err` that JS receives as a thrown `Error` carrying
+//! the crate's [`Error`](crate::Error) message ("not a glTF file: ...", "mesh 0 primitive 1 has no
+//! TEXCOORD_0", ...).
 //!
-//! The wasm profile builds with `panic = "abort"`: a panic cannot be caught here, so it would trap
-//! the instance. Panics are bugs, never the answer to bad input; the hook installed by [`start`]
-//! prints their message and location to the browser console before the trap surfaces in JS as a
-//! `RuntimeError`.
+//! | JS | what |
+//! |---|---|
+//! | `new Unwrapper(weights?)` | an unwrapper; `weights` (model bytes) is optional and not used by the classical methods |
+//! | `u.unwrap(files, options?, onProgress?)` | new UVs: `{ glb, uv, charts, metrics, warnings, method, faces }` |
+//! | `u.compare(files, options?, onProgress?)` | metrics of the file's own UVs and of every classical method |
+//! | `u.evaluate(files, options?)` | metrics of the file's own UV set (`options.uv_set`, default 0) |
+//! | `u.renderLayout(files \| null, options?)` | PNG bytes of a layout: the file's own UVs, or the last unwrap for `null` |
+//! | `u.renderLayoutRgba(files \| null, options?)` | the same as `{ width, height, data: Uint8ClampedArray }` |
+//! | `u.meshData(files)` | triangles for a 3D view: positions, indices, per-corner normals and UVs |
+//! | `defaultOptions()`, `defaultRenderOptions()`, `methods()` | `UnwrapOptions::default()`, `RenderOptions::default()`, method names |
+//! | `metrics(bytes)`, `version()` | the file's own UV metrics in one call; the crate version |
+//!
+//! `files` is a `Uint8Array` (a `.glb` or self-contained `.gltf`), or a `Map` / plain object from file name
+//! to `Uint8Array` for a `.gltf` with its `.bin` buffers and textures (names relative to one another, as in
+//! a dropped folder). The model file among them is the one `.glb`/`.gltf` (or `options.main`). External
+//! images found among the files are embedded, so the exported GLB is self-contained.
+//!
+//! UVs returned to JS are per face corner (6 floats per face, in the order of the mesh's faces), **v up**
+//! as in the rest of the crate (glTF's `1 - v` is applied only inside the exported GLB).
+//!
+//! The wasm profile builds with `panic = "abort"`: a panic cannot be caught here, so it would trap the
+//! instance. Panics are bugs, never the answer to bad input; the hook installed by [`start`] prints their
+//! message to the console, and the page's worker reports the trap and starts a fresh instance.
 //!
 //! Build and use (see `build.sh`):
 //! ```text
-//! ./build.sh            # www/pkg/dreamuv.js + dreamuv_bg.wasm
-//! import init, { metrics, version } from "./pkg/dreamuv.js";
+//! ./build.sh wasm       # www/pkg/dreamuv.js + dreamuv_bg.wasm
+//! import init, { Unwrapper } from "./pkg/dreamuv.js";
 //! await init();
-//! const m = metrics(new Uint8Array(await file.arrayBuffer()));  // { pack, e_conf, islands, ... }
+//! const out = new Unwrapper().unwrap(bytes, { method: "lscm+align" }, (p) => console.log(p.stage));
 //! ```
 
-use wasm_bindgen::prelude::*;
+use std::collections::HashMap;
 
-use crate::io::{self, LoadOptions};
+use base64::Engine as _;
+use js_sys::{Array, Float32Array, Function, Object, Reflect, Uint32Array, Uint8Array};
+use serde::{Deserialize, Serialize};
+use wasm_bindgen::prelude::*;
+use wasm_bindgen::JsCast;
+
+use crate::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
+use crate::render::{self, RenderOptions};
+use crate::unwrap::{self, Method, UnwrapOptions};
+use crate::UvLayout;
+
+/// Errors cross the boundary as JS values: a crate error becomes an `Error`, and an exception thrown by a
+/// progress callback passes through untouched.
+type JsResult<T> = std::result::Result<T, JsValue>;
 
 /// Runs once when the module is instantiated (`init` / `initSync`): route panic messages to
 /// `console.error`, since `panic = "abort"` leaves no other trace of them.
@@ -34,20 +68,638 @@ pub fn version() -> String {
     env!("CARGO_PKG_VERSION").to_string()
 }
 
+/// `UnwrapOptions::default()` as a plain object: the defaults the CLI shows.
+#[wasm_bindgen(js_name = defaultOptions)]
+pub fn default_options() -> JsResult<JsValue> {
+    to_js(&UnwrapOptions::default())
+}
+
+/// `RenderOptions::default()` as a plain object.
+#[wasm_bindgen(js_name = defaultRenderOptions)]
+pub fn default_render_options() -> JsResult<JsValue> {
+    to_js(&RenderOptions::default())
+}
+
+/// The method names `options.method` accepts, in table order (`"gt"` is the file's own layout).
+#[wasm_bindgen]
+pub fn methods() -> Array {
+    Method::ALL
+        .iter()
+        .map(|m| JsValue::from_str(m.name()))
+        .collect()
+}
+
 /// Score the first UV set (TEXCOORD_0) of a `.glb` or self-contained `.gltf` file.
 ///
 /// Returns a plain object with the fields of [`Metrics`](crate::Metrics)
-/// (`e_conf`, `e_iso`, `overlap`, `s_rect`, `islands`, `pack`, `flipped`).
+/// (`e_conf`, `e_iso`, `overlap`, `s_rect`, `islands`, `pack`, `flipped`, ...).
 /// Throws an `Error` for bytes that are not glTF, a malformed file, or a mesh without UVs.
 #[wasm_bindgen]
-pub fn metrics(glb_bytes: &[u8]) -> Result<JsValue, JsError> {
+pub fn metrics(glb_bytes: &[u8]) -> JsResult<JsValue> {
     let asset = io::load(glb_bytes, &LoadOptions::default()).map_err(js_error)?;
     let mesh = &asset.mesh;
     let layout = mesh.uv_layout(0).map_err(js_error)?;
-    let m = crate::metrics::evaluate(&mesh.positions, &mesh.faces, &layout.uv, &layout.faces);
-    serde_wasm_bindgen::to_value(&m).map_err(|e| JsError::new(&e.to_string()))
+    to_js(&crate::metrics::evaluate(
+        &mesh.positions,
+        &mesh.faces,
+        &layout.uv,
+        &layout.faces,
+    ))
 }
 
-fn js_error(e: crate::Error) -> JsError {
-    JsError::new(&e.to_string())
+/// Options the shell reads besides [`UnwrapOptions`] (from the same JS object).
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct ShellOptions {
+    /// Which entry of a file map is the model, when it holds several `.glb`/`.gltf` files.
+    main: Option<String>,
+    /// Where the new UVs go in the exported GLB.
+    uv_target: TargetName,
+}
+
+#[derive(Debug, Default, Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum TargetName {
+    /// New UVs in TEXCOORD_0, the original sets moved up by one.
+    #[default]
+    Replace,
+    /// New UVs in the lowest free TEXCOORD_n.
+    NextFree,
+}
+
+/// What `evaluate` and `renderLayout` read besides [`RenderOptions`] (from the same JS object).
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct SourceOptions {
+    /// The file's UV set to score or draw. Default 0.
+    uv_set: usize,
+    /// As [`ShellOptions::main`].
+    main: Option<String>,
+}
+
+/// One row of [`Unwrapper::compare`].
+#[derive(Serialize)]
+struct CompareRow {
+    method: &'static str,
+    metrics: Option<crate::Metrics>,
+    error: Option<String>,
+    /// Wall time of the unwrap (or of reading the layout, for `gt`), in milliseconds.
+    ms: f64,
+    charts: usize,
+    fallbacks: usize,
+}
+
+/// The last unwrap, kept for `renderLayout(null, ...)`.
+struct Last {
+    asset: Asset,
+    layout: UvLayout,
+}
+
+/// Unwraps glTF files into new UV layouts, scores and draws them.
+///
+/// Constructed from optional model weights (`new Unwrapper()` or `new Unwrapper(bytes)`); the classical
+/// methods need none. Holds the last unwrap so its layout can be drawn again with other options.
+#[wasm_bindgen]
+pub struct Unwrapper {
+    weights: Option<Vec<u8>>,
+    last: Option<Last>,
+}
+
+#[wasm_bindgen]
+impl Unwrapper {
+    /// A new unwrapper. `weights` are model weight bytes; `undefined` (or empty) means the classical
+    /// methods only.
+    #[wasm_bindgen(constructor)]
+    pub fn new(weights: Option<Vec<u8>>) -> Unwrapper {
+        Unwrapper {
+            weights: weights.filter(|w| !w.is_empty()),
+            last: None,
+        }
+    }
+
+    /// Whether model weights were given.
+    #[wasm_bindgen(getter, js_name = hasWeights)]
+    pub fn has_weights(&self) -> bool {
+        self.weights.is_some()
+    }
+
+    /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, plus `main`
+    /// and `uv_target: "replace" | "next-free"`).
+    ///
+    /// `onProgress({ stage, done, total })` is called as the work advances; stages in order: `parse`,
+    /// `charts`, `flatten`, `pack`, `export`, `metrics`. An exception it throws aborts the unwrap and is
+    /// rethrown.
+    ///
+    /// Returns `{ glb: Uint8Array, uv: Float32Array (6 per face, v up), charts: [{ id, faces, method,
+    /// fallback }], metrics, warnings: [string], method, faces }`.
+    pub fn unwrap(
+        &mut self,
+        files: &JsValue,
+        options: &JsValue,
+        on_progress: Option<Function>,
+    ) -> JsResult<JsValue> {
+        let progress = Progress(on_progress.as_ref());
+        let opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        let shell: ShellOptions = from_js_or_default(options, "options")?;
+        if opts.method == Method::Gt {
+            return Err(error_value(
+                "method gt is the file's own layout; pick a method that unwraps (lscm, lscm+align, harmonic)",
+            ));
+        }
+        progress.report("parse", 0, 1)?;
+        let asset = load_asset(files, shell.main.as_deref())?;
+        progress.report("parse", 1, 1)?;
+        let mut warnings = asset.mesh.warnings.clone();
+        if self.weights.is_some() {
+            warnings.push(format!(
+                "model weights were given, but this build has no learned method yet: {} was used",
+                opts.method
+            ));
+        }
+        let n_charts = unwrap::mesh_charts(&asset.mesh, opts.uv_set, &mut Vec::new()).len() as u32;
+        progress.report("charts", n_charts, n_charts)?;
+        progress.report("flatten", 0, n_charts)?;
+        let out = unwrap::unwrap_mesh(&asset.mesh, &opts).map_err(js_error)?;
+        progress.report("flatten", n_charts, n_charts)?;
+        progress.report("pack", 1, 1)?;
+        warnings.extend(out.warnings.iter().cloned());
+        let target = match shell.uv_target {
+            TargetName::Replace => UvTarget::ReplaceKeepOriginal,
+            TargetName::NextFree => UvTarget::NextFree,
+        };
+        progress.report("export", 0, 1)?;
+        let glb =
+            io::export_glb(&asset, &out.layout, &ExportOptions { target }).map_err(js_error)?;
+        progress.report("export", 1, 1)?;
+        progress.report("metrics", 0, 1)?;
+        let mesh = &asset.mesh;
+        let m = crate::metrics::evaluate(
+            &mesh.positions,
+            &mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        progress.report("metrics", 1, 1)?;
+
+        let result = Object::new();
+        set(&result, "glb", &Uint8Array::from(glb.as_slice()).into())?;
+        set(&result, "uv", &corner_uvs(&out.layout).into())?;
+        set(&result, "charts", &to_js(&out.charts)?)?;
+        set(&result, "metrics", &to_js(&m)?)?;
+        set(&result, "warnings", &to_js(&warnings)?)?;
+        set(&result, "method", &JsValue::from_str(opts.method.name()))?;
+        set(&result, "faces", &JsValue::from(mesh.faces.len() as u32))?;
+        self.last = Some(Last {
+            layout: out.layout,
+            asset,
+        });
+        Ok(result.into())
+    }
+
+    /// Metrics of the file's own UVs (`gt`) and of every classical method on the same charts.
+    ///
+    /// Returns `[{ method, metrics, error, ms, charts, fallbacks }]` in [`methods`] order; a method that
+    /// fails (for `gt`: a file without UVs) has `metrics: undefined` and the reason in `error`.
+    /// `onProgress({ stage: "compare", done, total, method })` is called before each method.
+    pub fn compare(
+        &mut self,
+        files: &JsValue,
+        options: &JsValue,
+        on_progress: Option<Function>,
+    ) -> JsResult<JsValue> {
+        let progress = Progress(on_progress.as_ref());
+        let base: UnwrapOptions = from_js_or_default(options, "options")?;
+        let shell: ShellOptions = from_js_or_default(options, "options")?;
+        let asset = load_asset(files, shell.main.as_deref())?;
+        let mesh = &asset.mesh;
+        let total = Method::ALL.len() as u32;
+        let mut rows = Vec::new();
+        for (i, method) in Method::ALL.into_iter().enumerate() {
+            progress.report_method("compare", i as u32, total, method.name())?;
+            let t0 = now_ms();
+            let layout = if method == Method::Gt {
+                mesh.uv_layout(base.uv_set).map(|l| (l, 0, 0))
+            } else {
+                let opts = UnwrapOptions {
+                    method,
+                    ..base.clone()
+                };
+                unwrap::unwrap_mesh(mesh, &opts).map(|out| {
+                    let fallbacks = out.charts.iter().filter(|c| c.fallback.is_some()).count();
+                    (out.layout, out.charts.len(), fallbacks)
+                })
+            };
+            let row = match layout {
+                Ok((layout, charts, fallbacks)) => {
+                    let m = crate::metrics::evaluate(
+                        &mesh.positions,
+                        &mesh.faces,
+                        &layout.uv,
+                        &layout.faces,
+                    );
+                    CompareRow {
+                        method: method.name(),
+                        charts: if method == Method::Gt {
+                            m.islands
+                        } else {
+                            charts
+                        },
+                        metrics: Some(m),
+                        error: None,
+                        ms: now_ms() - t0,
+                        fallbacks,
+                    }
+                }
+                Err(e) => CompareRow {
+                    method: method.name(),
+                    metrics: None,
+                    error: Some(e.to_string()),
+                    ms: now_ms() - t0,
+                    charts: 0,
+                    fallbacks: 0,
+                },
+            };
+            rows.push(row);
+        }
+        progress.report_method("compare", total, total, "")?;
+        to_js(&rows)
+    }
+
+    /// Metrics of the file's own UV set `options.uv_set` (default 0). Throws when the file has no such set.
+    pub fn evaluate(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
+        let src: SourceOptions = from_js_or_default(options, "options")?;
+        let asset = load_asset(files, src.main.as_deref())?;
+        let mesh = &asset.mesh;
+        let layout = mesh.uv_layout(src.uv_set).map_err(js_error)?;
+        to_js(&crate::metrics::evaluate(
+            &mesh.positions,
+            &mesh.faces,
+            &layout.uv,
+            &layout.faces,
+        ))
+    }
+
+    /// Draw a layout as PNG bytes: the file's own UV set `options.uv_set` when `files` is given, the last
+    /// [`Unwrapper::unwrap`] result when it is `null`/`undefined`. `options` are `RenderOptions`
+    /// (`size`, `heat: "conformal" | "isometric"`, `heat_max`, `checker`, `seams`, `highlight`).
+    #[wasm_bindgen(js_name = renderLayout)]
+    pub fn render_layout(&self, files: &JsValue, options: &JsValue) -> JsResult<Uint8Array> {
+        let png = self.with_layout(files, options, |asset, layout, opts| {
+            let mesh = &asset.mesh;
+            render::render_png(
+                &mesh.positions,
+                &mesh.faces,
+                &layout.uv,
+                &layout.faces,
+                opts,
+            )
+        })?;
+        Ok(Uint8Array::from(png.as_slice()))
+    }
+
+    /// [`Unwrapper::render_layout`] as straight RGBA: `{ width, height, data: Uint8ClampedArray }`, ready
+    /// for `new ImageData(data, width, height)`.
+    #[wasm_bindgen(js_name = renderLayoutRgba)]
+    pub fn render_layout_rgba(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
+        let pm = self.with_layout(files, options, |asset, layout, opts| {
+            let mesh = &asset.mesh;
+            render::render_layout(
+                &mesh.positions,
+                &mesh.faces,
+                &layout.uv,
+                &layout.faces,
+                opts,
+            )
+        })?;
+        let mut data = Vec::with_capacity(pm.data().len());
+        for p in pm.pixels() {
+            let c = p.demultiply();
+            data.extend_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
+        }
+        let out = Object::new();
+        set(&out, "width", &JsValue::from(pm.width()))?;
+        set(&out, "height", &JsValue::from(pm.height()))?;
+        set(
+            &out,
+            "data",
+            &js_sys::Uint8ClampedArray::from(data.as_slice()).into(),
+        )?;
+        Ok(out.into())
+    }
+
+    /// The triangles of `files` for a 3D view: `{ positions: Float32Array (3 per welded vertex), indices:
+    /// Uint32Array (3 per face), normals: Float32Array (9 per face, per corner), uv: Float32Array (6 per
+    /// face, the file's TEXCOORD_0, v up) or null, faces, primitives, warnings }`.
+    #[wasm_bindgen(js_name = meshData)]
+    pub fn mesh_data(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
+        let shell: ShellOptions = from_js_or_default(options, "options")?;
+        let asset = load_asset(files, shell.main.as_deref())?;
+        let mesh = &asset.mesh;
+        let positions: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
+        let indices: Vec<u32> = mesh.faces.iter().flatten().copied().collect();
+        let normals: Vec<f32> = mesh
+            .corners
+            .iter()
+            .flatten()
+            .flat_map(|&v| {
+                mesh.normals
+                    .get(v as usize)
+                    .map_or([0.0, 1.0, 0.0], |n| n.to_array())
+            })
+            .collect();
+        let out = Object::new();
+        set(
+            &out,
+            "positions",
+            &Float32Array::from(positions.as_slice()).into(),
+        )?;
+        set(
+            &out,
+            "indices",
+            &Uint32Array::from(indices.as_slice()).into(),
+        )?;
+        set(
+            &out,
+            "normals",
+            &Float32Array::from(normals.as_slice()).into(),
+        )?;
+        let uv = match mesh.uv_layout(0) {
+            Ok(layout) => corner_uvs(&layout).into(),
+            Err(_) => JsValue::NULL,
+        };
+        set(&out, "uv", &uv)?;
+        set(&out, "faces", &JsValue::from(mesh.faces.len() as u32))?;
+        set(
+            &out,
+            "primitives",
+            &JsValue::from(mesh.primitives.len() as u32),
+        )?;
+        set(&out, "warnings", &to_js(&mesh.warnings)?)?;
+        Ok(out.into())
+    }
+}
+
+impl Unwrapper {
+    /// Run `draw` on the layout `renderLayout*` asks for.
+    fn with_layout<T>(
+        &self,
+        files: &JsValue,
+        options: &JsValue,
+        draw: impl FnOnce(&Asset, &UvLayout, &RenderOptions) -> crate::Result<T>,
+    ) -> JsResult<T> {
+        let render: RenderOptions = from_js_or_default(options, "render options")?;
+        let src: SourceOptions = from_js_or_default(options, "render options")?;
+        if files.is_null() || files.is_undefined() {
+            let last = self.last.as_ref().ok_or_else(|| {
+                error_value(
+                    "nothing to draw: call unwrap() first, or pass the file to draw its own UVs",
+                )
+            })?;
+            draw(&last.asset, &last.layout, &render).map_err(js_error)
+        } else {
+            let asset = load_asset(files, src.main.as_deref())?;
+            let layout = asset.mesh.uv_layout(src.uv_set).map_err(js_error)?;
+            draw(&asset, &layout, &render).map_err(js_error)
+        }
+    }
+}
+
+/// Reports progress to an optional JS callback.
+struct Progress<'a>(Option<&'a Function>);
+
+impl Progress<'_> {
+    fn report(&self, stage: &str, done: u32, total: u32) -> JsResult<()> {
+        self.report_method(stage, done, total, "")
+    }
+
+    fn report_method(&self, stage: &str, done: u32, total: u32, method: &str) -> JsResult<()> {
+        let Some(f) = self.0 else { return Ok(()) };
+        let event = Object::new();
+        set(&event, "stage", &JsValue::from_str(stage))?;
+        set(&event, "done", &JsValue::from(done))?;
+        set(&event, "total", &JsValue::from(total))?;
+        if !method.is_empty() {
+            set(&event, "method", &JsValue::from_str(method))?;
+        }
+        f.call1(&JsValue::NULL, &event)?;
+        Ok(())
+    }
+}
+
+/// Load the model from a `Uint8Array` / `ArrayBuffer`, or from a `Map` / object of named files.
+fn load_asset(files: &JsValue, main: Option<&str>) -> JsResult<Asset> {
+    let opts = LoadOptions::default();
+    if let Some(bytes) = as_bytes(files) {
+        return io::load(&bytes, &opts).map_err(js_error);
+    }
+    let mut map = read_file_map(files)?;
+    let main = pick_main(&map, main)?;
+    if let Some(doc) = map.get(&main).and_then(|b| embed_images(&main, b, &map)) {
+        map.insert(main.clone(), doc);
+    }
+    io::load_files(&main, &map, &opts).map_err(js_error)
+}
+
+fn as_bytes(v: &JsValue) -> Option<Vec<u8>> {
+    if let Some(a) = v.dyn_ref::<Uint8Array>() {
+        Some(a.to_vec())
+    } else {
+        v.dyn_ref::<js_sys::ArrayBuffer>()
+            .map(|b| Uint8Array::new(b).to_vec())
+    }
+}
+
+fn read_file_map(files: &JsValue) -> JsResult<HashMap<String, Vec<u8>>> {
+    let entries: Array = if let Some(m) = files.dyn_ref::<js_sys::Map>() {
+        Array::from(&m.entries())
+    } else if files.is_object() && !Array::is_array(files) {
+        Object::entries(files.unchecked_ref())
+    } else {
+        return Err(error_value(
+            "files must be a Uint8Array (a .glb or .gltf), or a Map / object from file name to Uint8Array",
+        ));
+    };
+    let mut map = HashMap::new();
+    for entry in entries.iter() {
+        let pair: Array = entry.unchecked_into();
+        let name = pair.get(0).as_string().unwrap_or_default();
+        let bytes = as_bytes(&pair.get(1)).ok_or_else(|| {
+            error_value(&format!(
+                "file {name:?}: expected a Uint8Array or ArrayBuffer"
+            ))
+        })?;
+        map.insert(name, bytes);
+    }
+    if map.is_empty() {
+        return Err(error_value("no files given"));
+    }
+    Ok(map)
+}
+
+/// The model file of a map: `main` when given, else the one `.glb`/`.gltf` entry.
+fn pick_main(map: &HashMap<String, Vec<u8>>, main: Option<&str>) -> JsResult<String> {
+    if let Some(m) = main {
+        return if map.contains_key(m) {
+            Ok(m.to_string())
+        } else {
+            Err(error_value(&format!(
+                "options.main {m:?} is not among the files given"
+            )))
+        };
+    }
+    let mut models: Vec<&String> = map
+        .keys()
+        .filter(|k| {
+            let k = k.to_ascii_lowercase();
+            k.ends_with(".glb") || k.ends_with(".gltf")
+        })
+        .collect();
+    models.sort();
+    match models.as_slice() {
+        [one] => Ok((*one).clone()),
+        [] => {
+            let mut names: Vec<&String> = map.keys().collect();
+            names.sort();
+            let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+            Err(error_value(&format!(
+                "no .glb or .gltf among the files given ({})",
+                names.join(", ")
+            )))
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|s| s.as_str()).collect();
+            Err(error_value(&format!(
+                "several models among the files ({}): choose one with options.main",
+                names.join(", ")
+            )))
+        }
+    }
+}
+
+/// A `.gltf` whose external images are among `files`, rewritten with those images as data URIs, so that
+/// export puts them into the GLB. `None` when there is nothing to embed (or `bytes` is not glTF JSON).
+fn embed_images(main: &str, bytes: &[u8], files: &HashMap<String, Vec<u8>>) -> Option<Vec<u8>> {
+    if bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return None;
+    }
+    let mut doc: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+    let dir = main.rfind('/').map_or("", |i| &main[..=i]);
+    let mut changed = false;
+    for img in doc.get_mut("images")?.as_array_mut()? {
+        let Some(uri) = img.get("uri").and_then(|u| u.as_str()) else {
+            continue;
+        };
+        if uri.starts_with("data:") {
+            continue;
+        }
+        let decoded = percent_decode(uri);
+        let found = [format!("{dir}{decoded}"), decoded.clone(), uri.to_string()]
+            .iter()
+            .find_map(|c| files.get(c));
+        let Some(data) = found else { continue };
+        let mime = image_mime(data, &decoded);
+        let encoded = base64::engine::general_purpose::STANDARD.encode(data);
+        img["uri"] = serde_json::Value::String(format!("data:{mime};base64,{encoded}"));
+        changed = true;
+    }
+    if changed {
+        serde_json::to_vec(&doc).ok()
+    } else {
+        None
+    }
+}
+
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        if b[i] == b'%' && i + 2 < b.len() {
+            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+fn image_mime(data: &[u8], name: &str) -> &'static str {
+    if data.starts_with(b"\x89PNG") {
+        "image/png"
+    } else if data.starts_with(&[0xff, 0xd8]) {
+        "image/jpeg"
+    } else if data.len() > 12 && &data[8..12] == b"WEBP" {
+        "image/webp"
+    } else if name.to_ascii_lowercase().ends_with(".ktx2") {
+        "image/ktx2"
+    } else {
+        "application/octet-stream"
+    }
+}
+
+/// A layout's UVs per face corner: 6 floats per face (u0 v0 u1 v1 u2 v2), v up.
+fn corner_uvs(layout: &UvLayout) -> Float32Array {
+    let uv: Vec<f32> = layout
+        .faces
+        .iter()
+        .flatten()
+        .flat_map(|&i| {
+            layout
+                .uv
+                .get(i as usize)
+                .map_or([f32::NAN; 2], |p| p.to_array())
+        })
+        .collect();
+    Float32Array::from(uv.as_slice())
+}
+
+fn from_js_or_default<T: serde::de::DeserializeOwned + Default>(
+    v: &JsValue,
+    what: &str,
+) -> JsResult<T> {
+    if v.is_null() || v.is_undefined() {
+        return Ok(T::default());
+    }
+    serde_wasm_bindgen::from_value(v.clone()).map_err(|e| {
+        let e = e.to_string();
+        error_value(&format!(
+            "invalid {what}: {}",
+            e.strip_prefix("Error: ").unwrap_or(&e)
+        ))
+    })
+}
+
+fn to_js<T: Serialize + ?Sized>(v: &T) -> JsResult<JsValue> {
+    v.serialize(&serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true))
+        .map_err(|e| error_value(&format!("internal error: {e}")))
+}
+
+fn set(obj: &Object, key: &str, value: &JsValue) -> JsResult<()> {
+    Reflect::set(obj, &JsValue::from_str(key), value)?;
+    Ok(())
+}
+
+/// Milliseconds from `performance.now()` (window or worker), or `Date.now()` where there is none.
+fn now_ms() -> f64 {
+    Reflect::get(&js_sys::global(), &JsValue::from_str("performance"))
+        .ok()
+        .filter(|p| p.is_object())
+        .and_then(|p| {
+            let now = Reflect::get(&p, &JsValue::from_str("now")).ok()?;
+            now.dyn_ref::<Function>()?.call0(&p).ok()?.as_f64()
+        })
+        .unwrap_or_else(js_sys::Date::now)
+}
+
+fn error_value(message: &str) -> JsValue {
+    JsError::new(message).into()
+}
+
+fn js_error(e: crate::Error) -> JsValue {
+    error_value(&e.to_string())
 }

@@ -1,0 +1,235 @@
+// The Unwrapper API as JS sees it: `./build.sh wasm`, then `node --test tests/node/`.
+import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
+import { createRequire } from "node:module";
+import path from "node:path";
+import { test } from "node:test";
+
+import { cubeGlb, cubeGltf } from "./gltf.mjs";
+import { fixtureFiles, loadDreamuv, root } from "./load.mjs";
+
+const dreamuv = await loadDreamuv();
+const fixtures = fixtureFiles();
+const noFixtures = fixtures.length === 0 && "no tests/fixtures/*.glb";
+const read = (file) => new Uint8Array(readFileSync(file));
+
+// The Khronos validator, installed by `npm ci --prefix tests/js` (the "npm deps" step of ./build.sh test).
+let validator = null;
+try {
+  validator = createRequire(path.join(root, "tests", "js", "package.json"))("gltf-validator");
+} catch {
+  validator = null;
+}
+
+const STAGES = ["parse", "charts", "flatten", "pack", "export", "metrics"];
+
+function assertFiniteMetrics(m, label) {
+  for (const key of ["pack", "e_conf", "e_iso", "overlap", "flipped"]) {
+    assert.ok(Number.isFinite(m[key]), `${label}: ${key} = ${m[key]} is not finite`);
+  }
+  assert.ok(Number.isInteger(m.islands) && m.islands >= 1, `${label}: islands = ${m.islands}`);
+}
+
+test("defaultOptions() is UnwrapOptions::default() and round-trips through unwrap()", () => {
+  const d = dreamuv.defaultOptions();
+  assert.deepEqual(d, { method: "lscm+align", uv_set: 0, pack: { padding: 4, resolution: 1024, rotate: true } });
+  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic"]);
+  const r = dreamuv.defaultRenderOptions();
+  assert.equal(r.size, 1024);
+  assert.equal(r.seams, true);
+  if (fixtures.length > 0) {
+    const u = new dreamuv.Unwrapper();
+    const bytes = read(fixtures[0]);
+    const a = u.unwrap(bytes, d);
+    const b = u.unwrap(bytes, {});
+    const c = u.unwrap(bytes);
+    assert.deepEqual(a.uv, b.uv);
+    assert.deepEqual(a.uv, c.uv);
+  }
+});
+
+test("new Unwrapper() accepts no weights, empty weights and bytes", () => {
+  assert.equal(new dreamuv.Unwrapper().hasWeights, false);
+  assert.equal(new dreamuv.Unwrapper(undefined).hasWeights, false);
+  assert.equal(new dreamuv.Unwrapper(new Uint8Array(0)).hasWeights, false);
+  const u = new dreamuv.Unwrapper(new Uint8Array([1, 2, 3]));
+  assert.equal(u.hasWeights, true);
+  const out = u.unwrap(cubeGlb());
+  assert.ok(out.warnings.some((w) => /weights/.test(w)), out.warnings.join("\n"));
+});
+
+test("unwrap() on every fixture: valid GLB, per-corner UVs in [0,1], charts cover the faces", { skip: noFixtures }, async (t) => {
+  const u = new dreamuv.Unwrapper();
+  for (const file of fixtures) {
+    await t.test(path.relative(root, file), async () => {
+      const events = [];
+      const out = u.unwrap(read(file), { method: "lscm+align" }, (p) => events.push({ ...p }));
+      assert.ok(out.glb instanceof Uint8Array);
+      assert.equal(new TextDecoder().decode(out.glb.subarray(0, 4)), "glTF");
+      assert.ok(out.uv instanceof Float32Array);
+      assert.equal(out.uv.length, out.faces * 6);
+      for (const x of out.uv) assert.ok(x >= -1e-4 && x <= 1 + 1e-4, `UV ${x} outside [0,1]`);
+      assert.equal(out.charts.reduce((s, c) => s + c.faces, 0), out.faces);
+      for (const c of out.charts) {
+        assert.ok(Number.isInteger(c.id) && typeof c.method === "string");
+        assert.ok(c.fallback === undefined || c.fallback === null || typeof c.fallback === "string");
+      }
+      assert.equal(out.method, "lscm+align");
+      assertFiniteMetrics(out.metrics, file);
+      // LSCM may overlap itself inside a chart (it is not injective), but packed islands never cover the square twice
+      assert.ok(out.metrics.overlap >= 0 && out.metrics.overlap < 0.5, `overlap ${out.metrics.overlap}`);
+      assert.ok(Array.isArray(out.warnings));
+      // every stage reported, in order, each ending with done == total
+      const order = [...new Set(events.map((e) => e.stage))];
+      assert.deepEqual(order, STAGES);
+      for (const s of STAGES) {
+        const last = events.filter((e) => e.stage === s).at(-1);
+        assert.equal(last.done, last.total, `${s}: ${JSON.stringify(last)}`);
+      }
+      if (validator) {
+        const report = await validator.validateBytes(out.glb, { maxIssues: 0 });
+        const errors = report.issues.messages.filter((m) => m.severity <= 1);
+        assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, JSON.stringify(errors, null, 1));
+      }
+      // the exported GLB carries the same UVs: its own metrics equal the result's
+      const again = u.evaluate(out.glb);
+      assert.ok(Math.abs(again.pack - out.metrics.pack) < 1e-4, `${again.pack} vs ${out.metrics.pack}`);
+    });
+  }
+});
+
+test("every method unwraps, and compare() gives one row per method", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const bytes = read(fixtures.find((f) => f.includes("tool_axe")) ?? fixtures[0]);
+  for (const method of ["lscm", "lscm+align", "harmonic"]) {
+    const out = u.unwrap(bytes, { method });
+    assert.equal(out.method, method);
+    assertFiniteMetrics(out.metrics, method);
+  }
+  const rows = u.compare(bytes, {});
+  assert.deepEqual(rows.map((r) => r.method), dreamuv.methods());
+  for (const r of rows) {
+    assert.equal(r.error ?? null, null, `${r.method}: ${r.error}`);
+    assertFiniteMetrics(r.metrics, r.method);
+    assert.ok(r.ms >= 0 && r.charts >= 1);
+  }
+  // gt is the file's own layout: the same numbers as evaluate()
+  assert.deepEqual(rows[0].metrics, u.evaluate(bytes));
+  // a file without UVs: gt has an error, the methods still run
+  const noUv = u.compare(cubeGlb());
+  assert.match(noUv[0].error, /TEXCOORD_0/);
+  for (const r of noUv.slice(1)) assertFiniteMetrics(r.metrics, r.method);
+});
+
+test("evaluate() equals metrics() and names the missing UV set", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  for (const file of fixtures) {
+    assert.deepEqual(u.evaluate(read(file)), dreamuv.metrics(read(file)));
+  }
+  assert.throws(() => u.evaluate(cubeGlb()), /mesh 0 primitive 0 has no TEXCOORD_0/);
+  assert.throws(() => u.evaluate(read(fixtures[0]), { uv_set: 5 }), /TEXCOORD_5/);
+});
+
+test("renderLayout(): PNG of the file's own UVs and of the last unwrap; RGBA is not blank", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const bytes = read(fixtures[0]);
+  assert.throws(() => u.renderLayout(null, {}), /call unwrap\(\) first/);
+  const own = u.renderLayout(bytes, { size: 128 });
+  assert.ok(own instanceof Uint8Array);
+  assert.deepEqual([...own.subarray(1, 4)], [0x50, 0x4e, 0x47]); // "PNG"
+  const ihdr = new DataView(own.buffer, own.byteOffset + 16, 8);
+  assert.equal(ihdr.getUint32(0), 128);
+  assert.equal(ihdr.getUint32(4), 128);
+  u.unwrap(bytes);
+  for (const heat of [null, "conformal", "isometric"]) {
+    const png = u.renderLayout(null, { size: 64, heat });
+    assert.deepEqual([...png.subarray(1, 4)], [0x50, 0x4e, 0x47]);
+  }
+  const img = u.renderLayoutRgba(undefined, { size: 96 });
+  assert.equal(img.width, 96);
+  assert.equal(img.data.length, 96 * 96 * 4);
+  const colours = new Set();
+  for (let i = 0; i < img.data.length; i += 4) colours.add(img.data[i] * 65536 + img.data[i + 1] * 256 + img.data[i + 2]);
+  assert.ok(colours.size > 8, `only ${colours.size} colours: the layout looks blank`);
+  assert.throws(() => u.renderLayout(null, { size: 4 }), /invalid option size/);
+  assert.throws(() => u.renderLayout(null, { heat: "rainbow" }), /invalid render options/);
+});
+
+test("meshData() gives positions, indices, per-corner normals and UVs", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const d = u.meshData(read(fixtures[0]));
+  assert.ok(d.positions instanceof Float32Array && d.indices instanceof Uint32Array);
+  assert.equal(d.indices.length, d.faces * 3);
+  assert.equal(d.normals.length, d.faces * 9);
+  assert.equal(d.uv.length, d.faces * 6);
+  const nverts = d.positions.length / 3;
+  for (const i of d.indices) assert.ok(i < nverts);
+  assert.equal(u.meshData(cubeGlb()).uv, null);
+});
+
+test("a mesh without UVs still unwraps, with a warning", () => {
+  const u = new dreamuv.Unwrapper();
+  const out = u.unwrap(cubeGlb());
+  assert.equal(out.faces, 12);
+  assert.equal(out.uv.length, 72);
+  assert.ok(out.warnings.some((w) => /TEXCOORD_0/.test(w)), out.warnings.join("\n"));
+  assertFiniteMetrics(out.metrics, "cube");
+});
+
+test("a .gltf with an external .bin loads from a Map or an object of files", () => {
+  const u = new dreamuv.Unwrapper();
+  const { json, bin } = cubeGltf("buffers/cube.bin");
+  const gltf = new TextEncoder().encode(JSON.stringify(json));
+  const asMap = new Map([["scene/cube.gltf", gltf], ["scene/buffers/cube.bin", bin], ["scene/readme.txt", new Uint8Array(3)]]);
+  assert.equal(u.unwrap(asMap).faces, 12);
+  assert.equal(u.meshData({ "cube.gltf": gltf, "buffers/cube.bin": bin.buffer }).faces, 12);
+  assert.throws(() => u.unwrap({ "cube.gltf": gltf }), /missing buffer 0 .*buffers\/cube\.bin/);
+  assert.throws(() => u.unwrap({ "cube.bin": bin }), /no \.glb or \.gltf among the files given \(cube\.bin\)/);
+  assert.throws(() => u.unwrap({ "a.glb": cubeGlb(), "b.glb": cubeGlb() }), /several models.*options\.main/);
+  assert.equal(u.unwrap({ "a.glb": cubeGlb(), "b.glb": cubeGlb() }, { main: "b.glb" }).faces, 12);
+  assert.throws(() => u.unwrap(new Map()), /no files given/);
+  assert.throws(() => u.unwrap(42), /files must be a Uint8Array/);
+});
+
+test("external textures among the files are embedded in the exported GLB", () => {
+  const u = new dreamuv.Unwrapper();
+  const { json, bin } = cubeGltf("cube.bin");
+  const png = new Uint8Array([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 1, 2, 3, 4]);
+  json.images = [{ uri: "tex%20a.png" }];
+  const gltf = new TextEncoder().encode(JSON.stringify(json));
+  const out = u.unwrap({ "cube.gltf": gltf, "cube.bin": bin, "tex a.png": png });
+  const jsonLen = new DataView(out.glb.buffer, out.glb.byteOffset).getUint32(12, true);
+  const doc = JSON.parse(new TextDecoder().decode(out.glb.subarray(20, 20 + jsonLen)));
+  assert.equal(doc.images[0].uri, undefined);
+  assert.equal(doc.images[0].mimeType, "image/png");
+  assert.ok(Number.isInteger(doc.images[0].bufferView));
+});
+
+test("bad input throws an Error with the library's message, and the instance keeps working", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const good = read(fixtures[0]);
+  const cases = [
+    ["garbage", new Uint8Array([0x00, 0xff, 0x13, 0x37, 0x42]), /not a glTF/],
+    ["text", new TextEncoder().encode("solid cube\n"), /not a glTF/],
+    ["empty", new Uint8Array(0), /not a glTF/],
+    ["truncated GLB", good.slice(0, Math.floor(good.length / 2)), /malformed glTF/],
+    ["GLB header only", good.slice(0, 12), /malformed glTF/],
+  ];
+  for (const [name, bytes, re] of cases) {
+    for (const call of [() => u.unwrap(bytes), () => u.evaluate(bytes), () => u.meshData(bytes), () => u.compare(bytes)]) {
+      assert.throws(call, (e) => {
+        assert.ok(e instanceof Error, `${name}: expected an Error, got ${e}`);
+        assert.match(e.message, re, `${name}: message was "${e.message}"`);
+        return true;
+      });
+    }
+  }
+  assert.throws(() => u.unwrap(good, { method: "gt" }), /own layout/);
+  assert.throws(() => u.unwrap(good, { method: "abf" }), /invalid options: unknown variant `abf`/);
+  assert.throws(() => u.unwrap(good, { uv_target: "sideways" }), /invalid options/);
+  // a progress callback that throws aborts the unwrap with its own exception
+  const stop = new Error("stop here");
+  assert.throws(() => u.unwrap(good, {}, () => { throw stop; }), (e) => e === stop);
+  // still usable
+  assert.equal(u.unwrap(good).faces > 0, true);
+});

@@ -1,0 +1,91 @@
+// The page's engine: a module worker that owns the wasm instance, so the page never blocks.
+//
+// Requests  { id, op: "load" | "unwrap" | "render", files?: { name: ArrayBuffer }, options?, render? }
+// Replies   { id, type: "progress", stage, done, total, method? }
+//           { id, type: "mesh" | "own" | "table" | "result" | "done", ... }   (partial results as they come)
+//           { id, type: "error", message, trap }                              (trap: the instance is broken)
+//           { type: "ready", version, defaults, renderDefaults, methods } | { type: "fatal", message }
+// Big arrays travel as transferred ArrayBuffers. "load" keeps the files, so "unwrap" and "render" reuse them.
+import init, { Unwrapper, defaultOptions, defaultRenderOptions, methods, version } from "./pkg/dreamuv.js";
+
+let unwrapper = null;
+let files = null; // { name: Uint8Array } of the last "load"
+
+const ready = init()
+  .then(() => {
+    unwrapper = new Unwrapper();
+    postMessage({
+      type: "ready",
+      version: version(),
+      defaults: defaultOptions(),
+      renderDefaults: defaultRenderOptions(),
+      methods: methods(),
+    });
+  })
+  .catch((e) => postMessage({ type: "fatal", message: `the wasm module did not load: ${e.message ?? e}` }));
+
+function send(id, type, body = {}, transfer = []) {
+  postMessage({ id, type, ...body }, transfer);
+}
+
+/** Layout PNG as a transferable ArrayBuffer (a copy out of wasm memory, so transferring it is safe). */
+function png(source, render) {
+  return unwrapper.renderLayout(source, render).buffer;
+}
+
+function unwrapChosen(id, options, render) {
+  const progress = (p) => send(id, "progress", { ...p });
+  const out = unwrapper.unwrap(files, options, progress);
+  const layout = png(null, render);
+  send(id, "result", { ...out, glb: out.glb.buffer, uv: out.uv.buffer, png: layout }, [out.glb.buffer, out.uv.buffer, layout]);
+}
+
+function ownLayout(id, render) {
+  try {
+    const layout = png(files, render);
+    send(id, "own", { png: layout }, [layout]);
+  } catch (e) {
+    send(id, "own", { error: e.message });
+  }
+}
+
+const ops = {
+  load(id, msg) {
+    files = Object.fromEntries(Object.entries(msg.files).map(([name, buf]) => [name, new Uint8Array(buf)]));
+    send(id, "progress", { stage: "parse", done: 0, total: 1 });
+    const mesh = unwrapper.meshData(files, msg.options);
+    const arrays = [mesh.positions.buffer, mesh.indices.buffer, mesh.normals.buffer];
+    if (mesh.uv) arrays.push(mesh.uv.buffer);
+    send(id, "mesh", { mesh }, arrays);
+    ownLayout(id, msg.render);
+    const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
+    send(id, "table", { rows });
+    unwrapChosen(id, msg.options, msg.render);
+  },
+  unwrap(id, msg) {
+    if (!files) throw new Error("no file loaded");
+    unwrapChosen(id, msg.options, msg.render);
+  },
+  render(id, msg) {
+    if (!files) throw new Error("no file loaded");
+    ownLayout(id, msg.render);
+    const layout = png(null, msg.render);
+    send(id, "result-png", { png: layout }, [layout]);
+  },
+};
+
+onmessage = async (e) => {
+  const msg = e.data;
+  await ready;
+  if (!unwrapper) return; // "fatal" was sent
+  try {
+    const op = ops[msg.op];
+    if (!op) throw new Error(`unknown request ${msg.op}`);
+    op(msg.id, msg);
+    send(msg.id, "done");
+  } catch (err) {
+    // A RuntimeError is a trap (a bug, not bad input): this instance must not be used again.
+    const trap = err instanceof WebAssembly.RuntimeError;
+    send(msg.id, "error", { message: err?.message ?? String(err), trap });
+  }
+};
