@@ -162,7 +162,7 @@ function onMessage(msg) {
     case "done": {
       const ms = performance.now() - state.t0;
       const r = state.result;
-      const summary = r ? `, ${r.faces} triangles, ${r.charts.length} charts, pack ${fmt(r.metrics.pack)}` : "";
+      const summary = r ? `, ${r.faces} triangles, ${plural(r.charts.length, "chart")}, pack ${fmt(r.metrics.pack)}` : "";
       setStatus(`${state.name}: done in ${ms.toFixed(0)} ms${summary}.`);
       $("options").disabled = false;
       $("legend").hidden = !$("heat").value;
@@ -178,6 +178,12 @@ function onMessage(msg) {
         startWorker();
       } else {
         showError(`${state.name}: ${msg.message}`);
+      }
+      if (!state.result) {
+        // nothing came out of this file: say so where the pictures would be
+        const why = "Nothing to show: the file could not be used (see the message above).";
+        if (!state.mesh) setImage("own-layout", "own-empty", null, why);
+        setImage("layout", "layout-empty", null, why);
       }
       break;
   }
@@ -200,6 +206,7 @@ function onReady(msg) {
 
 // -------------------------------------------------------------------------------------------- results
 
+const plural = (n, word) => `${n} ${word}${n === 1 ? "" : "s"}`;
 const fmt = (v, digits = 3) => (v === null || v === undefined || !Number.isFinite(v) ? "–" : v.toFixed(digits));
 
 function rowCells(metrics, ms) {
@@ -255,7 +262,7 @@ function highlightRow() {
 
 function showCharts(r) {
   const fallbacks = r.charts.filter((c) => c.fallback);
-  let text = `${r.charts.length} charts, ${r.faces} triangles.`;
+  let text = `${plural(r.charts.length, "chart")}, ${r.faces} triangles.`;
   if (fallbacks.length) text += ` ${fallbacks.length} chart(s) used a planar projection instead of ${r.method}: ${fallbacks.map((c) => c.id).join(", ")}.`;
   $("charts").textContent = text;
 }
@@ -285,6 +292,8 @@ function load(name, files) {
   showWarnings([]);
   $("metrics").hidden = true;
   $("charts").textContent = "";
+  $("legend").hidden = true;
+  state.view?.clear();
   $("download-glb").disabled = true;
   $("download-png").disabled = true;
   setImage("layout", "layout-empty", null, "Working…");

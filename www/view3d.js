@@ -146,6 +146,12 @@ export class MeshView {
     this.setUv(null);
   }
 
+  /** Nothing to show. */
+  clear() {
+    this.count = 0;
+    this.draw();
+  }
+
   /** UVs per face corner (6 floats per face, v up), or null for an untextured grey mesh. */
   setUv(uv) {
     const gl = this.gl;

@@ -1,0 +1,254 @@
+// The demo page in a real browser: `./build.sh serve` on a free port, headless Chromium (Debian's
+// /usr/bin/chromium, or $CHROMIUM) driven by playwright-core. Run by `./build.sh test` after the wasm build,
+// or `node --test tests/e2e/` once www/pkg is built. Screenshots go to target/e2e/ ($CARGO_TARGET_DIR/e2e).
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { existsSync, mkdirSync, readFileSync } from "node:fs";
+import { createRequire } from "node:module";
+import net from "node:net";
+import path from "node:path";
+import { after, before, test } from "node:test";
+import { fileURLToPath } from "node:url";
+
+import { chromium } from "playwright-core";
+
+import { cubeGltf } from "../node/gltf.mjs";
+
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+const outDir = path.join(process.env.CARGO_TARGET_DIR || path.join(root, "target"), "e2e");
+const fixture = (name) => path.join(root, "tests", "fixtures", name);
+const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
+const validator = createRequire(path.join(root, "tests", "js", "package.json"))("gltf-validator");
+
+const LAUNCH_ARGS = [
+  "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+  "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+];
+const WORK_TIMEOUT = 60_000;
+
+let server;
+let browser;
+let base;
+
+async function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.once("error", reject);
+    s.listen(0, "127.0.0.1", () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+async function waitForServer(url, ms) {
+  const end = Date.now() + ms;
+  let last;
+  while (Date.now() < end) {
+    if (server.exitCode !== null) throw new Error(`./build.sh serve exited with ${server.exitCode}`);
+    try {
+      const res = await fetch(url);
+      if (res.ok) return;
+      last = `HTTP ${res.status}`;
+    } catch (e) {
+      last = e.message;
+    }
+    await new Promise((r) => setTimeout(r, 150));
+  }
+  throw new Error(`the server at ${url} did not answer: ${last}`);
+}
+
+function stopServer() {
+  if (server && server.exitCode === null && server.signalCode === null) {
+    try {
+      process.kill(-server.pid, "SIGTERM"); // its own process group: build.sh and the python it runs
+    } catch {
+      server.kill("SIGTERM");
+    }
+  }
+}
+
+before(async () => {
+  assert.ok(existsSync(path.join(root, "www", "pkg", "dreamuv_bg.wasm")), "www/pkg is not built: run ./build.sh wasm");
+  assert.ok(existsSync(executablePath), `${executablePath} is missing: apt-get install chromium (or set CHROMIUM)`);
+  mkdirSync(outDir, { recursive: true });
+  const port = await freePort();
+  base = `http://127.0.0.1:${port}/`;
+  server = spawn(path.join(root, "build.sh"), ["serve", String(port)], { cwd: root, detached: true, stdio: ["ignore", "pipe", "pipe"] });
+  let log = "";
+  server.stdout.on("data", (d) => (log += d));
+  server.stderr.on("data", (d) => (log += d));
+  process.on("exit", stopServer);
+  try {
+    await waitForServer(base, 30_000);
+  } catch (e) {
+    throw new Error(`${e.message}\n${log}`);
+  }
+  browser = await chromium.launch({ executablePath, headless: true, args: LAUNCH_ARGS });
+});
+
+after(async () => {
+  await browser?.close();
+  stopServer();
+});
+
+/** A fresh page on the demo, with page errors collected; waits until the engine is ready. */
+async function openPage(t) {
+  const context = await browser.newContext({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
+  const page = await context.newPage();
+  const problems = [];
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+  page.on("console", (m) => m.type() === "error" && problems.push(`console: ${m.text()}`));
+  t.after(() => context.close());
+  await page.goto(base);
+  await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
+  return { page, problems };
+}
+
+async function waitDone(page) {
+  await page.waitForFunction(() => {
+    const s = document.getElementById("status").textContent;
+    return /done in/.test(s) || /failed/.test(s);
+  }, null, { timeout: WORK_TIMEOUT });
+  return page.locator("#status").textContent();
+}
+
+/** Non-background pixels of an <img> or <canvas> as a fraction, and the number of distinct colours. */
+async function coverage(page, selector) {
+  return page.evaluate(async (sel) => {
+    const el = document.querySelector(sel);
+    if (el instanceof HTMLImageElement) await el.decode();
+    const w = el.naturalWidth || el.width, h = el.naturalHeight || el.height;
+    const c = document.createElement("canvas");
+    c.width = w;
+    c.height = h;
+    const ctx = c.getContext("2d");
+    ctx.drawImage(el, 0, 0);
+    const d = ctx.getImageData(0, 0, w, h).data;
+    const bg = [d[0], d[1], d[2]];
+    let other = 0;
+    const colours = new Set();
+    for (let i = 0; i < d.length; i += 4 * 7) {
+      if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 24) other++;
+      colours.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    }
+    return { fraction: other / (d.length / (4 * 7)), colours: colours.size, w, h };
+  }, selector);
+}
+
+async function metricsTable(page) {
+  return page.$$eval("#metrics tbody tr", (rows) =>
+    rows.map((tr) => ({
+      method: tr.dataset.method,
+      chosen: tr.classList.contains("chosen"),
+      cells: [...tr.querySelectorAll("td")].map((td) => td.textContent),
+    })));
+}
+
+test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", async (t) => {
+  const { page, problems } = await openPage(t);
+  await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
+  const status = await waitDone(page);
+  assert.match(status, /done in \d+ ms/, status);
+  assert.equal(await page.locator("#error").isHidden(), true, await page.locator("#error").textContent());
+
+  const rows = await metricsTable(page);
+  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic"]);
+  for (const r of rows) {
+    assert.equal(r.cells.length, 8, `${r.method}: ${r.cells}`);
+    for (const cell of r.cells.slice(0, 7)) assert.ok(Number.isFinite(Number(cell)), `${r.method}: "${cell}" in ${r.cells}`);
+  }
+  assert.equal(rows.find((r) => r.chosen)?.method, "lscm+align");
+
+  const layout = await coverage(page, "#layout");
+  assert.ok(layout.w >= 256 && layout.fraction > 0.05 && layout.colours > 10, `new layout looks blank: ${JSON.stringify(layout)}`);
+  const own = await coverage(page, "#own-layout");
+  assert.ok(own.fraction > 0.05, `own layout looks blank: ${JSON.stringify(own)}`);
+  const view = await coverage(page, "#view3d");
+  assert.ok(view.fraction > 0.02 && view.colours > 10, `3D view looks blank: ${JSON.stringify(view)}`);
+  await page.screenshot({ path: path.join(outDir, "helmet.png"), fullPage: true });
+
+  const [glbDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
+  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.lscm_align\.glb$/);
+  const glbPath = path.join(outDir, glbDownload.suggestedFilename());
+  await glbDownload.saveAs(glbPath);
+  const report = await validator.validateBytes(new Uint8Array(readFileSync(glbPath)), { maxIssues: 0 });
+  const serious = report.issues.messages.filter((m) => m.severity <= 1);
+  assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, JSON.stringify(serious, null, 1));
+
+  const [pngDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-png")]);
+  const pngPath = path.join(outDir, pngDownload.suggestedFilename());
+  await pngDownload.saveAs(pngPath);
+  assert.equal(readFileSync(pngPath).subarray(1, 4).toString(), "PNG");
+
+  // another method re-runs in the worker and updates the highlighted row
+  await page.selectOption("#method", "harmonic");
+  await waitDone(page);
+  assert.equal((await metricsTable(page)).find((r) => r.chosen)?.method, "harmonic");
+  assert.match(await page.locator("#layout-caption").textContent(), /harmonic/);
+
+  // heat map with its legend; the 3D view on the file's own UVs
+  await page.selectOption("#heat", "conformal");
+  await waitDone(page);
+  assert.equal(await page.locator("#legend").isVisible(), true);
+  await page.selectOption("#view-uv", "own");
+  await page.screenshot({ path: path.join(outDir, "helmet-heat.png"), fullPage: true });
+  assert.deepEqual(problems, []);
+});
+
+test("a built-in sample loads from its button", async (t) => {
+  const { page, problems } = await openPage(t);
+  await page.click('button[data-sample="han_bixie.glb"]');
+  const status = await waitDone(page);
+  assert.match(status, /han_bixie\.glb: done in/, status);
+  assert.match(await page.locator("#charts").textContent(), /charts?, 1050 triangles/);
+  await page.screenshot({ path: path.join(outDir, "sample-bixie.png"), fullPage: true });
+  assert.deepEqual(problems, []);
+});
+
+test("a .gltf with its .bin (no UVs) unwraps, and the page says it had no UVs", async (t) => {
+  const { page, problems } = await openPage(t);
+  const { json, bin } = cubeGltf("cube.bin");
+  await page.setInputFiles("#file", [
+    { name: "cube.gltf", mimeType: "model/gltf+json", buffer: Buffer.from(JSON.stringify(json)) },
+    { name: "cube.bin", mimeType: "application/octet-stream", buffer: Buffer.from(bin) },
+  ]);
+  const status = await waitDone(page);
+  assert.match(status, /cube\.gltf: done in/, status);
+  assert.match(await page.locator("#warnings").textContent(), /no TEXCOORD_0/);
+  assert.match(await page.locator("#own-empty").textContent(), /No own UVs/);
+  const gt = (await metricsTable(page)).find((r) => r.method === "gt");
+  assert.match(gt.cells.join(" "), /TEXCOORD_0/);
+  // the .gltf alone: the page names the missing buffer
+  await page.setInputFiles("#file", [{ name: "cube.gltf", mimeType: "model/gltf+json", buffer: Buffer.from(JSON.stringify(json)) }]);
+  await waitDone(page);
+  assert.match(await page.locator("#error").textContent(), /cube\.gltf: missing buffer 0 .*cube\.bin/);
+  assert.deepEqual(problems, []);
+});
+
+test("bad files show what is wrong on the page", async (t) => {
+  const { page, problems } = await openPage(t);
+  const good = readFileSync(fixture("tool_axe.glb"));
+  const cases = [
+    ["garbage.glb", Buffer.from([0, 0xff, 0x13, 0x37, 0x42, 1, 2, 3]), /garbage\.glb: not a glTF file/],
+    ["truncated.glb", good.subarray(0, 900), /truncated\.glb: malformed glTF/],
+  ];
+  for (const [name, buffer, re] of cases) {
+    await page.setInputFiles("#file", [{ name, mimeType: "model/gltf-binary", buffer }]);
+    const status = await waitDone(page);
+    assert.match(status, /failed/, status);
+    const error = page.locator("#error");
+    assert.equal(await error.isVisible(), true);
+    assert.match(await error.textContent(), re);
+    if (name === "garbage.glb") await page.screenshot({ path: path.join(outDir, "error-garbage.png"), fullPage: true });
+  }
+  // a file that is not a model at all is refused before the engine sees it
+  await page.setInputFiles("#file", [{ name: "notes.txt", mimeType: "text/plain", buffer: Buffer.from("hello") }]);
+  assert.match(await page.locator("#error").textContent(), /None of these is a \.glb or \.gltf file: notes\.txt/);
+  // and the page still works afterwards
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page), /tool_axe\.glb: done in/);
+  assert.equal(await page.locator("#error").isHidden(), true);
+  assert.deepEqual(problems, []);
+});
+
