@@ -6,6 +6,7 @@
 #   DREAMUV_WASM_TARGET_DIR   wasm build directory (default: $CARGO_TARGET_DIR/wasm)
 #   DREAMUV_WASM_TOOLCHAIN    auto (default) | rustup | debian: how to get a wasm32 standard library
 #   DREAMUV_WASM_OPT          0 to skip wasm-opt even when it is installed
+#   CHROMIUM                  the browser the page tests drive (default: /usr/bin/chromium, apt's chromium)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -148,6 +149,15 @@ ensure_node() {
     [ "${#pkgs[@]}" = 0 ] || apt_install "${pkgs[@]}"
 }
 
+# The browser for tests/e2e: $CHROMIUM, else Debian's chromium (installed with apt when missing).
+CHROMIUM_BIN="${CHROMIUM:-/usr/bin/chromium}"
+ensure_chromium() {
+    [ -x "$CHROMIUM_BIN" ] && return
+    [ -n "${CHROMIUM:-}" ] && die "CHROMIUM=$CHROMIUM is not an executable"
+    apt_install chromium
+    [ -x "$CHROMIUM_BIN" ] || die "apt installed chromium, but $CHROMIUM_BIN is missing"
+}
+
 # ------------------------------------------------------------------------------------------------ build
 
 cmd_native() {
@@ -203,7 +213,8 @@ cmd_setup() {
     select_wasm_toolchain
     ensure_wasm_bindgen
     ensure_node
-    say "setup done: $(cargo --version), $("$WASM_BINDGEN" --version), node $(node --version), npm $(npm --version)"
+    ensure_chromium
+    say "setup done: $(cargo --version), $("$WASM_BINDGEN" --version), node $(node --version), npm $(npm --version), $("$CHROMIUM_BIN" --version 2>/dev/null | head -1)"
 }
 
 # ------------------------------------------------------------------------------------------------- test
@@ -254,8 +265,18 @@ node_tests() {
     run node --test --test-reporter=spec "$@"
 }
 
+# The page in headless Chromium: the tests start `./build.sh serve` on a free port and stop it again;
+# screenshots and downloads go to $CARGO_TARGET_DIR/e2e.
+e2e_tests() {
+    ensure_node
+    ensure_chromium
+    [ -d tests/e2e/node_modules/playwright-core ] || npm_deps tests/e2e
+    CHROMIUM="$CHROMIUM_BIN" run node --test --test-reporter=spec --test-concurrency=1 "$@"
+    say "screenshots: $TARGET_DIR/e2e/"
+}
+
 cmd_test() {
-    local t0 i passed=0 failed=0 skipped=0 failures=() npm_dirs=() node_tests=()
+    local t0 i passed=0 failed=0 skipped=0 failures=() npm_dirs=() node_tests=() e2e_tests=()
     t0="$(now)"
     ensure_cargo
 
@@ -265,11 +286,11 @@ cmd_test() {
         skip "rustfmt" "rustfmt not installed"
     fi
     # first: tests/io.rs runs the Khronos validator from tests/js
-    for i in tests/js tests/node; do [ -f "$i/package.json" ] && npm_dirs+=("$i"); done
+    for i in tests/js tests/node tests/e2e; do [ -f "$i/package.json" ] && npm_dirs+=("$i"); done
     if [ "${#npm_dirs[@]}" -gt 0 ]; then
         step "npm deps" npm_deps "${npm_dirs[@]}"
     else
-        skip "npm deps" "no package.json under tests/js or tests/node"
+        skip "npm deps" "no package.json under tests/js, tests/node or tests/e2e"
     fi
 
     step "cargo test" run cargo test --workspace
@@ -284,6 +305,17 @@ cmd_test() {
         skip "node tests" "no tests/node/*.test.mjs"
     else
         step "node tests" node_tests "${node_tests[@]}"
+    fi
+
+    shopt -s nullglob
+    e2e_tests=(tests/e2e/*.test.mjs)
+    shopt -u nullglob
+    if step_failed "wasm build"; then
+        skip "browser e2e" "the wasm build failed"
+    elif [ "${#e2e_tests[@]}" = 0 ]; then
+        skip "browser e2e" "no tests/e2e/*.test.mjs"
+    else
+        step "browser e2e" e2e_tests "${e2e_tests[@]}"
     fi
 
     printf '\n%stest summary%s\n' "$BOLD" "$OFF"
@@ -342,6 +374,10 @@ cmd_bench() {
         ensure_node
         say "wasm benchmark (Node $(node --version))"
         run node tests/node/bench.mjs
+        ensure_chromium
+        [ -d tests/e2e/node_modules/playwright-core ] || npm_deps tests/e2e
+        say "browser benchmark: time to first result per sample in headless Chromium"
+        CHROMIUM="$CHROMIUM_BIN" run node tests/e2e/bench.mjs
     else
         say "www/pkg is not built (./build.sh wasm): skipping the wasm benchmark"
     fi
@@ -355,18 +391,21 @@ usage: ./build.sh [command] [args]
   native           native release build only: $TARGET_DIR/release/dreamuv
   wasm             wasm32 build + JS glue (wasm-bindgen --target web) into www/pkg only
   test             what CI runs: cargo fmt --check (if rustfmt is installed), cargo test --workspace,
-                   the wasm build, npm deps of tests/js and tests/node, node --test tests/node/*.test.mjs;
-                   ends with a summary line and exits non-zero on any failure
+                   the wasm build, npm deps of tests/js, tests/node and tests/e2e, node --test
+                   tests/node/*.test.mjs, then the page in headless Chromium (tests/e2e, screenshots in
+                   $TARGET_DIR/e2e); ends with a summary line and exits non-zero on any failure
   serve [port]     build www/pkg if missing, then serve www/ at http://127.0.0.1:PORT/ (default 8080)
-  bench [args]     target/release/dreamuv bench [args], then the wasm benchmark (tests/node/bench.mjs)
-                   when www/pkg is built
+  bench [args]     target/release/dreamuv bench [args], then, when www/pkg is built, the wasm benchmark
+                   (tests/node/bench.mjs) and the page in headless Chromium (tests/e2e/bench.mjs: wasm size,
+                   time to the first result per sample)
   setup            install what is missing (needs root for apt): Rust, a wasm32 toolchain, wasm-bindgen-cli
-                   at the version in Cargo.lock, Node.js and npm
+                   at the version in Cargo.lock, Node.js and npm, Debian's chromium
   help             this text
 
 wasm32: rustup's target where 'rustup target add $WASM_TRIPLE' works, else Debian's
 ${DEBIAN_WASM_PACKAGES[*]} with -Z build-std (installed with apt when run as root).
-Environment: CARGO_TARGET_DIR, DREAMUV_WASM_TARGET_DIR, DREAMUV_WASM_TOOLCHAIN=auto|rustup|debian, DREAMUV_WASM_OPT=0.
+Environment: CARGO_TARGET_DIR, DREAMUV_WASM_TARGET_DIR, DREAMUV_WASM_TOOLCHAIN=auto|rustup|debian, DREAMUV_WASM_OPT=0,
+CHROMIUM (the browser for tests/e2e, default /usr/bin/chromium).
 EOF
 }
 

@@ -1,0 +1,108 @@
+// Browser benchmark: the wasm module's size, the time until the page's engine is ready, and the time from
+// picking each built-in sample to its first result (the new layout of the default method, after the metrics
+// of every method) in headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
+import { spawn } from "node:child_process";
+import { readFileSync, statSync } from "node:fs";
+import net from "node:net";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { gzipSync } from "node:zlib";
+
+import { chromium } from "playwright-core";
+
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+const wasmPath = path.join(root, "www", "pkg", "dreamuv_bg.wasm");
+const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
+const runs = Math.max(1, Number(process.argv[2] ?? 3));
+const ARGS = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+  "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"];
+
+const raw = statSync(wasmPath).size;
+const gz = gzipSync(readFileSync(wasmPath), { level: 9 }).length;
+console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (www/pkg/dreamuv_bg.wasm)`);
+
+const port = await new Promise((resolve) => {
+  const s = net.createServer().listen(0, "127.0.0.1", () => {
+    const { port } = s.address();
+    s.close(() => resolve(port));
+  });
+});
+const server = spawn(path.join(root, "build.sh"), ["serve", String(port)], { cwd: root, detached: true, stdio: "ignore" });
+const stop = () => {
+  try {
+    process.kill(-server.pid, "SIGTERM");
+  } catch {
+    /* already gone */
+  }
+};
+process.on("exit", stop);
+const base = `http://127.0.0.1:${port}/`;
+for (let i = 0; ; i++) {
+  try {
+    if ((await fetch(base)).ok) break;
+  } catch {
+    if (i > 200) throw new Error(`no server at ${base}`);
+  }
+  await new Promise((r) => setTimeout(r, 100));
+}
+
+const browser = await chromium.launch({ executablePath, headless: true, args: ARGS });
+console.log(`${browser.version()}, headless, ${runs} run(s) per sample, each in a fresh browser context (cold cache)`);
+
+/** ms from `action` to the status line reading "done in" (or "failed"), measured in the page. */
+function timeUntilDone(page, sample) {
+  return page.evaluate((name) => new Promise((resolve) => {
+    const status = document.getElementById("status");
+    const t0 = performance.now();
+    const obs = new MutationObserver(() => {
+      if (/done in|failed/.test(status.textContent)) {
+        obs.disconnect();
+        resolve({ ms: performance.now() - t0, status: status.textContent });
+      }
+    });
+    obs.observe(status, { childList: true, characterData: true, subtree: true });
+    document.querySelector(`button[data-sample="${name}"]`).click();
+  }), sample);
+}
+
+const samples = await (async () => {
+  const ctx = await browser.newContext();
+  const page = await ctx.newPage();
+  await page.goto(base);
+  const names = await page.$$eval("button[data-sample]", (bs) => bs.map((b) => b.dataset.sample));
+  await ctx.close();
+  return names;
+})();
+
+const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
+const rows = [];
+const readyTimes = [];
+for (const sample of samples) {
+  const first = [];
+  const again = [];
+  let status = "";
+  for (let r = 0; r < runs; r++) {
+    const ctx = await browser.newContext();
+    const page = await ctx.newPage();
+    const t0 = Date.now();
+    await page.goto(base);
+    await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
+    readyTimes.push(Date.now() - t0);
+    const a = await timeUntilDone(page, sample);
+    const b = await timeUntilDone(page, sample);
+    first.push(a.ms);
+    again.push(b.ms);
+    status = b.status;
+    await ctx.close();
+  }
+  rows.push({
+    sample,
+    "first result, ms (median)": median(first).toFixed(0),
+    "again, ms (median)": median(again).toFixed(0),
+    result: status.replace(/^.*?: done in \d+ ms, /, ""),
+  });
+}
+console.log(`page load to engine ready: ${median(readyTimes).toFixed(0)} ms (median of ${readyTimes.length})`);
+console.table(rows);
+await browser.close();
+stop();
