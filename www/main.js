@@ -150,7 +150,7 @@ function onMessage(msg) {
       $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}`;
       $("download-glb").disabled = false;
       $("download-png").disabled = false;
-      showWarnings(msg.warnings);
+      showWarnings([...(state.notes ?? []), ...msg.warnings]);
       showCharts(msg);
       upsertRow(msg);
       updateView();
@@ -279,7 +279,7 @@ function updateView() {
 // ---------------------------------------------------------------------------------------------- inputs
 
 /** Start on a new set of files: `{ name: ArrayBuffer }`. */
-function load(name, files) {
+function load(name, files, notes = []) {
   if (!state.ready) {
     showError("The engine is still loading; try again in a moment.");
     return;
@@ -288,8 +288,9 @@ function load(name, files) {
   state.result = null;
   state.rows = null;
   state.mesh = null;
+  state.notes = notes;
   showError("");
-  showWarnings([]);
+  showWarnings(notes);
   $("metrics").hidden = true;
   $("charts").textContent = "";
   $("legend").hidden = true;
@@ -326,11 +327,11 @@ async function loadFiles(list) {
   }
   const main = models.length > 1 ? models[0] : null;
   if (main) {
-    showWarnings([`${models.length} models were given; showing ${main.name}. Drop one model at a time to see the others.`]);
+    const note = `${models.length} models were given; showing ${main.name}. Drop one model at a time to see the others.`;
     const keep = {};
     const mainKey = (main.relPath || main.webkitRelativePath || main.name).replace(/^\/+/, "");
     for (const [k, v] of Object.entries(map)) if (k === mainKey || !/\.(glb|gltf)$/i.test(k)) keep[k] = v;
-    load(main.name, keep);
+    load(main.name, keep, [note]);
     return;
   }
   load(describe(files), map);

@@ -262,7 +262,7 @@ impl Unwrapper {
     /// fails (for `gt`: a file without UVs) has `metrics: undefined` and the reason in `error`.
     /// `onProgress({ stage: "compare", done, total, method })` is called before each method.
     pub fn compare(
-        &mut self,
+        &self,
         files: &JsValue,
         options: &JsValue,
         on_progress: Option<Function>,

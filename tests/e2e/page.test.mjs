@@ -3,7 +3,7 @@
 // or `node --test tests/e2e/` once www/pkg is built. Screenshots go to target/e2e/ ($CARGO_TARGET_DIR/e2e).
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
-import { existsSync, mkdirSync, readFileSync } from "node:fs";
+import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import net from "node:net";
 import path from "node:path";
@@ -79,6 +79,7 @@ before(async () => {
   server.stdout.on("data", (d) => (log += d));
   server.stderr.on("data", (d) => (log += d));
   process.on("exit", stopServer);
+  for (const sig of ["SIGINT", "SIGTERM"]) process.once(sig, () => { stopServer(); process.exit(130); });
   try {
     await waitForServer(base, 30_000);
   } catch (e) {
@@ -223,6 +224,22 @@ test("a .gltf with its .bin (no UVs) unwraps, and the page says it had no UVs", 
   await page.setInputFiles("#file", [{ name: "cube.gltf", mimeType: "model/gltf+json", buffer: Buffer.from(JSON.stringify(json)) }]);
   await waitDone(page);
   assert.match(await page.locator("#error").textContent(), /cube\.gltf: missing buffer 0 .*cube\.bin/);
+  assert.deepEqual(problems, []);
+});
+
+test("a picked folder: the .gltf finds its buffer in a subfolder", async (t) => {
+  const { page, problems } = await openPage(t);
+  const dir = path.join(outDir, "folder-input");
+  rmSync(dir, { recursive: true, force: true });
+  mkdirSync(path.join(dir, "scene", "buffers"), { recursive: true });
+  const { json, bin } = cubeGltf("buffers/cube.bin");
+  writeFileSync(path.join(dir, "scene", "cube.gltf"), JSON.stringify(json));
+  writeFileSync(path.join(dir, "scene", "buffers", "cube.bin"), bin);
+  writeFileSync(path.join(dir, "notes.txt"), "not a model");
+  await page.setInputFiles("#folder", dir);
+  const status = await waitDone(page);
+  assert.match(status, /cube\.gltf: done in/, status);
+  assert.match(await page.locator("#charts").textContent(), /12 triangles/);
   assert.deepEqual(problems, []);
 });
 
