@@ -334,8 +334,13 @@ fn every_flattened_fixture_chart_is_valid_after_finalize() {
                     let aligned = unwrap::flatten_chart(&c, Method::LscmAlign).unwrap();
                     applied += usize::from(uv != aligned);
                 }
-                let r = post::finalize(&c.positions, &c.triangles, &mut uv, &FinalizeOptions::default())
-                    .unwrap();
+                let r = post::finalize(
+                    &c.positions,
+                    &c.triangles,
+                    &mut uv,
+                    &FinalizeOptions::default(),
+                )
+                .unwrap();
                 assert!(r.after.is_valid(), "{file} chart {} {method}: {r:?}", c.id);
                 let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
                 assert_eq!(
@@ -373,7 +378,11 @@ fn whole_mesh_unwraps_report_validity_per_chart() {
                 assert!(v.after.is_valid(), "{file} {method} chart {}: {v:?}", c.id);
                 if v.repair != dreamuv::post::Repair::None {
                     let tag = format!("chart {}:", c.id);
-                    assert!(out.warnings.iter().any(|w| w.starts_with(&tag)), "{:?}", out.warnings);
+                    assert!(
+                        out.warnings.iter().any(|w| w.starts_with(&tag)),
+                        "{:?}",
+                        out.warnings
+                    );
                 }
             }
             let m = metrics::evaluate(

@@ -5,8 +5,8 @@
 //! embedded per step and added. A sinusoidal time embedding drives adaptive normalisation (scale/shift from
 //! `t`) in every block. Each residual pre-norm block combines EdgeConv-style local aggregation over mesh
 //! neighbours, multi-head graph attention over the same neighbours, and an MLP. Attention pooling gives a
-//! per-chart vector that is fused back into the nodes before the linear head; the 2D velocity is made
-//! zero-mean per chart. Read [`FlowNet::forward`] beside the paper's "Models" paragraph.
+//! per-chart vector that is fused back into the nodes before the linear head, plus a time-scaled linear skip
+//! from `x_t`; the 2D velocity is made zero-mean per chart. Read [`FlowNet::forward`] beside the paper's "Models" paragraph.
 //!
 //! Weights: [`FlowNet::to_safetensors`] writes f16 safetensors (half the bytes; converted to f32 at load) and
 //! [`FlowNet::from_safetensors`] reads them from bytes (wasm) — with the [`Config`] in the metadata.
@@ -370,6 +370,7 @@ pub struct FlowNet {
     pool_score: Linear,
     pool_fuse: Linear,
     head: Linear,
+    skip: Linear,
 }
 
 impl FlowNet {
@@ -390,6 +391,7 @@ impl FlowNet {
                 pool_score: linear(w, 1, vb.pp("pool_score"))?,
                 pool_fuse: linear(w, w, vb.pp("pool_fuse"))?,
                 head: linear(w, 2, vb.pp("head"))?,
+                skip: linear(w, 1, vb.pp("skip"))?,
             })
         };
         build().map_err(ce)
@@ -438,7 +440,13 @@ impl FlowNet {
         let num = zeros(h.dim(1)?)?.index_add(&g.chart, &h.broadcast_mul(&a)?, 0)?;
         let pooled = num.broadcast_div(&(den + 1e-12)?)?;
         let h = (&h + self.pool_fuse.forward(&pooled)?.index_select(&g.chart, 0)?)?;
-        let v = self.head.forward(&norm(&h)?)?;
+        // a time-dependent linear skip from x_t: the exact velocity towards one target, (x_1 - x_t) / (1 - t),
+        // is linear in x_t with a coefficient that depends on t alone, which the normalised trunk cannot carry
+        let skip = self.skip.forward(&c)?.index_select(&g.chart, 0)?;
+        let v = self
+            .head
+            .forward(&norm(&h)?)?
+            .add(&x_t.broadcast_mul(&skip)?)?;
         g.zero_mean(&v)
     }
 

@@ -223,7 +223,12 @@ fn orient(a: Vec2, b: Vec2, c: Vec2) -> i64 {
             e - 150
         }
     };
-    let emax = v.iter().filter(|x| **x != 0.0).map(|&x| exp(x)).max().unwrap_or(0);
+    let emax = v
+        .iter()
+        .filter(|x| **x != 0.0)
+        .map(|&x| exp(x))
+        .max()
+        .unwrap_or(0);
     let emin = v
         .iter()
         .filter(|x| **x != 0.0)
@@ -339,7 +344,8 @@ fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
         }
     });
     // The same monotone function of a coordinate for insertion and for the pair's home cell.
-    let cell = |p: [f64; 2]| [0, 1].map(|a| (((p[a] - lo[a]) / size[a]).floor() as i64).clamp(0, g - 1));
+    let cell =
+        |p: [f64; 2]| [0, 1].map(|a| (((p[a] - lo[a]) / size[a]).floor() as i64).clamp(0, g - 1));
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); (g * g) as usize];
     for k in 0..segs.len() {
         let (l, h) = bbox(k);
@@ -565,7 +571,10 @@ fn resolve_interior(
 ) -> Option<Vec<Vec2>> {
     let n = uv.len();
     let mut boundary = vec![false; n];
-    loops.iter().flatten().for_each(|&v| boundary[v as usize] = true);
+    loops
+        .iter()
+        .flatten()
+        .for_each(|&v| boundary[v as usize] = true);
     let mut used = vec![false; n];
     tris.iter().flatten().for_each(|&v| used[v as usize] = true);
     if !(0..n).any(|v| used[v] && !boundary[v]) {

@@ -174,7 +174,11 @@ pub fn rectify(
         .copied()
         .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
         .collect();
-    if let Some(&v) = good.iter().flatten().find(|&&v| !uv[v as usize].is_finite()) {
+    if let Some(&v) = good
+        .iter()
+        .flatten()
+        .find(|&&v| !uv[v as usize].is_finite())
+    {
         return Err(chart_err(format!("UV of vertex {v} is not finite")));
     }
     let loops = boundary_loops(&good, n).map_err(chart_err)?;
@@ -268,7 +272,8 @@ pub fn rectify(
     }
     // Start where the chain before and the chain after are not runs on the same axis, so that the closing
     // corner can take the shared coordinates exactly (see step 4).
-    let same_axis = |a: &Chain, b: &Chain| matches!((a.snap, b.snap), (Some((x, _)), Some((y, _))) if x == y);
+    let same_axis =
+        |a: &Chain, b: &Chain| matches!((a.snap, b.snap), (Some((x, _)), Some((y, _))) if x == y);
     let Some(start) = (0..k).find(|&c| !same_axis(&chains[(c + k - 1) % k], &chains[c])) else {
         return reject("every boundary run lies on one axis".into());
     };
@@ -340,7 +345,11 @@ pub fn rectify(
         let l = c.length();
         let q = c.idx.len() - 1;
         for (i, &pi) in c.idx.iter().enumerate().take(q) {
-            let t = if l > 0.0 { c.arc[i] / l } else { i as f64 / q as f64 };
+            let t = if l > 0.0 {
+                c.arc[i] / l
+            } else {
+                i as f64 / q as f64
+            };
             newpos[pi] = match c.snap {
                 Some((a, _)) => {
                     let mut p = s + (e - s) * t;
@@ -430,7 +439,11 @@ mod tests {
     }
 
     /// Unit cells `(i, j)` for which `keep(i, j)`, over an `nx x ny` grid: positions (z = 0) and triangles.
-    fn cells(nx: usize, ny: usize, keep: impl Fn(usize, usize) -> bool) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    fn cells(
+        nx: usize,
+        ny: usize,
+        keep: impl Fn(usize, usize) -> bool,
+    ) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
         let p: Vec<Vec3> = (0..=ny)
             .flat_map(|j| (0..=nx).map(move |i| Vec3::new(i as f32, j as f32, 0.0)))
@@ -469,7 +482,11 @@ mod tests {
         for lp in &loops {
             let m = lp.len();
             for i in 0..m {
-                let (a, b, c) = (uv[lp[(i + m - 1) % m] as usize], uv[lp[i] as usize], uv[lp[(i + 1) % m] as usize]);
+                let (a, b, c) = (
+                    uv[lp[(i + m - 1) % m] as usize],
+                    uv[lp[i] as usize],
+                    uv[lp[(i + 1) % m] as usize],
+                );
                 let (d1, d2) = (b - a, c - b);
                 if d1.perp_dot(d2).abs() > 1e-6 {
                     continue; // a corner
@@ -479,7 +496,9 @@ mod tests {
             }
         }
         let r = Vec2::from_angle(angle);
-        uv.iter().map(|q| r.rotate(*q) + Vec2::new(5.0, -2.0)).collect()
+        uv.iter()
+            .map(|q| r.rotate(*q) + Vec2::new(5.0, -2.0))
+            .collect()
     }
 
     fn boundary_edges_axis_aligned(uv: &[Vec2], t: &[[u32; 3]]) -> bool {
@@ -530,10 +549,14 @@ mod tests {
         // An L of three 3x3 squares fills 3/4 of its box.
         assert!((m.pack - 0.75).abs() < 0.02, "pack {}", m.pack);
         let loops = boundary_loops(&t, p.len()).unwrap();
-        let distinct_x: std::collections::BTreeSet<u32> =
-            loops[0].iter().map(|&v| out.uv[v as usize].x.to_bits()).collect();
-        let distinct_y: std::collections::BTreeSet<u32> =
-            loops[0].iter().map(|&v| out.uv[v as usize].y.to_bits()).collect();
+        let distinct_x: std::collections::BTreeSet<u32> = loops[0]
+            .iter()
+            .map(|&v| out.uv[v as usize].x.to_bits())
+            .collect();
+        let distinct_y: std::collections::BTreeSet<u32> = loops[0]
+            .iter()
+            .map(|&v| out.uv[v as usize].y.to_bits())
+            .collect();
         // Closed exactly: the vertical runs sit on 3 x-values, the horizontal ones on 3 y-values, plus the
         // vertices spaced along the other axis.
         assert!(distinct_x.len() <= 3 + 12 && distinct_y.len() <= 3 + 12);

@@ -16,8 +16,10 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dreamuv::eval::{self, EvalOptions, MeshEval, Protocol};
+use dreamuv::flow::Rng;
 use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
 use dreamuv::render::{self, Heat, RenderOptions};
+use dreamuv::train::{self, TrainConfig, Trainer};
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
 use dreamuv::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -135,6 +137,45 @@ enum Command {
         #[arg(long, default_value_t = 1024)]
         size: u32,
     },
+    /// Train the flow model on a dataset's train split (validating on val), writing runs/<name>.
+    Train {
+        /// A preset (tiny, small, base, paper) or a JSON file with a full training config.
+        #[arg(long, default_value = "small")]
+        config: String,
+        /// Run folder (checkpoints, log.jsonl, model.safetensors).
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue the run saved in --out (its own config is used).
+        #[arg(long)]
+        resume: bool,
+        /// Dataset folder with manifest.jsonl.
+        #[arg(long, default_value = "../shared/datasets/oad")]
+        data: PathBuf,
+        /// Stage 1 (flow matching) steps.
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Stage 2 (Model-in-the-Loop) steps.
+        #[arg(long)]
+        mitl_steps: Option<usize>,
+        /// Interior vertex weight of the loss (1.0 = uniform, the paper's base; 0.1 = boundary-weighted).
+        #[arg(long)]
+        interior_weight: Option<f32>,
+        /// Vertex budget per batch.
+        #[arg(long)]
+        batch_vertices: Option<usize>,
+        /// Peak learning rate.
+        #[arg(long)]
+        lr: Option<f64>,
+        /// Validation charts.
+        #[arg(long)]
+        val_charts: Option<usize>,
+        /// Seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads for loading the dataset.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
     Bench {
         /// Files or folders to time (default: tests/fixtures).
@@ -203,6 +244,55 @@ fn main() {
             size,
         ),
         Command::Bench { paths, reps } => cmd_bench(&paths, reps),
+        Command::Train {
+            config,
+            out,
+            resume,
+            data,
+            steps,
+            mitl_steps,
+            interior_weight,
+            batch_vertices,
+            lr,
+            val_charts,
+            seed,
+            threads,
+        } => (|| -> Result<()> {
+            let mut cfg = if Path::new(&config).is_file() {
+                let text = std::fs::read_to_string(&config)?;
+                serde_json::from_str(&text).map_err(|e| Error::InvalidOption {
+                    name: "config",
+                    reason: format!("{config}: {e}"),
+                })
+            } else {
+                dreamuv::model::Config::preset(&config).map(|model| TrainConfig {
+                    model,
+                    ..Default::default()
+                })
+            }?;
+            if let Some(v) = steps {
+                cfg.steps = v;
+            }
+            if let Some(v) = mitl_steps {
+                cfg.mitl_steps = v;
+            }
+            if let Some(v) = interior_weight {
+                cfg.weights.interior = v;
+            }
+            if let Some(v) = batch_vertices {
+                cfg.batch_vertices = v;
+            }
+            if let Some(v) = lr {
+                cfg.lr = v;
+            }
+            if let Some(v) = val_charts {
+                cfg.val_charts = v;
+            }
+            if let Some(v) = seed {
+                cfg.seed = v;
+            }
+            cmd_train(cfg, &out, resume, &data, threads)
+        })(),
     };
     if let Err(e) = r {
         eprintln!("error: {e}");
@@ -565,5 +655,110 @@ fn cmd_bench(paths: &[PathBuf], reps: usize) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+fn cmd_train(
+    cfg: TrainConfig,
+    out: &Path,
+    resume: bool,
+    data: &Path,
+    threads: Option<usize>,
+) -> Result<()> {
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let mut trainer = Trainer::new(cfg, out, resume)?;
+    let cfg = trainer.cfg.clone();
+    eprintln!("model: {}", train::describe(&cfg.model));
+    let t0 = Instant::now();
+    let train_set = train::load_charts(data, "train", &cfg, threads)?;
+    let mut val_set = train::load_charts(data, "val", &cfg, threads)?;
+    // a fixed, seeded subset of val charts
+    let mut rng = Rng::new(cfg.seed ^ 0x5EED);
+    for i in (1..val_set.charts.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        val_set.charts.swap(i, j);
+    }
+    val_set.charts.truncate(cfg.val_charts);
+    eprintln!(
+        "train: {} charts from {} meshes (dropped {:?}); val: {} charts; loaded in {:.0} s",
+        train_set.charts.len(),
+        train_set.meshes,
+        train_set.dropped,
+        val_set.charts.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let total = cfg.steps + cfg.mitl_steps;
+    let pb = if std::io::stderr().is_terminal() {
+        ProgressBar::new(total as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_position(trainer.step() as u64);
+    let interactive = std::io::stderr().is_terminal();
+    trainer.run(&train_set.charts, &val_set.charts, 10, &mut |e| {
+        pb.set_position(e.step as u64);
+        pb.set_message(format!("{} loss {:.4} {:.2} steps/s", e.stage, e.loss, e.steps_per_s));
+        if let Some(v) = &e.val {
+            pb.println(format!(
+                "step {} val loss {:.4}: pack {:.3} (lscm+align {:.3}), artist_rmse {:.4} (lscm+align {:.4}), flipped charts {:.3}",
+                e.step,
+                e.val_loss.unwrap_or(f64::NAN),
+                v.pack,
+                v.lscm_pack,
+                v.artist_rmse,
+                v.lscm_artist_rmse,
+                v.share_flipped
+            ));
+        } else if !interactive && e.step % 100 == 0 {
+            eprintln!("step {} {} loss {:.4} {:.2} steps/s", e.step, e.stage, e.loss, e.steps_per_s);
+        }
+    })?;
+    pb.finish_and_clear();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    let last_val = std::fs::read_to_string(out.join("log.jsonl"))?
+        .lines()
+        .rev()
+        .find(|l| l.contains("\"val\":{"))
+        .unwrap_or("")
+        .to_string();
+    let meta = HashMap::from([
+        (
+            "train_command".to_string(),
+            format!("dreamuv {}", args.join(" ")),
+        ),
+        ("git_commit".to_string(), commit),
+        ("dataset".to_string(), data.display().to_string()),
+        ("steps".to_string(), trainer.step().to_string()),
+        (
+            "train_config".to_string(),
+            serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?,
+        ),
+        ("last_validation".to_string(), last_val),
+    ]);
+    let bytes = trainer.export_weights(&meta)?;
+    std::fs::write(out.join("model.safetensors"), &bytes)?;
+    let sidecar = serde_json::json!({ "config": cfg.model, "metadata": meta });
+    std::fs::write(
+        out.join("model.json"),
+        serde_json::to_string_pretty(&sidecar).map_err(|e| Error::Internal(e.to_string()))?,
+    )?;
+    eprintln!(
+        "wrote {} ({} KiB)",
+        out.join("model.safetensors").display(),
+        bytes.len() / 1024
+    );
     Ok(())
 }

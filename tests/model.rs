@@ -1,0 +1,325 @@
+//! The learned model: gradients reach every parameter, zero-mean output, overfitting one real chart,
+//! f16 round trip, sampler determinism and diversity, MITL gradients, and a short training smoke run.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use dreamuv::charts::{self, Connectivity};
+use dreamuv::features::{self, ChartGraph, Frame};
+use dreamuv::flow::{self, loss, LossWeights, Rng, SampleOptions};
+use dreamuv::model::{Config, FlowNet, GraphBatch, Prior};
+use dreamuv::train::{TrainChart, TrainConfig, Trainer};
+
+/// Usable charts of a fixture, as training samples.
+fn fixture_charts(name: &str, cfg: &Config) -> Vec<TrainChart> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures")
+        .join(name);
+    let a = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+    let layout = a.mesh.uv_layout(0).unwrap();
+    charts::from_layout(&a.mesh, &layout, Connectivity::Edge)
+        .into_iter()
+        .filter(|c| c.len() >= 4 && c.is_flattenable() && c.flipped_faces() == 0)
+        .filter_map(|c| {
+            let g = features::encode(&c.positions, &c.triangles, cfg.k).ok()?;
+            let target = features::target_uv(&g, &c.uv, &c.triangles, cfg.frame)?;
+            Some(TrainChart {
+                graph: g,
+                target,
+                tris: c.triangles,
+                positions: c.positions,
+                artist: c.uv,
+            })
+        })
+        .collect()
+}
+
+fn tiny() -> Config {
+    Config::preset("tiny").unwrap()
+}
+
+#[test]
+fn every_parameter_gets_a_gradient_and_output_is_zero_mean_per_chart() {
+    let cfg = tiny();
+    let charts = fixture_charts("tool_axe.glb", &cfg);
+    assert!(charts.len() >= 3);
+    let dev = Device::Cpu;
+    let varmap = VarMap::new();
+    let model = FlowNet::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev)).unwrap();
+    let graphs: Vec<&ChartGraph> = charts.iter().take(3).map(|c| &c.graph).collect();
+    let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
+    let mut rng = Rng::new(1);
+    let x0 = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut rng);
+    let x0 = Tensor::from_vec(x0.concat(), (g.n, 2), &dev).unwrap();
+    let t = Tensor::from_vec(vec![0.1f32, 0.5, 0.9], 3, &dev).unwrap();
+    let v = model.forward(&g, &x0, &t).unwrap();
+    // zero mean per chart
+    let rows = v.to_vec2::<f32>().unwrap();
+    let mut at = 0;
+    for gr in &graphs {
+        let m = rows[at..at + gr.n]
+            .iter()
+            .fold([0.0f32; 2], |a, r| [a[0] + r[0], a[1] + r[1]]);
+        assert!(
+            m[0].abs() / (gr.n as f32) < 1e-5 && m[1].abs() / (gr.n as f32) < 1e-5,
+            "chart mean {m:?}"
+        );
+        at += gr.n;
+    }
+    let x1: Vec<f32> = charts
+        .iter()
+        .take(3)
+        .flat_map(|c| c.target.iter().flat_map(|p| *p))
+        .collect();
+    let x1 = Tensor::from_vec(x1, (g.n, 2), &dev).unwrap();
+    let w = loss::vertex_weights(&graphs, LossWeights::default(), &dev).unwrap();
+    let l = loss::flow_matching(&model, &g, &x0, &x1, &t, &w).unwrap();
+    let grads = l.backward().unwrap();
+    let data = varmap.data().lock().unwrap();
+    assert!(data.len() > 20);
+    for (name, var) in data.iter() {
+        let gr = grads
+            .get(var.as_tensor())
+            .unwrap_or_else(|| panic!("{name}: no gradient"));
+        let norm = gr
+            .sqr()
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!(
+            norm > 0.0 && norm.is_finite(),
+            "{name}: gradient norm {norm}"
+        );
+    }
+}
+
+fn trainer(cfg: TrainConfig, tag: &str) -> (Trainer, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("dreamuv-model-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    (Trainer::new(cfg, &dir, false).unwrap(), dir)
+}
+
+fn rms(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
+    (a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum::<f32>()
+        / a.len() as f32)
+        .sqrt()
+}
+
+#[test]
+fn overfits_one_real_chart_and_samples_land_on_it() {
+    for prior in [Prior::Lscm, Prior::Noise] {
+        let model = Config {
+            prior,
+            frame: Frame::Prior,
+            noise_std: if prior == Prior::Noise { 1.0 } else { 0.3 },
+            ..tiny()
+        };
+        let cfg = TrainConfig {
+            model: model.clone(),
+            steps: 2500,
+            mitl_steps: 0,
+            lr: 1e-2,
+            warmup: 20,
+            ema_decay: 0.9,
+            ..Default::default()
+        };
+        let charts = fixture_charts("tool_axe.glb", &model);
+        let chart = charts.iter().max_by_key(|c| c.graph.n).unwrap();
+        let (mut tr, dir) = trainer(cfg, &format!("overfit-{prior:?}"));
+        let mut rng = Rng::new(3);
+        let mut first = 0.0;
+        let mut last = 0.0;
+        for s in 0..2500 {
+            let (l, _) = tr.train_step(&[chart], &mut rng).unwrap();
+            if s < 20 {
+                first += l / 20.0;
+            }
+            if s >= 2450 {
+                last += l / 50.0;
+            }
+        }
+        assert!(
+            first / last >= 20.0,
+            "{prior:?}: loss fell only from {first} to {last}"
+        );
+        let out = flow::sample(
+            tr.model(),
+            &[&chart.graph],
+            &SampleOptions { steps: 16, seed: 9 },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let e = rms(&out[0], &chart.target);
+        assert!(
+            e < 0.1,
+            "{prior:?}: sampled layout {e} RMS from the target (chart has unit area)"
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+#[test]
+fn f16_weights_round_trip_and_the_sampler_is_seeded() {
+    let cfg = TrainConfig {
+        model: tiny(),
+        steps: 30,
+        mitl_steps: 0,
+        warmup: 5,
+        ..Default::default()
+    };
+    let charts = fixture_charts("han_bixie.glb", &cfg.model);
+    let (mut tr, dir) = trainer(cfg, "f16");
+    let mut rng = Rng::new(5);
+    let refs: Vec<&TrainChart> = charts.iter().collect();
+    for _ in 0..30 {
+        tr.train_step(&refs[..3], &mut rng).unwrap();
+    }
+    let bytes = tr
+        .export_weights(&HashMap::from([("steps".to_string(), "30".to_string())]))
+        .unwrap();
+    let f32_model = tr.ema_model().unwrap();
+    let f16_model = FlowNet::from_safetensors(&bytes, None).unwrap();
+    assert_eq!(f16_model.cfg, tr.cfg.model);
+    assert_eq!(
+        dreamuv::model::read_metadata(&bytes).unwrap()["steps"],
+        "30"
+    );
+    let graphs: Vec<&ChartGraph> = charts.iter().take(4).map(|c| &c.graph).collect();
+    let opts = SampleOptions { steps: 8, seed: 1 };
+    let a = flow::sample(&f32_model, &graphs, &opts, &mut |_, _| {}).unwrap();
+    let b = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
+    let again = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
+    let other = flow::sample(
+        &f16_model,
+        &graphs,
+        &SampleOptions { steps: 8, seed: 2 },
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let mut steps_seen = 0;
+    flow::sample(&f16_model, &graphs, &opts, &mut |s, n| {
+        assert_eq!(n, 8);
+        steps_seen = s;
+    })
+    .unwrap();
+    assert_eq!(steps_seen, 8);
+    for i in 0..graphs.len() {
+        assert!(
+            rms(&a[i], &b[i]) < 1e-2,
+            "f16 moved chart {i} by {}",
+            rms(&a[i], &b[i])
+        );
+        assert_eq!(b[i], again[i], "same seed, same layout");
+        assert!(
+            rms(&b[i], &other[i]) > 1e-3,
+            "another seed gives another layout"
+        );
+    }
+    assert!(FlowNet::from_safetensors(b"not weights", None).is_err());
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn mitl_gradient_flows_only_into_the_active_model() {
+    let cfg = tiny();
+    let charts = fixture_charts("tool_axe.glb", &cfg);
+    let dev = Device::Cpu;
+    let (active_vars, ema_vars) = (VarMap::new(), VarMap::new());
+    let active = FlowNet::new(
+        &cfg,
+        VarBuilder::from_varmap(&active_vars, DType::F32, &dev),
+    )
+    .unwrap();
+    let ema = FlowNet::new(&cfg, VarBuilder::from_varmap(&ema_vars, DType::F32, &dev)).unwrap();
+    let graphs: Vec<&ChartGraph> = charts.iter().take(2).map(|c| &c.graph).collect();
+    let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
+    let x0 = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut Rng::new(2));
+    let x0 = Tensor::from_vec(x0.concat(), (g.n, 2), &dev).unwrap();
+    let x1: Vec<f32> = charts
+        .iter()
+        .take(2)
+        .flat_map(|c| c.target.iter().flat_map(|p| *p))
+        .collect();
+    let x1 = Tensor::from_vec(x1, (g.n, 2), &dev).unwrap();
+    let t1 = Tensor::from_vec(vec![0.2f32, 0.4], 2, &dev).unwrap();
+    let t2 = Tensor::from_vec(vec![0.5f32, 0.7], 2, &dev).unwrap();
+    let w = loss::vertex_weights(&graphs, LossWeights::default(), &dev).unwrap();
+    let l = loss::model_in_the_loop(&active, &ema, &g, &x0, &x1, &t1, &t2, &w).unwrap();
+    let grads = l.backward().unwrap();
+    for (name, v) in active_vars.data().lock().unwrap().iter() {
+        assert!(
+            grads.get(v.as_tensor()).is_some(),
+            "active {name} has no gradient"
+        );
+    }
+    for (name, v) in ema_vars.data().lock().unwrap().iter() {
+        assert!(
+            grads.get(v.as_tensor()).is_none(),
+            "EMA {name} received a gradient"
+        );
+    }
+}
+
+#[test]
+fn short_training_run_lowers_the_loss_checkpoints_and_resumes() {
+    let model = tiny();
+    let mut charts = fixture_charts("han_bixie.glb", &model);
+    charts.extend(fixture_charts("tool_axe.glb", &model));
+    let val: Vec<TrainChart> = charts.iter().take(3).cloned().collect();
+    let cfg = TrainConfig {
+        model,
+        steps: 60,
+        mitl_steps: 10,
+        batch_vertices: 400,
+        warmup: 5,
+        val_every: 35,
+        checkpoint_every: 35,
+        ..Default::default()
+    };
+    let (mut tr, dir) = trainer(cfg.clone(), "smoke");
+    let mut logs = Vec::new();
+    tr.run(&charts, &val, 5, &mut |e| logs.push(e.clone()))
+        .unwrap();
+    assert_eq!(tr.step(), 70);
+    let fm: Vec<f64> = logs
+        .iter()
+        .filter(|e| e.stage == "fm")
+        .map(|e| e.loss)
+        .collect();
+    let (head, tail) = (
+        fm[..3].iter().sum::<f64>() / 3.0,
+        fm[fm.len() - 3..].iter().sum::<f64>() / 3.0,
+    );
+    assert!(tail < head, "loss did not decrease: {head} -> {tail}");
+    assert!(logs.iter().any(|e| e.stage == "mitl"), "stage 2 ran");
+    let v = logs.iter().rev().find_map(|e| e.val.clone()).unwrap();
+    assert!(v.pack.is_finite() && v.artist_rmse.is_finite() && v.lscm_pack.is_finite());
+    let log = std::fs::read_to_string(dir.join("log.jsonl")).unwrap();
+    assert_eq!(log.lines().count(), logs.len());
+    // resume continues from the checkpoint with the same parameters
+    let before: Vec<(String, Tensor)> = tr.params();
+    let resumed = Trainer::new(TrainConfig::default(), &dir, true).unwrap();
+    assert_eq!(resumed.step(), 70);
+    assert_eq!(resumed.cfg, cfg, "resume reads the run's own config");
+    for ((n, a), (m, b)) in before.iter().zip(resumed.params().iter()) {
+        assert_eq!(n, m);
+        let d = a
+            .sub(b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "{n} differs after resume");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
