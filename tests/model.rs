@@ -323,3 +323,78 @@ fn short_training_run_lowers_the_loss_checkpoints_and_resumes() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
+    let cfg = TrainConfig {
+        model: tiny(),
+        steps: 20,
+        mitl_steps: 0,
+        warmup: 5,
+        ..Default::default()
+    };
+    let charts = fixture_charts("han_bixie.glb", &cfg.model);
+    let (mut tr, dir) = trainer(cfg, "unwrap");
+    let mut rng = Rng::new(8);
+    let refs: Vec<&TrainChart> = charts.iter().collect();
+    for _ in 0..20 {
+        tr.train_step(&refs, &mut rng).unwrap();
+    }
+    let net =
+        FlowNet::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/han_bixie.glb");
+    let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+    let opts = dreamuv::UnwrapOptions {
+        method: dreamuv::Method::Model,
+        samples: 2,
+        ..Default::default()
+    };
+    assert!(
+        dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts).is_err(),
+        "the model method without weights is an error"
+    );
+    let mut stages = Vec::new();
+    let out = dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |s, d, t| {
+        stages.push((s.to_string(), d, t))
+    })
+    .unwrap();
+    assert!(stages
+        .iter()
+        .any(|(s, d, t)| s == "flatten" && d == t && *t > 0));
+    assert_eq!(out.charts.len(), 10);
+    for c in &out.charts {
+        assert_eq!(
+            c.method,
+            if c.faces >= 3 {
+                "model"
+            } else {
+                c.method.as_str()
+            },
+            "chart {}: {:?}",
+            c.id,
+            c.fallback
+        );
+        if let Some(v) = &c.validity {
+            assert!(
+                v.after.is_valid(),
+                "chart {} invalid after finalize: {:?}",
+                c.id,
+                v
+            );
+        }
+    }
+    for p in out
+        .layout
+        .faces
+        .iter()
+        .flatten()
+        .map(|&i| out.layout.uv[i as usize])
+    {
+        assert!(p.x >= 0.0 && p.y >= 0.0 && p.x <= 1.0 && p.y <= 1.0);
+    }
+    let again =
+        dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |_, _, _| {})
+            .unwrap();
+    assert_eq!(out.layout, again.layout, "deterministic for a seed");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -18,7 +18,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::charts::{self, Connectivity, Topology};
+use crate::flow::SampleOptions;
 use crate::metrics::{self, Metrics};
+use crate::model::FlowNet;
 use crate::unwrap::{self, Method, UnwrapOptions};
 use crate::{classic, Mesh, Result};
 
@@ -36,7 +38,7 @@ pub enum Protocol {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct EvalOptions {
-    /// Methods to score, in table order. Default: every method ([`Method::ALL`]: gt, lscm, lscm+align,
+    /// Methods to score, in table order. Default: every classical method ([`Method::CLASSICAL`]: gt, lscm, lscm+align,
     /// harmonic, lscm+rectify).
     pub methods: Vec<Method>,
     /// Protocol A or B. Default A.
@@ -48,7 +50,7 @@ pub struct EvalOptions {
 impl Default for EvalOptions {
     fn default() -> Self {
         EvalOptions {
-            methods: Method::ALL.to_vec(),
+            methods: Method::CLASSICAL.to_vec(),
             protocol: Protocol::A,
             min_triangles: 4,
         }
@@ -100,6 +102,16 @@ fn skip_reason(c: &charts::Chart, min_triangles: usize) -> Option<&'static str> 
 
 /// Score one mesh (its UV set 0 is the artist's layout) with every method of `opts`.
 pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
+    evaluate_mesh_with(mesh, opts, None)
+}
+
+/// [`evaluate_mesh`] with the learned model (needed when `opts.methods` has [`Method::Model`]), sampled with
+/// `sample`.
+pub fn evaluate_mesh_with(
+    mesh: &Mesh,
+    opts: &EvalOptions,
+    model: Option<(&FlowNet, &SampleOptions)>,
+) -> Result<MeshEval> {
     let layout = mesh.uv_layout(0)?;
     let all = charts::from_layout(mesh, &layout, Connectivity::Edge);
     let mut out = MeshEval {
@@ -108,13 +120,39 @@ pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
     };
     match opts.protocol {
         Protocol::A => {
-            for c in &all {
-                if let Some(r) = skip_reason(c, opts.min_triangles) {
-                    *out.skipped.entry(r.to_string()).or_default() += 1;
-                    continue;
-                }
+            let kept: Vec<&charts::Chart> = all
+                .iter()
+                .filter(|c| match skip_reason(c, opts.min_triangles) {
+                    Some(r) => {
+                        *out.skipped.entry(r.to_string()).or_default() += 1;
+                        false
+                    }
+                    None => true,
+                })
+                .collect();
+            let mut learned: Vec<Option<Result<Vec<glam::Vec2>>>> = vec![None; kept.len()];
+            if opts.methods.contains(&Method::Model) {
+                let Some((net, sample)) = model else {
+                    return Err(crate::Error::InvalidOption {
+                        name: "method",
+                        reason: "model needs weights (--weights)".into(),
+                    });
+                };
+                learned = unwrap::flatten_charts_model(net, &kept, sample, 1, &mut |_, _| {})
+                    .into_iter()
+                    .map(Some)
+                    .collect();
+            }
+            for (ci, c) in kept.iter().enumerate() {
                 for &method in &opts.methods {
-                    let (uv, fallback) = match unwrap::flatten_chart(c, method) {
+                    let flat = if method == Method::Model {
+                        learned[ci]
+                            .take()
+                            .unwrap_or_else(|| unwrap::flatten_chart(c, method))
+                    } else {
+                        unwrap::flatten_chart(c, method)
+                    };
+                    let (uv, fallback) = match flat {
                         Ok(uv) => (uv, false),
                         Err(_) => (classic::planar_projection(&c.positions, &c.triangles), true),
                     };
@@ -138,13 +176,15 @@ pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
                 let (lay, fallback) = if method == Method::Gt {
                     (layout.clone(), false)
                 } else {
-                    let u = unwrap::unwrap_mesh(
-                        mesh,
-                        &UnwrapOptions {
-                            method,
-                            ..Default::default()
-                        },
-                    )?;
+                    let mut uo = UnwrapOptions {
+                        method,
+                        ..Default::default()
+                    };
+                    if let Some((_, sample)) = model {
+                        uo.sample = sample.clone();
+                    }
+                    let u =
+                        unwrap::unwrap_mesh_with(mesh, &uo, model.map(|m| m.0), &mut |_, _, _| {})?;
                     let fb = u.charts.iter().any(|c| c.fallback.is_some());
                     (u.layout, fb)
                 };

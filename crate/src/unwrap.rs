@@ -26,10 +26,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::charts::{self, Chart, Connectivity};
 use crate::classic;
+use crate::features::{self, ChartGraph};
+use crate::flow::{self, SampleOptions};
+use crate::model::FlowNet;
 use crate::pack::{self, PackOptions};
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
 use crate::rectify::{self, RectifyOptions};
-use crate::{Error, Mesh, Result, UvLayout};
+use crate::{metrics, Error, Mesh, Result, UvLayout};
 
 /// How each chart is flattened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -50,11 +53,24 @@ pub enum Method {
     /// keeps the chart valid and packs it better.
     #[serde(rename = "lscm+rectify")]
     LscmRectify,
+    /// The learned flow model ([`crate::model::FlowNet`]), sampled with the Euler sampler, then aligned; needs
+    /// weights ([`unwrap_mesh_with`]).
+    Model,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
+        Method::Gt,
+        Method::Lscm,
+        Method::LscmAlign,
+        Method::Harmonic,
+        Method::LscmRectify,
+        Method::Model,
+    ];
+
+    /// The methods that need no weights.
+    pub const CLASSICAL: [Method; 5] = [
         Method::Gt,
         Method::Lscm,
         Method::LscmAlign,
@@ -70,6 +86,7 @@ impl Method {
             Method::LscmAlign => "lscm+align",
             Method::Harmonic => "harmonic",
             Method::LscmRectify => "lscm+rectify",
+            Method::Model => "model",
         }
     }
 }
@@ -109,6 +126,11 @@ pub struct UnwrapOptions {
     /// Make every flattened chart valid (no flipped triangle, no self-overlap) with [`post::finalize`] before
     /// packing; repairs become warnings. Default true.
     pub validate: bool,
+    /// The learned method's sampler: Euler steps and seed.
+    pub sample: SampleOptions,
+    /// The learned method: layouts drawn per chart (seeds `seed`, `seed + 1`, ...); the flip-free one that packs
+    /// best is kept. Default 1. Valid: 1..=64.
+    pub samples: usize,
 }
 
 impl Default for UnwrapOptions {
@@ -118,6 +140,8 @@ impl Default for UnwrapOptions {
             uv_set: 0,
             pack: PackOptions::default(),
             validate: true,
+            sample: SampleOptions::default(),
+            samples: 1,
         }
     }
 }
@@ -177,6 +201,12 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
             classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
         }
         Method::Gt => unreachable!("handled above"),
+        Method::Model => {
+            return Err(Error::InvalidOption {
+                name: "method",
+                reason: "the model method needs weights (unwrap_mesh_with, or --weights on the command line)".into(),
+            })
+        }
     };
     if uv.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
@@ -197,6 +227,105 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         }
     }
     Ok(uv)
+}
+
+/// Vertex budget of one sampling batch (many charts in one graph).
+const MODEL_BATCH_VERTICES: usize = 4000;
+
+/// Flatten charts with the learned model: encode each (LSCM prior), sample `samples` layouts per chart in
+/// batches, bring them to 3D scale and align them to the axes; per chart the flip-free layout that packs best
+/// is kept. One result per chart (an error for charts that cannot be encoded, e.g. not a disk).
+pub fn flatten_charts_model(
+    model: &FlowNet,
+    charts: &[&Chart],
+    sample: &SampleOptions,
+    samples: usize,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Result<Vec<Vec2>>> {
+    let encoded: Vec<Result<ChartGraph>> = charts
+        .iter()
+        .map(|c| {
+            if !c.is_flattenable() {
+                return Err(Error::Chart {
+                    chart: c.id,
+                    reason: format!("cannot be flattened: {:?}", c.topology),
+                });
+            }
+            features::encode(&c.positions, &c.triangles, model.cfg.k).map_err(|e| match e {
+                Error::Chart { reason, .. } => Error::Chart {
+                    chart: c.id,
+                    reason,
+                },
+                other => other,
+            })
+        })
+        .collect();
+    let mut best: Vec<Option<(f64, Vec<Vec2>)>> = vec![None; charts.len()];
+    let mut errors: Vec<Option<Error>> =
+        encoded.iter().map(|e| e.as_ref().err().cloned()).collect();
+    let ok: Vec<usize> = (0..charts.len()).filter(|&i| encoded[i].is_ok()).collect();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let (mut cur, mut n) = (Vec::new(), 0usize);
+    for &i in &ok {
+        let v = charts[i].positions.len();
+        if !cur.is_empty() && n + v > MODEL_BATCH_VERTICES {
+            groups.push(std::mem::take(&mut cur));
+            n = 0;
+        }
+        cur.push(i);
+        n += v;
+    }
+    if !cur.is_empty() {
+        groups.push(cur);
+    }
+    let samples = samples.clamp(1, 64);
+    let total = groups.len() * samples * sample.steps.clamp(1, 256);
+    let mut done = 0;
+    for k in 0..samples {
+        let opts = SampleOptions {
+            steps: sample.steps,
+            seed: sample.seed.wrapping_add(k as u64),
+        };
+        for group in &groups {
+            let graphs: Vec<&ChartGraph> = group
+                .iter()
+                .filter_map(|&i| encoded[i].as_ref().ok())
+                .collect();
+            match flow::sample(model, &graphs, &opts, &mut |_, _| {
+                done += 1;
+                progress(done, total);
+            }) {
+                Err(e) => group.iter().for_each(|&i| errors[i] = Some(e.clone())),
+                Ok(out) => {
+                    for (&i, uv) in group.iter().zip(out) {
+                        let c = charts[i];
+                        let Ok(g) = &encoded[i] else { continue };
+                        let mut uv = g.to_chart_uv(&uv);
+                        if uv.iter().any(|p| !p.is_finite()) {
+                            continue;
+                        }
+                        classic::align_to_axes(&mut uv);
+                        let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+                        // flip-free first, then pack
+                        let score = m.pack.min(1.0) - if m.flipped > 0.0 { 10.0 } else { 0.0 };
+                        if best[i].as_ref().is_none_or(|(s, _)| score > *s) {
+                            best[i] = Some((score, uv));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (0..charts.len())
+        .map(|i| match (best[i].take(), errors[i].take()) {
+            (Some((_, uv)), _) => Ok(uv),
+            (None, Some(e)) => Err(e),
+            (None, None) => Err(Error::Solver(format!(
+                "chart {}: the model gave no finite layout",
+                charts[i].id
+            ))),
+        })
+        .collect()
 }
 
 /// The charts [`unwrap_mesh`] flattens: the mesh's seams in `uv_set` if it has that set, else its connected
@@ -242,16 +371,54 @@ fn validate_chart(
 
 /// Unwrap a whole mesh: every chart flattened (with a planar fallback per chart), then packed.
 pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
+    unwrap_mesh_with(mesh, opts, None, &mut |_, _, _| {})
+}
+
+/// [`unwrap_mesh`] with the learned model (required for [`Method::Model`]) and a progress callback
+/// `progress(stage, done, total)` with stages "charts", "flatten", "pack".
+pub fn unwrap_mesh_with(
+    mesh: &Mesh,
+    opts: &UnwrapOptions,
+    model: Option<&FlowNet>,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Unwrapped> {
     if mesh.faces.is_empty() {
         return Err(Error::NoGeometry("the mesh has no faces".into()));
     }
     let mut warnings = Vec::new();
     let charts = mesh_charts(mesh, opts.uv_set, &mut warnings);
+    progress("charts", charts.len(), charts.len());
+    let mut model_uvs: Vec<Option<Result<Vec<Vec2>>>> = match (opts.method, model) {
+        (Method::Model, Some(m)) => {
+            let refs: Vec<&Chart> = charts.iter().collect();
+            flatten_charts_model(m, &refs, &opts.sample, opts.samples, &mut |d, t| {
+                progress("flatten", d, t)
+            })
+            .into_iter()
+            .map(Some)
+            .collect()
+        }
+        (Method::Model, None) => {
+            return Err(Error::InvalidOption {
+                name: "method",
+                reason: "the model method needs weights (load them first, or pass --weights)"
+                    .into(),
+            })
+        }
+        _ => vec![None; charts.len()],
+    };
     let mut reports = Vec::with_capacity(charts.len());
     let mut uvs = Vec::with_capacity(charts.len());
-    for chart in &charts {
+    for (ci, chart) in charts.iter().enumerate() {
         let mut validity = None;
-        let (uv, method, fallback) = match flatten_chart(chart, opts.method) {
+        let flat = match model_uvs[ci].take() {
+            Some(r) => r,
+            None => flatten_chart(chart, opts.method),
+        };
+        if opts.method != Method::Model {
+            progress("flatten", ci + 1, charts.len());
+        }
+        let (uv, method, fallback) = match flat {
             Ok(mut uv) => {
                 if opts.validate && opts.method != Method::Gt {
                     validity = validate_chart(chart, &mut uv, &mut warnings);
@@ -277,6 +444,7 @@ pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
     if opts.method != Method::Gt {
         pack::pack(&mut uvs, &opts.pack);
     }
+    progress("pack", 1, 1);
     Ok(Unwrapped {
         layout: charts::assemble(mesh.faces.len(), &charts, &uvs),
         charts: reports,

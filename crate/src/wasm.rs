@@ -83,7 +83,7 @@ pub fn default_render_options() -> JsResult<JsValue> {
 /// The method names `options.method` accepts, in table order (`"gt"` is the file's own layout).
 #[wasm_bindgen]
 pub fn methods() -> Array {
-    Method::ALL
+    Method::CLASSICAL
         .iter()
         .map(|m| JsValue::from_str(m.name()))
         .collect()
@@ -272,9 +272,9 @@ impl Unwrapper {
         let shell: ShellOptions = from_js_or_default(options, "options")?;
         let asset = load_asset(files, shell.main.as_deref())?;
         let mesh = &asset.mesh;
-        let total = Method::ALL.len() as u32;
+        let total = Method::CLASSICAL.len() as u32;
         let mut rows = Vec::new();
-        for (i, method) in Method::ALL.into_iter().enumerate() {
+        for (i, method) in Method::CLASSICAL.into_iter().enumerate() {
             progress.report_method("compare", i as u32, total, method.name())?;
             let t0 = now_ms();
             let layout = if method == Method::Gt {

@@ -59,13 +59,53 @@ enum TargetArg {
     NextFree,
 }
 
+/// The learned model's weights and sampler.
+#[derive(clap::Args, Clone)]
+struct ModelArgs {
+    /// Weights for --method model (f16 safetensors written by `dreamuv train`).
+    #[arg(long, default_value = "crate/weights/default.safetensors")]
+    weights: PathBuf,
+    /// Euler steps of the sampler.
+    #[arg(long, default_value_t = 8)]
+    steps: usize,
+    /// Seed of the sampler.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl ModelArgs {
+    /// Load the weights when one of `methods` needs them.
+    fn load(
+        &self,
+        methods: &[Method],
+    ) -> Result<Option<(dreamuv::model::FlowNet, dreamuv::flow::SampleOptions)>> {
+        if !methods.contains(&Method::Model) {
+            return Ok(None);
+        }
+        let bytes = std::fs::read(&self.weights).map_err(|e| {
+            Error::Io(format!(
+                "weights {}: {e} (train with `dreamuv train`, or pass --weights)",
+                self.weights.display()
+            ))
+        })?;
+        let net = dreamuv::model::FlowNet::from_safetensors(&bytes, None)?;
+        Ok(Some((
+            net,
+            dreamuv::flow::SampleOptions {
+                steps: self.steps,
+                seed: self.seed,
+            },
+        )))
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Score UV layouts with the METRICS.md metrics (protocol A per chart, B per mesh).
     Eval {
         /// A .glb/.gltf file, a folder of them, or a dataset folder with manifest.jsonl.
         path: PathBuf,
-        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, lscm+rectify.
+        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, lscm+rectify, model, lscm+rectify.
         #[arg(
             long,
             value_delimiter = ',',
@@ -90,6 +130,8 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        #[command(flatten)]
+        model: ModelArgs,
     },
     /// Unwrap a mesh and write a GLB with the new UVs.
     Unwrap {
@@ -98,7 +140,7 @@ enum Command {
         /// Output .glb.
         #[arg(short, long)]
         output: PathBuf,
-        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify.
+        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify, model, lscm+rectify.
         #[arg(long, default_value = "lscm+align")]
         method: String,
         /// Where the new UVs go.
@@ -113,6 +155,11 @@ enum Command {
         /// Also write the layout as PNG here.
         #[arg(long)]
         png: Option<PathBuf>,
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Layouts drawn per chart by the model; the flip-free one that packs best is kept.
+        #[arg(long, default_value_t = 1)]
+        samples: usize,
     },
     /// Draw a UV layout as PNG: the file's own UVs, or a method's unwrap.
     Render {
@@ -199,6 +246,7 @@ fn main() {
             json,
             out,
             threads,
+            model,
         } => cmd_eval(
             &path,
             &method,
@@ -208,6 +256,7 @@ fn main() {
             json,
             out.as_deref(),
             threads,
+            &model,
         ),
         Command::Unwrap {
             input,
@@ -217,6 +266,8 @@ fn main() {
             padding,
             resolution,
             png,
+            model,
+            samples,
         } => cmd_unwrap(
             &input,
             &output,
@@ -225,6 +276,8 @@ fn main() {
             padding,
             resolution,
             png.as_deref(),
+            &model,
+            samples,
         ),
         Command::Render {
             input,
@@ -439,8 +492,10 @@ fn cmd_eval(
     json: bool,
     out: Option<&Path>,
     threads: Option<usize>,
+    model: &ModelArgs,
 ) -> Result<()> {
     let methods = parse_methods(methods)?;
+    let net = model.load(&methods)?;
     let protocol = match protocol {
         ProtocolArg::A => Protocol::A,
         ProtocolArg::B => Protocol::B,
@@ -466,7 +521,9 @@ fn cmd_eval(
     let t0 = Instant::now();
     let results: Vec<(String, Result<MeshEval>)> = par_map(&files, threads, &pb, |f| {
         let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
-        let r = read_asset(f).and_then(|a| eval::evaluate_mesh(&a.mesh, &opts));
+        let r = read_asset(f).and_then(|a| {
+            eval::evaluate_mesh_with(&a.mesh, &opts, net.as_ref().map(|(n, s)| (n, s)))
+        });
         (name, r)
     });
     pb.finish_and_clear();
@@ -513,6 +570,8 @@ fn cmd_unwrap(
     padding: f32,
     resolution: u32,
     png: Option<&Path>,
+    model: &ModelArgs,
+    samples: usize,
 ) -> Result<()> {
     let asset = read_asset(input)?;
     let mut opts = UnwrapOptions {
@@ -527,8 +586,19 @@ fn cmd_unwrap(
     }
     opts.pack.padding = padding;
     opts.pack.resolution = resolution;
+    opts.sample = dreamuv::flow::SampleOptions {
+        steps: model.steps,
+        seed: model.seed,
+    };
+    opts.samples = samples;
+    let net = model.load(&[opts.method])?;
     let t0 = Instant::now();
-    let out = unwrap::unwrap_mesh(&asset.mesh, &opts)?;
+    let out = unwrap::unwrap_mesh_with(
+        &asset.mesh,
+        &opts,
+        net.as_ref().map(|n| &n.0),
+        &mut |_, _, _| {},
+    )?;
     for w in asset.mesh.warnings.iter().chain(&out.warnings) {
         eprintln!("warning: {w}");
     }
