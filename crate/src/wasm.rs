@@ -161,7 +161,7 @@ struct Last {
 /// methods need none. Holds the last unwrap so its layout can be drawn again with other options.
 #[wasm_bindgen]
 pub struct Unwrapper {
-    weights: Option<Vec<u8>>,
+    model: Option<crate::model::FlowNet>,
     last: Option<Last>,
 }
 
@@ -169,18 +169,20 @@ pub struct Unwrapper {
 impl Unwrapper {
     /// A new unwrapper. `weights` are model weight bytes; `undefined` (or empty) means the classical
     /// methods only.
+    /// Throws when the bytes are not weights written by `dreamuv train`.
     #[wasm_bindgen(constructor)]
-    pub fn new(weights: Option<Vec<u8>>) -> Unwrapper {
-        Unwrapper {
-            weights: weights.filter(|w| !w.is_empty()),
-            last: None,
-        }
+    pub fn new(weights: Option<Vec<u8>>) -> JsResult<Unwrapper> {
+        let model = match weights.filter(|w| !w.is_empty()) {
+            Some(w) => Some(crate::model::FlowNet::from_safetensors(&w, None).map_err(js_error)?),
+            None => None,
+        };
+        Ok(Unwrapper { model, last: None })
     }
 
-    /// Whether model weights were given.
+    /// Whether model weights were given (the `model` method is available).
     #[wasm_bindgen(getter, js_name = hasWeights)]
     pub fn has_weights(&self) -> bool {
-        self.weights.is_some()
+        self.model.is_some()
     }
 
     /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, plus `main`
@@ -210,18 +212,19 @@ impl Unwrapper {
         let asset = load_asset(files, shell.main.as_deref())?;
         progress.report("parse", 1, 1)?;
         let mut warnings = asset.mesh.warnings.clone();
-        if self.weights.is_some() {
-            warnings.push(format!(
-                "model weights were given, but this build has no learned method yet: {} was used",
-                opts.method
-            ));
+        // a progress callback that throws aborts after the current stage
+        let mut thrown: Option<JsValue> = None;
+        let out = unwrap::unwrap_mesh_with(&asset.mesh, &opts, self.model.as_ref(), &mut |stage, done, total| {
+            if thrown.is_none() {
+                if let Err(e) = progress.report(stage, done as u32, total as u32) {
+                    thrown = Some(e);
+                }
+            }
+        })
+        .map_err(js_error)?;
+        if let Some(e) = thrown {
+            return Err(e);
         }
-        let n_charts = unwrap::mesh_charts(&asset.mesh, opts.uv_set, &mut Vec::new()).len() as u32;
-        progress.report("charts", n_charts, n_charts)?;
-        progress.report("flatten", 0, n_charts)?;
-        let out = unwrap::unwrap_mesh(&asset.mesh, &opts).map_err(js_error)?;
-        progress.report("flatten", n_charts, n_charts)?;
-        progress.report("pack", 1, 1)?;
         warnings.extend(out.warnings.iter().cloned());
         let target = match shell.uv_target {
             TargetName::Replace => UvTarget::ReplaceKeepOriginal,
@@ -272,9 +275,13 @@ impl Unwrapper {
         let shell: ShellOptions = from_js_or_default(options, "options")?;
         let asset = load_asset(files, shell.main.as_deref())?;
         let mesh = &asset.mesh;
-        let total = Method::CLASSICAL.len() as u32;
+        let methods: Vec<Method> = Method::CLASSICAL
+            .into_iter()
+            .chain(self.model.as_ref().map(|_| Method::Model))
+            .collect();
+        let total = methods.len() as u32;
         let mut rows = Vec::new();
-        for (i, method) in Method::CLASSICAL.into_iter().enumerate() {
+        for (i, method) in methods.into_iter().enumerate() {
             progress.report_method("compare", i as u32, total, method.name())?;
             let t0 = now_ms();
             let layout = if method == Method::Gt {
@@ -284,7 +291,7 @@ impl Unwrapper {
                     method,
                     ..base.clone()
                 };
-                unwrap::unwrap_mesh(mesh, &opts).map(|out| {
+                unwrap::unwrap_mesh_with(mesh, &opts, self.model.as_ref(), &mut |_, _, _| {}).map(|out| {
                     let fallbacks = out.charts.iter().filter(|c| c.fallback.is_some()).count();
                     (out.layout, out.charts.len(), fallbacks)
                 })

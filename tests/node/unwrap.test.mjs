@@ -1,6 +1,6 @@
 // The Unwrapper API as JS sees it: `./build.sh wasm`, then `node --test tests/node/`.
 import assert from "node:assert/strict";
-import { readFileSync } from "node:fs";
+import fs, { readFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import path from "node:path";
 import { test } from "node:test";
@@ -48,14 +48,29 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
   }
 });
 
-test("new Unwrapper() accepts no weights, empty weights and bytes", () => {
+test("new Unwrapper() accepts no weights or empty weights, and rejects bytes that are not weights", () => {
   assert.equal(new dreamuv.Unwrapper().hasWeights, false);
   assert.equal(new dreamuv.Unwrapper(undefined).hasWeights, false);
   assert.equal(new dreamuv.Unwrapper(new Uint8Array(0)).hasWeights, false);
-  const u = new dreamuv.Unwrapper(new Uint8Array([1, 2, 3]));
+  assert.throws(() => new dreamuv.Unwrapper(new Uint8Array([1, 2, 3])), /weights/);
+  assert.throws(() => new dreamuv.Unwrapper().unwrap(cubeGlb(), { method: "model" }), /weights/);
+});
+
+const weightsPath = path.join(root, "crate/weights/default.safetensors");
+test("the shipped model unwraps every fixture with the model method", { skip: !fs.existsSync(weightsPath) }, () => {
+  const u = new dreamuv.Unwrapper(new Uint8Array(fs.readFileSync(weightsPath)));
   assert.equal(u.hasWeights, true);
-  const out = u.unwrap(cubeGlb());
-  assert.ok(out.warnings.some((w) => /weights/.test(w)), out.warnings.join("\n"));
+  for (const file of fixtures) {
+    const stages = [];
+    const out = u.unwrap(read(file), { method: "model", sample: { steps: 4, seed: 3 } }, (p) => stages.push(p.stage));
+    assert.ok(out.charts.some((c) => c.method === "model"), path.basename(file));
+    assert.ok(out.uv.every((x) => x >= 0 && x <= 1));
+    assert.ok(stages.includes("flatten"));
+    const again = u.unwrap(read(file), { method: "model", sample: { steps: 4, seed: 3 } });
+    assert.deepEqual(out.uv, again.uv, "same seed, same layout");
+  }
+  const rows = u.compare(read(fixtures[0]));
+  assert.ok(rows.some((r) => r.method === "model" && r.metrics), JSON.stringify(rows.map((r) => r.method)));
 });
 
 test("unwrap() on every fixture: valid GLB, per-corner UVs in [0,1], charts cover the faces", { skip: noFixtures }, async (t) => {
