@@ -197,6 +197,10 @@ cmd_wasm() {
             warn "wasm-opt failed; keeping the unoptimised module"
         fi
     fi
+    # the shipped model, fetched by the page's worker
+    if [ -f "$ROOT/crate/weights/default.safetensors" ]; then
+        run cp "$ROOT/crate/weights/default.safetensors" "$PKG_DIR/default.safetensors"
+    fi
     raw="$(wc -c <"$bg")"
     gz="$(gzip -9c "$bg" | wc -c)"
     say "www/pkg ready: dreamuv_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip), $(($(now) - t0)) s"

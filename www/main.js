@@ -9,7 +9,7 @@ const SAMPLES = [
   ["helmet__hele_corinthian_b.glb", "helmet (296)"],
   ["han_bixie.glb", "bixie (1050)"],
 ];
-const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic" };
+const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", "lscm+rectify": "LSCM + rectify", model: "learned model" };
 const STAGE_LABELS = {
   parse: "reading the file",
   charts: "finding the charts",
@@ -102,8 +102,7 @@ function options() {
     method: $("method").value || d.method,
     pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)) },
     uv_target: $("uv-target").value,
-    seed: Math.round(num("seed", 0)),
-    steps: Math.round(num("steps", 8)),
+    sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 8)) },
   };
 }
 
@@ -201,7 +200,8 @@ function onReady(msg) {
     $("resolution").value = msg.defaults.pack.resolution;
   }
   $("options").disabled = false;
-  if (!state.name) setStatus("Ready: drop a file, pick one, or try a sample.");
+  if (msg.note) setStatus(msg.note);
+  else if (!state.name) setStatus("Ready: drop a file, pick one, or try a sample.");
 }
 
 // -------------------------------------------------------------------------------------------- results

@@ -11,15 +11,41 @@ import init, { Unwrapper, defaultOptions, defaultRenderOptions, methods, version
 let unwrapper = null;
 let files = null; // { name: Uint8Array } of the last "load"
 
-const ready = init()
-  .then(() => {
-    unwrapper = new Unwrapper();
+/** The shipped model's weights (cached with the Cache API), or null when the page has none. */
+async function fetchWeights() {
+  const url = new URL("./pkg/default.safetensors", import.meta.url);
+  try {
+    const cache = "caches" in self ? await caches.open("dreamuv-weights") : null;
+    let res = cache ? await cache.match(url) : undefined;
+    if (!res) {
+      res = await fetch(url);
+      if (!res.ok) return null;
+      if (cache) await cache.put(url, res.clone());
+    }
+    return new Uint8Array(await res.arrayBuffer());
+  } catch {
+    return null;
+  }
+}
+
+const ready = Promise.all([init(), fetchWeights()])
+  .then(([, weights]) => {
+    let note = null;
+    try {
+      unwrapper = new Unwrapper(weights ?? undefined);
+    } catch (e) {
+      unwrapper = new Unwrapper();
+      note = `the model weights did not load (${e.message}); the classical methods still work`;
+    }
+    const list = methods().filter((m) => m !== "model" || unwrapper.hasWeights);
+    if (unwrapper.hasWeights && !list.includes("model")) list.push("model");
     postMessage({
       type: "ready",
       version: version(),
       defaults: defaultOptions(),
       renderDefaults: defaultRenderOptions(),
-      methods: methods(),
+      methods: list,
+      note,
     });
   })
   .catch((e) => postMessage({ type: "fatal", message: `the wasm module did not load: ${e.message ?? e}` }));

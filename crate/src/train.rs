@@ -173,7 +173,9 @@ pub fn load_charts(
 const MAX_EXTENT: f32 = 6.0;
 
 fn extent(uv: &[[f32; 2]]) -> f32 {
-    uv.iter().flat_map(|p| [p[0].abs(), p[1].abs()]).fold(0.0, f32::max)
+    uv.iter()
+        .flat_map(|p| [p[0].abs(), p[1].abs()])
+        .fold(0.0, f32::max)
 }
 
 fn charts_of_file(path: &Path, cfg: &TrainConfig) -> (Vec<TrainChart>, BTreeMap<String, usize>) {
@@ -212,7 +214,9 @@ fn charts_of_file(path: &Path, cfg: &TrainConfig) -> (Vec<TrainChart>, BTreeMap<
                     None => drop("no_area"),
                     // a unit-area layout reaching this far is a near-collapsed artist chart (a sliver in UV):
                     // one such target dominates a batch's loss by orders of magnitude
-                    Some(t) if extent(&t) > MAX_EXTENT || extent(&g.prior) > MAX_EXTENT => drop("degenerate_uv"),
+                    Some(t) if extent(&t) > MAX_EXTENT || extent(&g.prior) > MAX_EXTENT => {
+                        drop("degenerate_uv")
+                    }
                     Some(target) => out.push(TrainChart {
                         graph: g,
                         target,

@@ -214,13 +214,18 @@ impl Unwrapper {
         let mut warnings = asset.mesh.warnings.clone();
         // a progress callback that throws aborts after the current stage
         let mut thrown: Option<JsValue> = None;
-        let out = unwrap::unwrap_mesh_with(&asset.mesh, &opts, self.model.as_ref(), &mut |stage, done, total| {
-            if thrown.is_none() {
-                if let Err(e) = progress.report(stage, done as u32, total as u32) {
-                    thrown = Some(e);
+        let out = unwrap::unwrap_mesh_with(
+            &asset.mesh,
+            &opts,
+            self.model.as_ref(),
+            &mut |stage, done, total| {
+                if thrown.is_none() {
+                    if let Err(e) = progress.report(stage, done as u32, total as u32) {
+                        thrown = Some(e);
+                    }
                 }
-            }
-        })
+            },
+        )
         .map_err(js_error)?;
         if let Some(e) = thrown {
             return Err(e);
@@ -291,10 +296,12 @@ impl Unwrapper {
                     method,
                     ..base.clone()
                 };
-                unwrap::unwrap_mesh_with(mesh, &opts, self.model.as_ref(), &mut |_, _, _| {}).map(|out| {
-                    let fallbacks = out.charts.iter().filter(|c| c.fallback.is_some()).count();
-                    (out.layout, out.charts.len(), fallbacks)
-                })
+                unwrap::unwrap_mesh_with(mesh, &opts, self.model.as_ref(), &mut |_, _, _| {}).map(
+                    |out| {
+                        let fallbacks = out.charts.iter().filter(|c| c.fallback.is_some()).count();
+                        (out.layout, out.charts.len(), fallbacks)
+                    },
+                )
             };
             let row = match layout {
                 Ok((layout, charts, fallbacks)) => {

@@ -231,6 +231,8 @@ enum Command {
         /// Repetitions per file.
         #[arg(long, default_value_t = 5)]
         reps: usize,
+        #[command(flatten)]
+        model: ModelArgs,
     },
 }
 
@@ -296,7 +298,7 @@ fn main() {
             checker,
             size,
         ),
-        Command::Bench { paths, reps } => cmd_bench(&paths, reps),
+        Command::Bench { paths, reps, model } => cmd_bench(&paths, reps, &model),
         Command::Train {
             config,
             out,
@@ -684,44 +686,72 @@ fn cmd_render(
     Ok(())
 }
 
-fn cmd_bench(paths: &[PathBuf], reps: usize) -> Result<()> {
+fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
+    // the model is timed when its weights are there (the shipped default, or --weights)
+    let net = if model.weights.is_file() {
+        model.load(&[Method::Model])?
+    } else {
+        None
+    };
+    let mut methods = vec![
+        Method::Lscm,
+        Method::LscmAlign,
+        Method::Harmonic,
+        Method::LscmRectify,
+    ];
+    if net.is_some() {
+        methods.push(Method::Model);
+    }
     let mut files = Vec::new();
     for p in paths {
         files.extend(list_files(p, None)?);
     }
-    println!(
-        "| file | faces | charts | method | ms per mesh | ms per 1k vertices | ratio to lscm |"
-    );
-    println!("|---|---|---|---|---|---|---|");
+    println!("Best of {reps} runs; the model samples with {} Euler steps (ms per step in the last column).", model.steps);
+    println!();
+    println!("| file | faces | charts | method | ms per mesh | ms per 1k vertices | ratio to lscm | model: whole unwrap ms / steps / 1k vertices |");
+    println!("|---|---|---|---|---|---|---|---|");
     for f in &files {
         let asset = read_asset(f)?;
         let mut warnings = Vec::new();
         let charts = unwrap::mesh_charts(&asset.mesh, 0, &mut warnings);
         let verts: usize = charts.iter().map(|c| c.positions.len()).sum();
         let mut base = f64::NAN;
-        for method in [Method::Lscm, Method::LscmAlign, Method::Harmonic] {
+        for &method in &methods {
             let opts = UnwrapOptions {
                 method,
+                sample: dreamuv::flow::SampleOptions {
+                    steps: model.steps,
+                    seed: model.seed,
+                },
                 ..Default::default()
             };
             let mut best = f64::INFINITY;
+            let net = net.as_ref().map(|n| &n.0);
             for _ in 0..reps.max(1) {
                 let t0 = Instant::now();
-                unwrap::unwrap_mesh(&asset.mesh, &opts)?;
+                unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut |_, _, _| {})?;
                 best = best.min(t0.elapsed().as_secs_f64() * 1e3);
             }
+            let per_step = if method == Method::Model {
+                format!(
+                    "{:.3}",
+                    best / model.steps.max(1) as f64 / (verts.max(1) as f64 / 1000.0)
+                )
+            } else {
+                "–".to_string()
+            };
             if method == Method::Lscm {
                 base = best;
             }
             println!(
-                "| {} | {} | {} | {method} | {best:.2} | {:.3} | {:.2} |",
+                "| {} | {} | {} | {method} | {best:.2} | {:.3} | {:.2} | {per_step} |",
                 f.file_name()
                     .map(|n| n.to_string_lossy().to_string())
                     .unwrap_or_default(),
                 asset.mesh.faces.len(),
                 charts.len(),
                 best / (verts.max(1) as f64 / 1000.0),
-                best / base
+                best / base,
             );
         }
     }
