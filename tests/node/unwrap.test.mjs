@@ -32,8 +32,15 @@ function assertFiniteMetrics(m, label) {
 
 test("defaultOptions() is UnwrapOptions::default() and round-trips through unwrap()", () => {
   const d = dreamuv.defaultOptions();
-  assert.deepEqual(d, { method: "lscm+align", uv_set: 0, pack: { padding: 4, resolution: 1024, rotate: true } });
-  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic"]);
+  assert.deepEqual(d, {
+    method: "lscm+align",
+    uv_set: 0,
+    pack: { padding: 4, resolution: 1024, rotate: true },
+    validate: true,
+    sample: { steps: 8, seed: 0 },
+    samples: 1,
+  });
+  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "lscm+rectify"]);
   const r = dreamuv.defaultRenderOptions();
   assert.equal(r.size, 1024);
   assert.equal(r.seams, true);
@@ -116,7 +123,7 @@ test("unwrap() on every fixture: valid GLB, per-corner UVs in [0,1], charts cove
 test("every method unwraps, and compare() gives one row per method", { skip: noFixtures }, () => {
   const u = new dreamuv.Unwrapper();
   const bytes = read(fixtures.find((f) => f.includes("tool_axe")) ?? fixtures[0]);
-  for (const method of ["lscm", "lscm+align", "harmonic"]) {
+  for (const method of ["lscm", "lscm+align", "harmonic", "lscm+rectify"]) {
     const out = u.unwrap(bytes, { method });
     assert.equal(out.method, method);
     assertFiniteMetrics(out.metrics, method);
