@@ -57,35 +57,28 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Config::preset("small").unwrap_or(Config {
-            width: 64,
-            depth: 4,
-            heads: 4,
-            k: 8,
-            sh_degree: 2,
-            time_freqs: 16,
-            prior: Prior::Lscm,
-            frame: Frame::Prior,
-            noise_std: 0.3,
-        })
+        Config::SMALL
     }
 }
 
 impl Config {
+    /// The `small` preset (the default): 4 blocks of width 64, prior-conditioned.
+    pub const SMALL: Config = Config {
+        width: 64,
+        depth: 4,
+        heads: 4,
+        k: 8,
+        sh_degree: 2,
+        time_freqs: 16,
+        prior: Prior::Lscm,
+        frame: Frame::Prior,
+        noise_std: 0.3,
+    };
+
     /// Named presets: `tiny` (32×2), `small` (64×4, the default), `base` (128×6), and `paper` (64×4, pure
     /// noise prior in the artist's frame, the paper's formulation at small scale).
     pub fn preset(name: &str) -> Result<Config> {
-        let small = Config {
-            width: 64,
-            depth: 4,
-            heads: 4,
-            k: 8,
-            sh_degree: 2,
-            time_freqs: 16,
-            prior: Prior::Lscm,
-            frame: Frame::Prior,
-            noise_std: 0.3,
-        };
+        let small = Config::SMALL;
         match name {
             "tiny" => Ok(Config {
                 width: 32,

@@ -38,6 +38,7 @@ mod testmesh;
 
 use glam::{DMat3, DVec2, DVec3, Vec2, Vec3};
 
+use crate::charts::Dsu;
 use crate::mesh::{boundary_loops, tri_area_3d};
 use crate::{Error, Result};
 
@@ -104,29 +105,6 @@ fn tri_geom(positions: &[Vec3], t: &[u32; 3]) -> TriGeom {
         p,
         area2,
         degenerate,
-    }
-}
-
-/// Union-find with path halving.
-struct Dsu(Vec<u32>);
-
-impl Dsu {
-    fn new(n: usize) -> Self {
-        Dsu((0..n as u32).collect())
-    }
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
     }
 }
 
