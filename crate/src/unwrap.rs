@@ -12,10 +12,14 @@
 //! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
 //! UVs is split into its connected 3D pieces (automatic seams are a separate stage).
 //!
-//! ```no_run
-//! # let mesh: dreamuv::Mesh = unimplemented!();
+//! ```
+//! use glam::{Vec2, Vec3};
+//! let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.2)];
+//! let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::ONE];
+//! let mesh = dreamuv::Mesh::from_triangles(&p, &[[0, 1, 2], [1, 3, 2]], Some(&uv)).unwrap();
 //! let out = dreamuv::unwrap::unwrap_mesh(&mesh, &dreamuv::UnwrapOptions::default()).unwrap();
-//! println!("{} charts, {} warnings", out.charts.len(), out.warnings.len());
+//! assert_eq!(out.charts.len(), 1);
+//! assert!(out.layout.uv.iter().all(|q| q.x >= 0.0 && q.y <= 1.0));
 //! ```
 
 use std::fmt;
