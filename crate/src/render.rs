@@ -60,8 +60,8 @@ impl Default for RenderOptions {
 }
 
 fn island_color(i: usize) -> Color {
-    // golden-ratio hue walk, pastel
-    let h = (i as f32 * 0.618_034).fract() * 6.0;
+    // a golden-ratio walk over pastel hues from orange to magenta: red means a flipped triangle
+    let h = (0.12 + 0.76 * (i as f32 * 0.618_034).fract()) * 6.0;
     let (s, v) = (0.45, 0.92);
     let c = v * s;
     let x = c * (1.0 - ((h % 2.0) - 1.0).abs());
