@@ -388,16 +388,8 @@ impl Table {
     /// The table as markdown: medians (protocol A) or means (B) first, then area-weighted means, shares and
     /// size buckets.
     pub fn markdown(&self) -> String {
-        let cols = [
-            "e_conf",
-            "e_iso",
-            "overlap",
-            "s_rect",
-            "islands",
-            "pack",
-            "flipped",
-            "artist_rmse",
-        ];
+        // the METRICS.md columns: the first eight aggregated values
+        let cols = &VALUE_NAMES[..8];
         let mut s = String::new();
         let samples_name = if self.protocol == Protocol::A {
             "charts"

@@ -129,6 +129,26 @@ pub fn sample(
     Ok(out)
 }
 
+/// Group items (in `order`) into batches whose sizes (`size(i)`, vertices) add up to at most `budget`; an
+/// item larger than the budget forms a batch of its own. Used by sampling and training alike.
+pub fn batches(order: &[usize], size: impl Fn(usize) -> usize, budget: usize) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let (mut cur, mut n) = (Vec::new(), 0usize);
+    for &i in order {
+        let v = size(i);
+        if !cur.is_empty() && n + v > budget {
+            out.push(std::mem::take(&mut cur));
+            n = 0;
+        }
+        cur.push(i);
+        n += v;
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
 /// Boundary weights of the loss (paper: `w_b = 1.0`, `w_* = 0.1`).
 #[cfg(not(target_arch = "wasm32"))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -233,21 +233,7 @@ fn charts_of_file(path: &Path, cfg: &TrainConfig) -> (Vec<TrainChart>, BTreeMap<
 
 /// Group chart indices into batches of at most `budget` vertices (a chart larger than the budget is alone).
 pub fn batches(order: &[usize], charts: &[TrainChart], budget: usize) -> Vec<Vec<usize>> {
-    let mut out = Vec::new();
-    let (mut cur, mut n) = (Vec::new(), 0usize);
-    for &i in order {
-        let v = charts[i].graph.n;
-        if !cur.is_empty() && n + v > budget {
-            out.push(std::mem::take(&mut cur));
-            n = 0;
-        }
-        cur.push(i);
-        n += v;
-    }
-    if !cur.is_empty() {
-        out.push(cur);
-    }
-    out
+    flow::batches(order, |i| charts[i].graph.n, budget)
 }
 
 fn shuffled(n: usize, rng: &mut Rng) -> Vec<usize> {
@@ -467,45 +453,33 @@ impl Trainer {
         )?;
         let mut opt = AdamW::new(&varmap, cfg.weight_decay).map_err(ce)?;
         let mut state = State::default();
-        if resume {
+        let ema = if resume {
             let ck = candle_core::safetensors::load(dir.join("checkpoint.safetensors"), &dev)
                 .map_err(ce)?;
+            let get = |k: String| {
+                ck.get(&k)
+                    .cloned()
+                    .ok_or_else(|| Error::Io(format!("checkpoint lacks {k}")))
+            };
+            let mut ema = HashMap::new();
             for (name, v, m, s) in opt.vars.iter_mut() {
-                let get = |k: String| {
-                    ck.get(&k)
-                        .cloned()
-                        .ok_or_else(|| Error::Io(format!("checkpoint lacks {k}")))
-                };
                 v.set(&get(format!("param.{name}"))?).map_err(ce)?;
                 *m = get(format!("adam_m.{name}"))?;
                 *s = get(format!("adam_v.{name}"))?;
+                let e = ck.get(&format!("ema.{name}")).cloned();
+                ema.insert(name.clone(), e.unwrap_or_else(|| v.as_tensor().clone()));
             }
             let text = std::fs::read_to_string(dir.join("state.json"))?;
             state =
                 serde_json::from_str(&text).map_err(|e| Error::Io(format!("state.json: {e}")))?;
             opt.step = state.adam_step;
+            ema
         } else {
             std::fs::write(
                 dir.join("train.json"),
                 serde_json::to_string_pretty(&cfg).map_err(|e| Error::Internal(e.to_string()))?,
             )?;
             let _ = std::fs::remove_file(dir.join("log.jsonl"));
-        }
-        let ema = if resume {
-            let ck = candle_core::safetensors::load(dir.join("checkpoint.safetensors"), &dev)
-                .map_err(ce)?;
-            opt.vars
-                .iter()
-                .map(|(n, v, _, _)| {
-                    (
-                        n.clone(),
-                        ck.get(&format!("ema.{n}"))
-                            .cloned()
-                            .unwrap_or_else(|| v.as_tensor().clone()),
-                    )
-                })
-                .collect()
-        } else {
             opt.vars
                 .iter()
                 .map(|(n, v, _, _)| Ok((n.clone(), v.as_tensor().copy()?)))

@@ -268,20 +268,7 @@ pub fn flatten_charts_model(
     let mut errors: Vec<Option<Error>> =
         encoded.iter().map(|e| e.as_ref().err().cloned()).collect();
     let ok: Vec<usize> = (0..charts.len()).filter(|&i| encoded[i].is_ok()).collect();
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    let (mut cur, mut n) = (Vec::new(), 0usize);
-    for &i in &ok {
-        let v = charts[i].positions.len();
-        if !cur.is_empty() && n + v > MODEL_BATCH_VERTICES {
-            groups.push(std::mem::take(&mut cur));
-            n = 0;
-        }
-        cur.push(i);
-        n += v;
-    }
-    if !cur.is_empty() {
-        groups.push(cur);
-    }
+    let groups = flow::batches(&ok, |i| charts[i].positions.len(), MODEL_BATCH_VERTICES);
     let samples = samples.clamp(1, 64);
     let total = groups.len() * samples * sample.steps.clamp(1, 256);
     let mut done = 0;
