@@ -152,7 +152,11 @@ fn overfits_one_real_chart_and_samples_land_on_it() {
         let out = flow::sample(
             tr.model(),
             &[&chart.graph],
-            &SampleOptions { steps: 16, seed: 9 },
+            &SampleOptions {
+                steps: 16,
+                seed: 9,
+                ..Default::default()
+            },
             &mut |_, _| {},
         )
         .unwrap();
@@ -192,14 +196,22 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
         "30"
     );
     let graphs: Vec<&ChartGraph> = charts.iter().take(4).map(|c| &c.graph).collect();
-    let opts = SampleOptions { steps: 8, seed: 1 };
+    let opts = SampleOptions {
+        steps: 8,
+        seed: 1,
+        ..Default::default()
+    };
     let a = flow::sample(&f32_model, &graphs, &opts, &mut |_, _| {}).unwrap();
     let b = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
     let again = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
     let other = flow::sample(
         &f16_model,
         &graphs,
-        &SampleOptions { steps: 8, seed: 2 },
+        &SampleOptions {
+            steps: 8,
+            seed: 2,
+            ..Default::default()
+        },
         &mut |_, _| {},
     )
     .unwrap();

@@ -54,11 +54,32 @@ pub struct SampleOptions {
     pub steps: usize,
     /// Seed of the start noise. Default 0.
     pub seed: u64,
+    /// Scale of the start noise relative to the model's `noise_std`: 1 is the training distribution, 0 starts
+    /// every chart at its prior (deterministic: the model's most likely layout). Default `None` = automatic:
+    /// 0 for a prior-conditioned model, 1 for the noise prior (whose prior is a single point). Clamped to 0..=4.
+    pub temperature: Option<f32>,
+}
+
+impl SampleOptions {
+    /// The start-noise scale used for a model with this prior (see [`SampleOptions::temperature`]).
+    pub fn temperature_for(&self, prior: Prior) -> f32 {
+        match self.temperature {
+            Some(t) if t.is_finite() => t.clamp(0.0, 4.0),
+            _ => match prior {
+                Prior::Lscm => 0.0,
+                Prior::Noise => 1.0,
+            },
+        }
+    }
 }
 
 impl Default for SampleOptions {
     fn default() -> Self {
-        SampleOptions { steps: 8, seed: 0 }
+        SampleOptions {
+            steps: 8,
+            seed: 0,
+            temperature: None,
+        }
     }
 }
 
@@ -102,7 +123,13 @@ pub fn sample(
     let dev = Device::Cpu;
     let batch = GraphBatch::new(graphs, &model.cfg, &dev)?;
     let mut rng = Rng::new(opts.seed);
-    let x0 = start(graphs, model.cfg.prior, model.cfg.noise_std, &mut rng);
+    let temperature = opts.temperature_for(model.cfg.prior);
+    let x0 = start(
+        graphs,
+        model.cfg.prior,
+        model.cfg.noise_std * temperature,
+        &mut rng,
+    );
     let run = |progress: &mut dyn FnMut(usize, usize)| -> candle_core::Result<Vec<f32>> {
         let e = model.embed(&batch)?;
         let mut x = Tensor::from_vec(x0.concat(), (batch.n, 2), &dev)?;

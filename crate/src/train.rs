@@ -374,7 +374,11 @@ pub fn validate(
         let out = flow::sample(
             model,
             &graphs,
-            &SampleOptions { steps, seed },
+            &SampleOptions {
+                steps,
+                seed,
+                ..Default::default()
+            },
             &mut |_, _| {},
         )?;
         for (&i, uv) in group.iter().zip(out) {

@@ -273,9 +273,15 @@ pub fn flatten_charts_model(
     let total = groups.len() * samples * sample.steps.clamp(1, 256);
     let mut done = 0;
     for k in 0..samples {
+        // Automatic temperature: the first sample is the model's most likely layout, the others explore.
+        let temperature = match (sample.temperature, k) {
+            (None, 1..) => Some(1.0),
+            (t, _) => t,
+        };
         let opts = SampleOptions {
-            steps: sample.steps,
             seed: sample.seed.wrapping_add(k as u64),
+            temperature,
+            ..sample.clone()
         };
         for group in &groups {
             let graphs: Vec<&ChartGraph> = group

@@ -71,9 +71,21 @@ struct ModelArgs {
     /// Seed of the sampler.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Start-noise scale of the sampler (1 = as trained, 0 = deterministic from the prior); default: 0 for a
+    /// prior-conditioned model (extra --samples at 1), 1 for the noise prior.
+    #[arg(long)]
+    temperature: Option<f32>,
 }
 
 impl ModelArgs {
+    fn sample_options(&self) -> dreamuv::flow::SampleOptions {
+        dreamuv::flow::SampleOptions {
+            steps: self.steps,
+            seed: self.seed,
+            temperature: self.temperature,
+        }
+    }
+
     /// Load the weights when one of `methods` needs them.
     fn load(
         &self,
@@ -89,13 +101,7 @@ impl ModelArgs {
             ))
         })?;
         let net = dreamuv::model::FlowNet::from_safetensors(&bytes, None)?;
-        Ok(Some((
-            net,
-            dreamuv::flow::SampleOptions {
-                steps: self.steps,
-                seed: self.seed,
-            },
-        )))
+        Ok(Some((net, self.sample_options())))
     }
 }
 
@@ -588,10 +594,7 @@ fn cmd_unwrap(
     }
     opts.pack.padding = padding;
     opts.pack.resolution = resolution;
-    opts.sample = dreamuv::flow::SampleOptions {
-        steps: model.steps,
-        seed: model.seed,
-    };
+    opts.sample = model.sample_options();
     opts.samples = samples;
     let net = model.load(&[opts.method])?;
     let t0 = Instant::now();
@@ -719,10 +722,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
         for &method in &methods {
             let opts = UnwrapOptions {
                 method,
-                sample: dreamuv::flow::SampleOptions {
-                    steps: model.steps,
-                    seed: model.seed,
-                },
+                sample: model.sample_options(),
                 ..Default::default()
             };
             let mut best = f64::INFINITY;
