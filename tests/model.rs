@@ -196,10 +196,11 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
         "30"
     );
     let graphs: Vec<&ChartGraph> = charts.iter().take(4).map(|c| &c.graph).collect();
+    // diversity needs start noise: the automatic temperature of a prior-conditioned model is 0
     let opts = SampleOptions {
         steps: 8,
         seed: 1,
-        ..Default::default()
+        temperature: Some(1.0),
     };
     let a = flow::sample(&f32_model, &graphs, &opts, &mut |_, _| {}).unwrap();
     let b = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
@@ -208,13 +209,22 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
         &f16_model,
         &graphs,
         &SampleOptions {
-            steps: 8,
             seed: 2,
-            ..Default::default()
+            ..opts.clone()
         },
         &mut |_, _| {},
     )
     .unwrap();
+    // at temperature 0 the seed does not matter: the start is the prior itself
+    let cold = |seed| {
+        let o = SampleOptions {
+            steps: 8,
+            seed,
+            temperature: None,
+        };
+        flow::sample(&f16_model, &graphs, &o, &mut |_, _| {}).unwrap()
+    };
+    assert_eq!(cold(1), cold(2));
     let mut steps_seen = 0;
     flow::sample(&f16_model, &graphs, &opts, &mut |s, n| {
         assert_eq!(n, 8);
@@ -356,57 +366,105 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
         FlowNet::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/han_bixie.glb");
     let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
-    let opts = dreamuv::UnwrapOptions {
-        method: dreamuv::Method::Model,
-        samples: 2,
-        ..Default::default()
-    };
-    assert!(
-        dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts).is_err(),
-        "the model method without weights is an error"
-    );
-    let mut stages = Vec::new();
-    let out = dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |s, d, t| {
-        stages.push((s.to_string(), d, t))
-    })
-    .unwrap();
-    assert!(stages
-        .iter()
-        .any(|(s, d, t)| s == "flatten" && d == t && *t > 0));
-    assert_eq!(out.charts.len(), 10);
-    for c in &out.charts {
-        assert_eq!(
-            c.method,
-            if c.faces >= 3 {
-                "model"
-            } else {
-                c.method.as_str()
-            },
-            "chart {}: {:?}",
-            c.id,
-            c.fallback
+    for method in dreamuv::Method::LEARNED {
+        let opts = dreamuv::UnwrapOptions {
+            method,
+            samples: 2,
+            ..Default::default()
+        };
+        assert!(
+            dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts).is_err(),
+            "the model method without weights is an error"
         );
-        if let Some(v) = &c.validity {
-            assert!(
-                v.after.is_valid(),
-                "chart {} invalid after finalize: {:?}",
-                c.id,
-                v
-            );
-        }
-    }
-    for p in out
-        .layout
-        .faces
-        .iter()
-        .flatten()
-        .map(|&i| out.layout.uv[i as usize])
-    {
-        assert!(p.x >= 0.0 && p.y >= 0.0 && p.x <= 1.0 && p.y <= 1.0);
-    }
-    let again =
-        dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |_, _, _| {})
+        let mut stages = Vec::new();
+        let out =
+            dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |s, d, t| {
+                stages.push((s.to_string(), d, t))
+            })
             .unwrap();
-    assert_eq!(out.layout, again.layout, "deterministic for a seed");
+        assert!(stages
+            .iter()
+            .any(|(s, d, t)| s == "flatten" && d == t && *t > 0));
+        assert_eq!(out.charts.len(), 10);
+        for c in &out.charts {
+            assert_eq!(
+                c.method,
+                if c.faces >= 3 {
+                    method.name()
+                } else {
+                    c.method.as_str()
+                },
+                "chart {}: {:?}",
+                c.id,
+                c.fallback
+            );
+            if let Some(v) = &c.validity {
+                assert!(
+                    v.after.is_valid(),
+                    "chart {} invalid after finalize: {:?}",
+                    c.id,
+                    v
+                );
+            }
+        }
+        for p in out
+            .layout
+            .faces
+            .iter()
+            .flatten()
+            .map(|&i| out.layout.uv[i as usize])
+        {
+            assert!(p.x >= 0.0 && p.y >= 0.0 && p.x <= 1.0 && p.y <= 1.0);
+        }
+        let again =
+            dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |_, _, _| {})
+                .unwrap();
+        assert_eq!(out.layout, again.layout, "deterministic for a seed");
+    }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn the_fused_inference_path_computes_the_candle_model() {
+    // the shipped weights (trained, so every layer matters) on several real charts in one batch
+    let bytes =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/default.safetensors"))
+            .unwrap();
+    let model = FlowNet::from_safetensors(&bytes, None).unwrap();
+    let cfg = model.cfg.clone();
+    let mut charts = fixture_charts("helmet__hele_corinthian_b.glb", &cfg);
+    charts.extend(fixture_charts("tool_axe.glb", &cfg));
+    assert!(charts.len() >= 3);
+    let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
+    let dev = Device::Cpu;
+    let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
+    let data = dreamuv::model::BatchData::new(&graphs, &cfg).unwrap();
+    let fused = dreamuv::infer::Fused::new(&model).unwrap();
+    let mut rng = Rng::new(4);
+    let x: Vec<f32> = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut rng).concat();
+    let t: Vec<f32> = (0..graphs.len()).map(|i| (i as f32 * 0.37) % 1.0).collect();
+    let want = model
+        .forward(
+            &g,
+            &Tensor::from_vec(x.clone(), (g.n, 2), &dev).unwrap(),
+            &Tensor::from_vec(t.clone(), graphs.len(), &dev).unwrap(),
+        )
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    let got = fused.velocity(&fused.embed(&data), &data, &x, &t);
+    assert_eq!(got.len(), want.len());
+    let scale = want.iter().map(|v| v.abs()).fold(0f32, f32::max);
+    let err = got
+        .iter()
+        .zip(&want)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    assert!(scale > 1e-3, "the velocity is not trivially zero ({scale})");
+    assert!(
+        err <= 1e-4 * scale.max(1.0),
+        "fused vs candle: max |diff| {err} (scale {scale})"
+    );
 }

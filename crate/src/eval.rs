@@ -105,7 +105,7 @@ pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
     evaluate_mesh_with(mesh, opts, None)
 }
 
-/// [`evaluate_mesh`] with the learned model (needed when `opts.methods` has [`Method::Model`]), sampled with
+/// [`evaluate_mesh`] with the learned model (needed when `opts.methods` has a [`Method::is_learned`] method), sampled with
 /// `sample`.
 pub fn evaluate_mesh_with(
     mesh: &Mesh,
@@ -130,25 +130,31 @@ pub fn evaluate_mesh_with(
                     None => true,
                 })
                 .collect();
+            // One deterministic set of samples serves both learned methods; model+rectify rectifies it.
             let mut learned: Vec<Option<Result<Vec<glam::Vec2>>>> = vec![None; kept.len()];
-            if opts.methods.contains(&Method::Model) {
+            if opts.methods.iter().any(|m| m.is_learned()) {
                 let Some((net, sample)) = model else {
                     return Err(crate::Error::InvalidOption {
                         name: "method",
                         reason: "model needs weights (--weights)".into(),
                     });
                 };
-                learned = unwrap::flatten_charts_model(net, &kept, sample, 1, &mut |_, _| {})
-                    .into_iter()
-                    .map(Some)
-                    .collect();
+                learned =
+                    unwrap::flatten_charts_model(net, &kept, sample, 1, false, &mut |_, _| {})
+                        .into_iter()
+                        .map(Some)
+                        .collect();
             }
             for (ci, c) in kept.iter().enumerate() {
                 for &method in &opts.methods {
-                    let flat = if method == Method::Model {
-                        learned[ci]
-                            .take()
-                            .unwrap_or_else(|| unwrap::flatten_chart(c, method))
+                    let flat = if method.is_learned() {
+                        let mut flat = learned[ci]
+                            .clone()
+                            .unwrap_or_else(|| unwrap::flatten_chart(c, method));
+                        if let (Method::ModelRectify, Ok(uv)) = (method, flat.as_mut()) {
+                            unwrap::rectify_or_keep(c, uv);
+                        }
+                        flat
                     } else {
                         unwrap::flatten_chart(c, method)
                     };

@@ -9,11 +9,11 @@
 //! dreamuv unwrap in.glb -o out.glb --method model --steps 8 --seed 1 --samples 4
 //! ```
 
-use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::features::ChartGraph;
-use crate::model::{ce, FlowNet, GraphBatch, Prior};
+use crate::infer::Fused;
+use crate::model::{BatchData, FlowNet, Prior};
 use crate::Result;
 
 /// A small deterministic generator (SplitMix64 + Box-Muller): the same seed gives the same noise natively and
@@ -120,8 +120,8 @@ pub fn sample(
         return Ok(Vec::new());
     }
     let steps = opts.steps.clamp(1, 256);
-    let dev = Device::Cpu;
-    let batch = GraphBatch::new(graphs, &model.cfg, &dev)?;
+    let net = Fused::new(model)?;
+    let batch = BatchData::new(graphs, &model.cfg)?;
     let mut rng = Rng::new(opts.seed);
     let temperature = opts.temperature_for(model.cfg.prior);
     let x0 = start(
@@ -130,19 +130,15 @@ pub fn sample(
         model.cfg.noise_std * temperature,
         &mut rng,
     );
-    let run = |progress: &mut dyn FnMut(usize, usize)| -> candle_core::Result<Vec<f32>> {
-        let e = model.embed(&batch)?;
-        let mut x = Tensor::from_vec(x0.concat(), (batch.n, 2), &dev)?;
-        let dt = 1.0 / steps as f64;
-        for s in 0..steps {
-            let t = Tensor::full((s as f64 * dt) as f32, batch.charts, &dev)?;
-            let v = model.forward_embedded(&e, &batch, &x, &t)?;
-            x = (x + v.affine(dt, 0.0)?)?;
-            progress(s + 1, steps);
-        }
-        x.flatten_all()?.to_vec1::<f32>()
-    };
-    let flat = run(progress).map_err(ce)?;
+    let e = net.embed(&batch);
+    let mut flat: Vec<f32> = x0.concat();
+    let dt = 1.0 / steps as f32;
+    for s in 0..steps {
+        let t = vec![s as f32 * dt; batch.charts];
+        let v = net.velocity(&e, &batch, &flat, &t);
+        flat.iter_mut().zip(&v).for_each(|(x, v)| *x += v * dt);
+        progress(s + 1, steps);
+    }
     let mut out = Vec::with_capacity(graphs.len());
     let mut at = 0;
     for g in graphs {
@@ -200,6 +196,8 @@ impl Default for LossWeights {
 #[cfg(not(target_arch = "wasm32"))]
 pub mod loss {
     use super::*;
+    use crate::model::GraphBatch;
+    use candle_core::{Device, Tensor};
 
     /// Per-vertex weights `[n]` from the charts' boundary flags.
     pub fn vertex_weights(

@@ -34,6 +34,7 @@ mod error;
 pub mod eval;
 pub mod features;
 pub mod flow;
+pub mod infer;
 pub mod io;
 mod mesh;
 pub mod metrics;

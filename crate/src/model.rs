@@ -163,18 +163,38 @@ pub struct GraphBatch {
     pub inv_chart_size: Tensor,
 }
 
-impl GraphBatch {
-    /// Stack encoded charts into one batch on `dev`.
-    pub fn new(
-        graphs: &[&crate::features::ChartGraph],
-        cfg: &Config,
-        dev: &Device,
-    ) -> Result<GraphBatch> {
+/// A batch's raw arrays (row-major), before they become tensors: what [`crate::infer`] reads directly.
+#[derive(Debug, Clone, Default)]
+pub struct BatchData {
+    /// Vertices in the batch.
+    pub n: usize,
+    /// Charts in the batch.
+    pub charts: usize,
+    /// Neighbour slots per vertex.
+    pub k: usize,
+    /// `[n * input_dim]` static features.
+    pub features: Vec<f32>,
+    /// `[n * k]` neighbour indices into the batch (masked slots point at a real vertex and carry mask 0).
+    pub nbr: Vec<u32>,
+    /// `[n * k]` neighbour mask (1 real, 0 padding).
+    pub mask: Vec<f32>,
+    /// `[n]` 1 / (real neighbours).
+    pub inv_count: Vec<f32>,
+    /// `[n]` chart index per vertex.
+    pub chart: Vec<u32>,
+    /// `[charts]` 1 / vertices per chart.
+    pub inv_chart_size: Vec<f32>,
+}
+
+impl BatchData {
+    /// Stack encoded charts into one batch.
+    pub fn new(graphs: &[&crate::features::ChartGraph], cfg: &Config) -> Result<BatchData> {
         let k = cfg.k;
-        let dim = cfg.input_dim();
-        let mut feats = Vec::new();
-        let (mut nbr, mut mask, mut inv_count, mut chart, mut inv_size) =
-            (vec![], vec![], vec![], vec![], vec![]);
+        let mut d = BatchData {
+            charts: graphs.len(),
+            k,
+            ..Default::default()
+        };
         let mut base = 0u32;
         for (c, g) in graphs.iter().enumerate() {
             if g.k != k {
@@ -183,29 +203,50 @@ impl GraphBatch {
                     reason: format!("chart encoded with k={} but the model uses k={k}", g.k),
                 });
             }
-            feats.extend(g.static_features(cfg.sh_degree, cfg.prior == Prior::Lscm));
-            nbr.extend(g.nbr.iter().map(|&j| j + base));
-            mask.extend_from_slice(&g.mask);
+            d.features
+                .extend(g.static_features(cfg.sh_degree, cfg.prior == Prior::Lscm));
+            d.nbr.extend(g.nbr.iter().map(|&j| j + base));
+            d.mask.extend_from_slice(&g.mask);
             for i in 0..g.n {
                 let cnt: f32 = g.mask[i * k..(i + 1) * k].iter().sum();
-                inv_count.push(1.0 / cnt.max(1.0));
+                d.inv_count.push(1.0 / cnt.max(1.0));
             }
-            chart.extend(std::iter::repeat_n(c as u32, g.n));
-            inv_size.push(1.0 / g.n.max(1) as f32);
+            d.chart.extend(std::iter::repeat_n(c as u32, g.n));
+            d.inv_chart_size.push(1.0 / g.n.max(1) as f32);
             base += g.n as u32;
         }
-        let n = base as usize;
-        Ok(GraphBatch {
-            n,
-            charts: graphs.len(),
-            k,
-            features: Tensor::from_vec(feats, (n, dim), dev).map_err(ce)?,
-            nbr: Tensor::from_vec(nbr, n * k, dev).map_err(ce)?,
-            mask: Tensor::from_vec(mask, (n, k, 1), dev).map_err(ce)?,
-            inv_count: Tensor::from_vec(inv_count, (n, 1), dev).map_err(ce)?,
-            chart: Tensor::from_vec(chart, n, dev).map_err(ce)?,
-            inv_chart_size: Tensor::from_vec(inv_size, (graphs.len(), 1), dev).map_err(ce)?,
-        })
+        d.n = base as usize;
+        Ok(d)
+    }
+}
+
+impl GraphBatch {
+    /// Stack encoded charts into one batch on `dev`.
+    pub fn new(
+        graphs: &[&crate::features::ChartGraph],
+        cfg: &Config,
+        dev: &Device,
+    ) -> Result<GraphBatch> {
+        GraphBatch::from_data(BatchData::new(graphs, cfg)?, cfg, dev)
+    }
+
+    /// The tensors of a [`BatchData`].
+    pub fn from_data(d: BatchData, cfg: &Config, dev: &Device) -> Result<GraphBatch> {
+        let (n, k, charts) = (d.n, d.k, d.charts);
+        let t = || -> candle_core::Result<GraphBatch> {
+            Ok(GraphBatch {
+                n,
+                charts,
+                k,
+                features: Tensor::from_vec(d.features, (n, cfg.input_dim()), dev)?,
+                nbr: Tensor::from_vec(d.nbr, n * k, dev)?,
+                mask: Tensor::from_vec(d.mask, (n, k, 1), dev)?,
+                inv_count: Tensor::from_vec(d.inv_count, (n, 1), dev)?,
+                chart: Tensor::from_vec(d.chart, n, dev)?,
+                inv_chart_size: Tensor::from_vec(d.inv_chart_size, (charts, 1), dev)?,
+            })
+        };
+        t().map_err(ce)
     }
 
     /// Per-chart mean of `x` (`[n, c]`), broadcast back to the vertices.
@@ -239,10 +280,10 @@ fn norm(x: &Tensor) -> candle_core::Result<Tensor> {
 }
 
 /// EdgeConv: `m_ij = relu(A x_i + B (x_j - x_i))`, masked mean over neighbours, then a projection.
-struct EdgeConv {
-    a: Linear,
-    b: Linear,
-    out: Linear,
+pub(crate) struct EdgeConv {
+    pub(crate) a: Linear,
+    pub(crate) b: Linear,
+    pub(crate) out: Linear,
 }
 
 impl EdgeConv {
@@ -267,9 +308,9 @@ impl EdgeConv {
 }
 
 /// Multi-head attention of each vertex over its neighbour slots (masked softmax).
-struct GraphAttention {
-    qkv: Linear,
-    out: Linear,
+pub(crate) struct GraphAttention {
+    pub(crate) qkv: Linear,
+    pub(crate) out: Linear,
     heads: usize,
 }
 
@@ -313,12 +354,12 @@ impl GraphAttention {
 }
 
 /// One residual pre-norm block with adaptive normalisation from the time embedding.
-struct Block {
-    modulation: Linear,
-    edge: EdgeConv,
-    attn: GraphAttention,
-    mlp_in: Linear,
-    mlp_out: Linear,
+pub(crate) struct Block {
+    pub(crate) modulation: Linear,
+    pub(crate) edge: EdgeConv,
+    pub(crate) attn: GraphAttention,
+    pub(crate) mlp_in: Linear,
+    pub(crate) mlp_out: Linear,
 }
 
 impl Block {
@@ -355,15 +396,15 @@ impl Block {
 pub struct FlowNet {
     /// The configuration it was built with.
     pub cfg: Config,
-    embed_static: Linear,
-    embed_x: Linear,
-    time_in: Linear,
-    time_out: Linear,
-    blocks: Vec<Block>,
-    pool_score: Linear,
-    pool_fuse: Linear,
-    head: Linear,
-    skip: Linear,
+    pub(crate) embed_static: Linear,
+    pub(crate) embed_x: Linear,
+    pub(crate) time_in: Linear,
+    pub(crate) time_out: Linear,
+    pub(crate) blocks: Vec<Block>,
+    pub(crate) pool_score: Linear,
+    pub(crate) pool_fuse: Linear,
+    pub(crate) head: Linear,
+    pub(crate) skip: Linear,
 }
 
 impl FlowNet {

@@ -60,17 +60,22 @@ pub enum Method {
     /// The learned flow model ([`crate::model::FlowNet`]), sampled with the Euler sampler, then aligned; needs
     /// weights ([`unwrap_mesh_with`]).
     Model,
+    /// The model's layout, then straightened by [`crate::rectify`] as for `lscm+rectify` (kept only where that
+    /// stays valid and packs better); needs weights.
+    #[serde(rename = "model+rectify")]
+    ModelRectify,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Gt,
         Method::Lscm,
         Method::LscmAlign,
         Method::Harmonic,
         Method::LscmRectify,
         Method::Model,
+        Method::ModelRectify,
     ];
 
     /// The methods that need no weights.
@@ -91,8 +96,17 @@ impl Method {
             Method::Harmonic => "harmonic",
             Method::LscmRectify => "lscm+rectify",
             Method::Model => "model",
+            Method::ModelRectify => "model+rectify",
         }
     }
+
+    /// Whether the method samples the learned model (and needs weights).
+    pub fn is_learned(self) -> bool {
+        matches!(self, Method::Model | Method::ModelRectify)
+    }
+
+    /// The learned methods.
+    pub const LEARNED: [Method; 2] = [Method::Model, Method::ModelRectify];
 }
 
 impl fmt::Display for Method {
@@ -205,7 +219,7 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
             classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
         }
         Method::Gt => unreachable!("handled above"),
-        Method::Model => {
+        Method::Model | Method::ModelRectify => {
             return Err(Error::InvalidOption {
                 name: "method",
                 reason: "the model method needs weights (unwrap_mesh_with, or --weights on the command line)".into(),
@@ -220,30 +234,41 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         classic::align_to_axes(&mut uv);
     }
     if method == Method::LscmRectify {
-        // A rejection (or an error) keeps the aligned LSCM layout, which is this method's fallback by design.
-        if let Ok(r) = rectify::rectify(
-            &chart.positions,
-            &chart.triangles,
-            &uv,
-            &RectifyOptions::default(),
-        ) {
-            uv = r.uv;
-        }
+        rectify_or_keep(chart, &mut uv);
     }
     Ok(uv)
+}
+
+/// Rectify `uv` in place where [`rectify::rectify`] accepts it; a rejection (or an error) keeps the input, which
+/// is the rectifying methods' fallback by design.
+pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
+    if let Ok(r) = rectify::rectify(
+        &chart.positions,
+        &chart.triangles,
+        uv,
+        &RectifyOptions::default(),
+    ) {
+        if r.applied {
+            *uv = r.uv;
+        }
+    }
 }
 
 /// Vertex budget of one sampling batch (many charts in one graph).
 const MODEL_BATCH_VERTICES: usize = 4000;
 
 /// Flatten charts with the learned model: encode each (LSCM prior), sample `samples` layouts per chart in
-/// batches, bring them to 3D scale and align them to the axes; per chart the flip-free layout that packs best
-/// is kept. One result per chart (an error for charts that cannot be encoded, e.g. not a disk).
+/// batches, bring them to 3D scale and align them to the axes (and rectify them, with `rectify`); flipped
+/// triangles are repaired inside the sample's boundary ([`post::finalize`], interior re-solve only). Per chart
+/// the valid layout that packs best is kept; a chart with no valid sample gets its (equally processed) LSCM
+/// prior when that is valid. One result per chart (an error for charts that cannot be encoded, e.g. not a
+/// disk).
 pub fn flatten_charts_model(
     model: &FlowNet,
     charts: &[&Chart],
     sample: &SampleOptions,
     samples: usize,
+    rectify: bool,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Result<Vec<Vec2>>> {
     let encoded: Vec<Result<ChartGraph>> = charts
@@ -272,6 +297,27 @@ pub fn flatten_charts_model(
     let samples = samples.clamp(1, 64);
     let total = groups.len() * samples * sample.steps.clamp(1, 256);
     let mut done = 0;
+    // Aligned (and rectified) 3D-scale layout of a normalised one, with flips repaired inside a kept
+    // boundary; scored flip-free first, then by pack.
+    let finish = |c: &Chart, g: &ChartGraph, uv: &[[f32; 2]]| -> Option<(f64, Vec<Vec2>)> {
+        let mut uv = g.to_chart_uv(uv);
+        if uv.iter().any(|p| !p.is_finite()) {
+            return None;
+        }
+        classic::align_to_axes(&mut uv);
+        if rectify {
+            rectify_or_keep(c, &mut uv);
+        }
+        let interior_only = post::FinalizeOptions {
+            interior: true,
+            disk_fallback: false,
+        };
+        let valid = post::finalize(&c.positions, &c.triangles, &mut uv, &interior_only)
+            .is_ok_and(|r| r.after.is_valid());
+        let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+        let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
+        Some((score, uv))
+    };
     for k in 0..samples {
         // Automatic temperature: the first sample is the model's most likely layout, the others explore.
         let temperature = match (sample.temperature, k) {
@@ -295,21 +341,27 @@ pub fn flatten_charts_model(
                 Err(e) => group.iter().for_each(|&i| errors[i] = Some(e.clone())),
                 Ok(out) => {
                     for (&i, uv) in group.iter().zip(out) {
-                        let c = charts[i];
                         let Ok(g) = &encoded[i] else { continue };
-                        let mut uv = g.to_chart_uv(&uv);
-                        if uv.iter().any(|p| !p.is_finite()) {
-                            continue;
-                        }
-                        classic::align_to_axes(&mut uv);
-                        let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
-                        // flip-free first, then pack
-                        let score = m.pack.min(1.0) - if m.flipped > 0.0 { 10.0 } else { 0.0 };
-                        if best[i].as_ref().is_none_or(|(s, _)| score > *s) {
-                            best[i] = Some((score, uv));
+                        if let Some((score, uv)) = finish(charts[i], g, &uv) {
+                            if best[i].as_ref().is_none_or(|(s, _)| score > *s) {
+                                best[i] = Some((score, uv));
+                            }
                         }
                     }
                 }
+            }
+        }
+    }
+    // A chart none of whose samples is valid gets its prior (LSCM, aligned and rectified as the samples
+    // were) when that one is valid: the model never makes a chart worse than its classical start.
+    for &i in &ok {
+        if best[i].as_ref().is_some_and(|(s, _)| *s >= 0.0) {
+            continue;
+        }
+        let Ok(g) = &encoded[i] else { continue };
+        if let Some((score, uv)) = finish(charts[i], g, &g.prior) {
+            if score >= 0.0 {
+                best[i] = Some((score, uv));
             }
         }
     }
@@ -371,7 +423,7 @@ pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
     unwrap_mesh_with(mesh, opts, None, &mut |_, _, _| {})
 }
 
-/// [`unwrap_mesh`] with the learned model (required for [`Method::Model`]) and a progress callback
+/// [`unwrap_mesh`] with the learned model (required for the [`Method::is_learned`] methods) and a progress callback
 /// `progress(stage, done, total)` with stages "charts", "flatten", "pack".
 pub fn unwrap_mesh_with(
     mesh: &Mesh,
@@ -386,16 +438,22 @@ pub fn unwrap_mesh_with(
     let charts = mesh_charts(mesh, opts.uv_set, &mut warnings);
     progress("charts", charts.len(), charts.len());
     let mut model_uvs: Vec<Option<Result<Vec<Vec2>>>> = match (opts.method, model) {
-        (Method::Model, Some(m)) => {
+        (method, Some(m)) if method.is_learned() => {
             let refs: Vec<&Chart> = charts.iter().collect();
-            flatten_charts_model(m, &refs, &opts.sample, opts.samples, &mut |d, t| {
-                progress("flatten", d, t)
-            })
+            let rectify = method == Method::ModelRectify;
+            flatten_charts_model(
+                m,
+                &refs,
+                &opts.sample,
+                opts.samples,
+                rectify,
+                &mut |d, t| progress("flatten", d, t),
+            )
             .into_iter()
             .map(Some)
             .collect()
         }
-        (Method::Model, None) => {
+        (method, None) if method.is_learned() => {
             return Err(Error::InvalidOption {
                 name: "method",
                 reason: "the model method needs weights (load them first, or pass --weights)"
@@ -412,7 +470,7 @@ pub fn unwrap_mesh_with(
             Some(r) => r,
             None => flatten_chart(chart, opts.method),
         };
-        if opts.method != Method::Model {
+        if !opts.method.is_learned() {
             progress("flatten", ci + 1, charts.len());
         }
         let (uv, method, fallback) = match flat {

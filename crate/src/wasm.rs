@@ -282,7 +282,7 @@ impl Unwrapper {
         let mesh = &asset.mesh;
         let methods: Vec<Method> = Method::CLASSICAL
             .into_iter()
-            .chain(self.model.as_ref().map(|_| Method::Model))
+            .chain(self.model.iter().flat_map(|_| Method::LEARNED))
             .collect();
         let total = methods.len() as u32;
         let mut rows = Vec::new();

@@ -91,7 +91,7 @@ impl ModelArgs {
         &self,
         methods: &[Method],
     ) -> Result<Option<(dreamuv::model::FlowNet, dreamuv::flow::SampleOptions)>> {
-        if !methods.contains(&Method::Model) {
+        if !methods.iter().any(|m| m.is_learned()) {
             return Ok(None);
         }
         let bytes = std::fs::read(&self.weights).map_err(|e| {
@@ -703,7 +703,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
         Method::LscmRectify,
     ];
     if net.is_some() {
-        methods.push(Method::Model);
+        methods.extend(Method::LEARNED);
     }
     let mut files = Vec::new();
     for p in paths {
@@ -732,7 +732,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
                 unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut |_, _, _| {})?;
                 best = best.min(t0.elapsed().as_secs_f64() * 1e3);
             }
-            let per_step = if method == Method::Model {
+            let per_step = if method.is_learned() {
                 format!(
                     "{:.3}",
                     best / model.steps.max(1) as f64 / (verts.max(1) as f64 / 1000.0)

@@ -1,0 +1,329 @@
+//! Fused, forward-only inference of [`FlowNet`]: the sampler's fast path, natively and in wasm.
+//!
+//! [`FlowNet`] (candle) is what trains: every op is differentiable, and each elementwise step of a block
+//! allocates a `[n, K, width]` tensor. Sampling needs no gradient, so [`Fused`] runs the same network on plain
+//! row-major `f32` slices: the linear layers go through `gemm` (the kernels candle itself uses, simd128 in
+//! wasm), and everything between them is one loop per stage — adaptive layer norm, EdgeConv's gather + add +
+//! ReLU + masked mean, neighbour attention's logits + masked softmax + weighted sum, GELU, pooling — with no
+//! intermediate per-neighbour tensor. The arithmetic is the candle model's, term for term (`tests/model.rs`
+//! checks the two agree to float rounding); only the order of some sums differs.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`Fused::new`] | copy the weights out of a [`FlowNet`] |
+//! | [`Fused::embed`] | the static embedding, once per batch |
+//! | [`Fused::velocity`] | `v_θ(x_t, t)` for a batch ([`BatchData`]), zero-mean per chart |
+
+use candle_nn::Linear;
+
+use crate::model::{ce, BatchData, Config, FlowNet};
+use crate::Result;
+
+/// One linear layer, `y = x Wᵀ + b`, with `W` as candle stores it (`[out, in]`, row-major).
+struct Lin {
+    w: Vec<f32>,
+    b: Option<Vec<f32>>,
+    inp: usize,
+    out: usize,
+}
+
+impl Lin {
+    fn new(l: &Linear) -> candle_core::Result<Lin> {
+        let (out, inp) = l.weight().dims2()?;
+        Ok(Lin {
+            w: l.weight().flatten_all()?.to_vec1::<f32>()?,
+            b: l.bias()
+                .map(|b| b.flatten_all()?.to_vec1::<f32>())
+                .transpose()?,
+            inp,
+            out,
+        })
+    }
+
+    /// `x`: `[rows, inp]` → `[rows, out]`.
+    fn apply(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        debug_assert_eq!(x.len(), rows * self.inp);
+        let mut y = vec![0f32; rows * self.out];
+        if rows > 0 && self.inp > 0 {
+            // SAFETY: the pointers cover `rows × inp` (x), `out × inp` (w) and `rows × out` (y) elements, and
+            // the strides below index inside them: x and y row-major, w read as its transpose.
+            unsafe {
+                gemm::gemm(
+                    rows,
+                    self.out,
+                    self.inp,
+                    y.as_mut_ptr(),
+                    1,
+                    self.out as isize,
+                    false,
+                    x.as_ptr(),
+                    1,
+                    self.inp as isize,
+                    self.w.as_ptr(),
+                    self.inp as isize,
+                    1,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
+                );
+            }
+        }
+        if let Some(b) = &self.b {
+            for row in y.chunks_exact_mut(self.out) {
+                row.iter_mut().zip(b).for_each(|(v, b)| *v += b);
+            }
+        }
+        y
+    }
+}
+
+struct Block {
+    modulation: Lin,
+    edge_a: Lin,
+    edge_b: Lin,
+    edge_out: Lin,
+    qkv: Lin,
+    attn_out: Lin,
+    mlp_in: Lin,
+    mlp_out: Lin,
+}
+
+/// A [`FlowNet`]'s weights, laid out for the fused forward pass.
+pub struct Fused {
+    /// The configuration of the network.
+    pub cfg: Config,
+    embed_static: Lin,
+    embed_x: Lin,
+    time_in: Lin,
+    time_out: Lin,
+    blocks: Vec<Block>,
+    pool_score: Lin,
+    pool_fuse: Lin,
+    head: Lin,
+    skip: Lin,
+}
+
+fn silu(x: f32) -> f32 {
+    x / (1.0 + (-x).exp())
+}
+
+fn gelu_erf(x: f32) -> f32 {
+    (candle_core::cpu::erf::erf_f32(x * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * x
+}
+
+/// Layer norm of one row without affine parameters, as `model::norm`.
+fn norm_row(x: &[f32], out: &mut [f32]) {
+    let w = x.len() as f32;
+    let mean = x.iter().sum::<f32>() / w;
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / w;
+    let inv = 1.0 / (var + 1e-5).sqrt();
+    out.iter_mut()
+        .zip(x)
+        .for_each(|(o, v)| *o = (v - mean) * inv);
+}
+
+impl Fused {
+    /// Copy the weights of `net`.
+    pub fn new(net: &FlowNet) -> Result<Fused> {
+        let build = || -> candle_core::Result<Fused> {
+            Ok(Fused {
+                cfg: net.cfg.clone(),
+                embed_static: Lin::new(&net.embed_static)?,
+                embed_x: Lin::new(&net.embed_x)?,
+                time_in: Lin::new(&net.time_in)?,
+                time_out: Lin::new(&net.time_out)?,
+                blocks: net
+                    .blocks
+                    .iter()
+                    .map(|b| {
+                        Ok(Block {
+                            modulation: Lin::new(&b.modulation)?,
+                            edge_a: Lin::new(&b.edge.a)?,
+                            edge_b: Lin::new(&b.edge.b)?,
+                            edge_out: Lin::new(&b.edge.out)?,
+                            qkv: Lin::new(&b.attn.qkv)?,
+                            attn_out: Lin::new(&b.attn.out)?,
+                            mlp_in: Lin::new(&b.mlp_in)?,
+                            mlp_out: Lin::new(&b.mlp_out)?,
+                        })
+                    })
+                    .collect::<candle_core::Result<_>>()?,
+                pool_score: Lin::new(&net.pool_score)?,
+                pool_fuse: Lin::new(&net.pool_fuse)?,
+                head: Lin::new(&net.head)?,
+                skip: Lin::new(&net.skip)?,
+            })
+        };
+        build().map_err(ce)
+    }
+
+    /// The static embedding `[n, width]` of a batch (reused for every Euler step).
+    pub fn embed(&self, d: &BatchData) -> Vec<f32> {
+        self.embed_static.apply(&d.features, d.n)
+    }
+
+    /// Adaptive layer norm: `norm(h) * (1 + scale) + shift`, scale/shift pair `i` of the chart's modulation.
+    fn ada(&self, h: &[f32], m: &[f32], d: &BatchData, i: usize) -> Vec<f32> {
+        let w = self.cfg.width;
+        let mut out = vec![0f32; h.len()];
+        for v in 0..d.n {
+            let row = &mut out[v * w..(v + 1) * w];
+            norm_row(&h[v * w..(v + 1) * w], row);
+            let mc = &m[d.chart[v] as usize * 6 * w..][..6 * w];
+            let (scale, shift) = (&mc[2 * i * w..][..w], &mc[(2 * i + 1) * w..][..w]);
+            for j in 0..w {
+                row[j] = row[j] * (scale[j] + 1.0) + shift[j];
+            }
+        }
+        out
+    }
+
+    /// EdgeConv: masked mean over neighbours of `relu((A - B) x_i + a + B x_j)`, then the projection.
+    fn edge(&self, b: &Block, x: &[f32], d: &BatchData) -> Vec<f32> {
+        let (w, k) = (self.cfg.width, d.k);
+        let bx = b.edge_b.apply(x, d.n);
+        let ax = b.edge_a.apply(x, d.n);
+        let mut agg = vec![0f32; d.n * w];
+        let mut p = vec![0f32; w];
+        for v in 0..d.n {
+            for j in 0..w {
+                p[j] = ax[v * w + j] - bx[v * w + j];
+            }
+            let row = &mut agg[v * w..(v + 1) * w];
+            for s in 0..k {
+                if d.mask[v * k + s] == 0.0 {
+                    continue;
+                }
+                let nb = &bx[d.nbr[v * k + s] as usize * w..][..w];
+                for j in 0..w {
+                    row[j] += (nb[j] + p[j]).max(0.0);
+                }
+            }
+            let c = d.inv_count[v];
+            row.iter_mut().for_each(|r| *r *= c);
+        }
+        b.edge_out.apply(&agg, d.n)
+    }
+
+    /// Multi-head attention of each vertex over its neighbour slots (masked softmax), then the projection.
+    fn attention(&self, b: &Block, x: &[f32], d: &BatchData) -> Vec<f32> {
+        let (w, k, heads) = (self.cfg.width, d.k, self.cfg.heads);
+        let dh = w / heads;
+        let scale = 1.0 / (dh as f32).sqrt();
+        let qkv = b.qkv.apply(x, d.n);
+        let mut o = vec![0f32; d.n * w];
+        let mut logit = vec![0f32; k];
+        for v in 0..d.n {
+            let q = &qkv[v * 3 * w..][..w];
+            for h in 0..heads {
+                let qh = &q[h * dh..(h + 1) * dh];
+                for s in 0..k {
+                    let nb = d.nbr[v * k + s] as usize;
+                    let kh = &qkv[nb * 3 * w + w + h * dh..][..dh];
+                    let dot: f32 = kh.iter().zip(qh).map(|(a, b)| a * b).sum();
+                    logit[s] = dot * scale + (d.mask[v * k + s] - 1.0) * 1e4;
+                }
+                let shift = logit.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let mut den = 0f32;
+                for s in 0..k {
+                    logit[s] = (logit[s] - shift).exp() * d.mask[v * k + s];
+                    den += logit[s];
+                }
+                let den = den + 1e-9;
+                let oh = &mut o[v * w + h * dh..][..dh];
+                for s in 0..k {
+                    let a = logit[s] / den;
+                    if a == 0.0 {
+                        continue;
+                    }
+                    let nb = d.nbr[v * k + s] as usize;
+                    let vh = &qkv[nb * 3 * w + 2 * w + h * dh..][..dh];
+                    oh.iter_mut().zip(vh).for_each(|(o, v)| *o += a * v);
+                }
+            }
+        }
+        b.attn_out.apply(&o, d.n)
+    }
+
+    /// Velocity `[n, 2]` at `x` (`[n, 2]`) and per-chart times `t`, given [`Fused::embed`]'s `e`. Zero mean
+    /// per chart. The same function as [`FlowNet::forward_embedded`].
+    pub fn velocity(&self, e: &[f32], d: &BatchData, x: &[f32], t: &[f32]) -> Vec<f32> {
+        let (w, n, charts) = (self.cfg.width, d.n, d.charts);
+        let f = self.cfg.time_freqs;
+        let freqs: Vec<f32> = (0..f)
+            .map(|i| std::f32::consts::PI * 2f32.powf(6.0 * i as f32 / f as f32))
+            .collect();
+        let mut tf = vec![0f32; charts * 2 * f];
+        for (c, &tc) in t.iter().enumerate().take(charts) {
+            for (i, fr) in freqs.iter().enumerate() {
+                tf[c * 2 * f + i] = (tc * fr).sin();
+                tf[c * 2 * f + f + i] = (tc * fr).cos();
+            }
+        }
+        let mut c = self.time_in.apply(&tf, charts);
+        c.iter_mut().for_each(|v| *v = silu(*v));
+        let mut c = self.time_out.apply(&c, charts);
+        c.iter_mut().for_each(|v| *v = silu(*v));
+        let mut h = self.embed_x.apply(x, n);
+        h.iter_mut().zip(e).for_each(|(h, e)| *h += e);
+        for b in &self.blocks {
+            let m = b.modulation.apply(&c, charts);
+            let y = self.edge(b, &self.ada(&h, &m, d, 0), d);
+            h.iter_mut().zip(&y).for_each(|(h, y)| *h += y);
+            let y = self.attention(b, &self.ada(&h, &m, d, 1), d);
+            h.iter_mut().zip(&y).for_each(|(h, y)| *h += y);
+            let mut z = b.mlp_in.apply(&self.ada(&h, &m, d, 2), n);
+            z.iter_mut().for_each(|v| *v = gelu_erf(*v));
+            let y = b.mlp_out.apply(&z, n);
+            h.iter_mut().zip(&y).for_each(|(h, y)| *h += y);
+        }
+        // attention pooling per chart (one global shift, as in the candle model)
+        let s = self.pool_score.apply(&h, n);
+        let shift = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut den = vec![0f32; charts];
+        let mut num = vec![0f32; charts * w];
+        for v in 0..n {
+            let a = (s[v] - shift).exp();
+            let ch = d.chart[v] as usize;
+            den[ch] += a;
+            num[ch * w..(ch + 1) * w]
+                .iter_mut()
+                .zip(&h[v * w..(v + 1) * w])
+                .for_each(|(p, h)| *p += h * a);
+        }
+        for ch in 0..charts {
+            let dd = den[ch] + 1e-12;
+            num[ch * w..(ch + 1) * w].iter_mut().for_each(|p| *p /= dd);
+        }
+        let fuse = self.pool_fuse.apply(&num, charts);
+        let mut hn = vec![0f32; n * w];
+        for v in 0..n {
+            let ch = d.chart[v] as usize;
+            let row = &mut h[v * w..(v + 1) * w];
+            row.iter_mut()
+                .zip(&fuse[ch * w..(ch + 1) * w])
+                .for_each(|(h, f)| *h += f);
+            norm_row(row, &mut hn[v * w..(v + 1) * w]);
+        }
+        let skip = self.skip.apply(&c, charts);
+        let mut vel = self.head.apply(&hn, n);
+        let mut mean = vec![0f32; charts * 2];
+        for v in 0..n {
+            let ch = d.chart[v] as usize;
+            for j in 0..2 {
+                vel[2 * v + j] += x[2 * v + j] * skip[ch];
+                mean[2 * ch + j] += vel[2 * v + j];
+            }
+        }
+        for v in 0..n {
+            let ch = d.chart[v] as usize;
+            for j in 0..2 {
+                vel[2 * v + j] -= mean[2 * ch + j] * d.inv_chart_size[ch];
+            }
+        }
+        vel
+    }
+}
