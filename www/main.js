@@ -9,7 +9,9 @@ const SAMPLES = [
   ["helmet__hele_corinthian_b.glb", "helmet (296)"],
   ["han_bixie.glb", "bixie (1050)"],
 ];
-const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", "lscm+rectify": "LSCM + rectify", model: "learned model" };
+const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", "lscm+rectify": "LSCM + rectify", model: "learned model", "model+rectify": "learned model + rectify" };
+const LEARNED = new Set(["model", "model+rectify"]);
+const CANDIDATES = 4; // layouts in the strip
 const STAGE_LABELS = {
   parse: "reading the file",
   charts: "finding the charts",
@@ -102,8 +104,53 @@ function options() {
     method: $("method").value || d.method,
     pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)) },
     uv_target: $("uv-target").value,
-    sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 8)) },
+    sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 4)), temperature: $("temperature").value === "" ? null : num("temperature", 1) },
   };
+}
+
+/** Options that explore: the start noise at the given temperature, or the training distribution's (1). */
+function exploring(opts) {
+  return { ...opts, sample: { ...opts.sample, temperature: opts.sample.temperature ?? 1 } };
+}
+
+/** Show a result (an unwrap, or a candidate the user picked) as the new layout. */
+function showResult(msg) {
+  state.result = msg;
+  setImage("layout", "layout-empty", msg.png);
+  const seed = LEARNED.has(msg.method) ? ` (seed ${msg.seed})` : "";
+  $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}${seed}`;
+  $("download-glb").disabled = false;
+  $("download-png").disabled = false;
+  showWarnings([...(state.notes ?? []), ...msg.warnings]);
+  showCharts(msg);
+  upsertRow(msg);
+  updateView();
+  for (const b of $("candidates").querySelectorAll("button")) b.classList.toggle("chosen", b.candidate === msg);
+}
+
+function showCandidates(list) {
+  const strip = $("candidates");
+  strip.replaceChildren(
+    ...list.map((c, i) => {
+      const b = Object.assign(document.createElement("button"), { type: "button", title: `use candidate ${i + 1}` });
+      const url = URL.createObjectURL(new Blob([c.png], { type: "image/png" }));
+      const img = Object.assign(document.createElement("img"), { src: url, alt: `candidate ${i + 1}` });
+      img.onload = () => URL.revokeObjectURL(url);
+      const flipped = c.metrics.flipped > 0 ? `, flipped ${fmt(100 * c.metrics.flipped)} %` : "";
+      const cap = Object.assign(document.createElement("span"), { textContent: `seed ${c.seed}: pack ${fmt(c.metrics.pack)}${flipped}` });
+      b.append(img, cap);
+      b.candidate = c;
+      b.addEventListener("click", () => showResult(c));
+      return b;
+    }),
+  );
+  strip.hidden = list.length === 0;
+}
+
+function updateSampling() {
+  const learned = LEARNED.has($("method").value);
+  $("sample-again").disabled = !learned || !state.rows;
+  $("show-candidates").disabled = !learned || !state.rows;
 }
 
 function renderOptions() {
@@ -144,15 +191,11 @@ function onMessage(msg) {
       showTable();
       break;
     case "result":
-      state.result = msg;
-      setImage("layout", "layout-empty", msg.png);
-      $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}`;
-      $("download-glb").disabled = false;
-      $("download-png").disabled = false;
-      showWarnings([...(state.notes ?? []), ...msg.warnings]);
-      showCharts(msg);
-      upsertRow(msg);
-      updateView();
+      showResult(msg);
+      break;
+    case "candidates":
+      showCandidates(msg.list);
+      if (msg.list.length) showResult(msg.list[0]);
       break;
     case "result-png":
       if (state.result) state.result.png = msg.png;
@@ -165,6 +208,7 @@ function onMessage(msg) {
       setStatus(`${state.name}: done in ${ms.toFixed(0)} ms${summary}.`);
       $("options").disabled = false;
       $("legend").hidden = !$("heat").value;
+      updateSampling();
       break;
     }
     case "error":
@@ -410,7 +454,23 @@ function wire() {
     request("unwrap", { options: options(), render: renderOptions() });
   };
   $("run").addEventListener("click", rerun);
-  $("method").addEventListener("change", () => { highlightRow(); rerun(); });
+  $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
+  // the model is generative: another seed at a non-zero temperature is another plausible layout
+  $("sample-again").addEventListener("click", () => {
+    if (!state.name || !state.rows) return;
+    $("seed").value = Math.round(Number($("seed").value) || 0) + 1;
+    showError("");
+    $("options").disabled = true;
+    setStatus(`${state.name}: sampling again…`, true);
+    request("unwrap", { options: exploring(options()), render: renderOptions() });
+  });
+  $("show-candidates").addEventListener("click", () => {
+    if (!state.name || !state.rows) return;
+    showError("");
+    $("options").disabled = true;
+    setStatus(`${state.name}: sampling ${CANDIDATES} candidates…`, true);
+    request("candidates", { options: exploring(options()), count: CANDIDATES, render: renderOptions() });
+  });
   $("heat").addEventListener("change", () => {
     $("legend").hidden = !$("heat").value;
     if (!state.result) return;

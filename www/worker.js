@@ -1,8 +1,9 @@
 // The page's engine: a module worker that owns the wasm instance, so the page never blocks.
 //
-// Requests  { id, op: "load" | "unwrap" | "render", files?: { name: ArrayBuffer }, options?, render? }
+// Requests  { id, op: "load" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer }, options?,
+//             render?, count? }  ("candidates": `count` unwraps at seeds options.sample.seed + 1, + 2, ...)
 // Replies   { id, type: "progress", stage, done, total, method? }
-//           { id, type: "mesh" | "own" | "table" | "result" | "done", ... }   (partial results as they come)
+//           { id, type: "mesh" | "own" | "table" | "result" | "candidates" | "done", ... }   (as they come)
 //           { id, type: "error", message, trap }                              (trap: the instance is broken)
 //           { type: "ready", version, defaults, renderDefaults, methods } | { type: "fatal", message }
 // Big arrays travel as transferred ArrayBuffers. "load" keeps the files, so "unwrap" and "render" reuse them.
@@ -37,12 +38,11 @@ const ready = Promise.all([init(), fetchWeights()])
       unwrapper = new Unwrapper();
       note = `the model weights did not load (${e.message}); the classical methods still work`;
     }
-    const list = methods().filter((m) => m !== "model" || unwrapper.hasWeights);
-    if (unwrapper.hasWeights && !list.includes("model")) list.push("model");
+    const list = unwrapper.methods();
     postMessage({
       type: "ready",
       version: version(),
-      defaults: defaultOptions(),
+      defaults: unwrapper.defaultOptions(),
       renderDefaults: defaultRenderOptions(),
       methods: list,
       note,
@@ -59,11 +59,18 @@ function png(source, render) {
   return unwrapper.renderLayout(source, render).buffer;
 }
 
-function unwrapChosen(id, options, render) {
+/** Unwrap the loaded files; the result with its layout PNG and transferable buffers. */
+function unwrapOnce(id, options, render) {
   const progress = (p) => send(id, "progress", { ...p });
   const out = unwrapper.unwrap(files, options, progress);
   const layout = png(null, render);
-  send(id, "result", { ...out, glb: out.glb.buffer, uv: out.uv.buffer, png: layout }, [out.glb.buffer, out.uv.buffer, layout]);
+  const msg = { ...out, seed: options.sample?.seed ?? 0, glb: out.glb.buffer, uv: out.uv.buffer, png: layout };
+  return [msg, [out.glb.buffer, out.uv.buffer, layout]];
+}
+
+function unwrapChosen(id, options, render) {
+  const [msg, transfer] = unwrapOnce(id, options, render);
+  send(id, "result", msg, transfer);
 }
 
 function ownLayout(id, render) {
@@ -91,6 +98,20 @@ const ops = {
   unwrap(id, msg) {
     if (!files) throw new Error("no file loaded");
     unwrapChosen(id, msg.options, msg.render);
+  },
+  candidates(id, msg) {
+    if (!files) throw new Error("no file loaded");
+    const count = Math.max(1, Math.min(8, msg.count ?? 4));
+    const seed = msg.options.sample?.seed ?? 0;
+    const list = [];
+    const transfer = [];
+    for (let i = 1; i <= count; i++) {
+      const options = { ...msg.options, sample: { ...msg.options.sample, seed: seed + i } };
+      const [one, buffers] = unwrapOnce(id, options, msg.render);
+      list.push(one);
+      transfer.push(...buffers);
+    }
+    send(id, "candidates", { list }, transfer);
   },
   render(id, msg) {
     if (!files) throw new Error("no file loaded");

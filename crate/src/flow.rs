@@ -50,7 +50,7 @@ impl Rng {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SampleOptions {
-    /// Euler steps. Default 8. Valid: 1..=256.
+    /// Euler steps. Default 4 (chosen on the val split: docs/results-val.md's Euler-step ablation). Valid: 1..=256.
     pub steps: usize,
     /// Seed of the start noise. Default 0.
     pub seed: u64,
@@ -76,7 +76,7 @@ impl SampleOptions {
 impl Default for SampleOptions {
     fn default() -> Self {
         SampleOptions {
-            steps: 8,
+            steps: 4,
             seed: 0,
             temperature: None,
         }

@@ -107,6 +107,17 @@ impl Method {
 
     /// The learned methods.
     pub const LEARNED: [Method; 2] = [Method::Model, Method::ModelRectify];
+
+    /// The method users get when they do not choose: `model+rectify` when model weights are loaded (it is
+    /// closer to the artists than every classical method on the val split, docs/results-val.md), else
+    /// `lscm+align`. The CLI (`--method auto`) and the page use it.
+    pub fn default_for(has_model: bool) -> Method {
+        if has_model {
+            Method::ModelRectify
+        } else {
+            Method::LscmAlign
+        }
+    }
 }
 
 impl fmt::Display for Method {
@@ -135,7 +146,8 @@ impl FromStr for Method {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct UnwrapOptions {
-    /// Flattening method. Default [`Method::LscmAlign`].
+    /// Flattening method. Default [`Method::LscmAlign`], which needs no weights; with weights loaded the CLI
+    /// and the page default to [`Method::default_for`]`(true)`, the learned `model+rectify`.
     pub method: Method,
     /// The UV set whose seams define the charts when the mesh has one. Default 0.
     pub uv_set: usize,

@@ -15,7 +15,8 @@
 //! | `u.renderLayout(files \| null, options?)` | PNG bytes of a layout: the file's own UVs, or the last unwrap for `null` |
 //! | `u.renderLayoutRgba(files \| null, options?)` | the same as `{ width, height, data: Uint8ClampedArray }` |
 //! | `u.meshData(files)` | triangles for a 3D view: positions, indices, per-corner normals and UVs |
-//! | `defaultOptions()`, `defaultRenderOptions()`, `methods()` | `UnwrapOptions::default()`, `RenderOptions::default()`, method names |
+//! | `u.defaultOptions()`, `u.methods()` | this unwrapper's defaults (`model+rectify` with weights) and method names |
+//! | `defaultOptions()`, `defaultRenderOptions()`, `methods()` | `UnwrapOptions::default()`, `RenderOptions::default()`, the classical method names |
 //! | `metrics(bytes)`, `version()` | the file's own UV metrics in one call; the crate version |
 //!
 //! `files` is a `Uint8Array` (a `.glb` or self-contained `.gltf`), or a `Map` / plain object from file name
@@ -179,10 +180,36 @@ impl Unwrapper {
         Ok(Unwrapper { model, last: None })
     }
 
-    /// Whether model weights were given (the `model` method is available).
+    /// Whether model weights were given (the learned methods are available).
     #[wasm_bindgen(getter, js_name = hasWeights)]
     pub fn has_weights(&self) -> bool {
         self.model.is_some()
+    }
+
+    /// The defaults for this unwrapper: `defaultOptions()` with the method users get when they do not
+    /// choose (`model+rectify` with weights, else `lscm+align`; the CLI's `--method auto`).
+    #[wasm_bindgen(js_name = defaultOptions)]
+    pub fn default_options(&self) -> JsResult<JsValue> {
+        to_js(&UnwrapOptions {
+            method: Method::default_for(self.model.is_some()),
+            ..Default::default()
+        })
+    }
+
+    /// The method names this unwrapper accepts, in table order: `methods()` plus the learned ones when it has
+    /// weights.
+    pub fn methods(&self) -> Array {
+        self.available()
+            .iter()
+            .map(|m| JsValue::from_str(m.name()))
+            .collect()
+    }
+
+    fn available(&self) -> Vec<Method> {
+        Method::CLASSICAL
+            .into_iter()
+            .chain(self.model.iter().flat_map(|_| Method::LEARNED))
+            .collect()
     }
 
     /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, plus `main`
@@ -280,10 +307,7 @@ impl Unwrapper {
         let shell: ShellOptions = from_js_or_default(options, "options")?;
         let asset = load_asset(files, shell.main.as_deref())?;
         let mesh = &asset.mesh;
-        let methods: Vec<Method> = Method::CLASSICAL
-            .into_iter()
-            .chain(self.model.iter().flat_map(|_| Method::LEARNED))
-            .collect();
+        let methods = self.available();
         let total = methods.len() as u32;
         let mut rows = Vec::new();
         for (i, method) in methods.into_iter().enumerate() {
@@ -689,7 +713,10 @@ fn from_js_or_default<T: serde::de::DeserializeOwned + Default>(
 }
 
 fn to_js<T: Serialize + ?Sized>(v: &T) -> JsResult<JsValue> {
-    v.serialize(&serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true))
+    let ser = serde_wasm_bindgen::Serializer::new()
+        .serialize_maps_as_objects(true)
+        .serialize_missing_as_null(true);
+    v.serialize(&ser)
         .map_err(|e| error_value(&format!("internal error: {e}")))
 }
 

@@ -155,12 +155,13 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   const rows = await metricsTable(page);
   // the classical methods, then the shipped model (./build.sh wasm puts its weights beside the wasm)
-  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "lscm+rectify", "model"]);
+  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "lscm+rectify", "model", "model+rectify"]);
   for (const r of rows) {
     assert.equal(r.cells.length, 8, `${r.method}: ${r.cells}`);
     for (const cell of r.cells.slice(0, 7)) assert.ok(Number.isFinite(Number(cell)), `${r.method}: "${cell}" in ${r.cells}`);
   }
-  assert.equal(rows.find((r) => r.chosen)?.method, "lscm+align");
+  // with the weights loaded, the default is the learned method
+  assert.equal(rows.find((r) => r.chosen)?.method, "model+rectify");
 
   const layout = await coverage(page, "#layout");
   assert.ok(layout.w >= 256 && layout.fraction > 0.05 && layout.colours > 10, `new layout looks blank: ${JSON.stringify(layout)}`);
@@ -171,7 +172,7 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   await page.screenshot({ path: path.join(outDir, "helmet.png"), fullPage: true });
 
   const [glbDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
-  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.lscm_align\.glb$/);
+  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.model_rectify\.glb$/);
   const glbPath = path.join(outDir, glbDownload.suggestedFilename());
   await glbDownload.saveAs(glbPath);
   const report = await validator.validateBytes(new Uint8Array(readFileSync(glbPath)), { maxIssues: 0 });
@@ -183,11 +184,37 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   await pngDownload.saveAs(pngPath);
   assert.equal(readFileSync(pngPath).subarray(1, 4).toString(), "PNG");
 
+  // the model is generative: "Sample again" draws another layout (next seed), and the candidate strip offers
+  // several to pick from; picking one makes it the result
+  const pixels = () => page.evaluate(async () => {
+    const img = document.getElementById("layout");
+    await img.decode();
+    const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
+    const ctx = c.getContext("2d");
+    ctx.drawImage(img, 0, 0);
+    return [...ctx.getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 97 === 0).join(",");
+  });
+  const first = await pixels();
+  await page.click("#sample-again");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal(await page.locator("#seed").inputValue(), "1");
+  assert.match(await page.locator("#layout-caption").textContent(), /seed 1/);
+  assert.notEqual(await pixels(), first, "Sample again did not change the layout");
+  await page.click("#show-candidates");
+  assert.match(await waitDone(page), /done in/);
+  const strip = page.locator("#candidates button");
+  assert.equal(await strip.count(), 4);
+  await strip.nth(2).click();
+  assert.match(await page.locator("#layout-caption").textContent(), /seed 4/);
+  assert.equal(await strip.nth(2).evaluate((b) => b.classList.contains("chosen")), true);
+  await page.screenshot({ path: path.join(outDir, "helmet-candidates.png"), fullPage: true });
+
   // another method re-runs in the worker and updates the highlighted row
   await page.selectOption("#method", "harmonic");
   await waitDone(page);
   assert.equal((await metricsTable(page)).find((r) => r.chosen)?.method, "harmonic");
   assert.match(await page.locator("#layout-caption").textContent(), /harmonic/);
+  assert.equal(await page.locator("#sample-again").isDisabled(), true, "a classical method has nothing to resample");
 
   // heat map with its legend; the 3D view on the file's own UVs
   await page.selectOption("#heat", "conformal");

@@ -1,18 +1,21 @@
-// Wasm benchmark: time metrics() on each tests/fixtures/*.glb (or the .glb files given as arguments) and
-// report the size of the wasm module. Run by `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]`.
+// Wasm benchmark (one thread, simd128): per file, metrics() of the file's own UVs, then a whole unwrap with
+// LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps, from which the cost
+// of one sampling step per 1k vertices follows; then the size of the wasm module. Files: tests/fixtures/*.glb
+// and tests/fixtures/bench/*.glb (or the .glb files given as arguments). Run by `./build.sh bench`, or
+// `node tests/node/bench.mjs [file.glb...]`.
 import { readFileSync, statSync } from "node:fs";
 import path from "node:path";
 import { performance } from "node:perf_hooks";
 import { gzipSync } from "node:zlib";
 
-import { fixtureFiles, loadDreamuv, root, wasmPath } from "./load.mjs";
+import { benchFiles, loadDreamuv, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const MIN_RUNS = 3;
 const MAX_RUNS = 50;
 const MIN_MS = 500; // keep timing each file until this much time has passed (or MAX_RUNS)
 
 const dreamuv = await loadDreamuv();
-const files = process.argv.length > 2 ? process.argv.slice(2).map((f) => path.resolve(f)) : fixtureFiles();
+const files = process.argv.length > 2 ? process.argv.slice(2).map((f) => path.resolve(f)) : benchFiles();
 console.log(`dreamuv ${dreamuv.version()} (wasm), Node ${process.version}`);
 
 if (files.length === 0) {
@@ -40,6 +43,59 @@ if (files.length === 0) {
     const result = `islands ${m.islands}, pack ${m.pack.toFixed(3)}, e_conf ${m.e_conf.toFixed(3)}`;
     rows.push({ file: name, KiB: kib, "ms/file": ms.toFixed(2), runs, result });
   }
+  console.table(rows);
+  unwrapBench();
+}
+
+/** Best-of-runs wall time (ms) of `f`, at least MIN_RUNS runs and MIN_MS. */
+function time(f) {
+  let best = Infinity;
+  let runs = 0;
+  const t0 = performance.now();
+  while (runs < MIN_RUNS || (runs < MAX_RUNS && performance.now() - t0 < MIN_MS)) {
+    const t = performance.now();
+    f();
+    best = Math.min(best, performance.now() - t);
+    runs += 1;
+  }
+  return best;
+}
+
+function unwrapBench() {
+  const weights = shippedWeights();
+  if (!weights) {
+    console.log("www/pkg/default.safetensors missing: no model benchmark");
+    return;
+  }
+  const u = new dreamuv.Unwrapper(weights);
+  const rows = [];
+  for (const file of files) {
+    const bytes = readFileSync(file);
+    const name = path.relative(root, file);
+    let verts = 0;
+    try {
+      const mesh = u.meshData(bytes);
+      verts = mesh.positions.length / 3;
+    } catch (e) {
+      rows.push({ file: name, result: `error: ${e.message}` });
+      continue;
+    }
+    const run = (method, steps) => () => u.unwrap(bytes, { method, sample: { steps } });
+    const lscm = time(run("lscm+align", 8));
+    const m1 = time(run("model+rectify", 1));
+    const m4 = time(run("model+rectify", 4));
+    const perStep = (m4 - m1) / 3 / (verts / 1000);
+    rows.push({
+      file: name,
+      vertices: verts,
+      "lscm+align ms": lscm.toFixed(1),
+      "model+rectify 1 step ms": m1.toFixed(1),
+      "model+rectify 4 steps ms": m4.toFixed(1),
+      "ratio (4 steps) to lscm+align": (m4 / lscm).toFixed(1),
+      "ms per step per 1k vertices": perStep.toFixed(2),
+    });
+  }
+  console.log("Whole unwrap (parse, charts, flatten, finalize, pack, export), best of runs:");
   console.table(rows);
 }
 

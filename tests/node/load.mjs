@@ -27,3 +27,21 @@ export function fixtureFiles() {
     .sort()
     .map((f) => path.join(dir, f));
 }
+
+/** The fixtures plus the benchmark meshes in tests/fixtures/bench (the 10k-vertex mesh). */
+export function benchFiles() {
+  const dir = path.join(root, "tests", "fixtures", "bench");
+  const extra = existsSync(dir)
+    ? readdirSync(dir)
+        .filter((f) => f.toLowerCase().endsWith(".glb"))
+        .sort()
+        .map((f) => path.join(dir, f))
+    : [];
+  return [...fixtureFiles(), ...extra];
+}
+
+/** The shipped model weights as copied into www/pkg by `./build.sh wasm` (null when missing). */
+export function shippedWeights() {
+  const p = path.join(pkgDir, "default.safetensors");
+  return existsSync(p) ? readFileSync(p) : null;
+}

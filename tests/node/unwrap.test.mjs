@@ -37,7 +37,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     uv_set: 0,
     pack: { padding: 4, resolution: 1024, rotate: true },
     validate: true,
-    sample: { steps: 8, seed: 0 },
+    sample: { steps: 4, seed: 0, temperature: null },
     samples: 1,
   });
   assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "lscm+rectify"]);
@@ -64,20 +64,33 @@ test("new Unwrapper() accepts no weights or empty weights, and rejects bytes tha
 });
 
 const weightsPath = path.join(root, "crate/weights/default.safetensors");
-test("the shipped model unwraps every fixture with the model method", { skip: !fs.existsSync(weightsPath) }, () => {
+test("the shipped model unwraps every fixture with both learned methods", () => {
+  assert.ok(fs.existsSync(weightsPath), `${weightsPath} is missing`);
   const u = new dreamuv.Unwrapper(new Uint8Array(fs.readFileSync(weightsPath)));
   assert.equal(u.hasWeights, true);
-  for (const file of fixtures) {
-    const stages = [];
-    const out = u.unwrap(read(file), { method: "model", sample: { steps: 4, seed: 3 } }, (p) => stages.push(p.stage));
-    assert.ok(out.charts.some((c) => c.method === "model"), path.basename(file));
-    assert.ok(out.uv.every((x) => x >= 0 && x <= 1));
-    assert.ok(stages.includes("flatten"));
-    const again = u.unwrap(read(file), { method: "model", sample: { steps: 4, seed: 3 } });
-    assert.deepEqual(out.uv, again.uv, "same seed, same layout");
+  assert.deepEqual(u.methods(), [...dreamuv.methods(), "model", "model+rectify"]);
+  assert.equal(u.defaultOptions().method, "model+rectify", "with weights the default is learned");
+  assert.equal(new dreamuv.Unwrapper().defaultOptions().method, "lscm+align");
+  for (const method of ["model", "model+rectify"]) {
+    for (const file of fixtures) {
+      const stages = [];
+      const out = u.unwrap(read(file), { method, sample: { steps: 4, seed: 3 } }, (p) => stages.push(p.stage));
+      assert.ok(out.charts.some((c) => c.method === method), `${method} ${path.basename(file)}`);
+      assert.ok(out.uv.every((x) => x >= 0 && x <= 1));
+      assert.ok(stages.includes("flatten"));
+      const again = u.unwrap(read(file), { method, sample: { steps: 4, seed: 3 } });
+      assert.deepEqual(out.uv, again.uv, "same seed, same layout");
+    }
   }
+  // temperature: 0 ignores the seed, 1 explores
+  const f = read(fixtures[fixtures.length - 1]);
+  const at = (seed, temperature) => u.unwrap(f, { method: "model", sample: { steps: 4, seed, temperature } }).uv;
+  assert.deepEqual(at(1, 0), at(2, 0));
+  assert.notDeepEqual(at(1, 1), at(2, 1));
   const rows = u.compare(read(fixtures[0]));
-  assert.ok(rows.some((r) => r.method === "model" && r.metrics), JSON.stringify(rows.map((r) => r.method)));
+  for (const m of ["model", "model+rectify"]) {
+    assert.ok(rows.some((r) => r.method === m && r.metrics), JSON.stringify(rows.map((r) => r.method)));
+  }
 });
 
 test("unwrap() on every fixture: valid GLB, per-corner UVs in [0,1], charts cover the faces", { skip: noFixtures }, async (t) => {

@@ -66,7 +66,7 @@ struct ModelArgs {
     #[arg(long, default_value = "crate/weights/default.safetensors")]
     weights: PathBuf,
     /// Euler steps of the sampler.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = dreamuv::flow::SampleOptions::default().steps)]
     steps: usize,
     /// Seed of the sampler.
     #[arg(long, default_value_t = 0)]
@@ -146,8 +146,9 @@ enum Command {
         /// Output .glb.
         #[arg(short, long)]
         output: PathBuf,
-        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify, model, lscm+rectify.
-        #[arg(long, default_value = "lscm+align")]
+        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify, model, model+rectify, or auto
+        /// (model+rectify when the --weights file exists, else lscm+align).
+        #[arg(long, default_value = "auto")]
         method: String,
         /// Where the new UVs go.
         #[arg(long, value_enum, default_value = "replace")]
@@ -582,8 +583,20 @@ fn cmd_unwrap(
     samples: usize,
 ) -> Result<()> {
     let asset = read_asset(input)?;
+    let method = if method.eq_ignore_ascii_case("auto") {
+        let m = Method::default_for(model.weights.is_file());
+        if !m.is_learned() {
+            eprintln!(
+                "note: no weights at {}; using {m} (pass --weights, or train with `dreamuv train`)",
+                model.weights.display()
+            );
+        }
+        m
+    } else {
+        method.parse()?
+    };
     let mut opts = UnwrapOptions {
-        method: method.parse()?,
+        method,
         ..Default::default()
     };
     if opts.method == Method::Gt {
