@@ -232,8 +232,8 @@ fn cli_eval_json_has_the_documented_shape() {
     );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["protocol"], "A");
-    // the four GLBs and the synthetic glTF
-    assert_eq!(j["files"], 5);
+    // the four GLBs, the synthetic glTF and the benchmark mesh in bench/ (folders are walked)
+    assert_eq!(j["files"], 6);
     for m in ["gt", "lscm"] {
         for k in [
             "e_conf",

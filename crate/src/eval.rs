@@ -45,6 +45,9 @@ pub struct EvalOptions {
     pub protocol: Protocol,
     /// Protocol A: smallest chart (triangles) that is a sample. Default 4.
     pub min_triangles: usize,
+    /// Protocol B: ignore the files' seams and cut new ones ([`crate::seams::segment`]), the setting of a user
+    /// whose mesh has no UVs. Default false.
+    pub reseam: bool,
 }
 
 impl Default for EvalOptions {
@@ -53,6 +56,7 @@ impl Default for EvalOptions {
             methods: Method::CLASSICAL.to_vec(),
             protocol: Protocol::A,
             min_triangles: 4,
+            reseam: false,
         }
     }
 }
@@ -74,6 +78,10 @@ pub struct Sample {
     pub artist_rmse: f64,
     /// The method failed and a planar projection was scored instead (counted in the table).
     pub fallback: bool,
+    /// Protocol A: the artist's own chart has flipped triangles (a mirror fold), which no flattener
+    /// reproduces; the tables report these charts apart as well.
+    #[serde(default)]
+    pub artist_folded: bool,
 }
 
 /// Everything measured on one mesh.
@@ -172,6 +180,7 @@ pub fn evaluate_mesh_with(
                         metrics: m,
                         artist_rmse: rmse,
                         fallback,
+                        artist_folded: c.flipped_faces() > 0,
                     });
                 }
             }
@@ -184,6 +193,7 @@ pub fn evaluate_mesh_with(
                 } else {
                     let mut uo = UnwrapOptions {
                         method,
+                        reseam: opts.reseam,
                         ..Default::default()
                     };
                     if let Some((_, sample)) = model {
@@ -203,6 +213,7 @@ pub fn evaluate_mesh_with(
                     metrics: m,
                     artist_rmse: f64::NAN,
                     fallback,
+                    artist_folded: false,
                 });
             }
         }
@@ -213,6 +224,9 @@ pub fn evaluate_mesh_with(
 /// Chart size buckets of METRICS.md, by triangle count.
 pub const BUCKETS: [(&str, usize, usize); 3] =
     [("<16", 0, 16), ("16-39", 16, 40), (">=40", 40, usize::MAX)];
+
+/// Groups by the artist's chart (protocol A): flip-free, or with mirror folds ([`Sample::artist_folded`]).
+pub const ARTIST_GROUPS: [(&str, bool); 2] = [("artist flip-free", false), ("artist folded", true)];
 
 /// Aggregates of one method over samples.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -316,12 +330,19 @@ fn row(samples: &[&Sample], protocol: Protocol) -> Row {
     }
     let mut buckets = BTreeMap::new();
     if protocol == Protocol::A {
-        for (name, lo, hi) in BUCKETS {
-            let b: Vec<&Sample> = samples
-                .iter()
-                .copied()
-                .filter(|s| s.triangles >= lo && s.triangles < hi)
-                .collect();
+        let groups = BUCKETS
+            .iter()
+            .map(|&(name, lo, hi)| {
+                let f: Box<dyn Fn(&Sample) -> bool> =
+                    Box::new(move |s| s.triangles >= lo && s.triangles < hi);
+                (name, f)
+            })
+            .chain(ARTIST_GROUPS.iter().map(|&(name, folded)| {
+                let f: Box<dyn Fn(&Sample) -> bool> = Box::new(move |s| s.artist_folded == folded);
+                (name, f)
+            }));
+        for (name, keep) in groups {
+            let b: Vec<&Sample> = samples.iter().copied().filter(|s| keep(s)).collect();
             let med = |f: fn(&Sample) -> f64| {
                 metrics::median(&b.iter().map(|s| f(s)).collect::<Vec<_>>())
             };
@@ -462,24 +483,33 @@ impl Table {
         }
         s += "\n";
         if self.protocol == Protocol::A {
-            s += "**By chart size** (medians; triangles per chart)\n\n| method | bucket | charts | pack | artist_rmse | e_conf | s_rect | share with a flip |\n|---|---|---|---|---|---|---|---|\n";
-            for (m, r) in &self.rows {
-                for (b, _, _) in BUCKETS {
-                    if let Some(e) = r.buckets.get(b) {
-                        let g = |k: &str| e.get(k).copied().unwrap_or(f64::NAN);
-                        s += &format!(
-                            "| {m} | {b} | {} | {} | {} | {} | {} | {} |\n",
-                            g("samples"),
-                            fmt(g("pack")),
-                            fmt(g("artist_rmse")),
-                            fmt(g("e_conf")),
-                            fmt(g("s_rect")),
-                            fmt(g("share_flipped"))
-                        );
+            let tables = [
+                ("By chart size** (medians; triangles per chart)", BUCKETS.map(|b| b.0).to_vec()),
+                (
+                    "By the artist's chart** (medians; a folded chart has flipped triangles, mirror folds no flattener reproduces)",
+                    ARTIST_GROUPS.map(|g| g.0).to_vec(),
+                ),
+            ];
+            for (title, names) in tables {
+                s += &format!("**{title}\n\n| method | group | charts | pack | artist_rmse | e_conf | s_rect | share with a flip |\n|---|---|---|---|---|---|---|---|\n");
+                for (m, r) in &self.rows {
+                    for b in &names {
+                        if let Some(e) = r.buckets.get(*b) {
+                            let g = |k: &str| e.get(k).copied().unwrap_or(f64::NAN);
+                            s += &format!(
+                                "| {m} | {b} | {} | {} | {} | {} | {} | {} |\n",
+                                g("samples"),
+                                fmt(g("pack")),
+                                fmt(g("artist_rmse")),
+                                fmt(g("e_conf")),
+                                fmt(g("s_rect")),
+                                fmt(g("share_flipped"))
+                            );
+                        }
                     }
                 }
+                s += "\n";
             }
-            s += "\n";
         }
         s
     }

@@ -6,7 +6,10 @@
 //! |---|---|---|
 //! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
+//! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
+//! | the learned flattener | [`features`], [`model`], [`flow`], [`infer`] | [`model::FlowNet`], [`flow::sample`], [`infer::Fused`] |
+//! | training (native only) | `train` | `train::Trainer` |
 //! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | unwrap a whole mesh | [`unwrap`] | [`Method`], [`UnwrapOptions`], [`unwrap::unwrap_mesh`] |
@@ -43,6 +46,7 @@ pub mod pack;
 pub mod post;
 pub mod rectify;
 pub mod render;
+pub mod seams;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod train;
 pub mod unwrap;

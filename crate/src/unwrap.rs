@@ -10,7 +10,8 @@
 //! flipped triangles and self-overlap are repaired there, and each repair is a warning naming the chart.
 //!
 //! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
-//! UVs is split into its connected 3D pieces (automatic seams are a separate stage).
+//! UVs (or with [`UnwrapOptions::reseam`]) gets new seams from [`seams::segment`], which also cuts any chart of
+//! the file's seams that cannot be flattened (closed, with handles, non-manifold) into disks.
 //!
 //! ```
 //! use glam::{Vec2, Vec3};
@@ -36,6 +37,7 @@ use crate::model::FlowNet;
 use crate::pack::{self, PackOptions};
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
 use crate::rectify::{self, RectifyOptions};
+use crate::seams::{self, SeamOptions};
 use crate::{metrics, Error, Mesh, Result, UvLayout};
 
 /// How each chart is flattened.
@@ -153,6 +155,11 @@ pub struct UnwrapOptions {
     pub uv_set: usize,
     /// Packing into `[0,1]²`.
     pub pack: PackOptions,
+    /// Cut new seams ([`seams::segment`]) even when the mesh has UVs: the file's seams are ignored. Default
+    /// false (the file's seams are kept; a mesh without UVs always gets new seams).
+    pub reseam: bool,
+    /// Options of the automatic seams.
+    pub seams: SeamOptions,
     /// Make every flattened chart valid (no flipped triangle, no self-overlap) with [`post::finalize`] before
     /// packing; repairs become warnings. Default true.
     pub validate: bool,
@@ -169,6 +176,8 @@ impl Default for UnwrapOptions {
             method: Method::default(),
             uv_set: 0,
             pack: PackOptions::default(),
+            reseam: false,
+            seams: SeamOptions::default(),
             validate: true,
             sample: SampleOptions::default(),
             samples: 1,
@@ -389,20 +398,52 @@ pub fn flatten_charts_model(
         .collect()
 }
 
-/// The charts [`unwrap_mesh`] flattens: the mesh's seams in `uv_set` if it has that set, else its connected
-/// 3D pieces (a note is added to `warnings`).
-pub fn mesh_charts(mesh: &Mesh, uv_set: usize, warnings: &mut Vec<String>) -> Vec<Chart> {
-    match mesh.uv_layout(uv_set) {
-        Ok(layout) => charts::from_layout(mesh, &layout, Connectivity::Edge),
-        Err(e) => {
-            warnings.push(format!("{e}; charts are the mesh's connected pieces"));
-            let layout = UvLayout {
-                uv: vec![Vec2::ZERO; mesh.positions.len()],
-                faces: mesh.faces.clone(),
-            };
-            charts::from_layout(mesh, &layout, Connectivity::Edge)
+/// The charts [`unwrap_mesh`] flattens: the mesh's seams in `opts.uv_set` if it has that set (and
+/// `opts.reseam` is off), else new seams from [`seams::segment`] (a note is added to `warnings`). Charts of
+/// the file's seams that cannot be flattened (closed, with handles, non-manifold) are cut into disks by
+/// [`seams::segment`] as well, each with a warning, unless `opts.method` is `gt`.
+pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>) -> Vec<Chart> {
+    let all = || (0..mesh.faces.len() as u32).collect::<Vec<_>>();
+    let base = if opts.reseam {
+        None
+    } else {
+        match mesh.uv_layout(opts.uv_set) {
+            Ok(layout) => Some(layout),
+            Err(e) => {
+                warnings.push(format!("{e}; new seams were cut"));
+                None
+            }
         }
+    };
+    let Some(base) = base else {
+        let groups = seams::segment(mesh, &all(), &opts.seams);
+        return charts::from_layout(
+            mesh,
+            &seams::seam_layout(mesh, None, &groups),
+            Connectivity::Edge,
+        );
+    };
+    let charts = charts::from_layout(mesh, &base, Connectivity::Edge);
+    if opts.method == Method::Gt || charts.iter().all(|c| c.is_flattenable()) {
+        return charts;
     }
+    let mut recut = Vec::new();
+    for c in charts.iter().filter(|c| !c.is_flattenable()) {
+        let pieces = seams::segment(mesh, &c.faces, &opts.seams);
+        warnings.push(format!(
+            "chart {} ({} triangles) cannot be flattened on the file's seams ({:?}); cut into {} charts",
+            c.id,
+            c.len(),
+            c.topology,
+            pieces.len()
+        ));
+        recut.extend(pieces);
+    }
+    charts::from_layout(
+        mesh,
+        &seams::seam_layout(mesh, Some(&base), &recut),
+        Connectivity::Edge,
+    )
 }
 
 /// Run [`post::finalize`] on one flattened chart; a repair or a failure becomes a warning naming the chart.
@@ -447,7 +488,7 @@ pub fn unwrap_mesh_with(
         return Err(Error::NoGeometry("the mesh has no faces".into()));
     }
     let mut warnings = Vec::new();
-    let charts = mesh_charts(mesh, opts.uv_set, &mut warnings);
+    let charts = mesh_charts(mesh, opts, &mut warnings);
     progress("charts", charts.len(), charts.len());
     let mut model_uvs: Vec<Option<Result<Vec<Vec2>>>> = match (opts.method, model) {
         (method, Some(m)) if method.is_learned() => {
@@ -478,6 +519,28 @@ pub fn unwrap_mesh_with(
     let mut uvs = Vec::with_capacity(charts.len());
     for (ci, chart) in charts.iter().enumerate() {
         let mut validity = None;
+        // a chart of triangles that each repeat a vertex has no area to flatten: its UVs are one point
+        if opts.method != Method::Gt
+            && chart
+                .triangles
+                .iter()
+                .all(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+        {
+            warnings.push(format!(
+                "chart {}: {} degenerate triangle(s) (a repeated vertex), mapped to a point",
+                chart.id,
+                chart.len()
+            ));
+            reports.push(ChartReport {
+                id: chart.id,
+                faces: chart.len(),
+                method: "point".to_string(),
+                fallback: None,
+                validity: None,
+            });
+            uvs.push(vec![Vec2::ZERO; chart.positions.len()]);
+            continue;
+        }
         let flat = match model_uvs[ci].take() {
             Some(r) => r,
             None => flatten_chart(chart, opts.method),

@@ -136,6 +136,9 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Protocol B: strip the files' seams and cut new ones (seams::segment), as for a mesh without UVs.
+        #[arg(long)]
+        reseam: bool,
         #[command(flatten)]
         model: ModelArgs,
     },
@@ -167,6 +170,9 @@ enum Command {
         /// Layouts drawn per chart by the model; the flip-free one that packs best is kept.
         #[arg(long, default_value_t = 1)]
         samples: usize,
+        /// Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams).
+        #[arg(long)]
+        reseam: bool,
     },
     /// Draw a UV layout as PNG: the file's own UVs, or a method's unwrap.
     Render {
@@ -255,6 +261,7 @@ fn main() {
             json,
             out,
             threads,
+            reseam,
             model,
         } => cmd_eval(
             &path,
@@ -265,6 +272,7 @@ fn main() {
             json,
             out.as_deref(),
             threads,
+            reseam,
             &model,
         ),
         Command::Unwrap {
@@ -277,6 +285,7 @@ fn main() {
             png,
             model,
             samples,
+            reseam,
         } => cmd_unwrap(
             &input,
             &output,
@@ -287,6 +296,7 @@ fn main() {
             png.as_deref(),
             &model,
             samples,
+            reseam,
         ),
         Command::Render {
             input,
@@ -501,6 +511,7 @@ fn cmd_eval(
     json: bool,
     out: Option<&Path>,
     threads: Option<usize>,
+    reseam: bool,
     model: &ModelArgs,
 ) -> Result<()> {
     let methods = parse_methods(methods)?;
@@ -522,6 +533,7 @@ fn cmd_eval(
     let opts = EvalOptions {
         methods: methods.clone(),
         protocol,
+        reseam,
         ..Default::default()
     };
     let threads =
@@ -581,6 +593,7 @@ fn cmd_unwrap(
     png: Option<&Path>,
     model: &ModelArgs,
     samples: usize,
+    reseam: bool,
 ) -> Result<()> {
     let asset = read_asset(input)?;
     let method = if method.eq_ignore_ascii_case("auto") {
@@ -607,6 +620,7 @@ fn cmd_unwrap(
     }
     opts.pack.padding = padding;
     opts.pack.resolution = resolution;
+    opts.reseam = reseam;
     opts.sample = model.sample_options();
     opts.samples = samples;
     let net = model.load(&[opts.method])?;
@@ -729,7 +743,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
     for f in &files {
         let asset = read_asset(f)?;
         let mut warnings = Vec::new();
-        let charts = unwrap::mesh_charts(&asset.mesh, 0, &mut warnings);
+        let charts = unwrap::mesh_charts(&asset.mesh, &UnwrapOptions::default(), &mut warnings);
         let verts: usize = charts.iter().map(|c| c.positions.len()).sum();
         let mut base = f64::NAN;
         for &method in &methods {

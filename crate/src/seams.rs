@@ -1,0 +1,429 @@
+//! Automatic seams: charts for a mesh without UVs, or for the pieces of a layout that cannot be flattened
+//! (closed, with handles, non-manifold).
+//!
+//! [`segment`] grows charts over the mesh's faces in the spirit of xatlas's chart growing: seeds in order of
+//! decreasing face area, each chart grown best-first by how far a neighbour's normal deviates from the chart's
+//! area-weighted mean normal, with a bonus for faces that share more than one edge with the chart (rounder,
+//! straighter boundaries). A face joins only while its normal stays within [`SeamOptions::max_angle`] of the
+//! chart's; sharp edges ([`SeamOptions::sharp_angle`]), material (primitive) boundaries and non-manifold or
+//! inconsistently oriented edges are never crossed. The normal cone bounds each chart's curvature, so it
+//! flattens with little distortion, and a closed surface can never become a single chart.
+//!
+//! Every chart is then checked to be a disk (or a disk with holes, which LSCM flattens as well); one that is
+//! not (a ring around a thin part, a handle) is split by the plane through its centroid across its longest
+//! axis, recursively, until every piece is. A single triangle is a disk, so this ends.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`SeamOptions`] | the angles and the chart cap |
+//! | [`segment`] | faces → charts (lists of face ids), each a disk |
+//! | [`seam_layout`] | the charts as a [`UvLayout`] whose UV vertices are split along the seams (UVs zero) |
+//!
+//! ```
+//! use glam::Vec3;
+//! // a unit cube (12 triangles): one chart per side
+//! let p: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32)).collect();
+//! let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+//! let tris: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+//! let mesh = dreamuv::Mesh::from_triangles(&p, &tris, None).unwrap();
+//! let all: Vec<u32> = (0..12).collect();
+//! let charts = dreamuv::seams::segment(&mesh, &all, &Default::default());
+//! assert_eq!(charts.len(), 6);
+//! ```
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
+
+use glam::{DVec3, Vec2};
+use serde::{Deserialize, Serialize};
+
+use crate::charts::{classify, Topology};
+use crate::{Mesh, UvLayout};
+
+/// Options for [`segment`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SeamOptions {
+    /// Largest angle (degrees) between a face's normal and its chart's mean normal. Default 50; valid (0, 90].
+    /// Smaller: flatter charts with less distortion, more of them.
+    pub max_angle: f32,
+    /// Edges whose faces meet at more than this dihedral angle (degrees) are always seams. Default 70.
+    pub sharp_angle: f32,
+    /// Never put faces of different primitives (materials) into one chart. Default true.
+    pub materials: bool,
+    /// Stop growing new charts after this many; the remaining faces become one chart per connected piece
+    /// (then split into disks). 0 = no cap. Default 0.
+    pub max_charts: usize,
+}
+
+impl Default for SeamOptions {
+    fn default() -> Self {
+        SeamOptions {
+            max_angle: 50.0,
+            sharp_angle: 70.0,
+            materials: true,
+            max_charts: 0,
+        }
+    }
+}
+
+/// Face adjacency of a face subset: per local face, its (neighbour, shared edge) across manifold,
+/// consistently oriented edges.
+struct Adjacency {
+    nbrs: Vec<Vec<u32>>,
+}
+
+fn adjacency(mesh: &Mesh, faces: &[u32]) -> Adjacency {
+    // directed edge → local faces using it
+    let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(faces.len() * 3);
+    for (l, &f) in faces.iter().enumerate() {
+        let t = mesh.faces[f as usize];
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a != b {
+                edges.entry((a, b)).or_default().push(l as u32);
+            }
+        }
+    }
+    let mut nbrs = vec![Vec::new(); faces.len()];
+    for (&(a, b), fs) in &edges {
+        if a > b {
+            continue;
+        }
+        let back = edges.get(&(b, a));
+        // manifold and consistently oriented: one face each way
+        if let (1, Some(back)) = (fs.len(), back) {
+            if back.len() == 1 && fs[0] != back[0] {
+                let (x, y) = (fs[0], back[0]);
+                nbrs[x as usize].push(y);
+                nbrs[y as usize].push(x);
+            }
+        }
+    }
+    Adjacency { nbrs }
+}
+
+fn face_normal_area(mesh: &Mesh, f: u32) -> (DVec3, f64) {
+    let t = mesh.faces[f as usize];
+    let p = |i: usize| mesh.positions[t[i] as usize].as_dvec3();
+    let c = (p(1) - p(0)).cross(p(2) - p(0));
+    let len = c.length();
+    if len > 0.0 && len.is_finite() {
+        (c / len, 0.5 * len)
+    } else {
+        (DVec3::ZERO, 0.0)
+    }
+}
+
+/// Split `faces` (mesh face ids) into charts, each edge-connected and a disk (or a disk with holes); see the
+/// module docs. Faces are returned in chart order, every input face exactly once. Degenerate faces (zero area)
+/// join a neighbouring chart.
+pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> {
+    if faces.is_empty() {
+        return Vec::new();
+    }
+    let max_angle = if opts.max_angle > 0.0 && opts.max_angle <= 90.0 {
+        opts.max_angle
+    } else {
+        SeamOptions::default().max_angle
+    };
+    let cos_max = (max_angle as f64).to_radians().cos();
+    let cos_sharp = (opts.sharp_angle.clamp(0.0, 180.0) as f64)
+        .to_radians()
+        .cos();
+    let adj = adjacency(mesh, faces);
+    let na: Vec<(DVec3, f64)> = faces.iter().map(|&f| face_normal_area(mesh, f)).collect();
+    let prim: Vec<usize> = if opts.materials && mesh.primitives.len() > 1 {
+        faces
+            .iter()
+            .map(|&f| mesh.face_primitive(f as usize))
+            .collect()
+    } else {
+        vec![0; faces.len()]
+    };
+    let crossable = |a: usize, b: usize| -> bool {
+        if prim[a] != prim[b] {
+            return false;
+        }
+        let (na, nb) = (na[a].0, na[b].0);
+        // a degenerate face has no normal: it never makes an edge sharp
+        na == DVec3::ZERO || nb == DVec3::ZERO || na.dot(nb) >= cos_sharp
+    };
+    let n = faces.len();
+    let mut chart = vec![u32::MAX; n];
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| na[b].1.total_cmp(&na[a].1).then(a.cmp(&b)));
+    let mut charts: Vec<Vec<u32>> = Vec::new();
+    let cap = if opts.max_charts == 0 {
+        usize::MAX
+    } else {
+        opts.max_charts
+    };
+    for &seed in &order {
+        if chart[seed] != u32::MAX || na[seed].1 == 0.0 {
+            continue;
+        }
+        if charts.len() >= cap {
+            break;
+        }
+        let id = charts.len() as u32;
+        let mut members = vec![seed as u32];
+        chart[seed] = id;
+        let mut sum = na[seed].0 * na[seed].1;
+        let mut heap = BinaryHeap::new();
+        let push = |heap: &mut BinaryHeap<_>, f: usize, sum: DVec3, chart: &[u32]| {
+            for &g in &adj.nbrs[f] {
+                let g = g as usize;
+                if chart[g] != u32::MAX || !crossable(f, g) {
+                    continue;
+                }
+                let mean = sum.normalize_or_zero();
+                let dev = 1.0 - na[g].0.dot(mean);
+                // faces touching the chart along two edges fill notches: rounder, straighter boundaries
+                let shared = adj.nbrs[g]
+                    .iter()
+                    .filter(|&&h| chart[h as usize] == chart[f])
+                    .count();
+                let cost = (dev - 0.05 * (shared as f64 - 1.0)).max(0.0);
+                heap.push(Reverse(((cost as f32).to_bits(), g as u32)));
+            }
+        };
+        push(&mut heap, seed, sum, &chart);
+        while let Some(Reverse((_, g))) = heap.pop() {
+            let g = g as usize;
+            if chart[g] != u32::MAX {
+                continue;
+            }
+            let (ng, ag) = na[g];
+            let mean = sum.normalize_or_zero();
+            if ng != DVec3::ZERO && ng.dot(mean) < cos_max {
+                continue;
+            }
+            chart[g] = id;
+            members.push(g as u32);
+            sum += ng * ag;
+            push(&mut heap, g, sum, &chart);
+        }
+        charts.push(members);
+    }
+    // what is left (degenerate faces, or past the cap): join a neighbouring chart, else its own piece
+    loop {
+        let mut changed = false;
+        for f in 0..n {
+            if chart[f] != u32::MAX {
+                continue;
+            }
+            if let Some(&g) = adj.nbrs[f]
+                .iter()
+                .find(|&&g| chart[g as usize] != u32::MAX && prim[g as usize] == prim[f])
+            {
+                let c = chart[g as usize];
+                chart[f] = c;
+                charts[c as usize].push(f as u32);
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    for f in 0..n {
+        if chart[f] == u32::MAX {
+            // an isolated face (or a whole isolated piece past the cap): grow it without any angle limit
+            let id = charts.len() as u32;
+            let mut stack = vec![f];
+            chart[f] = id;
+            let mut members = Vec::new();
+            while let Some(g) = stack.pop() {
+                members.push(g as u32);
+                for &h in &adj.nbrs[g] {
+                    if chart[h as usize] == u32::MAX && prim[h as usize] == prim[g] {
+                        chart[h as usize] = id;
+                        stack.push(h as usize);
+                    }
+                }
+            }
+            charts.push(members);
+        }
+    }
+    // confetti: a chart of fewer than MIN_FACES faces joins the neighbouring chart it shares most edges with
+    // (never across a sharp or material edge, and only while its normal stays within 90 degrees of that
+    // chart's), smallest first
+    const MIN_FACES: usize = 3;
+    let mut sums: Vec<DVec3> = charts
+        .iter()
+        .map(|m| m.iter().map(|&f| na[f as usize].0 * na[f as usize].1).sum())
+        .collect();
+    let mut by_size: Vec<usize> = (0..charts.len()).collect();
+    by_size.sort_by_key(|&c| (charts[c].len(), c));
+    for c in by_size {
+        if charts[c].is_empty() || charts[c].len() >= MIN_FACES {
+            continue;
+        }
+        let mut shared: HashMap<u32, usize> = HashMap::new();
+        for &f in &charts[c] {
+            for &g in &adj.nbrs[f as usize] {
+                let o = chart[g as usize];
+                if o != c as u32 && crossable(f as usize, g as usize) {
+                    *shared.entry(o).or_default() += 1;
+                }
+            }
+        }
+        let mine = sums[c].normalize_or_zero();
+        let best = shared
+            .into_iter()
+            .filter(|&(o, _)| {
+                mine == DVec3::ZERO || mine.dot(sums[o as usize].normalize_or_zero()) > 0.0
+            })
+            .max_by_key(|&(o, k)| (k, Reverse(o)));
+        if let Some((o, _)) = best {
+            let moved = std::mem::take(&mut charts[c]);
+            for &f in &moved {
+                chart[f as usize] = o;
+            }
+            let add = sums[c];
+            sums[o as usize] += add;
+            charts[o as usize].extend(moved);
+        }
+    }
+    charts.retain(|m| !m.is_empty());
+    // every chart a disk: split the others
+    let mut out = Vec::with_capacity(charts.len());
+    for members in charts {
+        let global: Vec<u32> = members.iter().map(|&l| faces[l as usize]).collect();
+        split_to_disks(mesh, global, &mut out, 0);
+    }
+    out
+}
+
+/// Push `faces` to `out` if it is a disk (or a disk with holes), else split it in two across its longest axis
+/// (and into edge-connected parts) and recurse.
+fn split_to_disks(mesh: &Mesh, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, depth: usize) {
+    if faces.len() <= 1
+        || depth > 48
+        || matches!(
+            topology_of(mesh, &faces),
+            Topology::Disk | Topology::DiskWithHoles { .. }
+        )
+    {
+        out.push(faces);
+        return;
+    }
+    let centroid = |f: u32| -> DVec3 {
+        let t = mesh.faces[f as usize];
+        (0..3)
+            .map(|k| mesh.positions[t[k] as usize].as_dvec3())
+            .sum::<DVec3>()
+            / 3.0
+    };
+    let cs: Vec<DVec3> = faces.iter().map(|&f| centroid(f)).collect();
+    let (lo, hi) = cs.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), c| (lo.min(*c), hi.max(*c)),
+    );
+    let ext = hi - lo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mut keys: Vec<f64> = cs.iter().map(|c| c[axis]).collect();
+    keys.sort_by(f64::total_cmp);
+    let mid = keys[keys.len() / 2];
+    let (mut a, mut b): (Vec<u32>, Vec<u32>) = (Vec::new(), Vec::new());
+    for (i, &f) in faces.iter().enumerate() {
+        if cs[i][axis] < mid {
+            a.push(f)
+        } else {
+            b.push(f)
+        }
+    }
+    if a.is_empty() || b.is_empty() {
+        // all centroids on one plane value: split by order instead
+        let half = faces.len() / 2;
+        a = faces[..half].to_vec();
+        b = faces[half..].to_vec();
+    }
+    for part in [a, b] {
+        for piece in connected(mesh, &part) {
+            split_to_disks(mesh, piece, out, depth + 1);
+        }
+    }
+}
+
+/// Topology of a face set.
+fn topology_of(mesh: &Mesh, faces: &[u32]) -> Topology {
+    let mut local: HashMap<u32, u32> = HashMap::new();
+    let tris: Vec<[u32; 3]> = faces
+        .iter()
+        .map(|&f| {
+            mesh.faces[f as usize].map(|v| {
+                let next = local.len() as u32;
+                *local.entry(v).or_insert(next)
+            })
+        })
+        .collect();
+    classify(&tris, local.len()).0
+}
+
+/// Edge-connected parts of a face set (over manifold, consistently oriented edges).
+fn connected(mesh: &Mesh, faces: &[u32]) -> Vec<Vec<u32>> {
+    let adj = adjacency(mesh, faces);
+    let mut seen = vec![false; faces.len()];
+    let mut out = Vec::new();
+    for s in 0..faces.len() {
+        if seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        let mut stack = vec![s];
+        let mut part = Vec::new();
+        while let Some(f) = stack.pop() {
+            part.push(faces[f]);
+            for &g in &adj.nbrs[f] {
+                if !seen[g as usize] {
+                    seen[g as usize] = true;
+                    stack.push(g as usize);
+                }
+            }
+        }
+        out.push(part);
+    }
+    out
+}
+
+/// A layout with new seams: the faces of each of `charts` (lists of mesh face ids) get their own copy of
+/// their vertices, so UV vertices split exactly along the new seams (their UVs zero). Every other face keeps
+/// its UV vertices of `base` (or, without a base, fresh vertices of its own). Flatten the charts
+/// [`crate::charts::from_layout`] finds on it.
+pub fn seam_layout(mesh: &Mesh, base: Option<&UvLayout>, charts: &[Vec<u32>]) -> UvLayout {
+    let mut out = match base {
+        Some(b) => b.clone(),
+        None => UvLayout {
+            uv: Vec::new(),
+            faces: vec![[u32::MAX; 3]; mesh.faces.len()],
+        },
+    };
+    let mut next = out.uv.len() as u32;
+    for members in charts {
+        let mut local: HashMap<u32, u32> = HashMap::new();
+        for &f in members {
+            out.faces[f as usize] = mesh.faces[f as usize].map(|v| {
+                *local.entry(v).or_insert_with(|| {
+                    next += 1;
+                    next - 1
+                })
+            });
+        }
+    }
+    for f in out.faces.iter_mut() {
+        if f[0] == u32::MAX {
+            *f = [next, next + 1, next + 2];
+            next += 3;
+        }
+    }
+    out.uv.resize(next as usize, Vec2::ZERO);
+    out
+}
