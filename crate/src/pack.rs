@@ -3,7 +3,8 @@
 //! [`pack`] takes per-island UVs at their final *relative* scale (usually 3D-area preserving, so texel density
 //! is uniform), translates each island, and scales the whole set uniformly to fit the square with
 //! `padding` texels between islands and borders at `resolution`. The placement is a shelf packer: islands
-//! sorted by height, rows filled left to right up to a width chosen from the total area; deterministic.
+//! sorted by height, rows filled left to right up to a width; several widths are tried and the one that fills
+//! the square best is kept; deterministic.
 //! A 90° rotation is applied to islands taller than wide when [`PackOptions::rotate`] is set, so shelves stay
 //! flat. Where islands overlap themselves (a bad flattening), packing does not hide it: each island keeps its shape.
 
@@ -40,6 +41,92 @@ fn bounds(uv: &[Vec2]) -> (Vec2, Vec2) {
     )
 }
 
+/// Strip widths tried per packing (from 0.8 to 2.4 × the square root of the islands' total area).
+const ROW_WIDTHS: usize = 17;
+
+/// Skyline (bottom-left) placement of `sizes` in `order` into a strip of width `strip_w`, with `gap` between
+/// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
+/// `rotate` and that fits lower. Returns the offsets, which islands were turned, and the square extent (the
+/// larger side of the bounding box).
+fn skyline(
+    order: &[usize],
+    sizes: &[Vec2],
+    gap: f32,
+    strip_w: f32,
+    rotate: bool,
+) -> (Vec<Vec2>, Vec<bool>, f32) {
+    // the skyline: segments (x start, height), sorted by x, covering [0, strip_w + gap)
+    let mut sky: Vec<(f32, f32)> = vec![(0.0, 0.0)];
+    let right = strip_w + 2.0 * gap;
+    let mut offsets = vec![Vec2::ZERO; sizes.len()];
+    let mut turned = vec![false; sizes.len()];
+    let (mut width, mut height) = (0.0f32, 0.0f32);
+    for &i in order {
+        let mut best: Option<(f32, f32, usize, bool)> = None; // (top, x, segment, turned)
+        for turn in [false, true] {
+            if turn && !rotate {
+                continue;
+            }
+            let s = if turn {
+                Vec2::new(sizes[i].y, sizes[i].x)
+            } else {
+                sizes[i]
+            };
+            let (w, h) = (s.x + gap, s.y + gap);
+            for j in 0..sky.len() {
+                let x = sky[j].0;
+                if x + w + gap > right && j > 0 {
+                    break;
+                }
+                // the base: the highest segment under [x, x + w)
+                let mut y = 0.0f32;
+                for seg in &sky[j..] {
+                    if seg.0 >= x + w {
+                        break;
+                    }
+                    y = y.max(seg.1);
+                }
+                let top = y + h;
+                if best.is_none_or(|(t, bx, _, _)| top < t - 1e-9 || (top <= t + 1e-9 && x < bx)) {
+                    best = Some((top, x, j, turn));
+                }
+            }
+        }
+        let (top, x, _, turn) = best.expect("the first segment always fits");
+        let s = if turn {
+            Vec2::new(sizes[i].y, sizes[i].x)
+        } else {
+            sizes[i]
+        };
+        let w = s.x + gap;
+        offsets[i] = Vec2::new(x + gap, top - s.y);
+        turned[i] = turn;
+        width = width.max(x + w + gap);
+        height = height.max(top + gap);
+        // raise the skyline over [x, x + w) to `top`
+        let end = x + w;
+        let mut next: Vec<(f32, f32)> = Vec::with_capacity(sky.len() + 2);
+        let mut right_height = None;
+        for (k, &(sx, sy)) in sky.iter().enumerate() {
+            let sx_end = sky.get(k + 1).map_or(f32::INFINITY, |n| n.0);
+            if sx < x {
+                next.push((sx, sy)); // (the part of it left of x)
+            }
+            if sx < end && sx_end > end {
+                right_height = Some(sy);
+            }
+        }
+        next.push((x, top));
+        if let Some(h) = right_height {
+            next.push((end, h));
+        }
+        next.extend(sky.iter().copied().filter(|s| s.0 >= end));
+        next.dedup_by(|b, a| a.1 == b.1); // merge equal neighbours
+        sky = next;
+    }
+    (offsets, turned, width.max(height))
+}
+
 /// Pack `islands` in place into `[0,1]²`. Non-finite coordinates are set to the island's minimum corner.
 pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
     let res = opts.resolution.max(16) as f32;
@@ -70,36 +157,43 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
     let mut order: Vec<usize> = (0..islands.len()).collect();
     order.sort_by(|&a, &b| sizes[b].y.total_cmp(&sizes[a].y).then(a.cmp(&b)));
     // The gap in island units depends on the final scale, which depends on the gap: iterate to a fixed point.
+    // At each gap, rows of several widths are tried and the one with the smallest square extent kept.
     let mut gap = 0.0f32;
     let mut offsets = vec![Vec2::ZERO; islands.len()];
+    let mut turned = vec![false; islands.len()];
     let mut scale = 1.0f32;
     for _ in 0..4 {
-        let row_w = (total.sqrt() * 1.15).max(max_w);
-        let (mut x, mut y, mut row_h, mut width) = (gap, gap, 0.0f32, 0.0f32);
-        for &i in &order {
-            let s = sizes[i];
-            if x > gap && x + s.x + gap > row_w + 2.0 * gap {
-                x = gap;
-                y += row_h + gap;
-                row_h = 0.0;
+        let mut best: Option<(f32, Vec<Vec2>, Vec<bool>)> = None;
+        for k in 0..ROW_WIDTHS {
+            let f = 0.8 + 1.6 * k as f32 / (ROW_WIDTHS - 1) as f32;
+            let strip_w = (total.sqrt() * f).max(max_w);
+            let (offs, turn, extent) = skyline(&order, &sizes, gap, strip_w, opts.rotate);
+            if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
+                best = Some((extent, offs, turn));
             }
-            offsets[i] = Vec2::new(x, y);
-            x += s.x + gap;
-            width = width.max(x);
-            row_h = row_h.max(s.y);
         }
-        let height = y + row_h + gap;
-        let extent = width.max(height).max(1e-30);
-        scale = 1.0 / extent;
+        let (extent, offs, turn) = best.expect("ROW_WIDTHS > 0");
+        offsets = offs;
+        turned = turn;
+        scale = 1.0 / extent.max(1e-30);
         let new_gap = pad_uv / scale;
         if (new_gap - gap).abs() <= 1e-6 * new_gap.max(1e-30) {
             break;
         }
         gap = new_gap;
     }
-    for (isl, off) in islands.iter_mut().zip(&offsets) {
+    for ((isl, off), (&turn, size)) in islands
+        .iter_mut()
+        .zip(&offsets)
+        .zip(turned.iter().zip(&sizes))
+    {
         for p in isl.iter_mut() {
-            *p = ((*p + *off) * scale).clamp(Vec2::ZERO, Vec2::ONE);
+            let q = if turn {
+                Vec2::new(size.y - p.y, p.x)
+            } else {
+                *p
+            };
+            *p = ((q + *off) * scale).clamp(Vec2::ZERO, Vec2::ONE);
         }
     }
 }
@@ -154,5 +248,51 @@ mod tests {
         assert!((area(&boxes[0]) / area(&boxes[1]) - 2.0).abs() < 1e-3);
         // the tall island was turned
         assert!((boxes[2].1 - boxes[2].0).x > (boxes[2].1 - boxes[2].0).y);
+    }
+
+    #[test]
+    fn many_islands_never_overlap_keep_their_shape_and_fill_the_square() {
+        // 300 rectangles of mixed sizes and aspect ratios (a small LCG keeps the test deterministic)
+        let mut state = 7u64;
+        let mut r = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as f32) / (1u64 << 31) as f32
+        };
+        let sizes: Vec<Vec2> = (0..300)
+            .map(|_| Vec2::new(0.05 + r() * r() * 2.0, 0.05 + r() * r() * 2.0))
+            .collect();
+        let mut isl: Vec<Vec<Vec2>> = sizes.iter().map(|s| rect(s.x, s.y)).collect();
+        let opts = PackOptions {
+            padding: 2.0,
+            resolution: 4096,
+            rotate: true,
+        };
+        pack(&mut isl, &opts);
+        let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
+        let pad = 2.0 / 4096.0;
+        for (i, a) in boxes.iter().enumerate() {
+            for b in &boxes[i + 1..] {
+                let sep = (b.0.x - a.1.x)
+                    .max(a.0.x - b.1.x)
+                    .max(b.0.y - a.1.y)
+                    .max(a.0.y - b.1.y);
+                assert!(
+                    sep >= pad * 0.99,
+                    "islands {a:?} and {b:?} overlap or touch ({sep})"
+                );
+            }
+        }
+        // one uniform scale, shapes kept up to a quarter turn
+        let k = (boxes[0].1 - boxes[0].0).max_element() / sizes[0].max_element();
+        for (b, s) in boxes.iter().zip(&sizes) {
+            let d = b.1 - b.0;
+            let (long, short) = (d.max_element(), d.min_element());
+            assert!((long / (k * s.max_element()) - 1.0).abs() < 1e-3);
+            assert!((short / (k * s.min_element()) - 1.0).abs() < 1e-2);
+        }
+        let used: f32 = boxes.iter().map(|b| (b.1 - b.0).x * (b.1 - b.0).y).sum();
+        assert!(used > 0.75, "the skyline packer fills {used} of the square");
     }
 }

@@ -446,6 +446,32 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
     )
 }
 
+/// Packing scales and moves every island in f32, which can flip a sliver triangle (one of near-zero area) that
+/// was valid before. Re-check each packed chart exactly; repair one that flipped by re-solving its interior in
+/// place (its boundary, hence the packing, unchanged), else say so.
+fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut Vec<String>) {
+    for (chart, uv) in charts.iter().zip(uvs.iter_mut()) {
+        let Ok(v) = post::check(uv, &chart.triangles) else {
+            continue;
+        };
+        if v.flipped == 0 {
+            continue;
+        }
+        let interior_only = FinalizeOptions {
+            interior: true,
+            disk_fallback: false,
+        };
+        let fixed = post::finalize(&chart.positions, &chart.triangles, uv, &interior_only)
+            .is_ok_and(|r| r.after.flipped == 0);
+        if !fixed {
+            warnings.push(format!(
+                "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
+                chart.id, v.flipped
+            ));
+        }
+    }
+}
+
 /// Run [`post::finalize`] on one flattened chart; a repair or a failure becomes a warning naming the chart.
 fn validate_chart(
     chart: &Chart,
@@ -573,6 +599,9 @@ pub fn unwrap_mesh_with(
     }
     if opts.method != Method::Gt {
         pack::pack(&mut uvs, &opts.pack);
+        if opts.validate {
+            recheck_after_packing(&charts, &mut uvs, &mut warnings);
+        }
     }
     progress("pack", 1, 1);
     Ok(Unwrapped {
