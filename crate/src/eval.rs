@@ -39,7 +39,7 @@ pub enum Protocol {
 #[serde(default)]
 pub struct EvalOptions {
     /// Methods to score, in table order. Default: every classical method ([`Method::CLASSICAL`]: gt, lscm, lscm+align,
-    /// harmonic, lscm+rectify).
+    /// harmonic, abf, lscm+rectify).
     pub methods: Vec<Method>,
     /// Protocol A or B. Default A.
     pub protocol: Protocol,

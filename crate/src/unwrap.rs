@@ -55,6 +55,9 @@ pub enum Method {
     LscmAlign,
     /// Boundary on a circle by arc length, interior harmonic (cotangent, with a mean-value fallback).
     Harmonic,
+    /// ABF++ (angle-based flattening, [`classic::abf`]), aligned to the axes: the paper's strongest classical
+    /// baseline and Blender's default unwrapper.
+    Abf,
     /// LSCM, aligned, then the boundary straightened into axis-aligned runs ([`crate::rectify`]) where that
     /// keeps the chart valid and packs it better.
     #[serde(rename = "lscm+rectify")]
@@ -70,22 +73,24 @@ pub enum Method {
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Gt,
         Method::Lscm,
         Method::LscmAlign,
         Method::Harmonic,
+        Method::Abf,
         Method::LscmRectify,
         Method::Model,
         Method::ModelRectify,
     ];
 
     /// The methods that need no weights.
-    pub const CLASSICAL: [Method; 5] = [
+    pub const CLASSICAL: [Method; 6] = [
         Method::Gt,
         Method::Lscm,
         Method::LscmAlign,
         Method::Harmonic,
+        Method::Abf,
         Method::LscmRectify,
     ];
 
@@ -96,6 +101,7 @@ impl Method {
             Method::Lscm => "lscm",
             Method::LscmAlign => "lscm+align",
             Method::Harmonic => "harmonic",
+            Method::Abf => "abf",
             Method::LscmRectify => "lscm+rectify",
             Method::Model => "model",
             Method::ModelRectify => "model+rectify",
@@ -239,6 +245,7 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         Method::Harmonic => {
             classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
         }
+        Method::Abf => classic::abf(&chart.positions, &chart.triangles).map_err(relabel)?,
         Method::Gt => unreachable!("handled above"),
         Method::Model | Method::ModelRectify => {
             return Err(Error::InvalidOption {
@@ -251,7 +258,10 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
         return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
     }
     classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-    if matches!(method, Method::LscmAlign | Method::LscmRectify) {
+    if matches!(
+        method,
+        Method::LscmAlign | Method::LscmRectify | Method::Abf
+    ) {
         classic::align_to_axes(&mut uv);
     }
     if method == Method::LscmRectify {
@@ -622,7 +632,7 @@ mod tests {
             let json = serde_json::to_string(&m).unwrap();
             assert_eq!(json, format!("\"{}\"", m.name()));
         }
-        let err = "abf".parse::<Method>().unwrap_err().to_string();
+        let err = "slim".parse::<Method>().unwrap_err().to_string();
         assert!(err.contains("lscm+align"), "{err}");
     }
 }

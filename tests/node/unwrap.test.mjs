@@ -36,11 +36,13 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     method: "lscm+align",
     uv_set: 0,
     pack: { padding: 4, resolution: 1024, rotate: true },
+    reseam: false,
+    seams: { max_angle: 50, sharp_angle: 70, materials: true, max_charts: 0 },
     validate: true,
     sample: { steps: 4, seed: 0, temperature: null },
     samples: 1,
   });
-  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "lscm+rectify"]);
+  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify"]);
   const r = dreamuv.defaultRenderOptions();
   assert.equal(r.size, 1024);
   assert.equal(r.seams, true);
@@ -260,7 +262,7 @@ test("bad input throws an Error with the library's message, and the instance kee
     }
   }
   assert.throws(() => u.unwrap(good, { method: "gt" }), /own layout/);
-  assert.throws(() => u.unwrap(good, { method: "abf" }), /invalid options: unknown variant `abf`/);
+  assert.throws(() => u.unwrap(good, { method: "slim" }), /invalid options: unknown variant `slim`/);
   assert.throws(() => u.unwrap(good, { uv_target: "sideways" }), /invalid options/);
   // a progress callback that throws aborts the unwrap with its own exception
   const stop = new Error("stop here");

@@ -111,7 +111,7 @@ enum Command {
     Eval {
         /// A .glb/.gltf file, a folder of them, or a dataset folder with manifest.jsonl.
         path: PathBuf,
-        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, lscm+rectify, model, lscm+rectify.
+        /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, abf, lscm+rectify, model, model+rectify.
         #[arg(
             long,
             value_delimiter = ',',
@@ -149,7 +149,7 @@ enum Command {
         /// Output .glb.
         #[arg(short, long)]
         output: PathBuf,
-        /// Flattening method: lscm, lscm+align, harmonic, lscm+rectify, model, model+rectify, or auto
+        /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, model, model+rectify, or auto
         /// (model+rectify when the --weights file exists, else lscm+align).
         #[arg(long, default_value = "auto")]
         method: String,

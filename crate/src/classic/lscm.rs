@@ -30,7 +30,22 @@ const EXACT_PIN_LIMIT: usize = 1500;
 /// closed, non-manifold, not edge-connected, or has zero area; [`Error::Solver`] on numerical failure.
 /// Degenerate triangles and unused vertices are handled as the [module docs](super) describe.
 pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
+    lscm_with(positions, tris, None)
+}
+
+/// [`lscm`] with each triangle's target shape given as 2D corners (`corners[f]` for the `f`-th triangle
+/// without a repeated index, in input order) instead of its 3D shape: ABF++ reconstructs its UVs this way.
+pub(super) fn lscm_with(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    corners: Option<&[[DVec2; 3]]>,
+) -> Result<Vec<Vec2>> {
     let chart = prepare_chart(positions, tris)?;
+    if corners.is_some_and(|c| c.len() != chart.tris.len()) {
+        return Err(Error::Internal(
+            "lscm: one corner triple per triangle".into(),
+        ));
+    }
     let n = positions.len();
     let mut boundary: Vec<u32> = chart.loops.iter().flatten().copied().collect();
     boundary.sort_unstable();
@@ -59,10 +74,24 @@ pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
     let mut trip: Vec<Triplet<u32, u32, c64>> = Vec::with_capacity(chart.tris.len() * 6);
     let mut rhs = vec![c64::new(0.0, 0.0); m];
     let pin = |v: u32| pinned[v as usize].map(|p| c64::new(p.x, p.y));
-    for t in &chart.tris {
+    for (f, t) in chart.tris.iter().enumerate() {
         let g = tri_geom(positions, t);
         let mut h = [[c64::new(0.0, 0.0); 3]; 3];
-        if g.degenerate {
+        if let Some(c) = corners {
+            // the prescribed shape, at its own scale
+            let p = c[f];
+            let area2 = (p[1] - p[0]).perp_dot(p[2] - p[0]);
+            let s = 1.0 / area2.abs().max(1e-300).sqrt();
+            let w: [c64; 3] = std::array::from_fn(|j| {
+                let d = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
+                c64::new(d.x, d.y)
+            });
+            for j in 0..3 {
+                for k in 0..3 {
+                    h[j][k] = w[j].conj() * w[k];
+                }
+            }
+        } else if g.degenerate {
             // Uniform regulariser on the triangle's edges.
             let w = c64::new(DEGENERATE_EDGE_WEIGHT, 0.0);
             for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {

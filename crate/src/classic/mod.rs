@@ -9,6 +9,7 @@
 //! | what | item | how |
 //! |---|---|---|
 //! | free-boundary conformal map | [`lscm`] | Lévy et al. 2002, two pins, normal equations + sparse Cholesky (`lscm.rs`) |
+//! | angle-based flattening | [`abf`] | ABF++ (Sheffer et al. 2005): Newton on the angles, reduced system, LSCM reconstruction (`abf.rs`) |
 //! | fixed-boundary harmonic map | [`harmonic`], [`harmonic_with`] | cotangent weights, mean-value fallback (Floater 2003) |
 //! | disk baseline | [`harmonic_disk`] | longest loop on a circle by arc length, interior harmonic |
 //! | axis alignment | [`align_to_axes`], [`min_area_rect_angle`] | rotating calipers on the convex hull (`align.rs`) |
@@ -28,6 +29,7 @@
 // `!(x > 0.0)` is how the code says "not positive, or NaN"; index loops mirror the formulas.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+mod abf;
 mod align;
 mod harmonic;
 mod lscm;
@@ -42,6 +44,7 @@ use crate::charts::Dsu;
 use crate::mesh::{boundary_loops, tri_area_3d};
 use crate::{Error, Result};
 
+pub use abf::abf;
 pub use align::{align_to_axes, min_area_rect_angle};
 pub use harmonic::{harmonic, harmonic_disk, harmonic_with, HarmonicMap, HarmonicWeights};
 pub use lscm::lscm;
