@@ -82,6 +82,9 @@ pub struct Sample {
     /// reproduces; the tables report these charts apart as well.
     #[serde(default)]
     pub artist_folded: bool,
+    /// Which weights a learned method used, when several are compared ("" for the default ones).
+    #[serde(default)]
+    pub variant: String,
 }
 
 /// Everything measured on one mesh.
@@ -181,6 +184,7 @@ pub fn evaluate_mesh_with(
                         artist_rmse: rmse,
                         fallback,
                         artist_folded: c.flipped_faces() > 0,
+                        variant: String::new(),
                     });
                 }
             }
@@ -214,6 +218,7 @@ pub fn evaluate_mesh_with(
                     artist_rmse: f64::NAN,
                     fallback,
                     artist_folded: false,
+                    variant: String::new(),
                 });
             }
         }
@@ -261,8 +266,8 @@ pub struct Table {
     pub skipped: BTreeMap<String, usize>,
     /// Files that failed to load or score, with the error.
     pub failed: Vec<(String, String)>,
-    /// Rows in method order.
-    pub rows: Vec<(Method, Row)>,
+    /// Rows in method order, labelled by method name (`name@variant` for other weights).
+    pub rows: Vec<(String, Row)>,
 }
 
 /// Names of the per-sample values a [`Row`] aggregates, in the order [`values`] returns them.
@@ -376,6 +381,17 @@ pub fn summarize(
     methods: &[Method],
     results: &[(String, Result<MeshEval>)],
 ) -> Table {
+    let rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
+    summarize_variants(protocol, &rows, results)
+}
+
+/// [`summarize`] with rows per (method, [`Sample::variant`]): learned methods sampled with several weights
+/// appear once per variant, labelled `method@variant`.
+pub fn summarize_variants(
+    protocol: Protocol,
+    rows: &[(Method, String)],
+    results: &[(String, Result<MeshEval>)],
+) -> Table {
     let mut t = Table {
         protocol,
         ..Default::default()
@@ -394,9 +410,18 @@ pub fn summarize(
             Err(err) => t.failed.push((name.clone(), err.to_string())),
         }
     }
-    for &m in methods {
-        let s: Vec<&Sample> = all.iter().copied().filter(|s| s.method == m).collect();
-        t.rows.push((m, row(&s, protocol)));
+    for (m, v) in rows {
+        let s: Vec<&Sample> = all
+            .iter()
+            .copied()
+            .filter(|s| s.method == *m && s.variant == *v)
+            .collect();
+        let label = if v.is_empty() {
+            m.name().to_string()
+        } else {
+            format!("{}@{v}", m.name())
+        };
+        t.rows.push((label, row(&s, protocol)));
     }
     t
 }
@@ -544,7 +569,7 @@ impl Table {
                     .collect();
                 o.insert("buckets".into(), Value::Object(b));
             }
-            methods.insert(m.name().to_string(), Value::Object(o));
+            methods.insert(m.clone(), Value::Object(o));
         }
         json!({
             "protocol": format!("{:?}", self.protocol),

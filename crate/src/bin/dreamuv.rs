@@ -139,6 +139,10 @@ enum Command {
         /// Protocol B: strip the files' seams and cut new ones (seams::segment), as for a mesh without UVs.
         #[arg(long)]
         reseam: bool,
+        /// Also score the learned methods of --method with other weights, as rows `method@NAME`
+        /// (repeatable): NAME=PATH to a .safetensors file written by `dreamuv train`.
+        #[arg(long = "variant", value_name = "NAME=PATH")]
+        variants: Vec<String>,
         #[command(flatten)]
         model: ModelArgs,
     },
@@ -262,6 +266,7 @@ fn main() {
             out,
             threads,
             reseam,
+            variants,
             model,
         } => cmd_eval(
             &path,
@@ -273,6 +278,7 @@ fn main() {
             out.as_deref(),
             threads,
             reseam,
+            &variants,
             &model,
         ),
         Command::Unwrap {
@@ -512,10 +518,35 @@ fn cmd_eval(
     out: Option<&Path>,
     threads: Option<usize>,
     reseam: bool,
+    variants: &[String],
     model: &ModelArgs,
 ) -> Result<()> {
     let methods = parse_methods(methods)?;
     let net = model.load(&methods)?;
+    let learned: Vec<Method> = methods.iter().copied().filter(|m| m.is_learned()).collect();
+    // other weights for the learned methods: (name, network)
+    let mut others = Vec::new();
+    for v in variants {
+        let Some((name, file)) = v.split_once('=') else {
+            return Err(Error::InvalidOption {
+                name: "variant",
+                reason: format!("{v:?} is not NAME=PATH"),
+            });
+        };
+        if learned.is_empty() {
+            return Err(Error::InvalidOption {
+                name: "variant",
+                reason: "--variant needs a learned method (model, model+rectify) in --method"
+                    .into(),
+            });
+        }
+        let bytes =
+            std::fs::read(file).map_err(|e| Error::Io(format!("variant {name}: {file}: {e}")))?;
+        others.push((
+            name.to_string(),
+            dreamuv::model::FlowNet::from_safetensors(&bytes, None)?,
+        ));
+    }
     let protocol = match protocol {
         ProtocolArg::A => Protocol::A,
         ProtocolArg::B => Protocol::B,
@@ -543,12 +574,28 @@ fn cmd_eval(
     let results: Vec<(String, Result<MeshEval>)> = par_map(&files, threads, &pb, |f| {
         let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
         let r = read_asset(f).and_then(|a| {
-            eval::evaluate_mesh_with(&a.mesh, &opts, net.as_ref().map(|(n, s)| (n, s)))
+            let mut e =
+                eval::evaluate_mesh_with(&a.mesh, &opts, net.as_ref().map(|(n, s)| (n, s)))?;
+            let sample = model.sample_options();
+            for (vname, vnet) in &others {
+                let vopts = EvalOptions {
+                    methods: learned.clone(),
+                    ..opts.clone()
+                };
+                let mut v = eval::evaluate_mesh_with(&a.mesh, &vopts, Some((vnet, &sample)))?;
+                v.samples.iter_mut().for_each(|s| s.variant = vname.clone());
+                e.samples.extend(v.samples);
+            }
+            Ok(e)
         });
         (name, r)
     });
     pb.finish_and_clear();
-    let table = eval::summarize(protocol, &methods, &results);
+    let mut rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
+    for (vname, _) in &others {
+        rows.extend(learned.iter().map(|&m| (m, vname.clone())));
+    }
+    let table = eval::summarize_variants(protocol, &rows, &results);
     let secs = t0.elapsed().as_secs_f64();
     if json {
         println!(
