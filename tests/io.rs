@@ -1,16 +1,14 @@
 //! glTF import/export on the fixture files: triangle counts, UV layouts, export → re-import round trips, and the
 //! Khronos glTF validator on every export (needs node and `npm ci --prefix tests/js`).
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 use dreamuv::io::{export_glb, load, Asset, ExportOptions, LoadOptions, UvTarget};
 use dreamuv::{Mesh, UvLayout};
 use glam::Vec2;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+mod common;
+use common::{root, validate};
 
 /// (file, triangles from the dataset manifest, UV sets in the file).
 const FIXTURES: [(&str, usize, usize); 5] = [
@@ -162,42 +160,4 @@ fn export_round_trips_and_passes_the_khronos_validator() {
     }
     validate(&written);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Run `tests/js/validate.mjs` on `files`; fail on any error or warning it reports.
-fn validate(files: &[PathBuf]) {
-    let js = root().join("tests/js");
-    let hint =
-        "run `npm ci --prefix tests/js` (needs node and npm) to install the Khronos glTF validator";
-    let node = Command::new("node").arg("--version").output();
-    assert!(
-        node.as_ref().is_ok_and(|o| o.status.success()),
-        "node is not available: install Node.js, then {hint}"
-    );
-    assert!(
-        js.join("node_modules/gltf-validator").is_dir(),
-        "tests/js/node_modules/gltf-validator is missing: {hint}"
-    );
-    let out = Command::new("node")
-        .arg(js.join("validate.mjs"))
-        .args(files)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    println!("{text}");
-    assert!(
-        out.status.success(),
-        "glTF validator reported problems:\n{text}"
-    );
-    assert_eq!(
-        text.lines()
-            .filter(|l| l.contains(": 0 errors, 0 warnings"))
-            .count(),
-        files.len(),
-        "{text}"
-    );
 }

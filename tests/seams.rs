@@ -11,6 +11,8 @@ use dreamuv::seams::{self, SeamOptions};
 use dreamuv::{Mesh, Method, UnwrapOptions};
 use glam::{Vec2, Vec3};
 
+mod common;
+
 fn cube() -> Mesh {
     let p: Vec<Vec3> = (0..8)
         .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
@@ -44,7 +46,7 @@ fn grid(
             p.push(f(i as f32 / nu as f32, j as f32 / nv as f32));
         }
     }
-    let id = |i: u32, j: u32| (j * cols + i % cols);
+    let id = |i: u32, j: u32| j * cols + i % cols;
     let mut t = Vec::new();
     for j in 0..nv {
         for i in 0..nu {
@@ -325,4 +327,58 @@ fn real_meshes_with_their_uvs_stripped_unwrap_validly_and_export() {
         let back = dreamuv::io::load(&glb, &Default::default()).unwrap();
         assert_eq!(back.mesh.faces.len(), asset.mesh.faces.len(), "{name}");
     }
+}
+
+/// Every mesh of the dataset's test split with its UVs stripped (`--reseam`) unwraps without error, with no
+/// flipped triangle and no overlap, and its GLB passes the Khronos validator. Needs the dataset (set
+/// `DREAMUV_DATASET`, default `../shared/datasets/oad` beside the repository) and a few minutes:
+/// `cargo test --release --test seams -- --ignored`.
+#[test]
+#[ignore]
+fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
+    let data = std::env::var("DREAMUV_DATASET")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| common::root().join("../shared/datasets/oad"));
+    let manifest = std::fs::read_to_string(data.join("manifest.jsonl"))
+        .unwrap_or_else(|e| panic!("{}: {e} (set DREAMUV_DATASET)", data.display()));
+    let out_dir = std::env::temp_dir().join(format!("dreamuv-reseam-{}", std::process::id()));
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let mut written = Vec::new();
+    for line in manifest.lines() {
+        let row: serde_json::Value = serde_json::from_str(line).unwrap();
+        if row["split"] != "test" {
+            continue;
+        }
+        let rel = row["path"].as_str().unwrap();
+        let bytes = std::fs::read(data.join(rel)).unwrap();
+        let asset = dreamuv::io::load(&bytes, &Default::default()).unwrap();
+        for method in [Method::LscmRectify, Method::LscmAlign] {
+            let opts = UnwrapOptions {
+                method,
+                reseam: true,
+                ..Default::default()
+            };
+            let out = dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts)
+                .unwrap_or_else(|e| panic!("{rel} {method}: {e}"));
+            let m = dreamuv::metrics::evaluate(
+                &asset.mesh.positions,
+                &asset.mesh.faces,
+                &out.layout.uv,
+                &out.layout.faces,
+            );
+            assert_eq!((m.flipped, m.overlap), (0.0, 0.0), "{rel} {method}: {m:?}");
+            if method == Method::LscmRectify {
+                let glb =
+                    dreamuv::io::export_glb(&asset, &out.layout, &Default::default()).unwrap();
+                let file = out_dir.join(rel.replace('/', "_"));
+                std::fs::write(&file, glb).unwrap();
+                written.push(file);
+            }
+        }
+    }
+    assert!(written.len() > 300, "{} test meshes", written.len());
+    for chunk in written.chunks(64) {
+        common::validate(chunk);
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
 }
