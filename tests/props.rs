@@ -1,0 +1,134 @@
+//! Property tests of the geometry core (proptest): random charts flatten to finite UVs with every classical
+//! flattener; the metrics are invariant under rotation and translation of the UVs (all but the axis-dependent
+//! `pack` and `s_rect`, by design) and, where the definition is scale-free, under uniform scale; welding then
+//! re-splitting positions is the identity.
+
+use dreamuv::metrics::evaluate;
+use dreamuv::{classic, weld_positions};
+use glam::{Vec2, Vec3};
+use proptest::prelude::*;
+
+/// A random chart: an `nx × ny` grid, jittered in the plane, lifted by a smooth random height field (so it
+/// is a disk, curved, and never folded in its parameter domain).
+fn chart() -> impl Strategy<Value = (Vec<Vec3>, Vec<[u32; 3]>)> {
+    (
+        2usize..7,
+        2usize..7,
+        0.0f32..0.35,
+        -1.5f32..1.5,
+        -1.5f32..1.5,
+        any::<u64>(),
+    )
+        .prop_map(|(nx, ny, jitter, a, b, seed)| {
+            let mut state = seed | 1;
+            let mut r = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+            };
+            let mut p = Vec::new();
+            for j in 0..=ny {
+                for i in 0..=nx {
+                    let inner = i > 0 && j > 0 && i < nx && j < ny;
+                    let (dx, dy) = if inner {
+                        (r() * jitter, r() * jitter)
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    let (x, y) = (i as f32 + dx, j as f32 + dy);
+                    let z = a * (0.4 * x).sin() + b * (0.3 * y).cos();
+                    p.push(Vec3::new(x, y, z));
+                }
+            }
+            let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+            let mut t = Vec::new();
+            for j in 0..ny {
+                for i in 0..nx {
+                    t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                    t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                }
+            }
+            (p, t)
+        })
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_flattener_gives_finite_uvs((p, t) in chart()) {
+        for (name, uv) in [
+            ("lscm", classic::lscm(&p, &t)),
+            ("abf", classic::abf(&p, &t)),
+            ("harmonic_disk", classic::harmonic_disk(&p, &t)),
+        ] {
+            let uv = uv.unwrap_or_else(|e| panic!("{name}: {e}"));
+            prop_assert_eq!(uv.len(), p.len());
+            prop_assert!(uv.iter().all(|q| q.is_finite()), "{} gave a non-finite UV", name);
+        }
+    }
+
+    #[test]
+    fn metrics_are_invariant_under_rigid_motions_and_scale(
+        (p, t) in chart(),
+        angle in 0.0f32..std::f32::consts::TAU,
+        shift in (-50.0f32..50.0, -50.0f32..50.0),
+        scale in 0.05f32..20.0,
+    ) {
+        let uv = classic::lscm(&p, &t).unwrap();
+        let base = evaluate(&p, &t, &uv, &t);
+        let (s, c) = angle.sin_cos();
+        let moved: Vec<Vec2> = uv
+            .iter()
+            .map(|q| Vec2::new(c * q.x - s * q.y, s * q.x + c * q.y) + Vec2::new(shift.0, shift.1))
+            .collect();
+        let m = evaluate(&p, &t, &moved, &t);
+        for (name, a, b) in [
+            ("e_conf", base.e_conf, m.e_conf),
+            ("e_conf_median", base.e_conf_median, m.e_conf_median),
+            ("e_iso", base.e_iso, m.e_iso),
+            ("overlap", base.overlap, m.overlap),
+            ("flipped", base.flipped, m.flipped),
+        ] {
+            prop_assert!(close(a, b, 1e-3), "{} changed under a rigid motion: {} -> {}", name, a, b);
+        }
+        prop_assert_eq!(base.islands, m.islands);
+        let scaled: Vec<Vec2> = uv.iter().map(|q| *q * scale).collect();
+        let k = evaluate(&p, &t, &scaled, &t);
+        for (name, a, b) in [
+            ("e_conf", base.e_conf, k.e_conf),
+            ("pack", base.pack, k.pack),
+            ("s_rect", base.s_rect, k.s_rect),
+            ("overlap", base.overlap, k.overlap),
+            ("flipped", base.flipped, k.flipped),
+        ] {
+            prop_assert!(close(a, b, 1e-3), "{} changed under uniform scale {}: {} -> {}", name, scale, a, b);
+        }
+    }
+
+    #[test]
+    fn welding_then_resplitting_is_the_identity(
+        pts in proptest::collection::vec((-3i8..3, -3i8..3, -3i8..3), 1..60),
+    ) {
+        // a coarse lattice makes duplicates likely; -0.0 and 0.0 weld together
+        let p: Vec<Vec3> = pts
+            .iter()
+            .map(|&(x, y, z)| Vec3::new(x as f32 * 0.5, if y == 0 { -0.0 } else { y as f32 }, z as f32))
+            .collect();
+        let (ids, unique) = weld_positions(&p);
+        prop_assert_eq!(ids.len(), p.len());
+        for (i, &id) in ids.iter().enumerate() {
+            prop_assert_eq!(unique[id as usize], p[i]);
+        }
+        // unique really is unique, and every unique position is used
+        for (a, pa) in unique.iter().enumerate() {
+            prop_assert!(unique[a + 1..].iter().all(|pb| pb != pa));
+            prop_assert!(ids.contains(&(a as u32)));
+        }
+    }
+}
