@@ -139,8 +139,9 @@ enum Command {
         /// Protocol B: strip the files' seams and cut new ones (seams::segment), as for a mesh without UVs.
         #[arg(long)]
         reseam: bool,
-        /// Also score the learned methods of --method with other weights, as rows `method@NAME`
-        /// (repeatable): NAME=PATH to a .safetensors file written by `dreamuv train`.
+        /// Also score the learned methods of --method with other weights or steps, as rows `method@NAME`
+        /// (repeatable): NAME=PATH to a .safetensors file written by `dreamuv train`, optionally followed by
+        /// @STEPS (Euler steps for this variant; default --steps).
         #[arg(long = "variant", value_name = "NAME=PATH")]
         variants: Vec<String>,
         #[command(flatten)]
@@ -540,11 +541,26 @@ fn cmd_eval(
                     .into(),
             });
         }
+        let (file, steps) = match file.rsplit_once('@') {
+            Some((f, k)) => (
+                f,
+                k.parse::<usize>().map_err(|_| Error::InvalidOption {
+                    name: "variant",
+                    reason: format!("{v:?}: @{k} is not a number of steps"),
+                })?,
+            ),
+            None => (file, model.steps),
+        };
         let bytes =
             std::fs::read(file).map_err(|e| Error::Io(format!("variant {name}: {file}: {e}")))?;
+        let sample = dreamuv::flow::SampleOptions {
+            steps,
+            ..model.sample_options()
+        };
         others.push((
             name.to_string(),
             dreamuv::model::FlowNet::from_safetensors(&bytes, None)?,
+            sample,
         ));
     }
     let protocol = match protocol {
@@ -576,13 +592,12 @@ fn cmd_eval(
         let r = read_asset(f).and_then(|a| {
             let mut e =
                 eval::evaluate_mesh_with(&a.mesh, &opts, net.as_ref().map(|(n, s)| (n, s)))?;
-            let sample = model.sample_options();
-            for (vname, vnet) in &others {
+            for (vname, vnet, sample) in &others {
                 let vopts = EvalOptions {
                     methods: learned.clone(),
                     ..opts.clone()
                 };
-                let mut v = eval::evaluate_mesh_with(&a.mesh, &vopts, Some((vnet, &sample)))?;
+                let mut v = eval::evaluate_mesh_with(&a.mesh, &vopts, Some((vnet, sample)))?;
                 v.samples.iter_mut().for_each(|s| s.variant = vname.clone());
                 e.samples.extend(v.samples);
             }
@@ -592,7 +607,7 @@ fn cmd_eval(
     });
     pb.finish_and_clear();
     let mut rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
-    for (vname, _) in &others {
+    for (vname, _, _) in &others {
         rows.extend(learned.iter().map(|&m| (m, vname.clone())));
     }
     let table = eval::summarize_variants(protocol, &rows, &results);
