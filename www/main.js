@@ -307,7 +307,7 @@ function highlightRow() {
 function showCharts(r) {
   const fallbacks = r.charts.filter((c) => c.fallback);
   let text = `${plural(r.charts.length, "chart")}, ${r.faces} triangles.`;
-  if (fallbacks.length) text += ` ${fallbacks.length} chart(s) used a planar projection instead of ${r.method}: ${fallbacks.map((c) => c.id).join(", ")}.`;
+  if (fallbacks.length) text += ` ${fallbacks.length} chart(s) fell back (${fallbacks.map((c) => `${c.id}: ${c.fallback}`).slice(0, 5).join("; ")}${fallbacks.length > 5 ? "; …" : ""}).`;
   $("charts").textContent = text;
 }
 

@@ -76,7 +76,8 @@ pub struct Sample {
     pub metrics: Metrics,
     /// Protocol A: distance to the artist's layout (METRICS.md); NaN in protocol B.
     pub artist_rmse: f64,
-    /// The method failed and a planar projection was scored instead (counted in the table).
+    /// The method failed and a planar projection was scored instead, or a learned method had no valid
+    /// sample and its LSCM prior was scored (counted in the table).
     pub fallback: bool,
     /// Protocol A: the artist's own chart has flipped triangles (a mirror fold), which no flattener
     /// reproduces; the tables report these charts apart as well.
@@ -142,7 +143,7 @@ pub fn evaluate_mesh_with(
                 })
                 .collect();
             // One deterministic set of samples serves both learned methods; model+rectify rectifies it.
-            let mut learned: Vec<Option<Result<Vec<glam::Vec2>>>> = vec![None; kept.len()];
+            let mut learned: Vec<Option<Result<(Vec<glam::Vec2>, bool)>>> = vec![None; kept.len()];
             if opts.methods.iter().any(|m| m.is_learned()) {
                 let Some((net, sample)) = model else {
                     return Err(crate::Error::InvalidOption {
@@ -158,19 +159,22 @@ pub fn evaluate_mesh_with(
             }
             for (ci, c) in kept.iter().enumerate() {
                 for &method in &opts.methods {
-                    let flat = if method.is_learned() {
-                        let mut flat = learned[ci]
-                            .clone()
-                            .unwrap_or_else(|| unwrap::flatten_chart(c, method));
+                    let (flat, prior_used) = if method.is_learned() {
+                        let (mut flat, prior) = match learned[ci].clone() {
+                            Some(Ok((uv, prior))) => (Ok(uv), prior),
+                            Some(Err(e)) => (Err(e), false),
+                            None => (unwrap::flatten_chart(c, method), false),
+                        };
                         if let (Method::ModelRectify, Ok(uv)) = (method, flat.as_mut()) {
                             unwrap::rectify_or_keep(c, uv);
                         }
-                        flat
+                        (flat, prior)
                     } else {
-                        unwrap::flatten_chart(c, method)
+                        (unwrap::flatten_chart(c, method), false)
                     };
+                    // a fallback: the planar projection of a failed method, or a learned method's LSCM prior
                     let (uv, fallback) = match flat {
-                        Ok(uv) => (uv, false),
+                        Ok(uv) => (uv, prior_used),
                         Err(_) => (classic::planar_projection(&c.positions, &c.triangles), true),
                     };
                     let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
@@ -238,7 +242,7 @@ pub const ARTIST_GROUPS: [(&str, bool); 2] = [("artist flip-free", false), ("art
 pub struct Row {
     /// Samples scored.
     pub samples: usize,
-    /// Samples where the method failed and the planar fallback was scored.
+    /// Samples scored on a fallback (see [`Sample::fallback`]).
     pub fallbacks: usize,
     /// Per metric: (median over samples, 3D-area-weighted mean over samples; plain mean in protocol B).
     pub stats: BTreeMap<String, (f64, f64)>,
@@ -496,7 +500,7 @@ impl Table {
             }
             s += "\n";
         }
-        s += &format!("**Robust shares** (fraction of {samples_name})\n\n| method | E_conf > 2 | any flip | any overlap | method failed (planar fallback) |\n|---|---|---|---|---|\n");
+        s += &format!("**Robust shares** (fraction of {samples_name})\n\n| method | E_conf > 2 | any flip | any overlap | fallbacks (planar projection; learned: LSCM prior) |\n|---|---|---|---|---|\n");
         for (m, r) in &self.rows {
             s += &format!(
                 "| {m} | {} | {} | {} | {} |\n",

@@ -292,8 +292,8 @@ const MODEL_BATCH_VERTICES: usize = 4000;
 /// batches, bring them to 3D scale and align them to the axes (and rectify them, with `rectify`); flipped
 /// triangles are repaired inside the sample's boundary ([`post::finalize`], interior re-solve only). Per chart
 /// the valid layout that packs best is kept; a chart with no valid sample gets its (equally processed) LSCM
-/// prior when that is valid. One result per chart (an error for charts that cannot be encoded, e.g. not a
-/// disk).
+/// prior when that is valid (the flag beside the UVs says so). One result per chart (an error for charts that
+/// cannot be encoded, e.g. not a disk).
 pub fn flatten_charts_model(
     model: &FlowNet,
     charts: &[&Chart],
@@ -301,7 +301,7 @@ pub fn flatten_charts_model(
     samples: usize,
     rectify: bool,
     progress: &mut dyn FnMut(usize, usize),
-) -> Vec<Result<Vec<Vec2>>> {
+) -> Vec<Result<(Vec<Vec2>, bool)>> {
     let encoded: Vec<Result<ChartGraph>> = charts
         .iter()
         .map(|c| {
@@ -385,6 +385,7 @@ pub fn flatten_charts_model(
     }
     // A chart none of whose samples is valid gets its prior (LSCM, aligned and rectified as the samples
     // were) when that one is valid: the model never makes a chart worse than its classical start.
+    let mut prior_used = vec![false; charts.len()];
     for &i in &ok {
         if best[i].as_ref().is_some_and(|(s, _)| *s >= 0.0) {
             continue;
@@ -393,12 +394,13 @@ pub fn flatten_charts_model(
         if let Some((score, uv)) = finish(charts[i], g, &g.prior) {
             if score >= 0.0 {
                 best[i] = Some((score, uv));
+                prior_used[i] = true;
             }
         }
     }
     (0..charts.len())
         .map(|i| match (best[i].take(), errors[i].take()) {
-            (Some((_, uv)), _) => Ok(uv),
+            (Some((_, uv)), _) => Ok((uv, prior_used[i])),
             (None, Some(e)) => Err(e),
             (None, None) => Err(Error::Solver(format!(
                 "chart {}: the model gave no finite layout",
@@ -526,7 +528,7 @@ pub fn unwrap_mesh_with(
     let mut warnings = Vec::new();
     let charts = mesh_charts(mesh, opts, &mut warnings);
     progress("charts", charts.len(), charts.len());
-    let mut model_uvs: Vec<Option<Result<Vec<Vec2>>>> = match (opts.method, model) {
+    let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match (opts.method, model) {
         (method, Some(m)) if method.is_learned() => {
             let refs: Vec<&Chart> = charts.iter().collect();
             let rectify = method == Method::ModelRectify;
@@ -577,9 +579,10 @@ pub fn unwrap_mesh_with(
             uvs.push(vec![Vec2::ZERO; chart.positions.len()]);
             continue;
         }
-        let flat = match model_uvs[ci].take() {
-            Some(r) => r,
-            None => flatten_chart(chart, opts.method),
+        let (flat, prior_used) = match model_uvs[ci].take() {
+            Some(Ok((uv, prior))) => (Ok(uv), prior),
+            Some(Err(e)) => (Err(e), false),
+            None => (flatten_chart(chart, opts.method), false),
         };
         if !opts.method.is_learned() {
             progress("flatten", ci + 1, charts.len());
@@ -589,7 +592,12 @@ pub fn unwrap_mesh_with(
                 if opts.validate && opts.method != Method::Gt {
                     validity = validate_chart(chart, &mut uv, &mut warnings);
                 }
-                (uv, opts.method.name().to_string(), None)
+                let note = prior_used.then(|| {
+                    let why = "no valid model sample: its LSCM prior was used".to_string();
+                    warnings.push(format!("chart {}: {why}", chart.id));
+                    why
+                });
+                (uv, opts.method.name().to_string(), note)
             }
             Err(e) => {
                 let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);
