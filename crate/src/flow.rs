@@ -50,7 +50,8 @@ impl Rng {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SampleOptions {
-    /// Euler steps. Default 4 (chosen on the val split: docs/results-val.md's Euler-step ablation). Valid: 1..=256.
+    /// Euler steps. Default 4: the most that keeps a 10k-vertex mesh under 2 s in wasm; more steps are slightly
+    /// closer to the artists (docs/results-steps.md). Valid: 1..=256.
     pub steps: usize,
     /// Seed of the start noise. Default 0.
     pub seed: u64,
