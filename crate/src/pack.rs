@@ -202,6 +202,22 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
 mod tests {
     use super::*;
 
+    /// Every pair of boxes is at least `pad` apart.
+    fn assert_apart(boxes: &[(Vec2, Vec2)], pad: f32) {
+        for (i, a) in boxes.iter().enumerate() {
+            for b in &boxes[i + 1..] {
+                let sep = (b.0.x - a.1.x)
+                    .max(a.0.x - b.1.x)
+                    .max(b.0.y - a.1.y)
+                    .max(a.0.y - b.1.y);
+                assert!(
+                    sep >= pad,
+                    "islands {a:?} and {b:?} closer than {pad} ({sep})"
+                );
+            }
+        }
+    }
+
     fn rect(w: f32, h: f32) -> Vec<Vec2> {
         vec![
             Vec2::ZERO,
@@ -227,22 +243,13 @@ mod tests {
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
         let pad = 8.0 / 256.0;
-        for (i, a) in boxes.iter().enumerate() {
+        for a in &boxes {
             assert!(
                 a.0.cmpge(Vec2::splat(pad - 1e-4)).all()
                     && a.1.cmple(Vec2::splat(1.0 - pad + 1e-4)).all()
             );
-            for b in &boxes[i + 1..] {
-                let sep = (b.0.x - a.1.x)
-                    .max(a.0.x - b.1.x)
-                    .max(b.0.y - a.1.y)
-                    .max(a.0.y - b.1.y);
-                assert!(
-                    sep >= pad - 1e-4,
-                    "islands {a:?} and {b:?} closer than the padding"
-                );
-            }
         }
+        assert_apart(&boxes, pad - 1e-4);
         // uniform scale: the 2x1 and the 1x1 keep their area ratio
         let area = |b: &(Vec2, Vec2)| (b.1 - b.0).x * (b.1 - b.0).y;
         assert!((area(&boxes[0]) / area(&boxes[1]) - 2.0).abs() < 1e-3);
@@ -272,18 +279,7 @@ mod tests {
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
         let pad = 2.0 / 4096.0;
-        for (i, a) in boxes.iter().enumerate() {
-            for b in &boxes[i + 1..] {
-                let sep = (b.0.x - a.1.x)
-                    .max(a.0.x - b.1.x)
-                    .max(b.0.y - a.1.y)
-                    .max(a.0.y - b.1.y);
-                assert!(
-                    sep >= pad * 0.99,
-                    "islands {a:?} and {b:?} overlap or touch ({sep})"
-                );
-            }
-        }
+        assert_apart(&boxes, pad * 0.99);
         // one uniform scale, shapes kept up to a quarter turn
         let k = (boxes[0].1 - boxes[0].0).max_element() / sizes[0].max_element();
         for (b, s) in boxes.iter().zip(&sizes) {

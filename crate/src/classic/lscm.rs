@@ -77,11 +77,20 @@ pub(super) fn lscm_with(
     for (f, t) in chart.tris.iter().enumerate() {
         let g = tri_geom(positions, t);
         let mut h = [[c64::new(0.0, 0.0); 3]; 3];
-        if let Some(c) = corners {
-            // the prescribed shape, at its own scale
-            let p = c[f];
-            let area2 = (p[1] - p[0]).perp_dot(p[2] - p[0]);
-            let s = 1.0 / area2.abs().max(1e-300).sqrt();
+        // the triangle's target shape in 2D and twice its area: prescribed, or its own 3D shape
+        let shape = match corners {
+            Some(c) => {
+                let p = c[f];
+                Some((p, (p[1] - p[0]).perp_dot(p[2] - p[0]).abs().max(1e-300)))
+            }
+            None if g.degenerate => None,
+            None => {
+                let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
+                Some(([DVec2::ZERO, b, c], g.area2))
+            }
+        };
+        if let Some((p, area2)) = shape {
+            let s = 1.0 / area2.sqrt();
             let w: [c64; 3] = std::array::from_fn(|j| {
                 let d = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
                 c64::new(d.x, d.y)
@@ -91,7 +100,7 @@ pub(super) fn lscm_with(
                     h[j][k] = w[j].conj() * w[k];
                 }
             }
-        } else if g.degenerate {
+        } else {
             // Uniform regulariser on the triangle's edges.
             let w = c64::new(DEGENERATE_EDGE_WEIGHT, 0.0);
             for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
@@ -99,19 +108,6 @@ pub(super) fn lscm_with(
                 h[b][b] += w;
                 h[a][b] -= w;
                 h[b][a] -= w;
-            }
-        } else {
-            let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
-            let p = [DVec2::ZERO, b, c];
-            let s = 1.0 / g.area2.sqrt();
-            let w: [c64; 3] = std::array::from_fn(|j| {
-                let d = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
-                c64::new(d.x, d.y)
-            });
-            for j in 0..3 {
-                for k in 0..3 {
-                    h[j][k] = w[j].conj() * w[k];
-                }
             }
         }
         for j in 0..3 {
