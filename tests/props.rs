@@ -7,6 +7,7 @@ use dreamuv::metrics::evaluate;
 use dreamuv::{classic, weld_positions};
 use glam::{Vec2, Vec3};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 /// A random chart: an `nx × ny` grid, jittered in the plane, lifted by a smooth random height field (so it
 /// is a disk, curved, and never folded in its parameter domain).
@@ -57,6 +58,21 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
 }
 
+/// Each named (before, after) pair is unchanged within 1e-3, relative.
+fn unchanged(under: &str, pairs: &[(&str, f64, f64)]) -> Result<(), TestCaseError> {
+    for &(name, a, b) in pairs {
+        prop_assert!(
+            close(a, b, 1e-3),
+            "{} changed under {}: {} -> {}",
+            name,
+            under,
+            a,
+            b
+        );
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
@@ -88,27 +104,23 @@ proptest! {
             .map(|q| Vec2::new(c * q.x - s * q.y, s * q.x + c * q.y) + Vec2::new(shift.0, shift.1))
             .collect();
         let m = evaluate(&p, &t, &moved, &t);
-        for (name, a, b) in [
+        unchanged("a rigid motion", &[
             ("e_conf", base.e_conf, m.e_conf),
             ("e_conf_median", base.e_conf_median, m.e_conf_median),
             ("e_iso", base.e_iso, m.e_iso),
             ("overlap", base.overlap, m.overlap),
             ("flipped", base.flipped, m.flipped),
-        ] {
-            prop_assert!(close(a, b, 1e-3), "{} changed under a rigid motion: {} -> {}", name, a, b);
-        }
+        ])?;
         prop_assert_eq!(base.islands, m.islands);
         let scaled: Vec<Vec2> = uv.iter().map(|q| *q * scale).collect();
         let k = evaluate(&p, &t, &scaled, &t);
-        for (name, a, b) in [
+        unchanged(&format!("uniform scale {scale}"), &[
             ("e_conf", base.e_conf, k.e_conf),
             ("pack", base.pack, k.pack),
             ("s_rect", base.s_rect, k.s_rect),
             ("overlap", base.overlap, k.overlap),
             ("flipped", base.flipped, k.flipped),
-        ] {
-            prop_assert!(close(a, b, 1e-3), "{} changed under uniform scale {}: {} -> {}", name, scale, a, b);
-        }
+        ])?;
     }
 
     #[test]

@@ -276,10 +276,7 @@ pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
         u.iter().filter(|&&x| x).count() as i64
     };
     let euler = used - edges.len() as i64 + tris.len() as i64;
-    if let Some(t) = tris
-        .iter()
-        .find(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
-    {
+    if let Some(t) = tris.iter().find(|t| crate::mesh::repeats_vertex(t)) {
         return (
             Topology::NonManifold(format!("triangle {t:?} repeats a vertex")),
             Vec::new(),

@@ -248,6 +248,11 @@ pub fn weld_positions(positions: &[Vec3]) -> (Vec<u32>, Vec<Vec3>) {
     (ids_out, unique)
 }
 
+/// Whether a triangle repeats a vertex index (it has no area and no well-defined edges).
+pub(crate) fn repeats_vertex(t: &[u32; 3]) -> bool {
+    t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
+}
+
 /// Area of a 3D triangle given by indices into `p`, in f64.
 pub fn tri_area_3d(p: &[Vec3], f: &[u32; 3]) -> f64 {
     let [a, b, c] = f.map(|i| p[i as usize].as_dvec3());

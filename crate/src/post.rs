@@ -120,6 +120,15 @@ pub struct FinalizeOptions {
     pub disk_fallback: bool,
 }
 
+impl FinalizeOptions {
+    /// Repair inside the chart's own boundary only (no disk fallback): for layouts whose boundary must stay,
+    /// such as a learned sample or a packed island.
+    pub const INTERIOR_ONLY: FinalizeOptions = FinalizeOptions {
+        interior: true,
+        disk_fallback: false,
+    };
+}
+
 impl Default for FinalizeOptions {
     fn default() -> Self {
         FinalizeOptions {
@@ -177,7 +186,7 @@ impl FinalizeReport {
 fn proper(tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
     tris.iter()
         .copied()
-        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .filter(|t| !crate::mesh::repeats_vertex(t))
         .collect()
 }
 

@@ -172,7 +172,7 @@ pub fn rectify(
     let good: Vec<[u32; 3]> = tris
         .iter()
         .copied()
-        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .filter(|t| !crate::mesh::repeats_vertex(t))
         .collect();
     if let Some(&v) = good
         .iter()

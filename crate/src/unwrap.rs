@@ -339,12 +339,13 @@ pub fn flatten_charts_model(
         if rectify {
             rectify_or_keep(c, &mut uv);
         }
-        let interior_only = post::FinalizeOptions {
-            interior: true,
-            disk_fallback: false,
-        };
-        let valid = post::finalize(&c.positions, &c.triangles, &mut uv, &interior_only)
-            .is_ok_and(|r| r.after.is_valid());
+        let valid = post::finalize(
+            &c.positions,
+            &c.triangles,
+            &mut uv,
+            &FinalizeOptions::INTERIOR_ONLY,
+        )
+        .is_ok_and(|r| r.after.is_valid());
         let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
         let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
         Some((score, uv))
@@ -469,12 +470,13 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut
         if v.flipped == 0 {
             continue;
         }
-        let interior_only = FinalizeOptions {
-            interior: true,
-            disk_fallback: false,
-        };
-        let fixed = post::finalize(&chart.positions, &chart.triangles, uv, &interior_only)
-            .is_ok_and(|r| r.after.flipped == 0);
+        let fixed = post::finalize(
+            &chart.positions,
+            &chart.triangles,
+            uv,
+            &FinalizeOptions::INTERIOR_ONLY,
+        )
+        .is_ok_and(|r| r.after.flipped == 0);
         if !fixed {
             warnings.push(format!(
                 "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
@@ -558,12 +560,7 @@ pub fn unwrap_mesh_with(
     for (ci, chart) in charts.iter().enumerate() {
         let mut validity = None;
         // a chart of triangles that each repeat a vertex has no area to flatten: its UVs are one point
-        if opts.method != Method::Gt
-            && chart
-                .triangles
-                .iter()
-                .all(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
-        {
+        if opts.method != Method::Gt && chart.triangles.iter().all(crate::mesh::repeats_vertex) {
             warnings.push(format!(
                 "chart {}: {} degenerate triangle(s) (a repeated vertex), mapped to a point",
                 chart.id,

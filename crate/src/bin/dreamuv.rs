@@ -94,15 +94,20 @@ impl ModelArgs {
         if !methods.iter().any(|m| m.is_learned()) {
             return Ok(None);
         }
-        let bytes = std::fs::read(&self.weights).map_err(|e| {
-            Error::Io(format!(
-                "weights {}: {e} (train with `dreamuv train`, or pass --weights)",
-                self.weights.display()
-            ))
-        })?;
-        let net = dreamuv::model::FlowNet::from_safetensors(&bytes, None)?;
+        let net = read_weights(&self.weights, "weights")?;
         Ok(Some((net, self.sample_options())))
     }
+}
+
+/// A model from a weights file; `what` names it in the error.
+fn read_weights(path: &Path, what: &str) -> Result<dreamuv::model::FlowNet> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        Error::Io(format!(
+            "{what} {}: {e} (train with `dreamuv train`, or pass --weights)",
+            path.display()
+        ))
+    })?;
+    dreamuv::model::FlowNet::from_safetensors(&bytes, None)
 }
 
 #[derive(Subcommand)]
@@ -551,15 +556,13 @@ fn cmd_eval(
             ),
             None => (file, model.steps),
         };
-        let bytes =
-            std::fs::read(file).map_err(|e| Error::Io(format!("variant {name}: {file}: {e}")))?;
         let sample = dreamuv::flow::SampleOptions {
             steps,
             ..model.sample_options()
         };
         others.push((
             name.to_string(),
-            dreamuv::model::FlowNet::from_safetensors(&bytes, None)?,
+            read_weights(Path::new(file), &format!("variant {name}:"))?,
             sample,
         ));
     }

@@ -41,7 +41,7 @@ mod testmesh;
 use glam::{DMat3, DVec2, DVec3, Vec2, Vec3};
 
 use crate::charts::Dsu;
-use crate::mesh::{boundary_loops, tri_area_3d};
+use crate::mesh::{boundary_loops, repeats_vertex as index_degenerate, tri_area_3d};
 use crate::{Error, Result};
 
 pub use abf::abf;
@@ -79,11 +79,6 @@ fn check_input(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Whether a triangle has a repeated index (it has no area and no well-defined edges).
-fn index_degenerate(t: &[u32; 3]) -> bool {
-    t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
 }
 
 /// One triangle in f64, with its degeneracy decided.

@@ -528,7 +528,7 @@ fn read_primitive(
                 tris.push(t);
             }
             let before = tris.len();
-            tris.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+            tris.retain(|t| !crate::mesh::repeats_vertex(t));
             if tris.len() < before {
                 note(
                     warnings,
