@@ -387,6 +387,67 @@ cmd_bench() {
     fi
 }
 
+# ------------------------------------------------------------------------------------------------- fuzz
+
+FUZZ_DIR="$ROOT/crate/fuzz"
+
+# The cargo that builds the fuzz targets: nightly where rustup has it, else this toolchain with its
+# unstable flags unlocked (libFuzzer's sanitizer coverage needs -Z flags).
+fuzz_cargo() {
+    if have rustup && cargo +nightly --version >/dev/null 2>&1; then
+        echo "cargo +nightly"
+    else
+        echo "env RUSTC_BOOTSTRAP=1 cargo"
+    fi
+}
+
+# ./build.sh fuzz [seconds] [target...]: every target (or the named ones) under libFuzzer for SECONDS each.
+# The working corpus grows in $TARGET_DIR/fuzz/corpus/<target> (seeded from crate/fuzz/seeds and the
+# fixtures); a crash is saved to $TARGET_DIR/fuzz/artifacts/<target>/ and must become a file in
+# crate/fuzz/regressions/<target>/ (replayed by tests/fuzz.rs) with its fix.
+cmd_fuzz() {
+    local secs="${1:-60}" fc t corpus art log runs status failed=0 targets=()
+    [ $# -gt 0 ] && shift
+    [[ "$secs" =~ ^[0-9]+$ ]] || die "seconds must be a number: $secs"
+    ensure_cargo
+    have cargo-fuzz || run cargo install cargo-fuzz --locked
+    have g++ || have clang++ || apt_install g++
+    if [ $# -gt 0 ]; then targets=("$@"); else
+        for t in "$FUZZ_DIR"/fuzz_targets/*.rs; do targets+=("$(basename "$t" .rs)"); done
+    fi
+    fc="$(fuzz_cargo)"
+    say "building the fuzz targets ($fc fuzz build, release with debug assertions)"
+    (cd "$ROOT/crate" && run $fc fuzz build -O --debug-assertions)
+    mkdir -p "$TARGET_DIR/fuzz"
+    printf '| target | seconds | runs | corpus | result |\n|---|---|---|---|---|\n' >"$TARGET_DIR/fuzz/summary.md"
+    for t in "${targets[@]}"; do
+        corpus="$TARGET_DIR/fuzz/corpus/$t"
+        art="$TARGET_DIR/fuzz/artifacts/$t"
+        log="$TARGET_DIR/fuzz/$t.log"
+        mkdir -p "$corpus" "$art" "$FUZZ_DIR/seeds/$t"
+        case "$t" in import | roundtrip) cp -n "$ROOT"/tests/fixtures/*.glb "$ROOT"/tests/fixtures/*.gltf "$corpus/" ;; esac
+        [ -d "$FUZZ_DIR/regressions/$t" ] && cp -n "$FUZZ_DIR/regressions/$t"/* "$corpus/" 2>/dev/null
+        say "[fuzz $t] ${secs}s"
+        set +e
+        (cd "$ROOT/crate" && $fc fuzz run -O --debug-assertions "$t" "$corpus" "$FUZZ_DIR/seeds/$t" -- \
+            -max_total_time="$secs" -timeout=60 -rss_limit_mb=4096 -artifact_prefix="$art/" -print_final_stats=1) >"$log" 2>&1
+        status=$?
+        set -e
+        runs="$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)"
+        if [ "$status" = 0 ]; then
+            printf '| %s | %s | %s | %s | no finding |\n' "$t" "$secs" "${runs:-?}" "$(ls "$corpus" | wc -l)" >>"$TARGET_DIR/fuzz/summary.md"
+        else
+            failed=$((failed + 1))
+            printf '| %s | %s | %s | %s | **finding** (%s) |\n' "$t" "$secs" "${runs:-?}" "$(ls "$corpus" | wc -l)" \
+                "$(ls "$art" | head -1)" >>"$TARGET_DIR/fuzz/summary.md"
+            warn "$t: a finding; the input is in $art/ and the log in $log. Add it to crate/fuzz/regressions/$t/ with the fix."
+            tail -40 "$log" >&2
+        fi
+    done
+    cat "$TARGET_DIR/fuzz/summary.md"
+    [ "$failed" = 0 ] || die "$failed fuzz target(s) found a problem"
+}
+
 cmd_help() {
     cat <<EOF
 usage: ./build.sh [command] [args]
@@ -402,6 +463,9 @@ usage: ./build.sh [command] [args]
   bench [args]     target/release/dreamuv bench [args], then, when www/pkg is built, the wasm benchmark
                    (tests/node/bench.mjs) and the page in headless Chromium (tests/e2e/bench.mjs: wasm size,
                    time to the first result per sample)
+  fuzz [s] [t...]  each fuzz target (crate/fuzz: import, import_files, charts, metrics, sampler, roundtrip),
+                   or the named ones, under libFuzzer for s seconds (default 60); installs cargo-fuzz; table in
+                   $TARGET_DIR/fuzz/summary.md. ./build.sh test replays the corpus (tests/fuzz.rs)
   setup            install what is missing (needs root for apt): Rust, a wasm32 toolchain, wasm-bindgen-cli
                    at the version in Cargo.lock, Node.js and npm, Debian's chromium
   help             this text
@@ -422,6 +486,7 @@ wasm) cmd_wasm "$@" ;;
 test) cmd_test "$@" ;;
 serve) cmd_serve "$@" ;;
 bench) cmd_bench "$@" ;;
+fuzz) cmd_fuzz "$@" ;;
 setup) cmd_setup "$@" ;;
 help | -h | --help) cmd_help ;;
 *) cmd_help >&2 && die "unknown command: $cmd" ;;

@@ -35,14 +35,19 @@ const state = {
   urls: {},
   view: null,
   defaults: null,
+  files: null, // the page's own copy of what the user gave ({ name: ArrayBuffer }): survives a worker restart
+  restarts: 0,
+  busy: false,
 };
 
 // ------------------------------------------------------------------------------------------ messages
 
 function setStatus(text, busy = false) {
+  state.busy = busy;
   $("status").textContent = text;
   $("status").classList.toggle("busy", busy);
   $("progress").hidden = !busy;
+  $("cancel").hidden = !busy;
 }
 
 function showError(text) {
@@ -78,11 +83,38 @@ function startWorker() {
   w.onmessage = (e) => onMessage(e.data);
   w.onerror = (e) => {
     e.preventDefault();
-    setStatus("The engine failed to start.");
-    showError(`The engine (a Web Worker) failed: ${e.message || "see the browser console"}. ` +
-      "Build the wasm package with ./build.sh wasm, then reload.");
+    if (!state.everReady) {
+      setStatus("The engine failed to start.");
+      showError(`The engine (a Web Worker) failed: ${e.message || "see the browser console"}. ` +
+        "Build the wasm package with ./build.sh wasm, then reload.");
+      return;
+    }
+    // it ran before: it died while working (out of memory, a crash); start a new one and keep the file
+    restartWorker(`The engine stopped unexpectedly (${e.message || "no message"}); it was restarted.`);
   };
   state.worker = w;
+}
+
+/** Stop the worker (whatever it is doing) and start a fresh one; the page keeps the user's file. */
+function restartWorker(message) {
+  state.worker.terminate();
+  state.current = 0; // replies of the old worker are ignored
+  state.restarts += 1;
+  $("options").disabled = true;
+  setStatus(`${message} Starting the engine again…`, true);
+  state.afterRestart = message;
+  startWorker();
+}
+
+/** Cancel button: abandon the running request. */
+function cancel() {
+  if (!state.busy) return;
+  restartWorker(`${state.name || "The request"}: cancelled.`);
+}
+
+/** Copies of the page's files for the worker (transferred, so the page keeps its own). */
+function copies(files) {
+  return Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice(0)]));
 }
 
 function request(op, body = {}, transfer = []) {
@@ -217,8 +249,7 @@ function onMessage(msg) {
       if (msg.trap) {
         showError(`${state.name}: internal error in the engine (${msg.message}). This is a bug, not a problem ` +
           "with your file; the engine was restarted, so you can try again or try another file.");
-        state.worker.terminate();
-        startWorker();
+        restartWorker(`${state.name}: the engine failed.`);
       } else {
         showError(`${state.name}: ${msg.message}`);
       }
@@ -234,7 +265,22 @@ function onMessage(msg) {
 
 function onReady(msg) {
   state.ready = true;
+  state.everReady = true;
   state.defaults = msg.defaults;
+  if (state.afterRestart) {
+    const note = state.afterRestart;
+    state.afterRestart = null;
+    $("options").disabled = false;
+    if (state.files) {
+      // the new worker gets the file back (nothing is recomputed until the user asks)
+      const files = copies(state.files);
+      request("keep", { files }, Object.values(files));
+      setStatus(`${note} The file is still loaded: change the options if needed and press "Unwrap again".`);
+    } else {
+      setStatus(`${note} Drop a file, pick one, or try a sample.`);
+    }
+    return;
+  }
   $("version").textContent = `dreamuv ${msg.version}`;
   const sel = $("method");
   if (!sel.options.length) {
@@ -329,6 +375,7 @@ function load(name, files, notes = []) {
     return;
   }
   state.name = name;
+  state.files = files;
   state.result = null;
   state.rows = null;
   state.mesh = null;
@@ -345,7 +392,8 @@ function load(name, files, notes = []) {
   setImage("own-layout", "own-empty", null, "Working…");
   $("options").disabled = true;
   setStatus(`${name}: starting…`, true);
-  request("load", { files, options: options(), render: renderOptions() }, Object.values(files));
+  const sent = copies(files);
+  request("load", { files: sent, options: options(), render: renderOptions() }, Object.values(sent));
 }
 
 function describe(files) {
@@ -362,6 +410,14 @@ async function loadFiles(list) {
   const models = files.filter((f) => /\.(glb|gltf)$/i.test(f.name));
   if (models.length === 0) {
     showError(`None of these is a .glb or .gltf file: ${files.map((f) => f.name).join(", ")}.`);
+    return;
+  }
+  const cap = state.defaults?.load?.max_bytes;
+  const big = cap ? files.filter((f) => f.size > cap) : [];
+  if (big.length) {
+    showError(`${big.map((f) => `${f.name} (${(f.size / 2 ** 20).toFixed(0)} MiB)`).join(", ")}: larger than this page's ` +
+      `limit of ${(cap / 2 ** 20).toFixed(0)} MiB per file (load.max_bytes). The command-line tool takes larger files ` +
+      "(dreamuv unwrap --max-mib).");
     return;
   }
   const map = {};
@@ -447,13 +503,15 @@ function wire() {
     $("samples").append(b);
   }
   const rerun = () => {
-    if (!state.name || !state.rows) return;
+    if (!state.name || !state.files) return;
+    if (!state.rows) return load(state.name, state.files, state.notes); // the first run did not finish
     showError("");
     $("options").disabled = true;
     setStatus(`${state.name}: unwrapping…`, true);
     request("unwrap", { options: options(), render: renderOptions() });
   };
   $("run").addEventListener("click", rerun);
+  $("cancel").addEventListener("click", cancel);
   $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
   // the model is generative: another seed at a non-zero temperature is another plausible layout
   $("sample-again").addEventListener("click", () => {

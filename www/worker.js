@@ -1,7 +1,9 @@
 // The page's engine: a module worker that owns the wasm instance, so the page never blocks.
 //
-// Requests  { id, op: "load" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer }, options?,
-//             render?, count? }  ("candidates": `count` unwraps at seeds options.sample.seed + 1, + 2, ...)
+// Requests  { id, op: "load" | "keep" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer },
+//             options?, render?, count? }  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
+//             "keep": only store the files, for a worker started again after a cancel or a crash; no reply)
+// Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
 //           { id, type: "mesh" | "own" | "table" | "result" | "candidates" | "done", ... }   (as they come)
 //           { id, type: "error", message, trap }                              (trap: the instance is broken)
@@ -83,6 +85,10 @@ function ownLayout(id, render) {
 }
 
 const ops = {
+  keep(id, msg) {
+    files = Object.fromEntries(Object.entries(msg.files).map(([name, buf]) => [name, new Uint8Array(buf)]));
+    return "quiet";
+  },
   load(id, msg) {
     files = Object.fromEntries(Object.entries(msg.files).map(([name, buf]) => [name, new Uint8Array(buf)]));
     send(id, "progress", { stage: "parse", done: 0, total: 1 });
@@ -128,8 +134,7 @@ onmessage = async (e) => {
   try {
     const op = ops[msg.op];
     if (!op) throw new Error(`unknown request ${msg.op}`);
-    op(msg.id, msg);
-    send(msg.id, "done");
+    if (op(msg.id, msg) !== "quiet") send(msg.id, "done");
   } catch (err) {
     // A RuntimeError is a trap (a bug, not bad input): this instance must not be used again.
     const trap = err instanceof WebAssembly.RuntimeError;

@@ -86,6 +86,14 @@ pub struct Sample {
     /// Which weights a learned method used, when several are compared ("" for the default ones).
     #[serde(default)]
     pub variant: String,
+    /// Protocol B: wall time of the whole unwrap (seams, flattening, validity, packing) in milliseconds; NaN
+    /// for `gt` and in protocol A.
+    #[serde(default = "nan")]
+    pub ms: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// Everything measured on one mesh.
@@ -189,6 +197,7 @@ pub fn evaluate_mesh_with(
                         fallback,
                         artist_folded: c.flipped_faces() > 0,
                         variant: String::new(),
+                        ms: f64::NAN,
                     });
                 }
             }
@@ -196,6 +205,7 @@ pub fn evaluate_mesh_with(
         Protocol::B => {
             let area = mesh.area_3d();
             for &method in &opts.methods {
+                let t0 = std::time::Instant::now();
                 let (lay, fallback) = if method == Method::Gt {
                     (layout.clone(), false)
                 } else {
@@ -212,6 +222,11 @@ pub fn evaluate_mesh_with(
                     let fb = u.charts.iter().any(|c| c.fallback.is_some());
                     (u.layout, fb)
                 };
+                let ms = if method == Method::Gt {
+                    f64::NAN
+                } else {
+                    t0.elapsed().as_secs_f64() * 1e3
+                };
                 let m = metrics::evaluate(&mesh.positions, &mesh.faces, &lay.uv, &lay.faces);
                 out.samples.push(Sample {
                     method,
@@ -223,6 +238,7 @@ pub fn evaluate_mesh_with(
                     fallback,
                     artist_folded: false,
                     variant: String::new(),
+                    ms,
                 });
             }
         }
@@ -275,7 +291,7 @@ pub struct Table {
 }
 
 /// Names of the per-sample values a [`Row`] aggregates, in the order [`values`] returns them.
-const VALUE_NAMES: [&str; 13] = [
+const VALUE_NAMES: [&str; 14] = [
     "e_conf",
     "e_iso",
     "overlap",
@@ -289,10 +305,11 @@ const VALUE_NAMES: [&str; 13] = [
     "e_conf_fmedian",
     "e_iso_fmedian",
     "degenerate_uv",
+    "ms",
 ];
 
 /// The per-sample values a row aggregates (see [`VALUE_NAMES`]).
-fn values(s: &Sample) -> [f64; 13] {
+fn values(s: &Sample) -> [f64; 14] {
     let m = &s.metrics;
     [
         m.e_conf,
@@ -308,6 +325,7 @@ fn values(s: &Sample) -> [f64; 13] {
         m.e_conf_median,
         m.e_iso_median,
         m.degenerate_uv as f64,
+        s.ms,
     ]
 }
 
@@ -444,8 +462,12 @@ impl Table {
     /// The table as markdown: medians (protocol A) or means (B) first, then area-weighted means, shares and
     /// size buckets.
     pub fn markdown(&self) -> String {
-        // the METRICS.md columns: the first eight aggregated values
-        let cols = &VALUE_NAMES[..8];
+        // the METRICS.md columns: the first eight aggregated values; protocol B has no artist_rmse (the
+        // layout is new) and shows the time per mesh instead
+        let cols: Vec<&str> = match self.protocol {
+            Protocol::A => VALUE_NAMES[..8].to_vec(),
+            Protocol::B => VALUE_NAMES[..7].iter().copied().chain(["ms"]).collect(),
+        };
         let mut s = String::new();
         let samples_name = if self.protocol == Protocol::A {
             "charts"
@@ -470,7 +492,7 @@ impl Table {
         s += "\n\n";
         s += match self.protocol {
             Protocol::A => "Each chart of the artist's layout (edge-connected, >= 4 triangles, a disk or a disk with holes) is flattened alone on the artist's seams; `gt` is the artist's own layout. `artist_rmse`: distance to the artist's layout after centring, unit area, handedness and the best rotation.\n\n",
-            Protocol::B => "Each method unwraps the whole mesh on the mesh's own seams (UV set 0) and packs the islands into [0,1]²; `gt` is the artist's layout as stored (game art stacks and mirrors islands, so its overlap and pack are large).\n\n",
+            Protocol::B => "Each method unwraps the whole mesh on the mesh's own seams (UV set 0), or on new seams with `--reseam`, and packs the islands into [0,1]²; `gt` is the artist's layout as stored (game art stacks and mirrors islands, so its overlap and pack are large). `ms`: wall time of the whole unwrap per mesh on this machine, native, one mesh per worker thread (noisy; compare methods within one table).\n\n",
         };
         let (first, second) = match self.protocol {
             Protocol::A => ("Medians over charts", "3D-area-weighted means over charts"),

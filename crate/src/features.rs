@@ -12,7 +12,7 @@
 
 use std::collections::BTreeSet;
 
-use glam::{DVec2, Vec2, Vec3};
+use glam::{DVec2, DVec3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::{classic, Error, Result};
@@ -93,6 +93,9 @@ pub fn normalize_uv(uv: &mut [Vec2], tris: &[[u32; 3]]) -> bool {
     true
 }
 
+/// Largest normalised coordinate [`encode`] accepts (positions and prior, in units of the chart's size).
+pub const MAX_NORMALISED: f32 = 1e4;
+
 /// Encode one chart (a disk or a disk with holes) with `k` neighbour slots. Computes the LSCM prior.
 pub fn encode(positions: &[Vec3], tris: &[[u32; 3]], k: usize) -> Result<ChartGraph> {
     if k < 2 {
@@ -113,12 +116,24 @@ pub fn encode(positions: &[Vec3], tris: &[[u32; 3]], k: usize) -> Result<ChartGr
     }
     let area: f64 = tris.iter().map(|t| crate::tri_area_3d(positions, t)).sum();
     let scale = (1.0 / area.sqrt()) as f32;
-    let center = positions.iter().fold(Vec3::ZERO, |a, p| a + *p) / n.max(1) as f32;
+    let center =
+        (positions.iter().fold(DVec3::ZERO, |a, p| a + p.as_dvec3()) / n.max(1) as f64).as_vec3();
     let pos: Vec<[f32; 3]> = positions
         .iter()
         .map(|p| ((*p - center) * scale).to_array())
         .collect();
-
+    // In unit-area units a real chart spans a few units (a 1000:1 strip about 30): far larger values mean
+    // coordinates near f32's range or vertices far from the faces, which would overflow the network. Refuse.
+    let bounded = |v: &[f32]| v.iter().all(|x| x.abs() <= MAX_NORMALISED);
+    if !scale.is_finite()
+        || !pos.iter().all(|p| bounded(p))
+        || !prior.iter().all(|p| bounded(&p.to_array()))
+    {
+        return Err(Error::Chart {
+            chart: 0,
+            reason: format!("the chart does not normalise (a coordinate is beyond {MAX_NORMALISED} times the chart's size)"),
+        });
+    }
     let mut acc = vec![Vec3::ZERO; n];
     let mut adj: Vec<BTreeSet<u32>> = vec![BTreeSet::new(); n];
     for t in tris {

@@ -53,6 +53,9 @@ pub mod unwrap;
 #[cfg(target_arch = "wasm32")]
 mod wasm;
 
+/// The vector types of the API (`Vec2`, `Vec3`), re-exported so callers use the same version.
+pub use glam;
+
 pub use charts::Chart;
 pub use error::{Error, Result};
 pub use mesh::{

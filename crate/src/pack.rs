@@ -2,9 +2,10 @@
 //!
 //! [`pack`] takes per-island UVs at their final *relative* scale (usually 3D-area preserving, so texel density
 //! is uniform), translates each island, and scales the whole set uniformly to fit the square with
-//! `padding` texels between islands and borders at `resolution`. The placement is a shelf packer: islands
-//! sorted by height, rows filled left to right up to a width; several widths are tried and the one that fills
-//! the square best is kept; deterministic.
+//! `padding` texels between islands and borders at `resolution`. The placement is a skyline (bottom-left)
+//! packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given
+//! width; four orders (tallest, widest, largest, longest side first) × 17 strip widths are tried and the
+//! placement that fills the square best is kept; deterministic.
 //! A 90° rotation is applied to islands taller than wide when [`PackOptions::rotate`] is set, so shelves stay
 //! flat. Where islands overlap themselves (a bad flattening), packing does not hide it: each island keeps its shape.
 
@@ -43,6 +44,9 @@ fn bounds(uv: &[Vec2]) -> (Vec2, Vec2) {
 
 /// Strip widths tried per packing (from 0.8 to 2.4 × the square root of the islands' total area).
 const ROW_WIDTHS: usize = 17;
+
+/// Placement orders tried per strip width.
+const ORDERS: usize = 4;
 
 /// Skyline (bottom-left) placement of `sizes` in `order` into a strip of width `strip_w`, with `gap` between
 /// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
@@ -154,22 +158,32 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
     }
     let total: f32 = sizes.iter().map(|s| s.x * s.y).sum::<f32>().max(1e-30);
     let max_w = sizes.iter().map(|s| s.x).fold(0.0, f32::max);
-    let mut order: Vec<usize> = (0..islands.len()).collect();
-    order.sort_by(|&a, &b| sizes[b].y.total_cmp(&sizes[a].y).then(a.cmp(&b)));
+    // Placement orders tried (each a stable sort, ties by index): tallest, widest, largest area, longest side.
+    let key: [fn(Vec2) -> f32; ORDERS] = [|s| s.y, |s| s.x, |s| s.x * s.y, |s| s.x.max(s.y)];
+    let orders: Vec<Vec<usize>> = key
+        .iter()
+        .map(|k| {
+            let mut order: Vec<usize> = (0..islands.len()).collect();
+            order.sort_by(|&a, &b| k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b)));
+            order
+        })
+        .collect();
     // The gap in island units depends on the final scale, which depends on the gap: iterate to a fixed point.
-    // At each gap, rows of several widths are tried and the one with the smallest square extent kept.
+    // At each gap, every order at strips of several widths is tried and the smallest square extent kept.
     let mut gap = 0.0f32;
     let mut offsets = vec![Vec2::ZERO; islands.len()];
     let mut turned = vec![false; islands.len()];
     let mut scale = 1.0f32;
     for _ in 0..4 {
         let mut best: Option<(f32, Vec<Vec2>, Vec<bool>)> = None;
-        for k in 0..ROW_WIDTHS {
-            let f = 0.8 + 1.6 * k as f32 / (ROW_WIDTHS - 1) as f32;
-            let strip_w = (total.sqrt() * f).max(max_w);
-            let (offs, turn, extent) = skyline(&order, &sizes, gap, strip_w, opts.rotate);
-            if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
-                best = Some((extent, offs, turn));
+        for order in &orders {
+            for k in 0..ROW_WIDTHS {
+                let f = 0.8 + 1.6 * k as f32 / (ROW_WIDTHS - 1) as f32;
+                let strip_w = (total.sqrt() * f).max(max_w);
+                let (offs, turn, extent) = skyline(order, &sizes, gap, strip_w, opts.rotate);
+                if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
+                    best = Some((extent, offs, turn));
+                }
             }
         }
         let (extent, offs, turn) = best.expect("ROW_WIDTHS > 0");

@@ -174,6 +174,10 @@ pub struct UnwrapOptions {
     /// The learned method: layouts drawn per chart (seeds `seed`, `seed + 1`, ...); the flip-free one that packs
     /// best is kept. Default 1. Valid: 1..=64.
     pub samples: usize,
+    /// Largest number of charts unwrapped; a mesh (or a new segmentation) with more fails with
+    /// [`Error::TooLarge`] before any chart is flattened. Bounds the time of confetti layouts (one island per
+    /// triangle). Default 100,000.
+    pub max_charts: usize,
 }
 
 impl Default for UnwrapOptions {
@@ -187,6 +191,7 @@ impl Default for UnwrapOptions {
             validate: true,
             sample: SampleOptions::default(),
             samples: 1,
+            max_charts: 100_000,
         }
     }
 }
@@ -529,6 +534,14 @@ pub fn unwrap_mesh_with(
     }
     let mut warnings = Vec::new();
     let charts = mesh_charts(mesh, opts, &mut warnings);
+    if charts.len() > opts.max_charts {
+        return Err(Error::TooLarge {
+            what: "charts",
+            value: charts.len(),
+            limit: opts.max_charts,
+            option: "max_charts",
+        });
+    }
     progress("charts", charts.len(), charts.len());
     let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match (opts.method, model) {
         (method, Some(m)) if method.is_learned() => {

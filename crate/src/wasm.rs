@@ -69,10 +69,11 @@ pub fn version() -> String {
     env!("CARGO_PKG_VERSION").to_string()
 }
 
-/// `UnwrapOptions::default()` as a plain object: the defaults the CLI shows.
+/// `UnwrapOptions::default()` as a plain object (the defaults the CLI shows), plus the shell's own options:
+/// `load` (the input caps, `LoadOptions::BROWSER`: `max_triangles`, `max_vertices`, `max_bytes`), `uv_target`.
 #[wasm_bindgen(js_name = defaultOptions)]
 pub fn default_options() -> JsResult<JsValue> {
-    to_js(&UnwrapOptions::default())
+    page_options(UnwrapOptions::default())
 }
 
 /// `RenderOptions::default()` as a plain object.
@@ -112,10 +113,44 @@ pub fn metrics(glb_bytes: &[u8]) -> JsResult<JsValue> {
 #[derive(Debug, Default, Deserialize)]
 #[serde(default)]
 struct ShellOptions {
-    /// Which entry of a file map is the model, when it holds several `.glb`/`.gltf` files.
-    main: Option<String>,
     /// Where the new UVs go in the exported GLB.
     uv_target: TargetName,
+}
+
+/// How the files are read (from the same JS object as the other options).
+#[derive(Debug, Deserialize)]
+#[serde(default)]
+struct InputOptions {
+    /// Which entry of a file map is the model, when it holds several `.glb`/`.gltf` files.
+    main: Option<String>,
+    /// Caps on the input; default [`LoadOptions::BROWSER`].
+    load: LoadOptions,
+}
+
+impl Default for InputOptions {
+    fn default() -> Self {
+        InputOptions {
+            main: None,
+            load: LoadOptions::BROWSER,
+        }
+    }
+}
+
+/// What `defaultOptions()` shows: the unwrap options with the shell's own (`load`, `uv_target`).
+#[derive(Serialize)]
+struct PageOptions {
+    #[serde(flatten)]
+    unwrap: UnwrapOptions,
+    load: LoadOptions,
+    uv_target: &'static str,
+}
+
+fn page_options(unwrap: UnwrapOptions) -> JsResult<JsValue> {
+    to_js(&PageOptions {
+        unwrap,
+        load: LoadOptions::BROWSER,
+        uv_target: "replace",
+    })
 }
 
 #[derive(Debug, Default, Clone, Copy, Deserialize)]
@@ -134,8 +169,6 @@ enum TargetName {
 struct SourceOptions {
     /// The file's UV set to score or draw. Default 0.
     uv_set: usize,
-    /// As [`ShellOptions::main`].
-    main: Option<String>,
 }
 
 /// One row of [`Unwrapper::compare`].
@@ -190,7 +223,7 @@ impl Unwrapper {
     /// choose (`model+rectify` with weights, else `lscm+align`; the CLI's `--method auto`).
     #[wasm_bindgen(js_name = defaultOptions)]
     pub fn default_options(&self) -> JsResult<JsValue> {
-        to_js(&UnwrapOptions {
+        page_options(UnwrapOptions {
             method: Method::default_for(self.model.is_some()),
             ..Default::default()
         })
@@ -236,7 +269,7 @@ impl Unwrapper {
             ));
         }
         progress.report("parse", 0, 1)?;
-        let asset = load_asset(files, shell.main.as_deref())?;
+        let asset = load_asset(files, options)?;
         progress.report("parse", 1, 1)?;
         let mut warnings = asset.mesh.warnings.clone();
         // a progress callback that throws aborts after the current stage
@@ -304,8 +337,7 @@ impl Unwrapper {
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
         let base: UnwrapOptions = from_js_or_default(options, "options")?;
-        let shell: ShellOptions = from_js_or_default(options, "options")?;
-        let asset = load_asset(files, shell.main.as_deref())?;
+        let asset = load_asset(files, options)?;
         let mesh = &asset.mesh;
         let methods = self.available();
         let total = methods.len() as u32;
@@ -366,7 +398,7 @@ impl Unwrapper {
     /// Metrics of the file's own UV set `options.uv_set` (default 0). Throws when the file has no such set.
     pub fn evaluate(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
         let src: SourceOptions = from_js_or_default(options, "options")?;
-        let asset = load_asset(files, src.main.as_deref())?;
+        let asset = load_asset(files, options)?;
         let mesh = &asset.mesh;
         let layout = mesh.uv_layout(src.uv_set).map_err(js_error)?;
         to_js(&crate::metrics::evaluate(
@@ -430,8 +462,7 @@ impl Unwrapper {
     /// face, the file's TEXCOORD_0, v up) or null, faces, primitives, warnings }`.
     #[wasm_bindgen(js_name = meshData)]
     pub fn mesh_data(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
-        let shell: ShellOptions = from_js_or_default(options, "options")?;
-        let asset = load_asset(files, shell.main.as_deref())?;
+        let asset = load_asset(files, options)?;
         let mesh = &asset.mesh;
         let positions: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
         let indices: Vec<u32> = mesh.faces.iter().flatten().copied().collect();
@@ -495,7 +526,7 @@ impl Unwrapper {
             })?;
             draw(&last.asset, &last.layout, &render).map_err(js_error)
         } else {
-            let asset = load_asset(files, src.main.as_deref())?;
+            let asset = load_asset(files, options)?;
             let layout = asset.mesh.uv_layout(src.uv_set).map_err(js_error)?;
             draw(&asset, &layout, &render).map_err(js_error)
         }
@@ -524,30 +555,58 @@ impl Progress<'_> {
     }
 }
 
-/// Load the model from a `Uint8Array` / `ArrayBuffer`, or from a `Map` / object of named files.
-fn load_asset(files: &JsValue, main: Option<&str>) -> JsResult<Asset> {
-    let opts = LoadOptions::default();
-    if let Some(bytes) = as_bytes(files) {
+/// Load the model from a `Uint8Array` / `ArrayBuffer`, or from a `Map` / object of named files, with the caps
+/// and the main file of `options` ([`InputOptions`]). Bytes over `load.max_bytes` are refused before they are
+/// copied into wasm memory.
+fn load_asset(files: &JsValue, options: &JsValue) -> JsResult<Asset> {
+    let input: InputOptions = from_js_or_default(options, "options")?;
+    let opts = input.load;
+    if let Some(bytes) = as_bytes(files, &opts)? {
         return io::load(&bytes, &opts).map_err(js_error);
     }
-    let mut map = read_file_map(files)?;
-    let main = pick_main(&map, main)?;
+    let mut map = read_file_map(files, &opts)?;
+    let main = pick_main(&map, input.main.as_deref())?;
     if let Some(doc) = map.get(&main).and_then(|b| embed_images(&main, b, &map)) {
         map.insert(main.clone(), doc);
     }
     io::load_files(&main, &map, &opts).map_err(js_error)
 }
 
-fn as_bytes(v: &JsValue) -> Option<Vec<u8>> {
+/// A `Uint8Array` / `ArrayBuffer` as a view (nothing copied yet); `None` for anything else.
+fn as_array(v: &JsValue) -> Option<Uint8Array> {
     if let Some(a) = v.dyn_ref::<Uint8Array>() {
-        Some(a.to_vec())
+        Some(a.clone())
     } else {
-        v.dyn_ref::<js_sys::ArrayBuffer>()
-            .map(|b| Uint8Array::new(b).to_vec())
+        v.dyn_ref::<js_sys::ArrayBuffer>().map(Uint8Array::new)
     }
 }
 
-fn read_file_map(files: &JsValue) -> JsResult<HashMap<String, Vec<u8>>> {
+/// The bytes of a `Uint8Array` / `ArrayBuffer` (`None` for anything else), refused over `max_bytes` before
+/// they are copied into wasm memory.
+fn as_bytes(v: &JsValue, opts: &LoadOptions) -> JsResult<Option<Vec<u8>>> {
+    let Some(array) = as_array(v) else {
+        return Ok(None);
+    };
+    check_bytes("the file", array.length() as usize, opts)?;
+    Ok(Some(array.to_vec()))
+}
+
+fn check_bytes(name: &str, len: usize, opts: &LoadOptions) -> JsResult<()> {
+    if len > opts.max_bytes {
+        return Err(error_value(&format!(
+            "{name}: {}",
+            crate::Error::TooLarge {
+                what: "bytes",
+                value: len,
+                limit: opts.max_bytes,
+                option: "load.max_bytes",
+            }
+        )));
+    }
+    Ok(())
+}
+
+fn read_file_map(files: &JsValue, opts: &LoadOptions) -> JsResult<HashMap<String, Vec<u8>>> {
     let entries: Array = if let Some(m) = files.dyn_ref::<js_sys::Map>() {
         Array::from(&m.entries())
     } else if files.is_object() && !Array::is_array(files) {
@@ -561,12 +620,13 @@ fn read_file_map(files: &JsValue) -> JsResult<HashMap<String, Vec<u8>>> {
     for entry in entries.iter() {
         let pair: Array = entry.unchecked_into();
         let name = pair.get(0).as_string().unwrap_or_default();
-        let bytes = as_bytes(&pair.get(1)).ok_or_else(|| {
+        let array = as_array(&pair.get(1)).ok_or_else(|| {
             error_value(&format!(
                 "file {name:?}: expected a Uint8Array or ArrayBuffer"
             ))
         })?;
-        map.insert(name, bytes);
+        check_bytes(&format!("file {name:?}"), array.length() as usize, opts)?;
+        map.insert(name, array.to_vec());
     }
     if map.is_empty() {
         return Err(error_value("no files given"));

@@ -297,3 +297,21 @@ test("bad files show what is wrong on the page", async (t) => {
   assert.deepEqual(problems, []);
 });
 
+
+test("Cancel stops the work, restarts the engine and keeps the file", async (t) => {
+  const { page, problems } = await openPage(t);
+  // the 10k-vertex bench mesh: scoring every method takes long enough to cancel it
+  await page.setInputFiles("#file", fixture("bench/rome_vesta.glb"));
+  await page.locator("#cancel").waitFor({ state: "visible", timeout: WORK_TIMEOUT });
+  await page.click("#cancel");
+  await page.waitForFunction(() => /still loaded/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
+  assert.match(await page.locator("#status").textContent(), /rome_vesta\.glb: cancelled/);
+  assert.equal(await page.locator("#cancel").isHidden(), true);
+  assert.equal(await page.locator("#options").isDisabled(), false);
+  // the file is still there: a classical method runs on it in the new engine without picking it again
+  await page.selectOption("#method", "lscm+align");
+  const status = await waitDone(page);
+  assert.match(status, /rome_vesta\.glb: done in/, status);
+  assert.match(await page.locator("#charts").textContent(), /triangles/);
+  assert.deepEqual(problems, []);
+});

@@ -41,6 +41,10 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     validate: true,
     sample: { steps: 4, seed: 0, temperature: null },
     samples: 1,
+    max_charts: 100000,
+    // the browser's input caps (LoadOptions::BROWSER) and where the new UVs go
+    load: { max_triangles: 500000, max_vertices: 1500000, max_bytes: 256 * 2 ** 20 },
+    uv_target: "replace",
   });
   assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify"]);
   const r = dreamuv.defaultRenderOptions();
@@ -264,6 +268,15 @@ test("bad input throws an Error with the library's message, and the instance kee
   assert.throws(() => u.unwrap(good, { method: "gt" }), /own layout/);
   assert.throws(() => u.unwrap(good, { method: "slim" }), /invalid options: unknown variant `slim`/);
   assert.throws(() => u.unwrap(good, { uv_target: "sideways" }), /invalid options/);
+  // the caps: a mesh over one fails with a message naming the option, before any work on it
+  const capped = [
+    [{ load: { max_triangles: 10 } }, /triangles = \d+ exceeds the limit 10 .*max_triangles/],
+    [{ load: { max_vertices: 10 } }, /vertices = \d+ exceeds the limit 10 .*max_vertices/],
+    [{ load: { max_bytes: 100 } }, /the file: bytes = \d+ exceeds the limit 100 .*load\.max_bytes/],
+    [{ max_charts: 1 }, /charts = \d+ exceeds the limit 1 .*max_charts/],
+  ];
+  for (const [opts, re] of capped) assert.throws(() => u.unwrap(good, opts), re, JSON.stringify(opts));
+  assert.throws(() => u.meshData({ "a.glb": good }, { load: { max_bytes: 100 } }), /file "a\.glb": bytes = /);
   // a progress callback that throws aborts the unwrap with its own exception
   const stop = new Error("stop here");
   assert.throws(() => u.unwrap(good, {}, () => { throw stop; }), (e) => e === stop);

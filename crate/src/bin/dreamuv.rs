@@ -59,6 +59,33 @@ enum TargetArg {
     NextFree,
 }
 
+/// Caps that protect memory and time; an input over one fails with a message naming the cap.
+#[derive(clap::Args, Clone)]
+struct LimitArgs {
+    /// Largest number of triangles read from a file.
+    #[arg(long, default_value_t = LoadOptions::default().max_triangles)]
+    max_triangles: usize,
+    /// Largest number of vertices read from a file (as stored, before welding).
+    #[arg(long, default_value_t = LoadOptions::default().max_vertices)]
+    max_vertices: usize,
+    /// Largest file (and, separately, all its buffers together), in MiB.
+    #[arg(long, default_value_t = LoadOptions::default().max_bytes >> 20)]
+    max_mib: usize,
+    /// Largest number of charts unwrapped.
+    #[arg(long, default_value_t = UnwrapOptions::default().max_charts)]
+    max_charts: usize,
+}
+
+impl LimitArgs {
+    fn load(&self) -> LoadOptions {
+        LoadOptions {
+            max_triangles: self.max_triangles,
+            max_vertices: self.max_vertices,
+            max_bytes: self.max_mib.saturating_mul(1 << 20),
+        }
+    }
+}
+
 /// The learned model's weights and sampler.
 #[derive(clap::Args, Clone)]
 struct ModelArgs {
@@ -183,6 +210,8 @@ enum Command {
         /// Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams).
         #[arg(long)]
         reseam: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Draw a UV layout as PNG: the file's own UVs, or a method's unwrap.
     Render {
@@ -206,6 +235,8 @@ enum Command {
         /// Image size in pixels.
         #[arg(long, default_value_t = 1024)]
         size: u32,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Train the flow model on a dataset's train split (validating on val), writing runs/<name>.
     Train {
@@ -298,6 +329,7 @@ fn main() {
             model,
             samples,
             reseam,
+            limits,
         } => cmd_unwrap(
             &input,
             &output,
@@ -309,6 +341,7 @@ fn main() {
             &model,
             samples,
             reseam,
+            &limits,
         ),
         Command::Render {
             input,
@@ -318,6 +351,7 @@ fn main() {
             heat,
             checker,
             size,
+            limits,
         } => cmd_render(
             &input,
             &output,
@@ -326,6 +360,7 @@ fn main() {
             heat,
             checker,
             size,
+            &limits,
         ),
         Command::Bench { paths, reps, model } => cmd_bench(&paths, reps, &model),
         Command::Train {
@@ -399,12 +434,23 @@ fn progress(n: usize, what: &str) -> ProgressBar {
     pb
 }
 
-/// Read a .glb, or a .gltf with the external buffers and images it names from beside it.
-fn read_asset(path: &Path) -> Result<Asset> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+/// Read a .glb, or a .gltf with the external buffers and images it names from beside it; a file larger than
+/// `limits.max_bytes` is refused before it is read.
+fn read_asset(path: &Path, limits: &LoadOptions) -> Result<Asset> {
+    let io_error = |e: std::io::Error| Error::Io(format!("{}: {e}", path.display()));
+    let size = std::fs::metadata(path).map_err(io_error)?.len();
+    if size > limits.max_bytes as u64 {
+        return Err(Error::TooLarge {
+            what: "file bytes",
+            value: usize::try_from(size).unwrap_or(usize::MAX),
+            limit: limits.max_bytes,
+            option: "max_bytes (--max-mib)",
+        });
+    }
+    let bytes = std::fs::read(path).map_err(io_error)?;
     let is_json = bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{');
     if !is_json {
-        return io::load(&bytes, &LoadOptions::default());
+        return io::load(&bytes, limits);
     }
     let name = path
         .file_name()
@@ -431,7 +477,7 @@ fn read_asset(path: &Path) -> Result<Asset> {
         }
     }
     files.insert(name.clone(), bytes);
-    io::load_files(&name, &files, &LoadOptions::default())
+    io::load_files(&name, &files, limits)
 }
 
 /// The files an eval path names: one file, a folder (recursively), or a dataset folder with a manifest.
@@ -592,7 +638,7 @@ fn cmd_eval(
     let t0 = Instant::now();
     let results: Vec<(String, Result<MeshEval>)> = par_map(&files, threads, &pb, |f| {
         let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
-        let r = read_asset(f).and_then(|a| {
+        let r = read_asset(f, &LoadOptions::default()).and_then(|a| {
             let mut e =
                 eval::evaluate_mesh_with(&a.mesh, &opts, net.as_ref().map(|(n, s)| (n, s)))?;
             for (vname, vnet, sample) in &others {
@@ -659,8 +705,9 @@ fn cmd_unwrap(
     model: &ModelArgs,
     samples: usize,
     reseam: bool,
+    limits: &LimitArgs,
 ) -> Result<()> {
-    let asset = read_asset(input)?;
+    let asset = read_asset(input, &limits.load())?;
     let method = if method.eq_ignore_ascii_case("auto") {
         let m = Method::default_for(model.weights.is_file());
         if !m.is_learned() {
@@ -688,6 +735,7 @@ fn cmd_unwrap(
     opts.reseam = reseam;
     opts.sample = model.sample_options();
     opts.samples = samples;
+    opts.max_charts = limits.max_charts;
     let net = model.load(&[opts.method])?;
     let t0 = Instant::now();
     let out = unwrap::unwrap_mesh_with(
@@ -743,8 +791,9 @@ fn cmd_render(
     heat: Option<HeatArg>,
     checker: bool,
     size: u32,
+    limits: &LimitArgs,
 ) -> Result<()> {
-    let asset = read_asset(input)?;
+    let asset = read_asset(input, &limits.load())?;
     let mesh = &asset.mesh;
     let layout = match method {
         Some(m) => {
@@ -753,6 +802,7 @@ fn cmd_render(
                 &UnwrapOptions {
                     method: m.parse()?,
                     uv_set,
+                    max_charts: limits.max_charts,
                     ..Default::default()
                 },
             )?
@@ -806,7 +856,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
     println!("| file | faces | charts | method | ms per mesh | ms per 1k vertices | ratio to lscm | model: whole unwrap ms / steps / 1k vertices |");
     println!("|---|---|---|---|---|---|---|---|");
     for f in &files {
-        let asset = read_asset(f)?;
+        let asset = read_asset(f, &LoadOptions::default())?;
         let mut warnings = Vec::new();
         let charts = unwrap::mesh_charts(&asset.mesh, &UnwrapOptions::default(), &mut warnings);
         let verts: usize = charts.iter().map(|c| c.positions.len()).sum();

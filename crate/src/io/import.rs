@@ -106,7 +106,7 @@ pub(crate) fn load(
     // Count triangles from accessor counts, before reading anything.
     let mut plan = Vec::new();
     let mut total = 0usize;
-    let mut most_vertices = 0usize;
+    let mut vertices = 0usize;
     for inst in &instances {
         let n = json
             .get("meshes")
@@ -120,7 +120,7 @@ pub(crate) fn load(
         for p in 0..n {
             let (tris, verts) = counts(&json, inst.mesh, p);
             total = total.saturating_add(tris);
-            most_vertices = most_vertices.max(verts);
+            vertices = vertices.saturating_add(verts);
             plan.push((inst, p));
         }
     }
@@ -133,13 +133,12 @@ pub(crate) fn load(
         });
     }
     // Vertices are bounded too (an accessor without a bufferView reads as zeros, from no data).
-    let max_vertices = opts.max_triangles.saturating_mul(3);
-    if most_vertices > max_vertices {
+    if vertices > opts.max_vertices {
         return Err(Error::TooLarge {
-            what: "vertices in one primitive",
-            value: most_vertices,
-            limit: max_vertices,
-            option: "max_triangles (vertices are limited to 3x)",
+            what: "vertices",
+            value: vertices,
+            limit: opts.max_vertices,
+            option: "max_vertices",
         });
     }
 

@@ -50,20 +50,39 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Mesh, Result, UvLayout};
 
-/// Limits and choices for loading.
+/// Limits for loading, checked from the file's JSON before anything large is allocated. A file over a limit
+/// fails with [`crate::Error::TooLarge`], which names the limit and the option that raises it.
+///
+/// [`LoadOptions::default`] suits the CLI (a machine with a few GB to spare); [`LoadOptions::BROWSER`] is what
+/// the wasm shell uses unless the page passes its own (`options.load`): small enough that loading,
+/// unwrapping and exporting fit in one browser tab's wasm memory (4 GiB at most, often less).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct LoadOptions {
-    /// Largest number of triangles accepted over all primitives. Default 2,000,000.
+    /// Largest number of triangles accepted over all primitives. Default 2,000,000 (browser 500,000).
     pub max_triangles: usize,
-    /// Largest input accepted, in bytes: the main file, and separately all buffers together. Default 512 MiB.
+    /// Largest number of vertices accepted over all primitives (as stored, before welding). Default 6,000,000
+    /// (browser 1,500,000).
+    pub max_vertices: usize,
+    /// Largest input accepted, in bytes: the main file, and separately all buffers together. Default 512 MiB
+    /// (browser 256 MiB).
     pub max_bytes: usize,
+}
+
+impl LoadOptions {
+    /// The browser's limits (see the type's docs).
+    pub const BROWSER: LoadOptions = LoadOptions {
+        max_triangles: 500_000,
+        max_vertices: 1_500_000,
+        max_bytes: 256 << 20,
+    };
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
             max_triangles: 2_000_000,
+            max_vertices: 6_000_000,
             max_bytes: 512 << 20,
         }
     }

@@ -308,6 +308,23 @@ fn limits_are_checked_before_reading() {
             ..
         })
     ));
+    let few = LoadOptions {
+        max_vertices: 3,
+        ..opts()
+    };
+    match load(&g, &few) {
+        Err(
+            e @ Error::TooLarge {
+                what: "vertices",
+                value: 4,
+                limit: 3,
+                ..
+            },
+        ) => {
+            assert!(e.to_string().contains("max_vertices"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
     let tiny = LoadOptions {
         max_bytes: 100,
         ..opts()
@@ -346,7 +363,8 @@ fn limits_are_checked_before_reading() {
     assert!(matches!(
         load(&b.glb(), &opts()),
         Err(Error::TooLarge {
-            what: "vertices in one primitive",
+            what: "vertices",
+            option: "max_vertices",
             ..
         })
     ));

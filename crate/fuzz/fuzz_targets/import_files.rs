@@ -1,0 +1,7 @@
+//! Fuzz target `import_files`: see harness.rs.
+#![no_main]
+
+#[path = "../harness.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::import_files(data));
