@@ -148,6 +148,10 @@ function exploring(opts) {
 /** Show a result (an unwrap, or a candidate the user picked) as the new layout. */
 function showResult(msg) {
   state.result = msg;
+  msg.uvArray = new Float32Array(msg.uv);
+  msg.islands = islandsOf(msg.uvArray);
+  state.pinned = null;
+  state.hovered = undefined;
   setImage("layout", "layout-empty", msg.png);
   const seed = LEARNED.has(msg.method) ? ` (seed ${msg.seed})` : "";
   $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}${seed}`;
@@ -157,6 +161,7 @@ function showResult(msg) {
   showCharts(msg);
   upsertRow(msg);
   updateView();
+  showIsland(null);
   for (const b of $("candidates").querySelectorAll("button")) b.classList.toggle("chosen", b.candidate === msg);
 }
 
@@ -185,8 +190,106 @@ function updateSampling() {
   $("show-candidates").disabled = !learned || !state.rows;
 }
 
+const LAYOUT_SIZE = 768; // pixels of the drawn layouts
+const LAYOUT_MARGIN = 4; // render.rs: pixels around [0,1]²
+
 function renderOptions() {
-  return { size: 768, heat: $("heat").value || null };
+  return { size: LAYOUT_SIZE, heat: $("heat").value || null, highlight: state.pinned ?? null };
+}
+
+// ------------------------------------------------------------------------------------ island highlight
+
+/** UV islands of per-corner UVs (6 floats per face): faces sharing a UV vertex, numbered by first face as
+ * the layout renderer numbers them. Returns { island: Uint32Array per face, sizes: faces per island }. */
+function islandsOf(uv) {
+  const faces = uv.length / 6;
+  const parent = new Int32Array(faces).map((_, i) => i);
+  const find = (i) => { while (parent[i] !== i) { parent[i] = parent[parent[i]]; i = parent[i]; } return i; };
+  const seen = new Map();
+  for (let f = 0; f < faces; f++) {
+    for (let k = 0; k < 3; k++) {
+      const key = `${uv[6 * f + 2 * k]},${uv[6 * f + 2 * k + 1]}`;
+      const g = seen.get(key);
+      if (g === undefined) seen.set(key, f);
+      else parent[find(f)] = find(g);
+    }
+  }
+  const id = new Map();
+  const island = new Uint32Array(faces);
+  const sizes = [];
+  for (let f = 0; f < faces; f++) {
+    const r = find(f);
+    if (!id.has(r)) { id.set(r, sizes.length); sizes.push(0); }
+    island[f] = id.get(r);
+    sizes[island[f]] += 1;
+  }
+  return { island, sizes };
+}
+
+/** The face whose UV triangle contains (u, v), or -1. */
+function faceAt(uv, u, v) {
+  for (let f = 0, n = uv.length / 6; f < n; f++) {
+    const o = 6 * f;
+    const [ax, ay, bx, by, cx, cy] = [uv[o], uv[o + 1], uv[o + 2], uv[o + 3], uv[o + 4], uv[o + 5]];
+    if (u < Math.min(ax, bx, cx) || u > Math.max(ax, bx, cx) || v < Math.min(ay, by, cy) || v > Math.max(ay, by, cy)) continue;
+    const d1 = (bx - ax) * (v - ay) - (by - ay) * (u - ax);
+    const d2 = (cx - bx) * (v - by) - (cy - by) * (u - bx);
+    const d3 = (ax - cx) * (v - cy) - (ay - cy) * (u - cx);
+    if ((d1 >= 0 && d2 >= 0 && d3 >= 0) || (d1 <= 0 && d2 <= 0 && d3 <= 0)) return f;
+  }
+  return -1;
+}
+
+/** The island under a pointer event on the new layout's image, or null. */
+function islandUnder(e) {
+  const r = state.result;
+  if (!r?.islands) return null;
+  const img = $("layout");
+  const rect = img.getBoundingClientRect();
+  const px = ((e.clientX - rect.left) / rect.width) * LAYOUT_SIZE;
+  const py = ((e.clientY - rect.top) / rect.height) * LAYOUT_SIZE;
+  const span = LAYOUT_SIZE - 2 * LAYOUT_MARGIN;
+  const f = faceAt(r.uvArray, (px - LAYOUT_MARGIN) / span, (LAYOUT_SIZE - LAYOUT_MARGIN - py) / span);
+  return f < 0 ? null : r.islands.island[f];
+}
+
+/** Highlight island `i` (or none) in the 3D view and say which it is. */
+function showIsland(i) {
+  const r = state.result;
+  if (state.hovered === i) return;
+  state.hovered = i;
+  const info = $("island-info");
+  if (i === null || !r?.islands) {
+    state.view?.setHighlight(null);
+    info.textContent = "Point at an island to find it on the mesh; click to pin it.";
+    return;
+  }
+  state.view?.setHighlight(r.islands.island.map((x) => (x === i ? 1 : 0)));
+  const pinned = state.pinned === i ? " (pinned; click it again to release)" : "";
+  info.textContent = `Island ${i + 1} of ${r.islands.sizes.length}: ${plural(r.islands.sizes[i], "triangle")}${pinned}.`;
+}
+
+function wireIslands() {
+  const img = $("layout");
+  let pending = null;
+  img.addEventListener("pointermove", (e) => {
+    if (pending) return;
+    pending = requestAnimationFrame(() => {
+      pending = null;
+      const i = islandUnder(e);
+      showIsland(i ?? state.pinned ?? null);
+    });
+  });
+  img.addEventListener("pointerleave", () => showIsland(state.pinned ?? null));
+  img.addEventListener("click", (e) => {
+    if (!state.result || state.busy) return;
+    const i = islandUnder(e);
+    state.pinned = i === null || i === state.pinned ? null : i;
+    state.hovered = undefined;
+    showIsland(state.pinned ?? i);
+    // the layout redrawn with the pinned island bright and the others dimmed
+    request("render", { render: renderOptions(), own: false });
+  });
 }
 
 function onMessage(msg) {
@@ -546,6 +649,7 @@ function wire() {
 
 function main() {
   wire();
+  wireIslands();
   try {
     state.view = new MeshView($("view3d"));
   } catch (e) {

@@ -1,20 +1,22 @@
 // A small WebGL2 viewer: the mesh with a checker texture mapped by a chosen UV set, orbit (drag) and zoom
-// (wheel). Geometry is drawn unindexed, one vertex per face corner, so UVs split at seams as they should.
+// (wheel), and one highlighted set of faces (the island under the pointer in the layout view). Geometry is
+// drawn unindexed, one vertex per face corner, so UVs split at seams as they should.
 
 const VS = `#version 300 es
-in vec3 a_pos; in vec3 a_nrm; in vec2 a_uv;
+in vec3 a_pos; in vec3 a_nrm; in vec2 a_uv; in float a_hl;
 uniform mat4 u_mvp; uniform mat4 u_model;
-out vec3 v_nrm; out vec2 v_uv;
+out vec3 v_nrm; out vec2 v_uv; out float v_hl;
 void main() {
   v_nrm = mat3(u_model) * a_nrm;
   v_uv = a_uv;
+  v_hl = a_hl;
   gl_Position = u_mvp * vec4(a_pos, 1.0);
 }`;
 
 const FS = `#version 300 es
 precision highp float;
-in vec3 v_nrm; in vec2 v_uv;
-uniform sampler2D u_tex; uniform bool u_textured;
+in vec3 v_nrm; in vec2 v_uv; in float v_hl;
+uniform sampler2D u_tex; uniform bool u_textured; uniform bool u_highlight;
 out vec4 color;
 void main() {
   vec3 n = normalize(v_nrm);
@@ -22,6 +24,7 @@ void main() {
   float light = 0.35 + 0.65 * max(dot(n, normalize(vec3(0.4, 0.8, 0.6))), 0.0);
   bool bad = any(isnan(v_uv)) || any(isinf(v_uv));
   vec3 base = (u_textured && !bad) ? texture(u_tex, v_uv).rgb : vec3(0.75);
+  if (u_highlight) base = v_hl > 0.5 ? mix(base, vec3(1.0, 0.55, 0.1), 0.45) : base * 0.3 + 0.45;
   color = vec4(base * light, 1.0);
 }`;
 
@@ -90,10 +93,11 @@ export class MeshView {
       mvp: gl.getUniformLocation(prog, "u_mvp"),
       model: gl.getUniformLocation(prog, "u_model"),
       textured: gl.getUniformLocation(prog, "u_textured"),
+      highlight: gl.getUniformLocation(prog, "u_highlight"),
     };
     this.vao = gl.createVertexArray();
     this.buffers = {};
-    for (const [name, size] of [["a_pos", 3], ["a_nrm", 3], ["a_uv", 2]]) {
+    for (const [name, size] of [["a_pos", 3], ["a_nrm", 3], ["a_uv", 2], ["a_hl", 1]]) {
       const b = gl.createBuffer();
       this.buffers[name] = b;
       gl.bindVertexArray(this.vao);
@@ -143,7 +147,19 @@ export class MeshView {
     gl.bindBuffer(gl.ARRAY_BUFFER, this.buffers.a_nrm);
     gl.bufferData(gl.ARRAY_BUFFER, mesh.normals, gl.STATIC_DRAW);
     this.count = n;
+    this.setHighlight(null);
     this.setUv(null);
+  }
+
+  /** Faces to highlight (a per-face 0/1 array, e.g. one UV island), or null for none. */
+  setHighlight(faces) {
+    const gl = this.gl;
+    this.highlighted = !!faces;
+    const data = new Float32Array(this.count);
+    if (faces) for (let c = 0; c < this.count; c++) data[c] = faces[Math.floor(c / 3)] ? 1 : 0;
+    gl.bindBuffer(gl.ARRAY_BUFFER, this.buffers.a_hl);
+    gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+    this.draw();
   }
 
   /** Nothing to show. */
@@ -190,6 +206,7 @@ export class MeshView {
     gl.uniformMatrix4fv(this.loc.mvp, false, mul(proj, view));
     gl.uniformMatrix4fv(this.loc.model, false, [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
     gl.uniform1i(this.loc.textured, this.textured ? 1 : 0);
+    gl.uniform1i(this.loc.highlight, this.highlighted ? 1 : 0);
     gl.bindVertexArray(this.vao);
     gl.drawArrays(gl.TRIANGLES, 0, this.count);
   }

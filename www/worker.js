@@ -1,7 +1,7 @@
 // The page's engine: a module worker that owns the wasm instance, so the page never blocks.
 //
 // Requests  { id, op: "load" | "keep" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer },
-//             options?, render?, count? }  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
+//             options?, render?, count?, own? }  ("render": both layouts again, or only the new one with own: false)  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
 //             "keep": only store the files, for a worker started again after a cancel or a crash; no reply)
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
@@ -121,7 +121,7 @@ const ops = {
   },
   render(id, msg) {
     if (!files) throw new Error("no file loaded");
-    ownLayout(id, msg.render);
+    if (msg.own !== false) ownLayout(id, { ...msg.render, highlight: null });
     const layout = png(null, msg.render);
     send(id, "result-png", { png: layout }, [layout]);
   },

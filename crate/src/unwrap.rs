@@ -589,9 +589,24 @@ pub fn unwrap_mesh_with(
             uvs.push(vec![Vec2::ZERO; chart.positions.len()]);
             continue;
         }
+        // a chart the model cannot take (not encodable) gets the classical flattener of the same family
+        let mut substitute = None;
         let (flat, prior_used) = match model_uvs[ci].take() {
             Some(Ok((uv, prior))) => (Ok(uv), prior),
-            Some(Err(e)) => (Err(e), false),
+            Some(Err(e)) => {
+                let classical = if opts.method == Method::ModelRectify {
+                    Method::LscmRectify
+                } else {
+                    Method::LscmAlign
+                };
+                match flatten_chart(chart, classical) {
+                    Ok(uv) => {
+                        substitute = Some((e, classical));
+                        (Ok(uv), false)
+                    }
+                    Err(_) => (Err(e), false),
+                }
+            }
             None => (flatten_chart(chart, opts.method), false),
         };
         if !opts.method.is_learned() {
@@ -607,7 +622,13 @@ pub fn unwrap_mesh_with(
                     warnings.push(format!("chart {}: {why}", chart.id));
                     why
                 });
-                (uv, opts.method.name().to_string(), note)
+                match substitute {
+                    Some((e, m)) => {
+                        warnings.push(format!("{e}; used {m} instead"));
+                        (uv, m.name().to_string(), Some(e.to_string()))
+                    }
+                    None => (uv, opts.method.name().to_string(), note),
+                }
             }
             Err(e) => {
                 let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);

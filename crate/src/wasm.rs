@@ -577,7 +577,8 @@ fn as_array(v: &JsValue) -> Option<Uint8Array> {
     if let Some(a) = v.dyn_ref::<Uint8Array>() {
         Some(a.clone())
     } else {
-        v.dyn_ref::<js_sys::ArrayBuffer>().map(Uint8Array::new)
+        v.dyn_ref::<js_sys::ArrayBuffer>()
+            .map(|b| Uint8Array::new(b))
     }
 }
 

@@ -315,3 +315,37 @@ test("Cancel stops the work, restarts the engine and keeps the file", async (t) 
   assert.match(await page.locator("#charts").textContent(), /triangles/);
   assert.deepEqual(problems, []);
 });
+
+test("pointing at an island in the layout highlights it on the mesh; a click pins it", async (t) => {
+  const { page, problems } = await openPage(t);
+  await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
+  assert.match(await waitDone(page), /done in/);
+  const view = () => page.evaluate(() => {
+    const c = document.getElementById("view3d");
+    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
+    x.getContext("2d").drawImage(c, 0, 0);
+    return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
+  });
+  const before = await view();
+  const box = await page.locator("#layout").boundingBox();
+  let found = null;
+  for (let gy = 1; gy < 12 && !found; gy++) {
+    for (let gx = 1; gx < 12 && !found; gx++) {
+      await page.mouse.move(box.x + (box.width * gx) / 12, box.y + (box.height * gy) / 12);
+      await page.waitForTimeout(30);
+      const info = await page.locator("#island-info").textContent();
+      if (/^Island \d+ of \d+: \d+ triangles?/.test(info)) found = [gx, gy, info];
+    }
+  }
+  assert.ok(found, "no island found under the pointer anywhere on the layout");
+  assert.notEqual(await view(), before, "the 3D view did not change for the highlighted island");
+  await page.screenshot({ path: path.join(outDir, "helmet-island.png"), fullPage: true });
+  await page.mouse.click(box.x + (box.width * found[0]) / 12, box.y + (box.height * found[1]) / 12);
+  assert.match(await waitDone(page), /done in/);
+  assert.match(await page.locator("#island-info").textContent(), /pinned/);
+  // off the layout the pinned island stays highlighted
+  await page.mouse.move(box.x - 20, box.y - 20);
+  await page.waitForTimeout(50);
+  assert.match(await page.locator("#island-info").textContent(), /pinned/);
+  assert.deepEqual(problems, []);
+});
