@@ -214,15 +214,16 @@ pub fn metrics(data: &[u8]) {
         .map(|_| face(&mut b))
         .collect();
     let r = metrics::evaluate(&positions, &faces, &uv, &uv_faces);
-    for (name, v) in [
-        ("overlap", r.overlap),
-        ("pack", r.pack),
-        ("flipped", r.flipped),
-    ] {
+    for (name, v) in [("overlap", r.overlap), ("flipped", r.flipped)] {
         assert!(
             v.is_nan() || (-1e-9..=1.0 + 1e-9).contains(&v),
             "{name} = {v} outside [0, 1]"
         );
+    }
+    // pack is UV area over the box: above 1 only where triangles overlap (stacked islands)
+    assert!(r.pack.is_nan() || r.pack >= 0.0, "pack = {}", r.pack);
+    if r.overlap == 0.0 {
+        assert!(r.pack <= 1.0 + 1e-6, "pack = {} without overlap", r.pack);
     }
 }
 
