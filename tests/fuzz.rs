@@ -9,9 +9,8 @@ mod harness;
 
 use std::path::{Path, PathBuf};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+mod common;
+use common::root;
 
 /// The files directly inside `dir` (none when it does not exist), sorted.
 fn files_in(dir: &Path) -> Vec<PathBuf> {

@@ -40,11 +40,8 @@ impl Gltf {
                 at += 8 + len;
             }
             let json = json.expect("a JSON chunk");
-            let buffers = json["buffers"].as_array().map_or(0, Vec::len).min(1);
-            assert!(
-                json["buffers"].as_array().map_or(0, Vec::len) <= 1,
-                "a GLB has one buffer"
-            );
+            let buffers = json["buffers"].as_array().map_or(0, Vec::len);
+            assert!(buffers <= 1, "a GLB has one buffer");
             return Gltf {
                 json,
                 buffers: vec![bin; buffers],
