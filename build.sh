@@ -167,43 +167,58 @@ cmd_native() {
     say "built $TARGET_DIR/release/dreamuv"
 }
 
+# wasm-opt a module in place (-O LEVEL): the features rustc enables by default for wasm32, plus simd128.
+wasm_opt() {
+    local level="$1" bg="$2"
+    have wasm-opt && [ "${DREAMUV_WASM_OPT:-1}" != 0 ] || return 0
+    if run wasm-opt "$level" --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
+        --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
+        -o "$bg.opt" "$bg" 2>"$bg.opt.log"; then
+        mv "$bg.opt" "$bg"
+    else
+        # binaryen older than the wasm features rustc emits cannot parse every module (Debian 12's 108 cannot
+        # read the engine, and it breaks the viewer's error path: do not install it from there)
+        say "$(wasm-opt --version) cannot optimise $(basename "$bg") ($(head -c 200 "$bg.opt.log" | head -1)): keeping it as built"
+    fi
+    rm -f "$bg.opt" "$bg.opt.log"
+}
+
+# Two modules: the engine (dreamuv: model, unwrap, metrics, layout images; the page runs it in a worker)
+# and the 3D view (dreamuv-viewer: wgpu; the page's main thread).
 cmd_wasm() {
-    local t0 dir wasm bg raw gz
+    local t0 dir crate wasm bg raw gz
     t0="$(now)"
     ensure_cargo
     select_wasm_toolchain
     dir="$WASM_TARGET_BASE/$WASM_MODE"
-    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv --lib)
+    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv -p dreamuv-viewer --lib)
     [ "$WASM_MODE" = debian ] && args+=(-Z build-std=std,panic_abort)
     say "wasm32 build ($WASM_MODE) into $dir"
     printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${args[*]}" "$OFF"
     RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${args[@]}"
-    wasm="$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv.wasm"
-    [ -f "$wasm" ] || die "the build produced no $wasm"
 
     ensure_wasm_bindgen
     say "JS glue into www/pkg"
     rm -rf "$PKG_DIR"
-    run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" "$wasm"
-    bg="$PKG_DIR/dreamuv_bg.wasm"
-    if have wasm-opt && [ "${DREAMUV_WASM_OPT:-1}" != 0 ]; then
-        # The features rustc enables by default for wasm32, plus simd128.
-        if run wasm-opt -O3 --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
-            --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
-            -o "$bg.opt" "$bg"; then
-            mv "$bg.opt" "$bg"
-        else
-            rm -f "$bg.opt"
-            warn "wasm-opt failed; keeping the unoptimised module"
-        fi
-    fi
+    for crate in dreamuv dreamuv_viewer; do
+        wasm="$dir/$WASM_TRIPLE/$WASM_PROFILE/$crate.wasm"
+        [ -f "$wasm" ] || die "the build produced no $wasm"
+        run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" "$wasm"
+    done
+    wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm"
+    # the viewer is not hot: smaller beats faster
+    wasm_opt -Os "$PKG_DIR/dreamuv_viewer_bg.wasm"
     # the shipped model, fetched by the page's worker
     if [ -f "$ROOT/crate/weights/default.safetensors" ]; then
         run cp "$ROOT/crate/weights/default.safetensors" "$PKG_DIR/default.safetensors"
     fi
-    raw="$(wc -c <"$bg")"
-    gz="$(gzip -9c "$bg" | wc -c)"
-    say "www/pkg ready: dreamuv_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip), $(($(now) - t0)) s"
+    for crate in dreamuv dreamuv_viewer; do
+        bg="$PKG_DIR/${crate}_bg.wasm"
+        raw="$(wc -c <"$bg")"
+        gz="$(gzip -9c "$bg" | wc -c)"
+        say "www/pkg: ${crate}_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip)"
+    done
+    say "www/pkg ready in $(($(now) - t0)) s"
 }
 
 cmd_build() {

@@ -647,15 +647,30 @@ function wire() {
   });
 }
 
+/** The 3D view loads beside the engine; a mesh that arrived first is shown once it is ready. */
+async function startView() {
+  const off = (e) => {
+    $("view-off").hidden = false;
+    $("view-off").textContent = `The 3D view is off: ${e.message}`;
+  };
+  try {
+    const view = await MeshView.create($("view3d"));
+    view.onerror = off;
+    state.view = view;
+    $("view-backend").textContent = `drawn with ${view.backend}`;
+    if (state.mesh) {
+      view.setMesh(state.mesh);
+      updateView();
+    }
+  } catch (e) {
+    off(e instanceof Error ? e : new Error(String(e)));
+  }
+}
+
 function main() {
   wire();
   wireIslands();
-  try {
-    state.view = new MeshView($("view3d"));
-  } catch (e) {
-    $("view-error").hidden = false;
-    $("view-error").textContent = e.message;
-  }
+  startView();
   if (typeof Worker === "undefined" || typeof WebAssembly === "undefined") {
     setStatus("This browser cannot run the engine.");
     showError("This page needs Web Workers and WebAssembly.");

@@ -1,4 +1,4 @@
-// Browser benchmark: the wasm module's size, the time until the page's engine is ready, and the time from
+// Browser benchmark: the wasm modules' sizes, the time until the page's engine is ready, and the time from
 // picking each built-in sample to its first result (the new layout of the default method, after the metrics
 // of every method) in headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
 import { spawn } from "node:child_process";
@@ -11,15 +11,18 @@ import { gzipSync } from "node:zlib";
 import { chromium } from "playwright-core";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
-const wasmPath = path.join(root, "www", "pkg", "dreamuv_bg.wasm");
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
 const runs = Math.max(1, Number(process.argv[2] ?? 3));
 const ARGS = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
   "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"];
 
-const raw = statSync(wasmPath).size;
-const gz = gzipSync(readFileSync(wasmPath), { level: 9 }).length;
-console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (www/pkg/dreamuv_bg.wasm)`);
+// the engine (worker) and the 3D view (main thread)
+for (const name of ["dreamuv_bg.wasm", "dreamuv_viewer_bg.wasm"]) {
+  const file = path.join(root, "www", "pkg", name);
+  const raw = statSync(file).size;
+  const gz = gzipSync(readFileSync(file), { level: 9 }).length;
+  console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (www/pkg/${name})`);
+}
 
 const port = await new Promise((resolve) => {
   const s = net.createServer().listen(0, "127.0.0.1", () => {

@@ -103,6 +103,8 @@ async function openPage(t) {
   t.after(() => context.close());
   await page.goto(base);
   await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
+  await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent) ||
+    !document.getElementById("view-off").hidden, null, { timeout: WORK_TIMEOUT });
   return { page, problems };
 }
 
@@ -119,6 +121,8 @@ async function coverage(page, selector) {
   return page.evaluate(async (sel) => {
     const el = document.querySelector(sel);
     if (el instanceof HTMLImageElement) await el.decode();
+    // a GPU canvas keeps its pixels only until the frame is shown: a zero wheel step redraws it in this task
+    if (el instanceof HTMLCanvasElement) el.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
     const w = el.naturalWidth || el.width, h = el.naturalHeight || el.height;
     const c = document.createElement("canvas");
     c.width = w;
@@ -169,6 +173,9 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   assert.ok(own.fraction > 0.05, `own layout looks blank: ${JSON.stringify(own)}`);
   const view = await coverage(page, "#view3d");
   assert.ok(view.fraction > 0.02 && view.colours > 10, `3D view looks blank: ${JSON.stringify(view)}`);
+  // this browser has no GPU adapter (--disable-gpu): the view falls back to WebGL2
+  assert.equal(await page.locator("#view-backend").textContent(), "drawn with WebGL2");
+  assert.equal(await page.locator("#view-off").isHidden(), true);
   await page.screenshot({ path: path.join(outDir, "helmet.png"), fullPage: true });
 
   const [glbDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
@@ -322,6 +329,7 @@ test("pointing at an island in the layout highlights it on the mesh; a click pin
   assert.match(await waitDone(page), /done in/);
   const view = () => page.evaluate(() => {
     const c = document.getElementById("view3d");
+    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
     const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
     x.getContext("2d").drawImage(c, 0, 0);
     return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
@@ -347,5 +355,68 @@ test("pointing at an island in the layout highlights it on the mesh; a click pin
   await page.mouse.move(box.x - 20, box.y - 20);
   await page.waitForTimeout(50);
   assert.match(await page.locator("#island-info").textContent(), /pinned/);
+  assert.deepEqual(problems, []);
+});
+
+test("the 3D view draws with WebGPU where the browser has an adapter, and orbits on a drag", async (t) => {
+  // SwiftShader's Vulkan gives headless Chromium a software WebGPU adapter; without --disable-vulkan-surface
+  // its canvas can be read back in the task that drew it
+  const gpuBrowser = await chromium.launch({
+    executablePath,
+    headless: true,
+    args: ["--headless=new", "--no-sandbox", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+      "--disable-sync", "--enable-unsafe-webgpu", "--enable-features=Vulkan,WebGPU", "--use-vulkan=swiftshader",
+      "--use-webgpu-adapter=swiftshader", "--use-angle=swiftshader", "--ignore-gpu-blocklist"],
+  });
+  t.after(() => gpuBrowser.close());
+  const context = await gpuBrowser.newContext({ viewport: { width: 1400, height: 1000 } });
+  const page = await context.newPage();
+  const problems = [];
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+  page.on("console", (m) => m.type() === "error" && problems.push(`console: ${m.text()}`));
+  await page.goto(base);
+  assert.equal(await page.evaluate(async () => !!(await navigator.gpu?.requestAdapter())), true, "this Chromium has no WebGPU adapter");
+  await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
+  await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent) ||
+    !document.getElementById("view-off").hidden, null, { timeout: WORK_TIMEOUT });
+  assert.equal(await page.locator("#view-backend").textContent(), "drawn with WebGPU", await page.locator("#view-off").textContent());
+  await page.selectOption("#method", "lscm+rectify");
+  await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
+  assert.match(await waitDone(page), /done in/);
+  const view = await coverage(page, "#view3d");
+  assert.ok(view.fraction > 0.02 && view.colours > 10, `3D view looks blank: ${JSON.stringify(view)}`);
+  const pixels = () => page.evaluate(() => {
+    const c = document.getElementById("view3d");
+    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
+    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
+    x.getContext("2d").drawImage(c, 0, 0);
+    return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
+  });
+  const before = await pixels();
+  const box = await page.locator("#view3d").boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 80, box.y + box.height / 2 + 10, { steps: 4 });
+  await page.mouse.up();
+  assert.notEqual(await pixels(), before, "dragging did not turn the view");
+  await page.screenshot({ path: path.join(outDir, "helmet-webgpu.png"), fullPage: true });
+  assert.deepEqual(problems, []);
+});
+
+test("without WebGPU and WebGL2 the page says the 3D view is off and still unwraps", async (t) => {
+  const bare = await chromium.launch({ executablePath, headless: true, args: [...LAUNCH_ARGS, "--disable-webgl", "--disable-3d-apis"] });
+  t.after(() => bare.close());
+  const page = await (await bare.newContext()).newPage();
+  const problems = [];
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+  await page.goto(base);
+  await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
+  await page.locator("#view-off").waitFor({ state: "visible", timeout: WORK_TIMEOUT });
+  assert.match(await page.locator("#view-off").textContent(), /^The 3D view is off: this browser has neither WebGPU nor WebGL2 for the 3D view/);
+  await page.selectOption("#method", "lscm+align");
+  await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
+  assert.match(await waitDone(page), /done in/);
+  const layout = await coverage(page, "#layout");
+  assert.ok(layout.fraction > 0.05, `layout looks blank: ${JSON.stringify(layout)}`);
   assert.deepEqual(problems, []);
 });
