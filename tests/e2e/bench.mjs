@@ -80,6 +80,8 @@ const samples = await (async () => {
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
 const rows = [];
 const readyTimes = [];
+const viewTimes = [];
+let backend = "";
 for (const sample of samples) {
   const first = [];
   const again = [];
@@ -91,6 +93,9 @@ for (const sample of samples) {
     await page.goto(base);
     await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
     readyTimes.push(Date.now() - t0);
+    await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent), null, { timeout: 60_000 });
+    viewTimes.push(Date.now() - t0);
+    backend = await page.locator("#view-backend").textContent();
     const a = await timeUntilDone(page, sample);
     const b = await timeUntilDone(page, sample);
     first.push(a.ms);
@@ -106,6 +111,7 @@ for (const sample of samples) {
   });
 }
 console.log(`page load to engine ready: ${median(readyTimes).toFixed(0)} ms (median of ${readyTimes.length})`);
+console.log(`page load to 3D view ready (${backend}): ${median(viewTimes).toFixed(0)} ms`);
 console.table(rows);
 await browser.close();
 stop();
