@@ -276,8 +276,23 @@ fn segment_covers_every_face_once_respects_sharp_edges_and_caps() {
             "a chart crosses the rim: {c:?}"
         );
     }
-    // a smaller normal cone cuts more charts
-    let tight = seams::segment(
+    // a smaller normal cone cuts more charts (before merging)
+    let unmerged = |max_angle: f32| SeamOptions {
+        max_angle,
+        merge_distortion: 1.0,
+        ..Default::default()
+    };
+    let wide = seams::segment(&mesh, &all, &unmerged(50.0));
+    let tight = seams::segment(&mesh, &all, &unmerged(20.0));
+    assert!(
+        tight.len() > wide.len(),
+        "{} vs {}",
+        tight.len(),
+        wide.len()
+    );
+    // the wall is developable: merging joins the tight cone's strips again, with no more charts than the
+    // default, and never across the rim (checked above for the default)
+    let merged = seams::segment(
         &mesh,
         &all,
         &SeamOptions {
@@ -286,11 +301,13 @@ fn segment_covers_every_face_once_respects_sharp_edges_and_caps() {
         },
     );
     assert!(
-        tight.len() > charts.len(),
-        "{} vs {}",
+        merged.len() < tight.len() && merged.len() <= wide.len(),
+        "merged {} vs tight {} and wide {}",
+        merged.len(),
         tight.len(),
-        charts.len()
+        wide.len()
     );
+    assert!(charts.len() <= wide.len());
     // seam_layout splits UV vertices exactly at the chart borders
     let lay = seams::seam_layout(&mesh, None, &charts);
     let found = charts::from_layout(&mesh, &lay, Connectivity::Edge);
@@ -381,4 +398,72 @@ fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
         common::validate(chunk);
     }
     let _ = std::fs::remove_dir_all(&out_dir);
+}
+
+/// Area-weighted mean (E_conf, E_iso) of a face set's LSCM flattening.
+fn lscm_distortion(mesh: &Mesh, faces: &[u32]) -> (f64, f64) {
+    let mut local = std::collections::HashMap::new();
+    let mut p = Vec::new();
+    let t: Vec<[u32; 3]> = faces
+        .iter()
+        .map(|&f| {
+            mesh.faces[f as usize].map(|v| {
+                *local.entry(v).or_insert_with(|| {
+                    p.push(mesh.positions[v as usize]);
+                    (p.len() - 1) as u32
+                })
+            })
+        })
+        .collect();
+    let mut uv = dreamuv::classic::lscm(&p, &t).unwrap();
+    dreamuv::classic::scale_to_area(&mut uv, &p, &t);
+    let d = dreamuv::metrics::face_distortion(&p, &t, &uv, &t);
+    let (mut c, mut i, mut w) = (0.0, 0.0, 0.0);
+    for (tri, dv) in t.iter().zip(&d) {
+        let q = |k: usize| p[tri[k] as usize].as_dvec3();
+        let a = 0.5 * (q(1) - q(0)).cross(q(2) - q(0)).length();
+        c += a * dv[0];
+        i += a * dv[1];
+        w += a;
+    }
+    (c / w, i / w)
+}
+
+#[test]
+fn merging_joins_charts_only_within_the_distortion_limit() {
+    for (name, mesh) in [("sphere", uv_sphere()), ("torus", torus())] {
+        let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let with = |merge_distortion: f32| {
+            let mut charts = seams::segment(
+                &mesh,
+                &all,
+                &SeamOptions {
+                    max_angle: 30.0,
+                    merge_distortion,
+                    ..Default::default()
+                },
+            );
+            charts.iter_mut().for_each(|c| c.sort());
+            charts
+        };
+        let (off, tight, default) = (with(1.0), with(1.02), with(1.15));
+        assert!(
+            default.len() < off.len() && default.len() <= tight.len() && tight.len() <= off.len(),
+            "{name}: {} charts merged, {} at 1.02, {} unmerged",
+            default.len(),
+            tight.len(),
+            off.len()
+        );
+        for c in &default {
+            if off.contains(c) {
+                continue; // not merged
+            }
+            let (conf, iso) = lscm_distortion(&mesh, c);
+            assert!(
+                conf <= 1.15 + 1e-9 && iso <= 1.15 + 1e-9,
+                "{name}: a merged chart of {} faces flattens at E_conf {conf}, E_iso {iso}",
+                c.len()
+            );
+        }
+    }
 }

@@ -134,7 +134,7 @@ function options() {
   return {
     ...d,
     method: $("method").value || d.method,
-    pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)) },
+    pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)), stack: $("stack").checked },
     uv_target: $("uv-target").value,
     sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 4)), temperature: $("temperature").value === "" ? null : num("temperature", 1) },
   };
@@ -391,6 +391,7 @@ function onReady(msg) {
     sel.value = msg.defaults.method;
     $("padding").value = msg.defaults.pack.padding;
     $("resolution").value = msg.defaults.pack.resolution;
+    $("stack").checked = msg.defaults.pack.stack;
   }
   $("options").disabled = false;
   if (msg.note) setStatus(msg.note);
@@ -616,6 +617,7 @@ function wire() {
   $("run").addEventListener("click", rerun);
   $("cancel").addEventListener("click", cancel);
   $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
+  $("stack").addEventListener("change", rerun);
   // the model is generative: another seed at a non-zero temperature is another plausible layout
   $("sample-again").addEventListener("click", () => {
     if (!state.name || !state.rows) return;

@@ -48,6 +48,8 @@ pub struct EvalOptions {
     /// Protocol B: ignore the files' seams and cut new ones ([`crate::seams::segment`]), the setting of a user
     /// whose mesh has no UVs. Default false.
     pub reseam: bool,
+    /// How new seams are cut (protocol B with `reseam`, and charts that cannot be flattened as they are).
+    pub seams: crate::seams::SeamOptions,
 }
 
 impl Default for EvalOptions {
@@ -57,6 +59,7 @@ impl Default for EvalOptions {
             protocol: Protocol::A,
             min_triangles: 4,
             reseam: false,
+            seams: Default::default(),
         }
     }
 }
@@ -212,6 +215,7 @@ pub fn evaluate_mesh_with(
                     let mut uo = UnwrapOptions {
                         method,
                         reseam: opts.reseam,
+                        seams: opts.seams.clone(),
                         ..Default::default()
                     };
                     if let Some((_, sample)) = model {

@@ -22,6 +22,10 @@ pub struct PackOptions {
     pub resolution: u32,
     /// Turn islands taller than wide by 90° (keeps axis alignment). Default true.
     pub rotate: bool,
+    /// Stack identical islands (the same UVs, vertex by vertex, up to a translation: copies of one part
+    /// flattened alike) on one place, as game art does to share texels. They then overlap by design, so
+    /// `overlap` counts them. Default false.
+    pub stack: bool,
 }
 
 impl Default for PackOptions {
@@ -30,8 +34,53 @@ impl Default for PackOptions {
             padding: 4.0,
             resolution: 1024,
             rotate: true,
+            stack: false,
         }
     }
+}
+
+/// For every island, the first island it is a copy of (itself when none): the same number of UVs, each
+/// within a 1e-4 fraction of the island's size of the other's, after both were moved to the origin.
+fn copies(islands: &[Vec<Vec2>], sizes: &[Vec2]) -> Vec<usize> {
+    use std::collections::HashMap;
+    let mut by_shape: HashMap<(usize, i64, i64), Vec<usize>> = HashMap::new();
+    let mut rep: Vec<usize> = (0..islands.len()).collect();
+    // bucket by size on a grid coarser than any island's tolerance; neighbouring cells are checked too
+    let grid = sizes.iter().map(|s| s.max_element()).fold(0.0f32, f32::max) * 1e-3;
+    for (i, isl) in islands.iter().enumerate() {
+        let s = sizes[i];
+        let ext = s.max_element();
+        if isl.is_empty() || !(ext > 0.0) {
+            continue;
+        }
+        let tol = 1e-4 * ext;
+        let q = |x: f32| (x / grid).round() as i64;
+        let (kx, ky) = (q(s.x), q(s.y));
+        let mut found = None;
+        'search: for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in by_shape
+                    .get(&(isl.len(), kx + dx, ky + dy))
+                    .into_iter()
+                    .flatten()
+                {
+                    if islands[j]
+                        .iter()
+                        .zip(isl)
+                        .all(|(a, b)| (*a - *b).abs().max_element() <= tol)
+                    {
+                        found = Some(j);
+                        break 'search;
+                    }
+                }
+            }
+        }
+        match found {
+            Some(j) => rep[i] = j,
+            None => by_shape.entry((isl.len(), kx, ky)).or_default().push(i),
+        }
+    }
+    rep
 }
 
 fn bounds(uv: &[Vec2]) -> (Vec2, Vec2) {
@@ -156,14 +205,25 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
         }
         sizes.push(size);
     }
-    let total: f32 = sizes.iter().map(|s| s.x * s.y).sum::<f32>().max(1e-30);
+    // with stacking, only the first of identical islands is placed; its copies take its place afterwards
+    let rep: Vec<usize> = if opts.stack {
+        copies(islands, &sizes)
+    } else {
+        (0..islands.len()).collect()
+    };
+    let placed = |i: &usize| rep[*i] == *i;
+    let total: f32 = (0..islands.len())
+        .filter(placed)
+        .map(|i| sizes[i].x * sizes[i].y)
+        .sum::<f32>()
+        .max(1e-30);
     let max_w = sizes.iter().map(|s| s.x).fold(0.0, f32::max);
     // Placement orders tried (each a stable sort, ties by index): tallest, widest, largest area, longest side.
     let key: [fn(Vec2) -> f32; ORDERS] = [|s| s.y, |s| s.x, |s| s.x * s.y, |s| s.x.max(s.y)];
     let orders: Vec<Vec<usize>> = key
         .iter()
         .map(|k| {
-            let mut order: Vec<usize> = (0..islands.len()).collect();
+            let mut order: Vec<usize> = (0..islands.len()).filter(placed).collect();
             order.sort_by(|&a, &b| k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b)));
             order
         })
@@ -195,6 +255,10 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
             break;
         }
         gap = new_gap;
+    }
+    for i in 0..islands.len() {
+        offsets[i] = offsets[rep[i]];
+        turned[i] = turned[rep[i]];
     }
     for ((isl, off), (&turn, size)) in islands
         .iter_mut()
@@ -253,6 +317,7 @@ mod tests {
             padding: 8.0,
             resolution: 256,
             rotate: true,
+            stack: false,
         };
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
@@ -289,6 +354,7 @@ mod tests {
             padding: 2.0,
             resolution: 4096,
             rotate: true,
+            stack: false,
         };
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
@@ -304,5 +370,60 @@ mod tests {
         }
         let used: f32 = boxes.iter().map(|b| (b.1 - b.0).x * (b.1 - b.0).y).sum();
         assert!(used > 0.75, "the skyline packer fills {used} of the square");
+    }
+
+    #[test]
+    fn stacking_puts_identical_islands_on_one_place_and_packs_the_rest_tighter() {
+        let tri = |dx: f32| {
+            vec![
+                Vec2::new(dx, 0.0),
+                Vec2::new(dx + 2.0, 0.0),
+                Vec2::new(dx + 0.5, 1.0),
+            ]
+        };
+        // three copies of one triangle (at different places), a near copy off by more than the
+        // tolerance, and a square
+        let mut near = tri(7.0);
+        near[2].x += 0.01;
+        let mut input = vec![tri(0.0), tri(3.0), rect(1.0, 1.0), tri(-5.0), near];
+        input.extend((0..5).map(|k| tri(10.0 + 3.0 * k as f32)));
+        let mut plain = input.clone();
+        pack(&mut plain, &PackOptions::default());
+        let mut stacked = input.clone();
+        pack(
+            &mut stacked,
+            &PackOptions {
+                stack: true,
+                ..Default::default()
+            },
+        );
+        for k in [1, 3, 5, 6, 7, 8, 9] {
+            for (a, b) in stacked[0].iter().zip(&stacked[k]) {
+                assert!(
+                    (*a - *b).length() < 1e-5,
+                    "copy {k} is not on the original: {a} vs {b}"
+                );
+            }
+        }
+        let b = |isl: &Vec<Vec2>| bounds(isl);
+        assert!(
+            (b(&stacked[4]).0 - b(&stacked[0]).0).length() > 1e-3,
+            "the near copy was stacked"
+        );
+        assert_apart(
+            &[b(&stacked[0]), b(&stacked[2]), b(&stacked[4])],
+            4.0 / 1024.0 - 1e-4,
+        );
+        // fewer boxes to place: the islands come out larger (higher texel density)
+        let size = |isl: &Vec<Vec2>| (b(isl).1 - b(isl).0).x;
+        assert!(
+            size(&stacked[2]) > size(&plain[2]) * 1.05,
+            "{} vs {}",
+            size(&stacked[2]),
+            size(&plain[2])
+        );
+        // without stacking, nothing overlaps
+        let boxes: Vec<(Vec2, Vec2)> = plain.iter().map(b).collect();
+        assert_apart(&boxes, 4.0 / 1024.0 - 1e-4);
     }
 }

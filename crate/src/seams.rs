@@ -54,6 +54,11 @@ pub struct SeamOptions {
     /// Stop growing new charts after this many; the remaining faces become one chart per connected piece
     /// (then split into disks). 0 = no cap. Default 0.
     pub max_charts: usize,
+    /// Merge neighbouring charts while the merged chart stays a disk, its LSCM flattening has no flipped
+    /// triangle and no boundary crossing, and its area-weighted mean conformal (E_conf) and area (E_iso)
+    /// distortion both stay at or below this. Default 1.15; 1 or less: no merging. Fewer, larger islands for a
+    /// little distortion.
+    pub merge_distortion: f32,
 }
 
 impl Default for SeamOptions {
@@ -63,6 +68,7 @@ impl Default for SeamOptions {
             sharp_angle: 70.0,
             materials: true,
             max_charts: 0,
+            merge_distortion: 1.15,
         }
     }
 }
@@ -293,7 +299,214 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         let global: Vec<u32> = members.iter().map(|&l| faces[l as usize]).collect();
         split_to_disks(mesh, global, &mut out, 0);
     }
+    if opts.merge_distortion > 1.0 && out.len() > 1 {
+        let local: HashMap<u32, usize> = faces.iter().enumerate().map(|(l, &f)| (f, l)).collect();
+        let mut pieces: Vec<Vec<usize>> = out
+            .iter()
+            .map(|c| c.iter().map(|f| local[f]).collect())
+            .collect();
+        merge_charts(
+            mesh,
+            faces,
+            &adj,
+            &crossable,
+            &na,
+            &mut pieces,
+            opts.merge_distortion as f64,
+        );
+        out = pieces
+            .into_iter()
+            .filter(|c| !c.is_empty())
+            .map(|c| c.into_iter().map(|l| faces[l]).collect())
+            .collect();
+    }
     out
+}
+
+/// A merged chart bigger than this (faces) is not tried: each try is a whole LSCM solve.
+const MAX_MERGED_FACES: usize = 4000;
+/// Neighbours tried per chart and pass, longest shared boundary first.
+const MERGE_TRIES: usize = 4;
+/// A merged chart's bounding rectangle may exceed the sum of its parts' by this factor (one island less
+/// saves its padding).
+const MERGE_RECT_SLACK: f64 = 1.05;
+
+/// Greedy chart merging (local face ids into `faces`): smallest chart first, into the neighbour it shares
+/// the most crossable edges with whose union flattens validly within `limit` and packs no worse
+/// ([`flatten_stats`]); repeated while anything merges (at most
+/// four passes).
+fn merge_charts(
+    mesh: &Mesh,
+    faces: &[u32],
+    adj: &Adjacency,
+    crossable: &dyn Fn(usize, usize) -> bool,
+    na: &[(DVec3, f64)],
+    charts: &mut [Vec<usize>],
+    limit: f64,
+) {
+    let mut chart_of = vec![usize::MAX; faces.len()];
+    for (c, m) in charts.iter().enumerate() {
+        for &l in m {
+            chart_of[l] = c;
+        }
+    }
+    let area = |m: &[usize]| m.iter().map(|&l| na[l].1).sum::<f64>();
+    let global = |m: &[usize]| m.iter().map(|&l| faces[l]).collect::<Vec<u32>>();
+    let mut flat: Vec<Option<Flat>> = vec![None; charts.len()];
+    // unions already found not to flatten well (chart ids only grow by merging: a pair stays rejected until
+    // one side changes, so key on both sides' sizes too)
+    let mut rejected: std::collections::HashSet<(usize, usize, usize, usize)> = Default::default();
+    for _pass in 0..4 {
+        let mut changed = false;
+        let mut order: Vec<usize> = (0..charts.len())
+            .filter(|&c| !charts[c].is_empty())
+            .collect();
+        let areas: Vec<f64> = charts.iter().map(|m| area(m)).collect();
+        order.sort_by(|&a, &b| areas[a].total_cmp(&areas[b]).then(a.cmp(&b)));
+        for c in order {
+            if charts[c].is_empty() {
+                continue;
+            }
+            let mut shared: HashMap<usize, usize> = HashMap::new();
+            for &l in &charts[c] {
+                for &g in &adj.nbrs[l] {
+                    let o = chart_of[g as usize];
+                    if o != c && crossable(l, g as usize) {
+                        *shared.entry(o).or_default() += 1;
+                    }
+                }
+            }
+            let mut nbrs: Vec<(usize, usize)> = shared.into_iter().collect();
+            nbrs.sort_by_key(|&(o, k)| (Reverse(k), o));
+            for &(o, _) in nbrs.iter().take(MERGE_TRIES) {
+                let n = charts[c].len() + charts[o].len();
+                let key = (
+                    c.min(o),
+                    c.max(o),
+                    charts[c.min(o)].len(),
+                    charts[c.max(o)].len(),
+                );
+                if n > MAX_MERGED_FACES || rejected.contains(&key) {
+                    continue;
+                }
+                let [fc, fo] = [c, o].map(|x| {
+                    *flat[x].get_or_insert_with(|| flatten_stats(mesh, &global(&charts[x])))
+                });
+                if !(fc.valid && fo.valid) {
+                    continue;
+                }
+                let union: Vec<u32> = charts[c]
+                    .iter()
+                    .chain(&charts[o])
+                    .map(|&l| faces[l])
+                    .collect();
+                let fu = flatten_stats(mesh, &union);
+                // valid, little distortion, and no more rectangle to pack than the two apart
+                if !(fu.valid
+                    && fu.conf <= limit
+                    && fu.iso <= limit
+                    && fu.rect <= (fc.rect + fo.rect) * MERGE_RECT_SLACK)
+                {
+                    rejected.insert(key);
+                    continue;
+                }
+                flat[o] = Some(fu);
+                flat[c] = None;
+                let moved = std::mem::take(&mut charts[c]);
+                for &l in &moved {
+                    chart_of[l] = o;
+                }
+                charts[o].extend(moved);
+                changed = true;
+                break;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// How a face set (mesh face ids) flattens with LSCM, scaled to its 3D area.
+#[derive(Clone, Copy, Debug)]
+struct Flat {
+    /// A disk with a valid flattening (no flip, no boundary crossing).
+    valid: bool,
+    /// Area-weighted mean E_conf and E_iso.
+    conf: f64,
+    iso: f64,
+    /// Area of its minimum-area bounding rectangle (what the packer has to place).
+    rect: f64,
+}
+
+fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
+    let bad = Flat {
+        valid: false,
+        conf: f64::INFINITY,
+        iso: f64::INFINITY,
+        rect: f64::INFINITY,
+    };
+    let mut local: HashMap<u32, u32> = HashMap::new();
+    let mut positions = Vec::new();
+    let tris: Vec<[u32; 3]> = faces
+        .iter()
+        .map(|&f| {
+            mesh.faces[f as usize].map(|v| {
+                *local.entry(v).or_insert_with(|| {
+                    positions.push(mesh.positions[v as usize]);
+                    (positions.len() - 1) as u32
+                })
+            })
+        })
+        .collect();
+    if classify(&tris, positions.len()).0 != Topology::Disk {
+        return bad;
+    }
+    let Ok(mut uv) = crate::classic::lscm(&positions, &tris) else {
+        return bad;
+    };
+    match crate::post::check(&uv, &tris) {
+        Ok(v)
+            if v.non_finite == 0
+                && v.flipped == 0
+                && v.crossings == 0
+                && v.extra_positive_loops == 0 => {}
+        _ => return bad,
+    }
+    crate::classic::scale_to_area(&mut uv, &positions, &tris);
+    let d = crate::metrics::face_distortion(&positions, &tris, &uv, &tris);
+    let (mut sum, mut w) = ([0.0f64; 2], 0.0f64);
+    for (t, dv) in tris.iter().zip(&d) {
+        let p = |k: usize| positions[t[k] as usize].as_dvec3();
+        let a = 0.5 * (p(1) - p(0)).cross(p(2) - p(0)).length();
+        if a > 0.0 && a.is_finite() && dv[0].is_finite() && dv[1].is_finite() {
+            sum[0] += a * dv[0];
+            sum[1] += a * dv[1];
+            w += a;
+        }
+    }
+    if w <= 0.0 {
+        return bad;
+    }
+    let angle = crate::classic::min_area_rect_angle(&uv);
+    let (sn, cs) = angle.sin_cos();
+    let (mut lo, mut hi) = (
+        glam::DVec2::splat(f64::INFINITY),
+        glam::DVec2::splat(f64::NEG_INFINITY),
+    );
+    for p in &uv {
+        let p = p.as_dvec2();
+        let q = glam::DVec2::new(cs * p.x - sn * p.y, sn * p.x + cs * p.y);
+        lo = lo.min(q);
+        hi = hi.max(q);
+    }
+    let e = hi - lo;
+    Flat {
+        valid: true,
+        conf: sum[0] / w,
+        iso: sum[1] / w,
+        rect: e.x * e.y,
+    }
 }
 
 /// Push `faces` to `out` if it is a disk (or a disk with holes), else split it in two across its longest axis

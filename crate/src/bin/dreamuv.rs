@@ -19,6 +19,7 @@ use dreamuv::eval::{self, EvalOptions, MeshEval, Protocol};
 use dreamuv::flow::Rng;
 use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
 use dreamuv::render::{self, Heat, RenderOptions};
+use dreamuv::seams::SeamOptions;
 use dreamuv::train::{self, TrainConfig, Trainer};
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
 use dreamuv::{Error, Result};
@@ -82,6 +83,28 @@ impl LimitArgs {
             max_triangles: self.max_triangles,
             max_vertices: self.max_vertices,
             max_bytes: self.max_mib.saturating_mul(1 << 20),
+        }
+    }
+}
+
+/// How new seams are cut (a mesh without UVs, or --reseam).
+#[derive(clap::Args, Clone)]
+struct SeamArgs {
+    /// Largest angle (degrees) between a face's normal and its chart's mean normal.
+    #[arg(long, default_value_t = SeamOptions::default().max_angle)]
+    max_angle: f32,
+    /// Merge neighbouring charts while the merged chart's LSCM distortion (area-weighted mean E_conf and
+    /// E_iso) stays at or below this; 1 turns merging off.
+    #[arg(long, default_value_t = SeamOptions::default().merge_distortion)]
+    merge_distortion: f32,
+}
+
+impl SeamArgs {
+    fn options(&self) -> SeamOptions {
+        SeamOptions {
+            max_angle: self.max_angle,
+            merge_distortion: self.merge_distortion,
+            ..Default::default()
         }
     }
 }
@@ -178,6 +201,8 @@ enum Command {
         variants: Vec<String>,
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        seams: SeamArgs,
     },
     /// Unwrap a mesh and write a GLB with the new UVs.
     Unwrap {
@@ -199,6 +224,9 @@ enum Command {
         /// Texture resolution the padding refers to.
         #[arg(long, default_value_t = 1024)]
         resolution: u32,
+        /// Stack identical islands (copies of one part, flattened alike) on one place, as game art does.
+        #[arg(long)]
+        stack: bool,
         /// Also write the layout as PNG here.
         #[arg(long)]
         png: Option<PathBuf>,
@@ -210,6 +238,8 @@ enum Command {
         /// Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams).
         #[arg(long)]
         reseam: bool,
+        #[command(flatten)]
+        seams: SeamArgs,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -305,6 +335,7 @@ fn main() {
             reseam,
             variants,
             model,
+            seams,
         } => cmd_eval(
             &path,
             &method,
@@ -317,6 +348,7 @@ fn main() {
             reseam,
             &variants,
             &model,
+            &seams,
         ),
         Command::Unwrap {
             input,
@@ -325,22 +357,29 @@ fn main() {
             uv_target,
             padding,
             resolution,
+            stack,
             png,
             model,
             samples,
             reseam,
+            seams,
             limits,
         } => cmd_unwrap(
             &input,
             &output,
             &method,
             uv_target,
-            padding,
-            resolution,
+            dreamuv::pack::PackOptions {
+                padding,
+                resolution,
+                stack,
+                ..Default::default()
+            },
             png.as_deref(),
             &model,
             samples,
             reseam,
+            &seams,
             &limits,
         ),
         Command::Render {
@@ -572,6 +611,7 @@ fn cmd_eval(
     reseam: bool,
     variants: &[String],
     model: &ModelArgs,
+    seams: &SeamArgs,
 ) -> Result<()> {
     let methods = parse_methods(methods)?;
     let net = model.load(&methods)?;
@@ -630,6 +670,7 @@ fn cmd_eval(
         methods: methods.clone(),
         protocol,
         reseam,
+        seams: seams.options(),
         ..Default::default()
     };
     let threads =
@@ -699,12 +740,12 @@ fn cmd_unwrap(
     output: &Path,
     method: &str,
     target: TargetArg,
-    padding: f32,
-    resolution: u32,
+    pack: dreamuv::pack::PackOptions,
     png: Option<&Path>,
     model: &ModelArgs,
     samples: usize,
     reseam: bool,
+    seams: &SeamArgs,
     limits: &LimitArgs,
 ) -> Result<()> {
     let asset = read_asset(input, &limits.load())?;
@@ -730,9 +771,9 @@ fn cmd_unwrap(
             reason: "gt is the file's own layout; pick a method that unwraps".into(),
         });
     }
-    opts.pack.padding = padding;
-    opts.pack.resolution = resolution;
+    opts.pack = pack;
     opts.reseam = reseam;
+    opts.seams = seams.options();
     opts.sample = model.sample_options();
     opts.samples = samples;
     opts.max_charts = limits.max_charts;
