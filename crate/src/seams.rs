@@ -13,6 +13,12 @@
 //! not (a ring around a thin part, a handle) is split by the plane through its centroid across its longest
 //! axis, recursively, until every piece is. A single triangle is a disk, so this ends.
 //!
+//! Last, neighbouring charts merge (smallest first, into the neighbour sharing the most crossable edges) while
+//! the union is a disk whose LSCM flattening is valid, stays within [`SeamOptions::merge_distortion`] (area-weighted
+//! mean E_conf and E_iso) and needs no larger minimum-area bounding rectangle than its parts apart (5% slack): the
+//! normal cone grows charts cautiously, the merge joins what flattens well anyway (a developable strip, a gently
+//! curved panel), so there are fewer islands that pack no worse.
+//!
 //! | item | what |
 //! |---|---|
 //! | [`SeamOptions`] | the angles and the chart cap |
@@ -446,19 +452,7 @@ fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
         iso: f64::INFINITY,
         rect: f64::INFINITY,
     };
-    let mut local: HashMap<u32, u32> = HashMap::new();
-    let mut positions = Vec::new();
-    let tris: Vec<[u32; 3]> = faces
-        .iter()
-        .map(|&f| {
-            mesh.faces[f as usize].map(|v| {
-                *local.entry(v).or_insert_with(|| {
-                    positions.push(mesh.positions[v as usize]);
-                    (positions.len() - 1) as u32
-                })
-            })
-        })
-        .collect();
+    let (positions, tris) = local_chart(mesh, faces);
     if classify(&tris, positions.len()).0 != Topology::Disk {
         return bad;
     }
@@ -568,17 +562,26 @@ fn split_to_disks(mesh: &Mesh, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, depth: 
 
 /// Topology of a face set.
 fn topology_of(mesh: &Mesh, faces: &[u32]) -> Topology {
+    let (positions, tris) = local_chart(mesh, faces);
+    classify(&tris, positions.len()).0
+}
+
+/// A face set as its own small mesh: the positions it uses and its triangles indexing them.
+fn local_chart(mesh: &Mesh, faces: &[u32]) -> (Vec<glam::Vec3>, Vec<[u32; 3]>) {
     let mut local: HashMap<u32, u32> = HashMap::new();
-    let tris: Vec<[u32; 3]> = faces
+    let mut positions = Vec::new();
+    let tris = faces
         .iter()
         .map(|&f| {
             mesh.faces[f as usize].map(|v| {
-                let next = local.len() as u32;
-                *local.entry(v).or_insert(next)
+                *local.entry(v).or_insert_with(|| {
+                    positions.push(mesh.positions[v as usize]);
+                    (positions.len() - 1) as u32
+                })
             })
         })
         .collect();
-    classify(&tris, local.len()).0
+    (positions, tris)
 }
 
 /// Edge-connected parts of a face set (over manifold, consistently oriented edges).

@@ -141,6 +141,17 @@ async function coverage(page, selector) {
   }, selector);
 }
 
+/** A sample of the 3D view's pixels as a string (redrawn first, in the same task, see `coverage`). */
+async function viewPixels(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById("view3d");
+    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
+    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
+    x.getContext("2d").drawImage(c, 0, 0);
+    return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
+  });
+}
+
 async function metricsTable(page) {
   return page.$$eval("#metrics tbody tr", (rows) =>
     rows.map((tr) => ({
@@ -327,13 +338,7 @@ test("pointing at an island in the layout highlights it on the mesh; a click pin
   const { page, problems } = await openPage(t);
   await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
   assert.match(await waitDone(page), /done in/);
-  const view = () => page.evaluate(() => {
-    const c = document.getElementById("view3d");
-    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
-    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
-    x.getContext("2d").drawImage(c, 0, 0);
-    return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
-  });
+  const view = () => viewPixels(page);
   const before = await view();
   const box = await page.locator("#layout").boundingBox();
   let found = null;
@@ -385,13 +390,7 @@ test("the 3D view draws with WebGPU where the browser has an adapter, and orbits
   assert.match(await waitDone(page), /done in/);
   const view = await coverage(page, "#view3d");
   assert.ok(view.fraction > 0.02 && view.colours > 10, `3D view looks blank: ${JSON.stringify(view)}`);
-  const pixels = () => page.evaluate(() => {
-    const c = document.getElementById("view3d");
-    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
-    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
-    x.getContext("2d").drawImage(c, 0, 0);
-    return [...x.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 101 === 0).join(",");
-  });
+  const pixels = () => viewPixels(page);
   const before = await pixels();
   const box = await page.locator("#view3d").boundingBox();
   await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
