@@ -7,7 +7,7 @@
 //! |---|---|---|
 //! | `import` | any bytes as a `.glb`/`.gltf` | no panic; a loaded mesh is consistent (indices in range, finite positions) |
 //! | `import_files` | a `.gltf` + `.bin` pair packed as `[u32 json length][json][bin]` | as `import`, through the file map |
-//! | `charts` | a small mesh with UVs decoded from the bytes | charts cover the faces once; every classical flattener gives finite UVs or an error; a whole unwrap gives a packed layout |
+//! | `charts` | a small mesh with UVs decoded from the bytes | charts cover the faces once; every classical flattener gives finite UVs or an error; a whole unwrap (on the file's seams, and on new seams with stacking) gives a packed layout |
 //! | `metrics` | random positions, UVs and faces (indices may be out of range) | no panic; rates in `[0, 1]` |
 //! | `sampler` | a small random chart graph | the shipped model's Euler samples are finite with zero mean per chart |
 //! | `roundtrip` | any bytes as a `.glb` | load → unwrap → export → load again: same faces, the new UVs in TEXCOORD_0, the old ones kept |
@@ -176,11 +176,14 @@ pub fn charts(data: &[u8]) {
             }
         }
     }
-    for method in [Method::Lscm, Method::LscmRectify] {
-        let opts = UnwrapOptions {
+    // the file's seams; then new seams (segmenting and merging charts) with identical islands stacked
+    for (method, reseam) in [(Method::Lscm, false), (Method::LscmRectify, false), (Method::Lscm, true)] {
+        let mut opts = UnwrapOptions {
             method,
+            reseam,
             ..Default::default()
         };
+        opts.pack.stack = reseam;
         if let Ok(out) = unwrap::unwrap_mesh(&mesh, &opts) {
             assert_eq!(out.layout.faces.len(), mesh.faces.len());
             let nuv = out.layout.uv.len() as u32;
