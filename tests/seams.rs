@@ -433,7 +433,7 @@ fn lscm_distortion(mesh: &Mesh, faces: &[u32]) -> (f64, f64) {
 fn merging_joins_charts_only_within_the_distortion_limit() {
     for (name, mesh) in [("sphere", uv_sphere()), ("torus", torus())] {
         let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
-        let with = |merge_distortion: f32| {
+        let with = |merge_distortion: f64| {
             let mut charts = seams::segment(
                 &mesh,
                 &all,

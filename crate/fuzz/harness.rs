@@ -177,7 +177,11 @@ pub fn charts(data: &[u8]) {
         }
     }
     // the file's seams; then new seams (segmenting and merging charts) with identical islands stacked
-    for (method, reseam) in [(Method::Lscm, false), (Method::LscmRectify, false), (Method::Lscm, true)] {
+    for (method, reseam) in [
+        (Method::Lscm, false),
+        (Method::LscmRectify, false),
+        (Method::Lscm, true),
+    ] {
         let mut opts = UnwrapOptions {
             method,
             reseam,

@@ -64,7 +64,7 @@ pub struct SeamOptions {
     /// triangle and no boundary crossing, and its area-weighted mean conformal (E_conf) and area (E_iso)
     /// distortion both stay at or below this. Default 1.15; 1 or less: no merging. Fewer, larger islands for a
     /// little distortion.
-    pub merge_distortion: f32,
+    pub merge_distortion: f64,
 }
 
 impl Default for SeamOptions {
@@ -318,7 +318,7 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
             &crossable,
             &na,
             &mut pieces,
-            opts.merge_distortion as f64,
+            opts.merge_distortion,
         );
         out = pieces
             .into_iter()

@@ -96,7 +96,7 @@ struct SeamArgs {
     /// Merge neighbouring charts while the merged chart's LSCM distortion (area-weighted mean E_conf and
     /// E_iso) stays at or below this; 1 turns merging off.
     #[arg(long, default_value_t = SeamOptions::default().merge_distortion)]
-    merge_distortion: f32,
+    merge_distortion: f64,
 }
 
 impl SeamArgs {
