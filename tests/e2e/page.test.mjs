@@ -108,11 +108,13 @@ async function openPage(t) {
   return { page, problems };
 }
 
-async function waitDone(page) {
-  await page.waitForFunction(() => {
+/** The status once work ends ("done in" or "failed"); with `name`, only a status about that file counts (the
+ * previous file's status may still be showing when the next one is picked). */
+async function waitDone(page, name = null) {
+  await page.waitForFunction((n) => {
     const s = document.getElementById("status").textContent;
-    return /done in/.test(s) || /failed/.test(s);
-  }, null, { timeout: WORK_TIMEOUT });
+    return (n === null || s.startsWith(`${n}:`)) && (/done in/.test(s) || /failed/.test(s));
+  }, name, { timeout: WORK_TIMEOUT });
   return page.locator("#status").textContent();
 }
 
@@ -298,7 +300,7 @@ test("bad files show what is wrong on the page", async (t) => {
   ];
   for (const [name, buffer, re] of cases) {
     await page.setInputFiles("#file", [{ name, mimeType: "model/gltf-binary", buffer }]);
-    const status = await waitDone(page);
+    const status = await waitDone(page, name);
     assert.match(status, /failed/, status);
     const error = page.locator("#error");
     assert.equal(await error.isVisible(), true);
@@ -310,7 +312,7 @@ test("bad files show what is wrong on the page", async (t) => {
   assert.match(await page.locator("#error").textContent(), /None of these is a \.glb or \.gltf file: notes\.txt/);
   // and the page still works afterwards
   await page.setInputFiles("#file", fixture("tool_axe.glb"));
-  assert.match(await waitDone(page), /tool_axe\.glb: done in/);
+  assert.match(await waitDone(page, "tool_axe.glb"), /tool_axe\.glb: done in/);
   assert.equal(await page.locator("#error").isHidden(), true);
   assert.deepEqual(problems, []);
 });
