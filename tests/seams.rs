@@ -467,3 +467,43 @@ fn merging_joins_charts_only_within_the_distortion_limit() {
         }
     }
 }
+
+#[test]
+fn max_chart_area_caps_every_chart() {
+    let mesh = uv_sphere();
+    let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+    let face_area = |f: u32| {
+        let t = mesh.faces[f as usize];
+        let p = |k: usize| mesh.positions[t[k] as usize];
+        0.5 * (p(1) - p(0)).cross(p(2) - p(0)).length() as f64
+    };
+    let total: f64 = all.iter().map(|&f| face_area(f)).sum();
+    let free = seams::segment(&mesh, &all, &SeamOptions::default());
+    let capped = seams::segment(
+        &mesh,
+        &all,
+        &SeamOptions {
+            max_chart_area: 0.05,
+            ..Default::default()
+        },
+    );
+    let largest = |charts: &[Vec<u32>]| {
+        charts
+            .iter()
+            .map(|c| c.iter().map(|&f| face_area(f)).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        largest(&free) > 0.05 * total,
+        "the uncapped charts are already small"
+    );
+    assert!(
+        largest(&capped) <= 0.05 * total + 1e-9,
+        "largest chart {} of {total}",
+        largest(&capped)
+    );
+    assert!(capped.len() > free.len());
+    let mut seen = vec![0; mesh.faces.len()];
+    capped.iter().flatten().for_each(|&f| seen[f as usize] += 1);
+    assert!(seen.iter().all(|&k| k == 1), "every face exactly once");
+}

@@ -65,6 +65,9 @@ pub struct SeamOptions {
     /// distortion both stay at or below this. Default 1.15; 1 or less: no merging. Fewer, larger islands for a
     /// little distortion.
     pub merge_distortion: f64,
+    /// Largest chart, as a fraction of the 3D area of the faces being cut: growing and merging stop there.
+    /// Default 0 = no cap; valid (0, 1]. (A single face larger than the cap is still its own chart.)
+    pub max_chart_area: f64,
 }
 
 impl Default for SeamOptions {
@@ -75,6 +78,7 @@ impl Default for SeamOptions {
             materials: true,
             max_charts: 0,
             merge_distortion: 1.15,
+            max_chart_area: 0.0,
         }
     }
 }
@@ -145,6 +149,11 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         .cos();
     let adj = adjacency(mesh, faces);
     let na: Vec<(DVec3, f64)> = faces.iter().map(|&f| face_normal_area(mesh, f)).collect();
+    let max_area = if opts.max_chart_area > 0.0 && opts.max_chart_area < 1.0 {
+        opts.max_chart_area * na.iter().map(|x| x.1).sum::<f64>()
+    } else {
+        f64::INFINITY
+    };
     let prim: Vec<usize> = if opts.materials && mesh.primitives.len() > 1 {
         faces
             .iter()
@@ -182,6 +191,7 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         let mut members = vec![seed as u32];
         chart[seed] = id;
         let mut sum = na[seed].0 * na[seed].1;
+        let mut area = na[seed].1;
         let mut heap = BinaryHeap::new();
         let push = |heap: &mut BinaryHeap<_>, f: usize, sum: DVec3, chart: &[u32]| {
             for &g in &adj.nbrs[f] {
@@ -208,12 +218,13 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
             }
             let (ng, ag) = na[g];
             let mean = sum.normalize_or_zero();
-            if ng != DVec3::ZERO && ng.dot(mean) < cos_max {
+            if (ng != DVec3::ZERO && ng.dot(mean) < cos_max) || area + ag > max_area {
                 continue;
             }
             chart[g] = id;
             members.push(g as u32);
             sum += ng * ag;
+            area += ag;
             push(&mut heap, g, sum, &chart);
         }
         charts.push(members);
@@ -266,6 +277,10 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         .iter()
         .map(|m| m.iter().map(|&f| na[f as usize].0 * na[f as usize].1).sum())
         .collect();
+    let mut areas: Vec<f64> = charts
+        .iter()
+        .map(|m| m.iter().map(|&f| na[f as usize].1).sum())
+        .collect();
     let mut by_size: Vec<usize> = (0..charts.len()).collect();
     by_size.sort_by_key(|&c| (charts[c].len(), c));
     for c in by_size {
@@ -285,7 +300,8 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         let best = shared
             .into_iter()
             .filter(|&(o, _)| {
-                mine == DVec3::ZERO || mine.dot(sums[o as usize].normalize_or_zero()) > 0.0
+                (mine == DVec3::ZERO || mine.dot(sums[o as usize].normalize_or_zero()) > 0.0)
+                    && areas[o as usize] + areas[c] <= max_area
             })
             .max_by_key(|&(o, k)| (k, Reverse(o)));
         if let Some((o, _)) = best {
@@ -295,6 +311,8 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
             }
             let add = sums[c];
             sums[o as usize] += add;
+            let add = areas[c];
+            areas[o as usize] += add;
             charts[o as usize].extend(moved);
         }
     }
@@ -319,6 +337,7 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
             &na,
             &mut pieces,
             opts.merge_distortion,
+            max_area,
         );
         out = pieces
             .into_iter()
@@ -349,6 +368,7 @@ fn merge_charts(
     na: &[(DVec3, f64)],
     charts: &mut [Vec<usize>],
     limit: f64,
+    max_area: f64,
 ) {
     let mut chart_of = vec![usize::MAX; faces.len()];
     for (c, m) in charts.iter().enumerate() {
@@ -392,7 +412,10 @@ fn merge_charts(
                     charts[c.min(o)].len(),
                     charts[c.max(o)].len(),
                 );
-                if n > MAX_MERGED_FACES || rejected.contains(&key) {
+                if n > MAX_MERGED_FACES
+                    || rejected.contains(&key)
+                    || area(&charts[c]) + area(&charts[o]) > max_area
+                {
                     continue;
                 }
                 let [fc, fo] = [c, o].map(|x| {

@@ -37,7 +37,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     uv_set: 0,
     pack: { padding: 4, resolution: 1024, rotate: true, stack: false },
     reseam: false,
-    seams: { max_angle: 50, sharp_angle: 70, materials: true, max_charts: 0, merge_distortion: 1.15 },
+    seams: { max_angle: 50, sharp_angle: 70, materials: true, max_charts: 0, merge_distortion: 1.15, max_chart_area: 0 },
     validate: true,
     sample: { steps: 4, seed: 0, temperature: null },
     samples: 1,

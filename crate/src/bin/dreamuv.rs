@@ -97,6 +97,9 @@ struct SeamArgs {
     /// E_iso) stays at or below this; 1 turns merging off.
     #[arg(long, default_value_t = SeamOptions::default().merge_distortion)]
     merge_distortion: f64,
+    /// Largest chart as a fraction of the mesh's 3D area (0: no cap).
+    #[arg(long, default_value_t = SeamOptions::default().max_chart_area)]
+    max_chart_area: f64,
 }
 
 impl SeamArgs {
@@ -104,6 +107,7 @@ impl SeamArgs {
         SeamOptions {
             max_angle: self.max_angle,
             merge_distortion: self.merge_distortion,
+            max_chart_area: self.max_chart_area,
             ..Default::default()
         }
     }
