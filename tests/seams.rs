@@ -400,35 +400,6 @@ fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
     let _ = std::fs::remove_dir_all(&out_dir);
 }
 
-/// Area-weighted mean (E_conf, E_iso) of a face set's LSCM flattening.
-fn lscm_distortion(mesh: &Mesh, faces: &[u32]) -> (f64, f64) {
-    let mut local = std::collections::HashMap::new();
-    let mut p = Vec::new();
-    let t: Vec<[u32; 3]> = faces
-        .iter()
-        .map(|&f| {
-            mesh.faces[f as usize].map(|v| {
-                *local.entry(v).or_insert_with(|| {
-                    p.push(mesh.positions[v as usize]);
-                    (p.len() - 1) as u32
-                })
-            })
-        })
-        .collect();
-    let mut uv = dreamuv::classic::lscm(&p, &t).unwrap();
-    dreamuv::classic::scale_to_area(&mut uv, &p, &t);
-    let d = dreamuv::metrics::face_distortion(&p, &t, &uv, &t);
-    let (mut c, mut i, mut w) = (0.0, 0.0, 0.0);
-    for (tri, dv) in t.iter().zip(&d) {
-        let q = |k: usize| p[tri[k] as usize].as_dvec3();
-        let a = 0.5 * (q(1) - q(0)).cross(q(2) - q(0)).length();
-        c += a * dv[0];
-        i += a * dv[1];
-        w += a;
-    }
-    (c / w, i / w)
-}
-
 #[test]
 fn merging_joins_charts_only_within_the_distortion_limit() {
     for (name, mesh) in [("sphere", uv_sphere()), ("torus", torus())] {
@@ -454,11 +425,22 @@ fn merging_joins_charts_only_within_the_distortion_limit() {
             tight.len(),
             off.len()
         );
-        for c in &default {
-            if off.contains(c) {
+        // the merged charts as submeshes, through the layout they cut
+        let layout = seams::seam_layout(&mesh, None, &default);
+        let found = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+        assert_eq!(found.len(), default.len());
+        for chart in found {
+            if off.contains(&chart.faces) {
                 continue; // not merged
             }
-            let (conf, iso) = lscm_distortion(&mesh, c);
+            let c = &chart.faces;
+            let uv = dreamuv::classic::lscm(&chart.positions, &chart.triangles).unwrap();
+            let [conf, iso] = dreamuv::metrics::mean_distortion(
+                &chart.positions,
+                &chart.triangles,
+                &uv,
+                &chart.triangles,
+            );
             assert!(
                 conf <= 1.15 + 1e-9 && iso <= 1.15 + 1e-9,
                 "{name}: a merged chart of {} faces flattens at E_conf {conf}, E_iso {iso}",

@@ -30,9 +30,10 @@ export class MeshView {
     this.draw();
   }
 
-  /** Faces to highlight (a per-face 0/1 array, e.g. one UV island), or null for none. */
+  /** Faces to highlight (a per-face 0/1 array, e.g. one UV island), or null for none. Arrays, typed or not,
+   * are copied into the viewer as they are. */
   setHighlight(faces) {
-    this.#guard(() => this.viewer.setHighlight(faces ? Uint8Array.from(faces) : undefined));
+    this.#guard(() => this.viewer.setHighlight(faces));
     this.draw();
   }
 
@@ -44,7 +45,7 @@ export class MeshView {
 
   /** UVs per face corner (6 floats per face, v up), or null for an untextured grey mesh. */
   setUv(uv) {
-    this.#guard(() => this.viewer.setUv(uv ? Float32Array.from(uv) : undefined));
+    this.#guard(() => this.viewer.setUv(uv));
     this.draw();
   }
 

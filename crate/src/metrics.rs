@@ -249,6 +249,19 @@ impl Prepared {
     }
 
     /// `[E_conf, E_iso]` of every face (NaN for invalid ones), length `n`.
+    /// E_conf and E_iso of the paired faces where both are finite, with their 3D areas as weights.
+    fn distortion_samples(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (mut conf, mut iso, mut w) = (Vec::new(), Vec::new(), Vec::new());
+        for (f, d) in self.distortion().iter().enumerate().take(self.paired()) {
+            if d[0].is_finite() && d[1].is_finite() {
+                conf.push(d[0]);
+                iso.push(d[1]);
+                w.push(self.a3d[f]);
+            }
+        }
+        (conf, iso, w)
+    }
+
     fn distortion(&self) -> Vec<[f64; 2]> {
         let k = self.iso_scale();
         let mut out = vec![[f64::NAN; 2]; self.n];
@@ -272,6 +285,18 @@ pub fn face_distortion(
     uv_faces: &[[u32; 3]],
 ) -> Vec<[f64; 2]> {
     Prepared::new(positions, faces, uv, uv_faces).distortion()
+}
+
+/// `[E_conf, E_iso]` of a layout: the 3D-area-weighted means [`evaluate`] reports, without the rest of its
+/// work; `NaN` without valid faces.
+pub fn mean_distortion(
+    positions: &[Vec3],
+    faces: &[[u32; 3]],
+    uv: &[Vec2],
+    uv_faces: &[[u32; 3]],
+) -> [f64; 2] {
+    let (conf, iso, w) = Prepared::new(positions, faces, uv, uv_faces).distortion_samples();
+    [mean_weighted(&conf, &w), mean_weighted(&iso, &w)]
 }
 
 /// Island id of every UV face (`0..count`, in order of first face) and the number of islands.
@@ -358,15 +383,7 @@ pub fn evaluate(
     out.degenerate_uv = prep.n - out.valid_faces;
 
     // Distortion.
-    let dist = prep.distortion();
-    let (mut conf, mut iso, mut w) = (Vec::new(), Vec::new(), Vec::new());
-    for (f, d) in dist.iter().enumerate().take(m) {
-        if d[0].is_finite() && d[1].is_finite() {
-            conf.push(d[0]);
-            iso.push(d[1]);
-            w.push(prep.a3d[f]);
-        }
-    }
+    let (conf, iso, w) = prep.distortion_samples();
     let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
     out.e_conf = mean_weighted(&conf, &w);
     out.e_conf_median = median_weighted(&conf, &w);

@@ -376,7 +376,10 @@ fn merge_charts(
             chart_of[l] = c;
         }
     }
-    let area = |m: &[usize]| m.iter().map(|&l| na[l].1).sum::<f64>();
+    let mut areas: Vec<f64> = charts
+        .iter()
+        .map(|m| m.iter().map(|&l| na[l].1).sum())
+        .collect();
     let global = |m: &[usize]| m.iter().map(|&l| faces[l]).collect::<Vec<u32>>();
     let mut flat: Vec<Option<Flat>> = vec![None; charts.len()];
     // unions already found not to flatten well (chart ids only grow by merging: a pair stays rejected until
@@ -387,7 +390,6 @@ fn merge_charts(
         let mut order: Vec<usize> = (0..charts.len())
             .filter(|&c| !charts[c].is_empty())
             .collect();
-        let areas: Vec<f64> = charts.iter().map(|m| area(m)).collect();
         order.sort_by(|&a, &b| areas[a].total_cmp(&areas[b]).then(a.cmp(&b)));
         for c in order {
             if charts[c].is_empty() {
@@ -412,9 +414,7 @@ fn merge_charts(
                     charts[c.min(o)].len(),
                     charts[c.max(o)].len(),
                 );
-                if n > MAX_MERGED_FACES
-                    || rejected.contains(&key)
-                    || area(&charts[c]) + area(&charts[o]) > max_area
+                if n > MAX_MERGED_FACES || rejected.contains(&key) || areas[c] + areas[o] > max_area
                 {
                     continue;
                 }
@@ -446,6 +446,7 @@ fn merge_charts(
                     chart_of[l] = o;
                 }
                 charts[o].extend(moved);
+                areas[o] += std::mem::take(&mut areas[c]);
                 changed = true;
                 break;
             }
@@ -491,18 +492,8 @@ fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
         _ => return bad,
     }
     crate::classic::scale_to_area(&mut uv, &positions, &tris);
-    let d = crate::metrics::face_distortion(&positions, &tris, &uv, &tris);
-    let (mut sum, mut w) = ([0.0f64; 2], 0.0f64);
-    for (t, dv) in tris.iter().zip(&d) {
-        let p = |k: usize| positions[t[k] as usize].as_dvec3();
-        let a = 0.5 * (p(1) - p(0)).cross(p(2) - p(0)).length();
-        if a > 0.0 && a.is_finite() && dv[0].is_finite() && dv[1].is_finite() {
-            sum[0] += a * dv[0];
-            sum[1] += a * dv[1];
-            w += a;
-        }
-    }
-    if w <= 0.0 {
+    let [conf, iso] = crate::metrics::mean_distortion(&positions, &tris, &uv, &tris);
+    if !(conf.is_finite() && iso.is_finite()) {
         return bad;
     }
     let angle = crate::classic::min_area_rect_angle(&uv);
@@ -520,8 +511,8 @@ fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
     let e = hi - lo;
     Flat {
         valid: true,
-        conf: sum[0] / w,
-        iso: sum[1] / w,
+        conf,
+        iso,
         rect: e.x * e.y,
     }
 }

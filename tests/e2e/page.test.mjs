@@ -94,8 +94,9 @@ after(async () => {
 });
 
 /** A fresh page on the demo, with page errors collected; waits until the engine is ready. */
-async function openPage(t) {
-  const context = await browser.newContext({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
+/** A fresh page of `from` (default: the shared browser) at the demo, once the engine and the 3D view are up. */
+async function openPage(t, from = browser) {
+  const context = await from.newContext({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
   const page = await context.newPage();
   const problems = [];
   page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
@@ -376,16 +377,8 @@ test("the 3D view draws with WebGPU where the browser has an adapter, and orbits
       "--use-webgpu-adapter=swiftshader", "--use-angle=swiftshader", "--ignore-gpu-blocklist"],
   });
   t.after(() => gpuBrowser.close());
-  const context = await gpuBrowser.newContext({ viewport: { width: 1400, height: 1000 } });
-  const page = await context.newPage();
-  const problems = [];
-  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
-  page.on("console", (m) => m.type() === "error" && problems.push(`console: ${m.text()}`));
-  await page.goto(base);
+  const { page, problems } = await openPage(t, gpuBrowser);
   assert.equal(await page.evaluate(async () => !!(await navigator.gpu?.requestAdapter())), true, "this Chromium has no WebGPU adapter");
-  await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
-  await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent) ||
-    !document.getElementById("view-off").hidden, null, { timeout: WORK_TIMEOUT });
   assert.equal(await page.locator("#view-backend").textContent(), "drawn with WebGPU", await page.locator("#view-off").textContent());
   await page.selectOption("#method", "lscm+rectify");
   await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));
@@ -407,12 +400,8 @@ test("the 3D view draws with WebGPU where the browser has an adapter, and orbits
 test("without WebGPU and WebGL2 the page says the 3D view is off and still unwraps", async (t) => {
   const bare = await chromium.launch({ executablePath, headless: true, args: [...LAUNCH_ARGS, "--disable-webgl", "--disable-3d-apis"] });
   t.after(() => bare.close());
-  const page = await (await bare.newContext()).newPage();
-  const problems = [];
-  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
-  await page.goto(base);
-  await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
-  await page.locator("#view-off").waitFor({ state: "visible", timeout: WORK_TIMEOUT });
+  const { page, problems } = await openPage(t, bare);
+  assert.equal(await page.locator("#view-off").isVisible(), true);
   assert.match(await page.locator("#view-off").textContent(), /^The 3D view is off: this browser has neither WebGPU nor WebGL2 for the 3D view/);
   await page.selectOption("#method", "lscm+align");
   await page.setInputFiles("#file", fixture("helmet__hele_corinthian_b.glb"));

@@ -331,7 +331,7 @@ impl Gpu {
             self.config.width = width;
             self.config.height = height;
             self.surface.configure(&self.device, &self.config);
-            self.targets = Some(self.make_targets());
+            self.targets = None;
         }
         let flags = [
             textured as u8 as f32,
@@ -366,7 +366,9 @@ impl Gpu {
             }
         };
         let view = frame.texture.create_view(&Default::default());
-        let (depth, msaa) = self.targets.as_ref().expect("made above");
+        let (depth, msaa) = &*self
+            .targets
+            .get_or_insert_with(|| make_targets(&self.device, &self.config, self.samples));
         let bg = BACKGROUND.map(|c| if self.srgb { c.powf(2.2) } else { c });
         let mut encoder = self
             .device
@@ -420,29 +422,34 @@ impl Gpu {
             None => Ok(()),
         }
     }
+}
 
-    fn make_targets(&self) -> (wgpu::TextureView, Option<wgpu::TextureView>) {
-        let size = wgpu::Extent3d {
-            width: self.config.width,
-            height: self.config.height,
-            depth_or_array_layers: 1,
-        };
-        let make = |format, label| {
-            self.device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size,
-                    mip_level_count: 1,
-                    sample_count: self.samples,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
-        };
-        let depth = make(DEPTH, "view depth");
-        let msaa = (self.samples > 1).then(|| make(self.config.format, "view colour"));
-        (depth, msaa)
-    }
+/// The depth target (and, with MSAA, the colour target) for `config`'s size.
+fn make_targets(
+    device: &wgpu::Device,
+    config: &wgpu::SurfaceConfiguration,
+    samples: u32,
+) -> (wgpu::TextureView, Option<wgpu::TextureView>) {
+    let size = wgpu::Extent3d {
+        width: config.width,
+        height: config.height,
+        depth_or_array_layers: 1,
+    };
+    let make = |format, label| {
+        device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+    };
+    let depth = make(DEPTH, "view depth");
+    let msaa = (samples > 1).then(|| make(config.format, "view colour"));
+    (depth, msaa)
 }

@@ -61,11 +61,7 @@ impl Orbit {
         }
         self.center = (lo + hi) * 0.5;
         let r = (hi - lo).length() * 0.5;
-        self.radius = if r.is_finite() && r > 1e-6 {
-            r
-        } else {
-            1e-6_f32.max(if r.is_finite() { r } else { 1.0 })
-        };
+        self.radius = if r.is_finite() { r.max(1e-6) } else { 1.0 };
         self.dist = self.radius * 2.6;
     }
 
@@ -242,10 +238,11 @@ pub fn checker_mips(size: u32) -> Vec<(u32, Vec<u8>)> {
             level.extend_from_slice(&[tint(x), v as u8, tint(y), 255]);
         }
     }
-    let mut mips = vec![(size, level)];
-    while mips.last().unwrap().0 > 1 {
-        let (s, above) = mips.last().unwrap();
-        let (s, h) = (*s as usize, *s as usize / 2);
+    let mut mips = Vec::new();
+    let mut top = (size, level);
+    while top.0 > 1 {
+        let (s, above) = (top.0 as usize, &top.1);
+        let h = s / 2;
         let mut next = vec![0u8; h * h * 4];
         for y in 0..h {
             for x in 0..h {
@@ -259,8 +256,9 @@ pub fn checker_mips(size: u32) -> Vec<(u32, Vec<u8>)> {
                 }
             }
         }
-        mips.push((h as u32, next));
+        mips.push(std::mem::replace(&mut top, (h as u32, next)));
     }
+    mips.push(top);
     mips
 }
 
