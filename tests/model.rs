@@ -1,5 +1,6 @@
 //! The learned model: gradients reach every parameter, zero-mean output, overfitting one real chart,
-//! f16 round trip, sampler determinism and diversity, MITL gradients, and a short training smoke run.
+//! f16 round trip, sampler determinism and diversity, MITL gradients, a short training smoke run, and the
+//! fused path against the candle graph (one forward pass, and whole sampler runs).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -7,10 +8,14 @@ use std::path::Path;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use dreamuv::charts::{self, Connectivity};
-use dreamuv::features::{self, ChartGraph, Frame};
-use dreamuv::flow::{self, loss, LossWeights, Rng, SampleOptions};
-use dreamuv::model::{Config, FlowNet, GraphBatch, Prior};
-use dreamuv::train::{TrainChart, TrainConfig, Trainer};
+use dreamuv::learned::loss::{self, LossWeights};
+use dreamuv::learned::model::GraphBatch;
+use dreamuv::learned::train::{TrainChart, TrainConfig, Trainer};
+use dreamuv::learned::{
+    self, features, ChartGraph, Config, FlowNet, Frame, Fused, Prior, Rng, SampleOptions,
+    VelocityField,
+};
+use dreamuv::Model;
 
 /// Usable charts of a fixture, as training samples.
 fn fixture_charts(name: &str, cfg: &Config) -> Vec<TrainChart> {
@@ -51,7 +56,7 @@ fn every_parameter_gets_a_gradient_and_output_is_zero_mean_per_chart() {
     let graphs: Vec<&ChartGraph> = charts.iter().take(3).map(|c| &c.graph).collect();
     let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
     let mut rng = Rng::new(1);
-    let x0 = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut rng);
+    let x0 = learned::start(&graphs, cfg.prior, cfg.noise_std, &mut rng);
     let x0 = Tensor::from_vec(x0.concat(), (g.n, 2), &dev).unwrap();
     let t = Tensor::from_vec(vec![0.1f32, 0.5, 0.9], 3, &dev).unwrap();
     let v = model.forward(&g, &x0, &t).unwrap();
@@ -149,8 +154,8 @@ fn overfits_one_real_chart_and_samples_land_on_it() {
             first / last >= 20.0,
             "{prior:?}: loss fell only from {first} to {last}"
         );
-        let out = flow::sample(
-            tr.model(),
+        let out = learned::sample(
+            &Fused::new(tr.model()).unwrap(),
             &[&chart.graph],
             &SampleOptions {
                 steps: 16,
@@ -188,11 +193,11 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
     let bytes = tr
         .export_weights(&HashMap::from([("steps".to_string(), "30".to_string())]))
         .unwrap();
-    let f32_model = tr.ema_model().unwrap();
-    let f16_model = FlowNet::from_safetensors(&bytes, None).unwrap();
-    assert_eq!(f16_model.cfg, tr.cfg.model);
+    let f32_model = Model::new(tr.ema_model().unwrap()).unwrap();
+    let f16_model = Model::from_safetensors(&bytes, None).unwrap();
+    assert_eq!(f16_model.config(), &tr.cfg.model);
     assert_eq!(
-        dreamuv::model::read_metadata(&bytes).unwrap()["steps"],
+        learned::model::read_metadata(&bytes).unwrap()["steps"],
         "30"
     );
     let graphs: Vec<&ChartGraph> = charts.iter().take(4).map(|c| &c.graph).collect();
@@ -202,19 +207,19 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
         seed: 1,
         temperature: Some(1.0),
     };
-    let a = flow::sample(&f32_model, &graphs, &opts, &mut |_, _| {}).unwrap();
-    let b = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
-    let again = flow::sample(&f16_model, &graphs, &opts, &mut |_, _| {}).unwrap();
-    let other = flow::sample(
-        &f16_model,
-        &graphs,
-        &SampleOptions {
-            seed: 2,
-            ..opts.clone()
-        },
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let a = f32_model.sample(&graphs, &opts, &mut |_, _| {}).unwrap();
+    let b = f16_model.sample(&graphs, &opts, &mut |_, _| {}).unwrap();
+    let again = f16_model.sample(&graphs, &opts, &mut |_, _| {}).unwrap();
+    let other = f16_model
+        .sample(
+            &graphs,
+            &SampleOptions {
+                seed: 2,
+                ..opts.clone()
+            },
+            &mut |_, _| {},
+        )
+        .unwrap();
     // at temperature 0 the seed does not matter: the start is the prior itself
     let cold = |seed| {
         let o = SampleOptions {
@@ -222,15 +227,16 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
             seed,
             temperature: None,
         };
-        flow::sample(&f16_model, &graphs, &o, &mut |_, _| {}).unwrap()
+        f16_model.sample(&graphs, &o, &mut |_, _| {}).unwrap()
     };
     assert_eq!(cold(1), cold(2));
     let mut steps_seen = 0;
-    flow::sample(&f16_model, &graphs, &opts, &mut |s, n| {
-        assert_eq!(n, 8);
-        steps_seen = s;
-    })
-    .unwrap();
+    f16_model
+        .sample(&graphs, &opts, &mut |s, n| {
+            assert_eq!(n, 8);
+            steps_seen = s;
+        })
+        .unwrap();
     assert_eq!(steps_seen, 8);
     for i in 0..graphs.len() {
         assert!(
@@ -244,7 +250,7 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
             "another seed gives another layout"
         );
     }
-    assert!(FlowNet::from_safetensors(b"not weights", None).is_err());
+    assert!(Model::from_safetensors(b"not weights", None).is_err());
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -262,7 +268,7 @@ fn mitl_gradient_flows_only_into_the_active_model() {
     let ema = FlowNet::new(&cfg, VarBuilder::from_varmap(&ema_vars, DType::F32, &dev)).unwrap();
     let graphs: Vec<&ChartGraph> = charts.iter().take(2).map(|c| &c.graph).collect();
     let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
-    let x0 = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut Rng::new(2));
+    let x0 = learned::start(&graphs, cfg.prior, cfg.noise_std, &mut Rng::new(2));
     let x0 = Tensor::from_vec(x0.concat(), (g.n, 2), &dev).unwrap();
     let x1: Vec<f32> = charts
         .iter()
@@ -362,8 +368,7 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
     for _ in 0..20 {
         tr.train_step(&refs, &mut rng).unwrap();
     }
-    let net =
-        FlowNet::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
+    let net = Model::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/han_bixie.glb");
     let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
     for method in dreamuv::Method::LEARNED {
@@ -424,26 +429,44 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[test]
-fn the_fused_inference_path_computes_the_candle_model() {
-    // the shipped weights (trained, so every layer matters) on several real charts in one batch
+/// The shipped weights (trained, so every layer matters) and several real charts for one batch.
+fn shipped_model_and_charts() -> (Model, Vec<TrainChart>) {
     let bytes =
         std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/default.safetensors"))
             .unwrap();
-    let model = FlowNet::from_safetensors(&bytes, None).unwrap();
-    let cfg = model.cfg.clone();
-    let mut charts = fixture_charts("helmet__hele_corinthian_b.glb", &cfg);
-    charts.extend(fixture_charts("tool_axe.glb", &cfg));
+    let model = Model::from_safetensors(&bytes, None).unwrap();
+    let mut charts = fixture_charts("helmet__hele_corinthian_b.glb", model.config());
+    charts.extend(fixture_charts("tool_axe.glb", model.config()));
     assert!(charts.len() >= 3);
+    (model, charts)
+}
+
+/// Largest |a - b| and largest |b| over two flat arrays.
+fn max_diff_and_scale(a: &[f32], b: &[f32]) -> (f32, f32) {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().map(|v| v.abs()).fold(0f32, f32::max);
+    let err = a
+        .iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    (err, scale)
+}
+
+#[test]
+fn the_fused_inference_path_computes_the_candle_model() {
+    let (model, charts) = shipped_model_and_charts();
+    let cfg = model.config().clone();
     let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
     let dev = Device::Cpu;
     let g = GraphBatch::new(&graphs, &cfg, &dev).unwrap();
-    let data = dreamuv::model::BatchData::new(&graphs, &cfg).unwrap();
-    let fused = dreamuv::infer::Fused::new(&model).unwrap();
+    let data = learned::BatchData::new(&graphs, &cfg).unwrap();
+    let fused = model.fused();
     let mut rng = Rng::new(4);
-    let x: Vec<f32> = flow::start(&graphs, cfg.prior, cfg.noise_std, &mut rng).concat();
+    let x: Vec<f32> = learned::start(&graphs, cfg.prior, cfg.noise_std, &mut rng).concat();
     let t: Vec<f32> = (0..graphs.len()).map(|i| (i as f32 * 0.37) % 1.0).collect();
     let want = model
+        .net()
         .forward(
             &g,
             &Tensor::from_vec(x.clone(), (g.n, 2), &dev).unwrap(),
@@ -454,17 +477,49 @@ fn the_fused_inference_path_computes_the_candle_model() {
         .unwrap()
         .to_vec1::<f32>()
         .unwrap();
-    let got = fused.velocity(&fused.embed(&data), &data, &x, &t);
-    assert_eq!(got.len(), want.len());
-    let scale = want.iter().map(|v| v.abs()).fold(0f32, f32::max);
-    let err = got
-        .iter()
-        .zip(&want)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0f32, f32::max);
+    let got = fused
+        .velocity(&fused.embed(&data).unwrap(), &data, &x, &t)
+        .unwrap();
+    let (err, scale) = max_diff_and_scale(&got, &want);
     assert!(scale > 1e-3, "the velocity is not trivially zero ({scale})");
     assert!(
         err <= 1e-4 * scale.max(1.0),
         "fused vs candle: max |diff| {err} (scale {scale})"
     );
+    // the candle graph through the trait gives the same velocity as its own forward pass
+    let net = model.net();
+    let through_trait = net
+        .velocity(&VelocityField::embed(net, &data).unwrap(), &data, &x, &t)
+        .unwrap();
+    assert_eq!(through_trait, want);
+}
+
+#[test]
+fn sampling_through_the_candle_graph_and_the_fused_path_agree() {
+    let (model, charts) = shipped_model_and_charts();
+    let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
+    for temperature in [None, Some(1.0)] {
+        let opts = SampleOptions {
+            steps: 4,
+            seed: 3,
+            temperature,
+        };
+        let mut steps_seen = 0;
+        let candle =
+            learned::sample(model.net(), &graphs, &opts, &mut |s, _| steps_seen = s).unwrap();
+        assert_eq!(steps_seen, 4);
+        let fused = learned::sample(model.fused(), &graphs, &opts, &mut |_, _| {}).unwrap();
+        let via_model = model.sample(&graphs, &opts, &mut |_, _| {}).unwrap();
+        assert_eq!(fused, via_model, "Model::sample is the fused path");
+        assert_eq!(candle.len(), graphs.len());
+        for (i, g) in graphs.iter().enumerate() {
+            assert_eq!(candle[i].len(), g.n);
+            let (err, scale) = max_diff_and_scale(&fused[i].concat(), &candle[i].concat());
+            assert!(scale > 1e-2, "chart {i}: the layout is not trivially zero");
+            assert!(
+                err <= 1e-3 * scale.max(1.0),
+                "chart {i} ({temperature:?}): fused vs candle sample, max |diff| {err} (scale {scale})"
+            );
+        }
+    }
 }

@@ -20,8 +20,9 @@ use std::sync::OnceLock;
 use dreamuv::charts::{self, Connectivity};
 use dreamuv::glam::{Vec2, Vec3};
 use dreamuv::io::{self, ExportOptions, LoadOptions};
+use dreamuv::learned::{features, SampleOptions};
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
-use dreamuv::{flow, metrics, Mesh};
+use dreamuv::{metrics, Mesh, Model};
 
 /// Every target by name, for the replay test.
 pub const TARGETS: [(&str, fn(&[u8])); 6] = [
@@ -235,11 +236,11 @@ pub fn metrics(data: &[u8]) {
 }
 
 /// The shipped model, loaded once.
-fn model() -> &'static dreamuv::model::FlowNet {
-    static MODEL: OnceLock<dreamuv::model::FlowNet> = OnceLock::new();
+fn model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
     MODEL.get_or_init(|| {
         let bytes = include_bytes!("../weights/default.safetensors");
-        dreamuv::model::FlowNet::from_safetensors(bytes, None).expect("the shipped weights load")
+        Model::from_safetensors(bytes, None).expect("the shipped weights load")
     })
 }
 
@@ -248,15 +249,17 @@ pub fn sampler(data: &[u8]) {
     let Some(mesh) = small_mesh(data) else { return };
     let steps = 1 + (data.last().copied().unwrap_or(0) % 4) as usize;
     let net = model();
-    let Ok(graph) = dreamuv::features::encode(&mesh.positions, &mesh.faces, net.cfg.k) else {
+    let Ok(graph) = features::encode(&mesh.positions, &mesh.faces, net.config().k) else {
         return;
     };
-    let opts = flow::SampleOptions {
+    let opts = SampleOptions {
         steps,
         seed: data.len() as u64,
         temperature: Some(1.0),
     };
-    let out = flow::sample(net, &[&graph], &opts, &mut |_, _| {}).expect("sampling a valid graph");
+    let out = net
+        .sample(&[&graph], &opts, &mut |_, _| {})
+        .expect("sampling a valid graph");
     assert_eq!(out.len(), 1);
     assert_eq!(out[0].len(), graph.n);
     assert!(

@@ -18,9 +18,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::charts::{self, Connectivity, Topology};
-use crate::flow::SampleOptions;
+use crate::learned::{Model, SampleOptions};
 use crate::metrics::{self, Metrics};
-use crate::model::FlowNet;
 use crate::unwrap::{self, Method, UnwrapOptions};
 use crate::{classic, Mesh, Result};
 
@@ -133,7 +132,7 @@ pub fn evaluate_mesh(mesh: &Mesh, opts: &EvalOptions) -> Result<MeshEval> {
 pub fn evaluate_mesh_with(
     mesh: &Mesh,
     opts: &EvalOptions,
-    model: Option<(&FlowNet, &SampleOptions)>,
+    model: Option<(&Model, &SampleOptions)>,
 ) -> Result<MeshEval> {
     let layout = mesh.uv_layout(0)?;
     let all = charts::from_layout(mesh, &layout, Connectivity::Edge);

@@ -8,8 +8,8 @@
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
-//! | the learned flattener | [`features`], [`model`], [`flow`], [`infer`] | [`model::FlowNet`], [`flow::sample`], [`infer::Fused`] |
-//! | training (native only) | `train` | `train::Trainer` |
+//! | the learned flattener | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
+//! | training (native only) | [`learned`] | `learned::train::Trainer`, `learned::loss` |
 //! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | unwrap a whole mesh | [`unwrap`] | [`Method`], [`UnwrapOptions`], [`unwrap::unwrap_mesh`] |
@@ -35,20 +35,15 @@ pub mod charts;
 pub mod classic;
 mod error;
 pub mod eval;
-pub mod features;
-pub mod flow;
-pub mod infer;
 pub mod io;
+pub mod learned;
 mod mesh;
 pub mod metrics;
-pub mod model;
 pub mod pack;
 pub mod post;
 pub mod rectify;
 pub mod render;
 pub mod seams;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod train;
 pub mod unwrap;
 #[cfg(target_arch = "wasm32")]
 mod wasm;
@@ -58,6 +53,7 @@ pub use glam;
 
 pub use charts::Chart;
 pub use error::{Error, Result};
+pub use learned::Model;
 pub use mesh::{
     boundary_loops, local_frame, signed_area_2d, tri_area_3d, weld_positions, Mesh, PrimitiveInfo,
     SourceVertex, UvLayout,

@@ -31,9 +31,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::charts::{self, Chart, Connectivity};
 use crate::classic;
-use crate::features::{self, ChartGraph};
-use crate::flow::{self, SampleOptions};
-use crate::model::FlowNet;
+use crate::learned::features::{self, ChartGraph};
+use crate::learned::{self, Model, SampleOptions};
 use crate::pack::{self, PackOptions};
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
 use crate::rectify::{self, RectifyOptions};
@@ -62,7 +61,7 @@ pub enum Method {
     /// keeps the chart valid and packs it better.
     #[serde(rename = "lscm+rectify")]
     LscmRectify,
-    /// The learned flow model ([`crate::model::FlowNet`]), sampled with the Euler sampler, then aligned; needs
+    /// The learned flow model ([`crate::learned::Model`]), sampled with the Euler sampler, then aligned; needs
     /// weights ([`unwrap_mesh_with`]).
     Model,
     /// The model's layout, then straightened by [`crate::rectify`] as for `lscm+rectify` (kept only where that
@@ -300,7 +299,7 @@ const MODEL_BATCH_VERTICES: usize = 4000;
 /// prior when that is valid (the flag beside the UVs says so). One result per chart (an error for charts that
 /// cannot be encoded, e.g. not a disk).
 pub fn flatten_charts_model(
-    model: &FlowNet,
+    model: &Model,
     charts: &[&Chart],
     sample: &SampleOptions,
     samples: usize,
@@ -316,7 +315,7 @@ pub fn flatten_charts_model(
                     reason: format!("cannot be flattened: {:?}", c.topology),
                 });
             }
-            features::encode(&c.positions, &c.triangles, model.cfg.k).map_err(|e| match e {
+            features::encode(&c.positions, &c.triangles, model.config().k).map_err(|e| match e {
                 Error::Chart { reason, .. } => Error::Chart {
                     chart: c.id,
                     reason,
@@ -329,7 +328,7 @@ pub fn flatten_charts_model(
     let mut errors: Vec<Option<Error>> =
         encoded.iter().map(|e| e.as_ref().err().cloned()).collect();
     let ok: Vec<usize> = (0..charts.len()).filter(|&i| encoded[i].is_ok()).collect();
-    let groups = flow::batches(&ok, |i| charts[i].positions.len(), MODEL_BATCH_VERTICES);
+    let groups = learned::batches(&ok, |i| charts[i].positions.len(), MODEL_BATCH_VERTICES);
     let samples = samples.clamp(1, 64);
     let total = groups.len() * samples * sample.steps.clamp(1, 256);
     let mut done = 0;
@@ -371,7 +370,7 @@ pub fn flatten_charts_model(
                 .iter()
                 .filter_map(|&i| encoded[i].as_ref().ok())
                 .collect();
-            match flow::sample(model, &graphs, &opts, &mut |_, _| {
+            match model.sample(&graphs, &opts, &mut |_, _| {
                 done += 1;
                 progress(done, total);
             }) {
@@ -526,7 +525,7 @@ pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
 pub fn unwrap_mesh_with(
     mesh: &Mesh,
     opts: &UnwrapOptions,
-    model: Option<&FlowNet>,
+    model: Option<&Model>,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Unwrapped> {
     if mesh.faces.is_empty() {

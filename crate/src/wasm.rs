@@ -195,7 +195,7 @@ struct Last {
 /// methods need none. Holds the last unwrap so its layout can be drawn again with other options.
 #[wasm_bindgen]
 pub struct Unwrapper {
-    model: Option<crate::model::FlowNet>,
+    model: Option<crate::learned::Model>,
     last: Option<Last>,
 }
 
@@ -207,7 +207,7 @@ impl Unwrapper {
     #[wasm_bindgen(constructor)]
     pub fn new(weights: Option<Vec<u8>>) -> JsResult<Unwrapper> {
         let model = match weights.filter(|w| !w.is_empty()) {
-            Some(w) => Some(crate::model::FlowNet::from_safetensors(&w, None).map_err(js_error)?),
+            Some(w) => Some(crate::learned::Model::from_safetensors(&w, None).map_err(js_error)?),
             None => None,
         };
         Ok(Unwrapper { model, last: None })

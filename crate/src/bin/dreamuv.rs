@@ -16,11 +16,11 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dreamuv::eval::{self, EvalOptions, MeshEval, Protocol};
-use dreamuv::flow::Rng;
 use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
+use dreamuv::learned::train::{self, TrainConfig, Trainer};
+use dreamuv::learned::Rng;
 use dreamuv::render::{self, Heat, RenderOptions};
 use dreamuv::seams::SeamOptions;
-use dreamuv::train::{self, TrainConfig, Trainer};
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
 use dreamuv::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -120,7 +120,7 @@ struct ModelArgs {
     #[arg(long, default_value = "crate/weights/default.safetensors")]
     weights: PathBuf,
     /// Euler steps of the sampler.
-    #[arg(long, default_value_t = dreamuv::flow::SampleOptions::default().steps)]
+    #[arg(long, default_value_t = dreamuv::learned::SampleOptions::default().steps)]
     steps: usize,
     /// Seed of the sampler.
     #[arg(long, default_value_t = 0)]
@@ -132,8 +132,8 @@ struct ModelArgs {
 }
 
 impl ModelArgs {
-    fn sample_options(&self) -> dreamuv::flow::SampleOptions {
-        dreamuv::flow::SampleOptions {
+    fn sample_options(&self) -> dreamuv::learned::SampleOptions {
+        dreamuv::learned::SampleOptions {
             steps: self.steps,
             seed: self.seed,
             temperature: self.temperature,
@@ -144,7 +144,7 @@ impl ModelArgs {
     fn load(
         &self,
         methods: &[Method],
-    ) -> Result<Option<(dreamuv::model::FlowNet, dreamuv::flow::SampleOptions)>> {
+    ) -> Result<Option<(dreamuv::Model, dreamuv::learned::SampleOptions)>> {
         if !methods.iter().any(|m| m.is_learned()) {
             return Ok(None);
         }
@@ -154,14 +154,14 @@ impl ModelArgs {
 }
 
 /// A model from a weights file; `what` names it in the error.
-fn read_weights(path: &Path, what: &str) -> Result<dreamuv::model::FlowNet> {
+fn read_weights(path: &Path, what: &str) -> Result<dreamuv::Model> {
     let bytes = std::fs::read(path).map_err(|e| {
         Error::Io(format!(
             "{what} {}: {e} (train with `dreamuv train`, or pass --weights)",
             path.display()
         ))
     })?;
-    dreamuv::model::FlowNet::from_safetensors(&bytes, None)
+    dreamuv::Model::from_safetensors(&bytes, None)
 }
 
 #[derive(Subcommand)]
@@ -427,7 +427,7 @@ fn main() {
                     reason: format!("{config}: {e}"),
                 })
             } else {
-                dreamuv::model::Config::preset(&config).map(|model| TrainConfig {
+                dreamuv::learned::Config::preset(&config).map(|model| TrainConfig {
                     model,
                     ..Default::default()
                 })
@@ -646,7 +646,7 @@ fn cmd_eval(
             ),
             None => (file, model.steps),
         };
-        let sample = dreamuv::flow::SampleOptions {
+        let sample = dreamuv::learned::SampleOptions {
             steps,
             ..model.sample_options()
         };

@@ -2,8 +2,8 @@
 //! fine-tuning, with AdamW, warm-up + cosine schedule, gradient clipping, an EMA of the weights, checkpoints
 //! and resume, validation, and a JSON log.
 //!
-//! Pipeline: [`load_charts`] (manifest split → charts → [`crate::features::encode`] + targets, filtered and
-//! counted) → [`Trainer::run`] (batches of many charts under a vertex budget → [`crate::flow::loss`] → AdamW +
+//! Pipeline: [`load_charts`] (manifest split → charts → [`super::features::encode`] + targets, filtered and
+//! counted) → [`Trainer::run`] (batches of many charts under a vertex budget → [`super::loss`] → AdamW +
 //! EMA) → `runs/<name>/{checkpoint.safetensors, state.json, log.jsonl, model.safetensors}`.
 //! `dreamuv train --config small --out runs/small` is the command line; `--resume` continues a run.
 
@@ -16,10 +16,12 @@ use candle_nn::{VarBuilder, VarMap};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
+use super::features::{self, ChartGraph};
+use super::loss::{self, LossWeights};
+use super::model::{self, ce, Config, FlowNet, GraphBatch, Prior};
+use super::sampler::{self, Rng, SampleOptions};
+use super::Fused;
 use crate::charts::{self, Connectivity};
-use crate::features::{self, ChartGraph};
-use crate::flow::{self, loss, LossWeights, Rng, SampleOptions};
-use crate::model::{ce, Config, FlowNet, GraphBatch, Prior};
 use crate::{classic, metrics, Error, Result};
 
 /// Everything a training run needs; saved in the run folder and in the weights' metadata.
@@ -233,7 +235,7 @@ fn charts_of_file(path: &Path, cfg: &TrainConfig) -> (Vec<TrainChart>, BTreeMap<
 
 /// Group chart indices into batches of at most `budget` vertices (a chart larger than the budget is alone).
 pub fn batches(order: &[usize], charts: &[TrainChart], budget: usize) -> Vec<Vec<usize>> {
-    flow::batches(order, |i| charts[i].graph.n, budget)
+    sampler::batches(order, |i| charts[i].graph.n, budget)
 }
 
 fn shuffled(n: usize, rng: &mut Rng) -> Vec<usize> {
@@ -357,13 +359,15 @@ pub struct ValMetrics {
     pub lscm_artist_rmse: f64,
 }
 
-/// Score sampled layouts on `charts` (median pack, artist_rmse, flip share), beside LSCM + align.
+/// Score sampled layouts on `charts` (median pack, artist_rmse, flip share), beside LSCM + align. Samples with
+/// the fused path ([`Fused`], built once).
 pub fn validate(
     model: &FlowNet,
     charts: &[TrainChart],
     steps: usize,
     seed: u64,
 ) -> Result<ValMetrics> {
+    let net = Fused::new(model)?;
     let mut pack = Vec::new();
     let mut rmse = Vec::new();
     let mut flips = Vec::new();
@@ -371,8 +375,8 @@ pub fn validate(
     let mut lrmse = Vec::new();
     for group in batches(&(0..charts.len()).collect::<Vec<_>>(), charts, 4000) {
         let graphs: Vec<&ChartGraph> = group.iter().map(|&i| &charts[i].graph).collect();
-        let out = flow::sample(
-            model,
+        let out = sampler::sample(
+            &net,
             &graphs,
             &SampleOptions {
                 steps,
@@ -566,7 +570,7 @@ impl Trainer {
 
     /// The EMA weights as compact f16 safetensors with the config and `meta` in the header.
     pub fn export_weights(&self, meta: &HashMap<String, String>) -> Result<Vec<u8>> {
-        crate::model::to_safetensors(&self.ema, &self.cfg.model, meta, DType::F16)
+        model::to_safetensors(&self.ema, &self.cfg.model, meta, DType::F16)
     }
 
     /// One optimiser step on `batch` (stage chosen by the step number); returns (loss, grad norm).
@@ -575,7 +579,7 @@ impl Trainer {
         let mitl = step >= self.cfg.steps;
         let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
         let g = GraphBatch::new(&graphs, &self.cfg.model, &self.dev)?;
-        let x0 = flow::start(&graphs, self.cfg.model.prior, self.cfg.model.noise_std, rng);
+        let x0 = sampler::start(&graphs, self.cfg.model.prior, self.cfg.model.noise_std, rng);
         let x1: Vec<f32> = charts
             .iter()
             .flat_map(|c| c.target.iter().flat_map(|p| *p))
@@ -630,7 +634,7 @@ impl Trainer {
         ) {
             let graphs: Vec<&ChartGraph> = group.iter().map(|&i| &charts[i].graph).collect();
             let g = GraphBatch::new(&graphs, &self.cfg.model, &self.dev)?;
-            let x0 = flow::start(
+            let x0 = sampler::start(
                 &graphs,
                 self.cfg.model.prior,
                 self.cfg.model.noise_std,

@@ -1,8 +1,8 @@
 //! Model inputs for one chart: chart-normalised positions, spherical-harmonic normals, boundary flags, the
 //! classical prior, and a padded neighbour table — and the training target built from an artist's layout.
 //!
-//! Place in the pipeline: [`crate::Chart`] → [`encode`] → [`ChartGraph`] → [`crate::flow`] (sampling with
-//! [`crate::model::FlowNet`]) → [`ChartGraph::to_chart_uv`] → post-processing. The same code runs in training,
+//! Place in the pipeline: [`crate::Chart`] → [`encode`] → [`ChartGraph`] → [`super::sample`] (with the
+//! network of a [`super::Model`]) → [`ChartGraph::to_chart_uv`] → post-processing. The same code runs in training,
 //! the CLI and the browser.
 //!
 //! Normalisation: positions are centred on their vertex mean and scaled by `1/sqrt(3D area)`, so every chart

@@ -10,13 +10,14 @@
 //!
 //! | item | what |
 //! |---|---|
-//! | [`Fused::new`] | copy the weights out of a [`FlowNet`] |
-//! | [`Fused::embed`] | the static embedding, once per batch |
-//! | [`Fused::velocity`] | `v_θ(x_t, t)` for a batch ([`BatchData`]), zero-mean per chart |
+//! | [`Fused::new`] | copy the weights out of a [`FlowNet`] (once per weights: [`super::Model`] holds one) |
+//! | [`VelocityField::embed`] | the static embedding, once per batch |
+//! | [`VelocityField::velocity`] | `v_θ(x_t, t)` for a batch ([`BatchData`]), zero-mean per chart |
 
 use candle_nn::Linear;
 
-use crate::model::{ce, BatchData, Config, FlowNet};
+use super::model::{ce, BatchData, Config, FlowNet};
+use super::VelocityField;
 use crate::Result;
 
 /// One linear layer, `y = x Wᵀ + b`, with `W` as candle stores it (`[out, in]`, row-major).
@@ -160,11 +161,6 @@ impl Fused {
         build().map_err(ce)
     }
 
-    /// The static embedding `[n, width]` of a batch (reused for every Euler step).
-    pub fn embed(&self, d: &BatchData) -> Vec<f32> {
-        self.embed_static.apply(&d.features, d.n)
-    }
-
     /// Adaptive layer norm: `norm(h) * (1 + scale) + shift`, scale/shift pair `i` of the chart's modulation.
     fn ada(&self, h: &[f32], m: &[f32], d: &BatchData, i: usize) -> Vec<f32> {
         let w = self.cfg.width;
@@ -247,10 +243,24 @@ impl Fused {
         }
         b.attn_out.apply(&o, d.n)
     }
+}
 
-    /// Velocity `[n, 2]` at `x` (`[n, 2]`) and per-chart times `t`, given [`Fused::embed`]'s `e`. Zero mean
-    /// per chart. The same function as [`FlowNet::forward_embedded`].
-    pub fn velocity(&self, e: &[f32], d: &BatchData, x: &[f32], t: &[f32]) -> Vec<f32> {
+impl VelocityField for Fused {
+    /// The static embedding `[n, width]`, row-major.
+    type Embedding = Vec<f32>;
+
+    fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The static embedding `[n, width]` of a batch (reused for every Euler step).
+    fn embed(&self, d: &BatchData) -> Result<Vec<f32>> {
+        Ok(self.embed_static.apply(&d.features, d.n))
+    }
+
+    /// Velocity `[n, 2]` at `x` (`[n, 2]`) and per-chart times `t`, given the embedding `e`. Zero mean per
+    /// chart. The same function as [`FlowNet::forward_embedded`].
+    fn velocity(&self, e: &Vec<f32>, d: &BatchData, x: &[f32], t: &[f32]) -> Result<Vec<f32>> {
         let (w, n, charts) = (self.cfg.width, d.n, d.charts);
         let f = self.cfg.time_freqs;
         let freqs: Vec<f32> = (0..f)
@@ -324,6 +334,6 @@ impl Fused {
                 vel[2 * v + j] -= mean[2 * ch + j] * d.inv_chart_size[ch];
             }
         }
-        vel
+        Ok(vel)
     }
 }

@@ -17,7 +17,8 @@ use candle_core::{DType, Device, Module, Tensor, D};
 use candle_nn::{linear, linear_no_bias, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
-use crate::features::{feature_dim, Frame};
+use super::features::{feature_dim, ChartGraph, Frame};
+use super::VelocityField;
 use crate::{Error, Result};
 
 /// What the flow starts from.
@@ -163,7 +164,7 @@ pub struct GraphBatch {
     pub inv_chart_size: Tensor,
 }
 
-/// A batch's raw arrays (row-major), before they become tensors: what [`crate::infer`] reads directly.
+/// A batch's raw arrays (row-major), before they become tensors: what [`super::Fused`] reads directly.
 #[derive(Debug, Clone, Default)]
 pub struct BatchData {
     /// Vertices in the batch.
@@ -188,7 +189,7 @@ pub struct BatchData {
 
 impl BatchData {
     /// Stack encoded charts into one batch.
-    pub fn new(graphs: &[&crate::features::ChartGraph], cfg: &Config) -> Result<BatchData> {
+    pub fn new(graphs: &[&ChartGraph], cfg: &Config) -> Result<BatchData> {
         let k = cfg.k;
         let mut d = BatchData {
             charts: graphs.len(),
@@ -222,11 +223,7 @@ impl BatchData {
 
 impl GraphBatch {
     /// Stack encoded charts into one batch on `dev`.
-    pub fn new(
-        graphs: &[&crate::features::ChartGraph],
-        cfg: &Config,
-        dev: &Device,
-    ) -> Result<GraphBatch> {
+    pub fn new(graphs: &[&ChartGraph], cfg: &Config, dev: &Device) -> Result<GraphBatch> {
         GraphBatch::from_data(BatchData::new(graphs, cfg)?, cfg, dev)
     }
 
@@ -513,6 +510,42 @@ impl FlowNet {
             name: "weights",
             reason: format!("weights do not match the config: {e}"),
         })
+    }
+}
+
+/// The candle graph as a [`VelocityField`]: the same network as [`super::Fused`] through differentiable ops
+/// (slower; what training and the agreement tests use). Tensors live on the device of the weights.
+impl VelocityField for FlowNet {
+    /// The batch's tensors and its static embedding ([`FlowNet::embed`]).
+    type Embedding = (GraphBatch, Tensor);
+
+    fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    fn embed(&self, batch: &BatchData) -> Result<(GraphBatch, Tensor)> {
+        let dev = self.embed_static.weight().device().clone();
+        let g = GraphBatch::from_data(batch.clone(), &self.cfg, &dev)?;
+        let e = FlowNet::embed(self, &g).map_err(ce)?;
+        Ok((g, e))
+    }
+
+    fn velocity(
+        &self,
+        e: &(GraphBatch, Tensor),
+        batch: &BatchData,
+        x: &[f32],
+        t: &[f32],
+    ) -> Result<Vec<f32>> {
+        let (g, e) = e;
+        let v = || -> candle_core::Result<Vec<f32>> {
+            let x = Tensor::from_slice(x, (batch.n, 2), e.device())?;
+            let t = Tensor::from_slice(t, batch.charts, e.device())?;
+            self.forward_embedded(e, g, &x, &t)?
+                .flatten_all()?
+                .to_vec1::<f32>()
+        };
+        v().map_err(ce)
     }
 }
 

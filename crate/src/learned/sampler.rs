@@ -1,9 +1,17 @@
-//! Flow matching: the seeded start distribution, the Euler sampler (inference, also in wasm), and — native
-//! only — the boundary-weighted flow-matching loss (paper eq. 6) and the Model-in-the-Loop loss (eqs. 7-9).
+//! Sampling the flow: the seeded start distribution and the Euler sampler (inference, natively and in wasm),
+//! generic over the network ([`VelocityField`]), and the vertex-budget batching that sampling and training share.
 //!
-//! Conventions: a layout `x` is `[n, 2]` in chart-normalised units ([`crate::features`]); time runs from 0
+//! Conventions: a layout `x` is `[n, 2]` in chart-normalised units ([`super::features`]); time runs from 0
 //! (start) to 1 (layout); the OT path is `x_t = (1 - t) x_0 + t x_1` with target velocity `x_1 - x_0`. Every
 //! chart's start is zero-mean (the network's output is), so the path stays zero-mean.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`Rng`] | SplitMix64 + Box-Muller: the same noise natively and in the browser |
+//! | [`SampleOptions`] | steps, seed, temperature |
+//! | [`start`] | the start `x_0` of each chart (noise, plus the LSCM prior for a prior-conditioned model) |
+//! | [`sample`] | Euler integration of `dx/dt = v_θ(x, t)` with any [`VelocityField`] |
+//! | [`batches`] | many charts per batch under a vertex budget |
 //!
 //! ```text
 //! dreamuv unwrap in.glb -o out.glb --method model --steps 8 --seed 1 --samples 4
@@ -11,9 +19,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::features::ChartGraph;
-use crate::infer::Fused;
-use crate::model::{BatchData, FlowNet, Prior};
+use super::features::ChartGraph;
+use super::model::{BatchData, Prior};
+use super::VelocityField;
 use crate::Result;
 
 /// A small deterministic generator (SplitMix64 + Box-Muller): the same seed gives the same noise natively and
@@ -109,10 +117,11 @@ pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng
 }
 
 /// Integrate `dx/dt = v_θ(x, t)` from the start to `t = 1` with `opts.steps` Euler steps for every chart in
-/// `graphs` (one batch). `progress(step, steps)` is called after each step. Returns each chart's layout in
+/// `graphs` (one batch), with the network `net` (the fused path, [`super::Fused`], or the candle graph,
+/// [`super::FlowNet`]). `progress(step, steps)` is called after each step. Returns each chart's layout in
 /// normalised units.
-pub fn sample(
-    model: &FlowNet,
+pub fn sample<V: VelocityField>(
+    net: &V,
     graphs: &[&ChartGraph],
     opts: &SampleOptions,
     progress: &mut dyn FnMut(usize, usize),
@@ -121,22 +130,17 @@ pub fn sample(
         return Ok(Vec::new());
     }
     let steps = opts.steps.clamp(1, 256);
-    let net = Fused::new(model)?;
-    let batch = BatchData::new(graphs, &model.cfg)?;
+    let cfg = net.config();
+    let batch = BatchData::new(graphs, cfg)?;
     let mut rng = Rng::new(opts.seed);
-    let temperature = opts.temperature_for(model.cfg.prior);
-    let x0 = start(
-        graphs,
-        model.cfg.prior,
-        model.cfg.noise_std * temperature,
-        &mut rng,
-    );
-    let e = net.embed(&batch);
+    let temperature = opts.temperature_for(cfg.prior);
+    let x0 = start(graphs, cfg.prior, cfg.noise_std * temperature, &mut rng);
+    let e = net.embed(&batch)?;
     let mut flat: Vec<f32> = x0.concat();
     let dt = 1.0 / steps as f32;
     for s in 0..steps {
         let t = vec![s as f32 * dt; batch.charts];
-        let v = net.velocity(&e, &batch, &flat, &t);
+        let v = net.velocity(&e, &batch, &flat, &t)?;
         flat.iter_mut().zip(&v).for_each(|(x, v)| *x += v * dt);
         progress(s + 1, steps);
     }
@@ -171,103 +175,6 @@ pub fn batches(order: &[usize], size: impl Fn(usize) -> usize, budget: usize) ->
         out.push(cur);
     }
     out
-}
-
-/// Boundary weights of the loss (paper: `w_b = 1.0`, `w_* = 0.1`).
-#[cfg(not(target_arch = "wasm32"))]
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LossWeights {
-    /// Weight of boundary vertices.
-    pub boundary: f32,
-    /// Weight of interior vertices.
-    pub interior: f32,
-}
-
-#[cfg(not(target_arch = "wasm32"))]
-impl Default for LossWeights {
-    fn default() -> Self {
-        LossWeights {
-            boundary: 1.0,
-            interior: 0.1,
-        }
-    }
-}
-
-/// Training-only losses.
-#[cfg(not(target_arch = "wasm32"))]
-pub mod loss {
-    use super::*;
-    use crate::model::GraphBatch;
-    use candle_core::{Device, Tensor};
-
-    /// Per-vertex weights `[n]` from the charts' boundary flags.
-    pub fn vertex_weights(
-        graphs: &[&ChartGraph],
-        w: LossWeights,
-        dev: &Device,
-    ) -> candle_core::Result<Tensor> {
-        let v: Vec<f32> = graphs
-            .iter()
-            .flat_map(|g| {
-                g.boundary
-                    .iter()
-                    .map(move |&b| if b > 0.5 { w.boundary } else { w.interior })
-            })
-            .collect();
-        let n = v.len();
-        Tensor::from_vec(v, n, dev)
-    }
-
-    /// `Σ_i w_i |a_i - b_i|² / Σ_i w_i` (a normalised form of eq. 6's sum, so the scale does not depend on the
-    /// batch size).
-    pub fn weighted_mse(a: &Tensor, b: &Tensor, w: &Tensor) -> candle_core::Result<Tensor> {
-        let err = a.sub(b)?.sqr()?.sum(1)?;
-        err.mul(w)?.sum_all()?.broadcast_div(&w.sum_all()?)
-    }
-
-    fn lerp(g: &GraphBatch, x0: &Tensor, x1: &Tensor, t: &Tensor) -> candle_core::Result<Tensor> {
-        let tv = t.index_select(&g.chart, 0)?.unsqueeze(1)?;
-        x0.broadcast_mul(&(tv.ones_like()? - &tv)?)?
-            .add(&x1.broadcast_mul(&tv)?)
-    }
-
-    /// Boundary-weighted flow matching (eq. 6): regress `v_θ(x_t, t)` onto `x_1 - x_0`.
-    pub fn flow_matching(
-        model: &FlowNet,
-        g: &GraphBatch,
-        x0: &Tensor,
-        x1: &Tensor,
-        t: &Tensor,
-        w: &Tensor,
-    ) -> candle_core::Result<Tensor> {
-        let xt = lerp(g, x0, x1, t)?;
-        let v = model.forward(g, &xt, t)?;
-        weighted_mse(&v, &x1.sub(x0)?, w)
-    }
-
-    /// Model-in-the-Loop (eqs. 7-9): the EMA model steps from `t1` to `t2` (no gradient), the active model
-    /// predicts to `t = 1` from there, and the boundary-weighted loss compares with `x_1`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn model_in_the_loop(
-        active: &FlowNet,
-        ema: &FlowNet,
-        g: &GraphBatch,
-        x0: &Tensor,
-        x1: &Tensor,
-        t1: &Tensor,
-        t2: &Tensor,
-        w: &Tensor,
-    ) -> candle_core::Result<Tensor> {
-        let xt1 = lerp(g, x0, x1, t1)?;
-        let dt = t2.sub(t1)?.index_select(&g.chart, 0)?.unsqueeze(1)?;
-        let v_ema = ema.forward(g, &xt1, t1)?.detach();
-        let xt2 = xt1.add(&v_ema.broadcast_mul(&dt)?)?.detach();
-        let rest = (t2.ones_like()? - t2)?
-            .index_select(&g.chart, 0)?
-            .unsqueeze(1)?;
-        let x1_hat = xt2.add(&active.forward(g, &xt2, t2)?.broadcast_mul(&rest)?)?;
-        weighted_mse(&x1_hat, x1, w)
-    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,117 @@
+//! The learned flattener: chart encoding, the flow-matching network, its fused inference path, the Euler
+//! sampler, and (native only) the losses and training.
+//!
+//! A chart goes [`features::encode`] → [`ChartGraph`] → [`Model::sample`] (many charts per batch, see
+//! [`batches`]) → [`ChartGraph::to_chart_uv`] → post-processing ([`crate::unwrap`]). "The network" is anything
+//! that gives the velocity `v_θ(x_t, t)` for a batch: the [`VelocityField`] trait, implemented by the candle
+//! graph that trains ([`FlowNet`]) and by the forward-only fused path that samples ([`Fused`]); the sampler
+//! ([`sample`]) works with either. A [`Model`] is one set of weights, loaded once, with both.
+//!
+//! | what | module | key items |
+//! |---|---|---|
+//! | loaded weights, built once | here | [`Model`], [`Model::from_safetensors`], [`Model::sample`] |
+//! | the network's interface | here | [`VelocityField`] |
+//! | chart → model inputs, artist layout → target | [`features`] | [`features::encode`], [`ChartGraph`], [`features::target_uv`], [`Frame`] |
+//! | the network (candle), configs, batches, weight files | [`model`] | [`FlowNet`], [`Config`], [`Prior`], [`BatchData`], [`model::GraphBatch`], [`model::to_safetensors`], [`model::read_metadata`] |
+//! | forward-only inference | [`fused`] | [`Fused`] |
+//! | start noise, Euler sampler, batching | [`sampler`] | [`Rng`], [`SampleOptions`], [`start`], [`sample`], [`batches`] |
+//! | flow-matching and Model-in-the-Loop losses (native only) | `loss` | `loss::LossWeights`, `loss::flow_matching`, `loss::model_in_the_loop` |
+//! | training runs (native only) | `train` | `train::Trainer`, `train::load_charts`, `train::validate` |
+//!
+//! ```no_run
+//! # fn main() -> dreamuv::Result<()> {
+//! use dreamuv::learned::{features, Model, SampleOptions};
+//! let model = Model::from_safetensors(&std::fs::read("crate/weights/default.safetensors")?, None)?;
+//! # let (positions, triangles): (Vec<dreamuv::glam::Vec3>, Vec<[u32; 3]>) = (vec![], vec![]);
+//! let graph = features::encode(&positions, &triangles, model.config().k)?;
+//! let layouts = model.sample(&[&graph], &SampleOptions::default(), &mut |_, _| {})?;
+//! let uv = graph.to_chart_uv(&layouts[0]);
+//! # let _ = uv;
+//! # Ok(())
+//! # }
+//! ```
+
+pub mod features;
+pub mod fused;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod loss;
+pub mod model;
+pub mod sampler;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod train;
+
+pub use features::{ChartGraph, Frame};
+pub use fused::Fused;
+pub use model::{BatchData, Config, FlowNet, Prior};
+pub use sampler::{batches, sample, start, Rng, SampleOptions};
+
+use crate::Result;
+
+/// The network: the velocity `v_θ(x_t, t)` of every vertex of a batch of charts.
+///
+/// Layouts are flat row-major `[n, 2]` slices over the batch's vertices (chart-normalised units), `t` has one
+/// time per chart, and the velocity is zero-mean per chart. [`VelocityField::embed`] computes what does not
+/// depend on `x_t` or `t` once per batch; [`sample`] reuses it at every Euler step.
+pub trait VelocityField {
+    /// What [`VelocityField::embed`] computes once per batch.
+    type Embedding;
+    /// The network's configuration (prior, noise scale, neighbour slots, ...).
+    fn config(&self) -> &Config;
+    /// The static part of the network's input for `batch`.
+    fn embed(&self, batch: &BatchData) -> Result<Self::Embedding>;
+    /// Velocity `[n, 2]` at `x` (`[n, 2]`) and per-chart times `t` (`[charts]`), given `batch`'s embedding `e`.
+    fn velocity(
+        &self,
+        e: &Self::Embedding,
+        batch: &BatchData,
+        x: &[f32],
+        t: &[f32],
+    ) -> Result<Vec<f32>>;
+}
+
+/// One set of weights, loaded once: the candle network ([`FlowNet`], for training, the losses and the candle
+/// path) and its fused copy ([`Fused`]), which [`Model::sample`] uses without rebuilding it.
+pub struct Model {
+    net: FlowNet,
+    fused: Fused,
+}
+
+impl Model {
+    /// Wrap a network, building its fused copy.
+    pub fn new(net: FlowNet) -> Result<Model> {
+        let fused = Fused::new(&net)?;
+        Ok(Model { net, fused })
+    }
+
+    /// Load f16/f32 safetensors bytes ([`FlowNet::from_safetensors`]); the config comes from the file's
+    /// metadata, or `cfg` when given.
+    pub fn from_safetensors(bytes: &[u8], cfg: Option<&Config>) -> Result<Model> {
+        Model::new(FlowNet::from_safetensors(bytes, cfg)?)
+    }
+
+    /// The network's configuration.
+    pub fn config(&self) -> &Config {
+        &self.net.cfg
+    }
+
+    /// The candle network.
+    pub fn net(&self) -> &FlowNet {
+        &self.net
+    }
+
+    /// The fused inference path.
+    pub fn fused(&self) -> &Fused {
+        &self.fused
+    }
+
+    /// [`sample`] with the fused path: `opts.steps` Euler steps for every chart in `graphs` (one batch),
+    /// `progress(step, steps)` after each. Returns each chart's layout in normalised units.
+    pub fn sample(
+        &self,
+        graphs: &[&ChartGraph],
+        opts: &SampleOptions,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Vec<Vec<[f32; 2]>>> {
+        sample(&self.fused, graphs, opts, progress)
+    }
+}
