@@ -8,7 +8,7 @@
 //! per-chart vector that is fused back into the nodes before the linear head, plus a time-scaled linear skip
 //! from `x_t`; the 2D velocity is made zero-mean per chart. Read [`FlowNet::forward`] beside the paper's "Models" paragraph.
 //!
-//! Weights: [`FlowNet::to_safetensors`] writes f16 safetensors (half the bytes; converted to f32 at load) and
+//! Weights: [`to_safetensors`] writes f16 safetensors (half the bytes; converted to f32 at load) and
 //! [`FlowNet::from_safetensors`] reads them from bytes (wasm) — with the [`Config`] in the metadata.
 
 use std::collections::HashMap;
@@ -486,7 +486,7 @@ impl FlowNet {
         self.forward_embedded(&self.embed(g)?, g, x_t, t)
     }
 
-    /// Load f16/f32 safetensors bytes written by [`FlowNet::to_safetensors`]; the config comes from the file's
+    /// Load f16/f32 safetensors bytes written by [`to_safetensors`]; the config comes from the file's
     /// metadata (`"config"`), or `cfg` when given.
     pub fn from_safetensors(bytes: &[u8], cfg: Option<&Config>) -> Result<FlowNet> {
         let cfg = match cfg {
