@@ -517,7 +517,7 @@ fn sampling_through_the_candle_graph_and_the_fused_path_agree() {
             let (err, scale) = max_diff_and_scale(&fused[i].concat(), &candle[i].concat());
             assert!(scale > 1e-2, "chart {i}: the layout is not trivially zero");
             assert!(
-                err <= 1e-3 * scale.max(1.0),
+                err <= 1e-4 * scale.max(1.0),
                 "chart {i} ({temperature:?}): fused vs candle sample, max |diff| {err} (scale {scale})"
             );
         }
