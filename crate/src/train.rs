@@ -767,3 +767,52 @@ pub fn describe(cfg: &Config) -> String {
         " (prior-conditioned)"
     }
 }
+
+/// What a finished run records beside its weights (the safetensors metadata and `model.json`):
+/// `train_command` (`command`, the command line that trained it), `git_commit` (of the working directory, empty
+/// outside a git checkout), `dataset`, `steps`, `train_config` (JSON) and `last_validation` (the last line of
+/// the run folder's `log.jsonl` with validation metrics).
+pub fn run_metadata(
+    trainer: &Trainer,
+    command: &str,
+    dataset: &Path,
+) -> Result<HashMap<String, String>> {
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    let last_val = std::fs::read_to_string(trainer.dir.join("log.jsonl"))?
+        .lines()
+        .rev()
+        .find(|l| l.contains("\"val\":{"))
+        .unwrap_or("")
+        .to_string();
+    Ok(HashMap::from([
+        ("train_command".to_string(), command.to_string()),
+        ("git_commit".to_string(), commit),
+        ("dataset".to_string(), dataset.display().to_string()),
+        ("steps".to_string(), trainer.step().to_string()),
+        (
+            "train_config".to_string(),
+            serde_json::to_string(&trainer.cfg).map_err(|e| Error::Internal(e.to_string()))?,
+        ),
+        ("last_validation".to_string(), last_val),
+    ]))
+}
+
+/// Write a run's EMA weights with `meta` ([`run_metadata`]) into its folder: `model.safetensors` (f16, what
+/// `--weights` reads) and `model.json` (the model config and the metadata); returns the weights file's size
+/// in bytes.
+pub fn save_model(trainer: &Trainer, meta: &HashMap<String, String>) -> Result<usize> {
+    let bytes = trainer.export_weights(meta)?;
+    std::fs::write(trainer.dir.join("model.safetensors"), &bytes)?;
+    let sidecar = serde_json::json!({ "config": trainer.cfg.model, "metadata": meta });
+    std::fs::write(
+        trainer.dir.join("model.json"),
+        serde_json::to_string_pretty(&sidecar).map_err(|e| Error::Internal(e.to_string()))?,
+    )?;
+    Ok(bytes.len())
+}

@@ -1,0 +1,220 @@
+//! `dreamuv eval`: score methods on files with protocol A or B ([`dreamuv::eval`]), files in parallel, and
+//! print (or write) the table.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::ValueEnum;
+use dreamuv::eval::{self, EvalOptions, MeshEval, Protocol};
+use dreamuv::flow::SampleOptions;
+use dreamuv::io::LoadOptions;
+use dreamuv::model::FlowNet;
+use dreamuv::unwrap::Method;
+use dreamuv::{Error, Result};
+use rayon::prelude::*;
+
+use crate::args::{read_weights, ModelArgs, SeamArgs};
+use crate::files::{list_files, read_asset};
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProtocolArg {
+    /// Per chart, on the artist's seams (the paper's table).
+    A,
+    /// Whole mesh, complete layout.
+    B,
+}
+
+/// Arguments of `dreamuv eval`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// A .glb/.gltf file, a folder of them, or a dataset folder with manifest.jsonl.
+    path: PathBuf,
+    /// Methods, comma-separated: gt, lscm, lscm+align, harmonic, abf, lscm+rectify, model, model+rectify.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "gt,lscm,lscm+align,harmonic,lscm+rectify"
+    )]
+    method: Vec<String>,
+    /// Protocol A (per chart) or B (whole mesh).
+    #[arg(long, value_enum, default_value = "a", ignore_case = true)]
+    protocol: ProtocolArg,
+    /// Dataset split to use when the folder has a manifest.jsonl (train, val, test).
+    #[arg(long)]
+    split: Option<String>,
+    /// Only the first N files (in sorted order).
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Print one JSON object instead of the markdown table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown table, headed by the command that made it, to this file.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Protocol B: strip the files' seams and cut new ones (seams::segment), as for a mesh without UVs.
+    #[arg(long)]
+    reseam: bool,
+    /// Also score the learned methods of --method with other weights or steps, as rows `method@NAME`
+    /// (repeatable): NAME=PATH to a .safetensors file written by `dreamuv train`, optionally followed by
+    /// @STEPS (Euler steps for this variant; default --steps).
+    #[arg(long = "variant", value_name = "NAME=PATH")]
+    variants: Vec<String>,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    seams: SeamArgs,
+}
+
+/// A `--variant`: other weights (and steps) for the learned methods, scored as rows `method@name`.
+struct Variant {
+    name: String,
+    net: FlowNet,
+    sample: SampleOptions,
+}
+
+impl EvalArgs {
+    /// Score every file, print the table (markdown or JSON) and write `--out`.
+    pub fn run(self) -> Result<()> {
+        let methods: Vec<Method> = self
+            .method
+            .iter()
+            .map(|m| m.parse())
+            .collect::<Result<_>>()?;
+        let net = self.model.load(&methods)?;
+        let learned: Vec<Method> = methods.iter().copied().filter(|m| m.is_learned()).collect();
+        let variants = self
+            .variants
+            .iter()
+            .map(|v| self.variant(v, &learned))
+            .collect::<Result<Vec<_>>>()?;
+        let protocol = match self.protocol {
+            ProtocolArg::A => Protocol::A,
+            ProtocolArg::B => Protocol::B,
+        };
+        let path = self.path.as_path();
+        let mut files = list_files(path, self.split.as_deref())?;
+        if let Some(n) = self.limit {
+            files.truncate(n);
+        }
+        if files.is_empty() {
+            return Err(Error::Io(format!(
+                "no .glb/.gltf files under {}",
+                path.display()
+            )));
+        }
+        let opts = EvalOptions {
+            methods: methods.clone(),
+            protocol,
+            reseam: self.reseam,
+            seams: self.seams.options(),
+            ..Default::default()
+        };
+        let threads = self
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .map_err(|e| Error::Internal(e.to_string()))?;
+        let pb = crate::progress::items(files.len(), "eval");
+        let t0 = Instant::now();
+        // par_iter keeps the input order: the table is the same for any number of threads
+        let results: Vec<(String, Result<MeshEval>)> = pool.install(|| {
+            files
+                .par_iter()
+                .map(|f| {
+                    let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
+                    let r = read_asset(f, &LoadOptions::default()).and_then(|a| {
+                        let mut e = eval::evaluate_mesh_with(
+                            &a.mesh,
+                            &opts,
+                            net.as_ref().map(|(n, s)| (n, s)),
+                        )?;
+                        for v in &variants {
+                            let vopts = EvalOptions {
+                                methods: learned.clone(),
+                                ..opts.clone()
+                            };
+                            let mut s = eval::evaluate_mesh_with(
+                                &a.mesh,
+                                &vopts,
+                                Some((&v.net, &v.sample)),
+                            )?;
+                            s.samples
+                                .iter_mut()
+                                .for_each(|s| s.variant = v.name.clone());
+                            e.samples.extend(s.samples);
+                        }
+                        Ok(e)
+                    });
+                    pb.inc(1);
+                    (name, r)
+                })
+                .collect()
+        });
+        pb.finish_and_clear();
+        let mut rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
+        for v in &variants {
+            rows.extend(learned.iter().map(|&m| (m, v.name.clone())));
+        }
+        let table = eval::summarize_variants(protocol, &rows, &results);
+        let secs = t0.elapsed().as_secs_f64();
+        if self.json {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&table.to_json())
+                    .map_err(|e| Error::Internal(e.to_string()))?
+            );
+        } else {
+            print!("{}", table.markdown());
+            for (f, e) in &table.failed {
+                eprintln!("failed: {f}: {e}");
+            }
+            eprintln!("{} files in {secs:.1} s", files.len());
+        }
+        if let Some(out) = &self.out {
+            std::fs::write(out, table.document(&crate::command_line()))
+                .map_err(|e| Error::Io(format!("{}: {e}", out.display())))?;
+        }
+        Ok(())
+    }
+
+    /// Parse one `--variant NAME=PATH[@STEPS]` and read its weights; `learned` are the learned methods of
+    /// `--method` (a variant needs one).
+    fn variant(&self, v: &str, learned: &[Method]) -> Result<Variant> {
+        let Some((name, file)) = v.split_once('=') else {
+            return Err(Error::InvalidOption {
+                name: "variant",
+                reason: format!("{v:?} is not NAME=PATH"),
+            });
+        };
+        if learned.is_empty() {
+            return Err(Error::InvalidOption {
+                name: "variant",
+                reason: "--variant needs a learned method (model, model+rectify) in --method"
+                    .into(),
+            });
+        }
+        let (file, steps) = match file.rsplit_once('@') {
+            Some((f, k)) => (
+                f,
+                k.parse::<usize>().map_err(|_| Error::InvalidOption {
+                    name: "variant",
+                    reason: format!("{v:?}: @{k} is not a number of steps"),
+                })?,
+            ),
+            None => (file, self.model.steps),
+        };
+        Ok(Variant {
+            name: name.to_string(),
+            net: read_weights(Path::new(file), &format!("variant {name}:"))?,
+            sample: SampleOptions {
+                steps,
+                ..self.model.sample_options()
+            },
+        })
+    }
+}

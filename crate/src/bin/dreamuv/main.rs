@@ -1,0 +1,72 @@
+//! The `dreamuv` command line: a thin shell over the library (argument parsing, files, progress bars).
+//!
+//! ```text
+//! dreamuv eval ../shared/datasets/oad --split test --out docs/results.md
+//! dreamuv unwrap in.glb -o out.glb --method lscm+align
+//! dreamuv render in.glb -o layout.png --heat conformal
+//! dreamuv bench
+//! ```
+//!
+//! | module | what |
+//! |---|---|
+//! | `main.rs` | the command enum and its dispatch |
+//! | [`eval`], [`unwrap`], [`render`], [`train`], [`bench`] | one subcommand each: its arguments and `run()` |
+//! | [`args`] | argument groups several commands share: limits, seams, model weights and sampler |
+//! | [`files`] | reading an asset from disk, listing the inputs of `eval` and `bench` |
+//! | [`progress`] | progress bars on standard error (drawn only on a terminal) |
+
+mod args;
+mod bench;
+mod eval;
+mod files;
+mod progress;
+mod render;
+mod train;
+mod unwrap;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "dreamuv",
+    version,
+    about = "Artist-like UV unwrapping: evaluate, unwrap, render, benchmark"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Score UV layouts with the METRICS.md metrics (protocol A per chart, B per mesh).
+    Eval(eval::EvalArgs),
+    /// Unwrap a mesh and write a GLB with the new UVs.
+    Unwrap(unwrap::UnwrapArgs),
+    /// Draw a UV layout as PNG: the file's own UVs, or a method's unwrap.
+    Render(render::RenderArgs),
+    /// Train the flow model on a dataset's train split (validating on val), writing runs/<name>.
+    Train(train::TrainArgs),
+    /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
+    Bench(bench::BenchArgs),
+}
+
+fn main() {
+    let r = match Cli::parse().command {
+        Command::Eval(a) => a.run(),
+        Command::Unwrap(a) => a.run(),
+        Command::Render(a) => a.run(),
+        Command::Train(a) => a.run(),
+        Command::Bench(a) => a.run(),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// This process's command line as `dreamuv ARGS...`, for the files that record how they were made.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!("dreamuv {}", args.join(" "))
+}

@@ -1,0 +1,156 @@
+//! `dreamuv unwrap`: unwrap a mesh ([`dreamuv::unwrap::unwrap_mesh_with`]) and write a GLB with the new UVs
+//! (and, optionally, the layout as PNG).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::ValueEnum;
+use dreamuv::io::{self, ExportOptions, UvTarget};
+use dreamuv::pack::PackOptions;
+use dreamuv::render::{self, RenderOptions};
+use dreamuv::unwrap::{self, Method, UnwrapOptions};
+use dreamuv::{Error, Result};
+
+use crate::args::{LimitArgs, ModelArgs, SeamArgs};
+use crate::files::read_asset;
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TargetArg {
+    /// New UVs in TEXCOORD_0, the originals moved up one set.
+    Replace,
+    /// New UVs in the next free TEXCOORD_n.
+    NextFree,
+}
+
+/// Arguments of `dreamuv unwrap`.
+#[derive(clap::Args)]
+pub struct UnwrapArgs {
+    /// Input .glb or .gltf (external buffers are read from beside it).
+    input: PathBuf,
+    /// Output .glb.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, model, model+rectify, or auto
+    /// (model+rectify when the --weights file exists, else lscm+align).
+    #[arg(long, default_value = "auto")]
+    method: String,
+    /// Where the new UVs go.
+    #[arg(long, value_enum, default_value = "replace")]
+    uv_target: TargetArg,
+    /// Padding between islands in texels.
+    #[arg(long, default_value_t = 4.0)]
+    padding: f32,
+    /// Texture resolution the padding refers to.
+    #[arg(long, default_value_t = 1024)]
+    resolution: u32,
+    /// Stack identical islands (copies of one part, flattened alike) on one place, as game art does.
+    #[arg(long)]
+    stack: bool,
+    /// Also write the layout as PNG here.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Layouts drawn per chart by the model; the flip-free one that packs best is kept.
+    #[arg(long, default_value_t = 1)]
+    samples: usize,
+    /// Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams).
+    #[arg(long)]
+    reseam: bool,
+    #[command(flatten)]
+    seams: SeamArgs,
+    #[command(flatten)]
+    limits: LimitArgs,
+}
+
+impl UnwrapArgs {
+    /// The method `--method` names (`auto`: the learned one when its weights are there).
+    fn method(&self) -> Result<Method> {
+        if !self.method.eq_ignore_ascii_case("auto") {
+            return self.method.parse();
+        }
+        let m = Method::default_for(self.model.weights.is_file());
+        if !m.is_learned() {
+            eprintln!(
+                "note: no weights at {}; using {m} (pass --weights, or train with `dreamuv train`)",
+                self.model.weights.display()
+            );
+        }
+        Ok(m)
+    }
+
+    /// Unwrap the input, write the GLB (and PNG), and report the layout's metrics on standard error.
+    pub fn run(self) -> Result<()> {
+        let asset = read_asset(&self.input, &self.limits.load())?;
+        let opts = UnwrapOptions {
+            method: self.method()?,
+            ..Default::default()
+        };
+        if opts.method == Method::Gt {
+            return Err(Error::InvalidOption {
+                name: "method",
+                reason: "gt is the file's own layout; pick a method that unwraps".into(),
+            });
+        }
+        let opts = UnwrapOptions {
+            pack: PackOptions {
+                padding: self.padding,
+                resolution: self.resolution,
+                stack: self.stack,
+                ..Default::default()
+            },
+            reseam: self.reseam,
+            seams: self.seams.options(),
+            sample: self.model.sample_options(),
+            samples: self.samples,
+            max_charts: self.limits.max_charts,
+            ..opts
+        };
+        let net = self.model.load(&[opts.method])?;
+        let t0 = Instant::now();
+        let out = unwrap::unwrap_mesh_with(
+            &asset.mesh,
+            &opts,
+            net.as_ref().map(|n| &n.0),
+            &mut |_, _, _| {},
+        )?;
+        for w in asset.mesh.warnings.iter().chain(&out.warnings) {
+            eprintln!("warning: {w}");
+        }
+        let target = match self.uv_target {
+            TargetArg::Replace => UvTarget::ReplaceKeepOriginal,
+            TargetArg::NextFree => UvTarget::NextFree,
+        };
+        let output = &self.output;
+        let glb = io::export_glb(&asset, &out.layout, &ExportOptions { target })?;
+        std::fs::write(output, glb).map_err(|e| Error::Io(format!("{}: {e}", output.display())))?;
+        let m = dreamuv::metrics::evaluate(
+            &asset.mesh.positions,
+            &asset.mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        eprintln!(
+            "{} faces, {} charts, {:.0} ms: pack {:.3}, E_conf {:.3}, overlap {:.4}%, flipped {:.4}% -> {}",
+            asset.mesh.faces.len(),
+            out.charts.len(),
+            t0.elapsed().as_secs_f64() * 1e3,
+            m.pack,
+            m.e_conf,
+            m.overlap * 100.0,
+            m.flipped * 100.0,
+            output.display()
+        );
+        if let Some(png) = &self.png {
+            let bytes = render::render_png(
+                &asset.mesh.positions,
+                &asset.mesh.faces,
+                &out.layout.uv,
+                &out.layout.faces,
+                &RenderOptions::default(),
+            )?;
+            std::fs::write(png, bytes).map_err(|e| Error::Io(format!("{}: {e}", png.display())))?;
+        }
+        Ok(())
+    }
+}
