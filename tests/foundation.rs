@@ -62,10 +62,10 @@ fn charts_match_the_dataset_manifest() {
 #[test]
 fn protocol_a_on_real_charts() {
     let methods = vec![
-        Method::Gt,
-        Method::Lscm,
-        Method::LscmAlign,
-        Method::Harmonic,
+        Method::GT,
+        Method::LSCM,
+        Method::LSCM_ALIGN,
+        Method::HARMONIC,
     ];
     let mut results = Vec::new();
     for (file, ..) in MANIFEST {
@@ -90,7 +90,7 @@ fn protocol_a_on_real_charts() {
                 s.chart,
                 s.metrics
             );
-            if s.method == Method::Gt {
+            if s.method == Method::GT {
                 assert!(
                     s.artist_rmse < 1e-6,
                     "the artist's layout is at distance 0 from itself"
@@ -131,7 +131,7 @@ fn whole_mesh_unwraps_are_packed_in_the_unit_square_and_export_round_trips() {
     std::fs::create_dir_all(&dir).unwrap();
     for (file, ..) in MANIFEST {
         let a = load(file);
-        for method in [Method::Lscm, Method::LscmAlign, Method::Harmonic] {
+        for method in [Method::LSCM, Method::LSCM_ALIGN, Method::HARMONIC] {
             let out = unwrap::unwrap_mesh(
                 &a.mesh,
                 &UnwrapOptions {
@@ -169,7 +169,7 @@ fn whole_mesh_unwraps_are_packed_in_the_unit_square_and_export_round_trips() {
                 out.charts.len(),
                 "{file} {method}: packed charts are separate islands"
             );
-            if method == Method::Harmonic {
+            if method == Method::HARMONIC {
                 assert_eq!(
                     m.overlap, 0.0,
                     "{file}: packed harmonic islands must not overlap"
@@ -328,10 +328,10 @@ fn every_flattened_fixture_chart_is_valid_after_finalize() {
             if !c.is_flattenable() {
                 continue;
             }
-            for method in [Method::Lscm, Method::LscmAlign, Method::LscmRectify] {
-                let mut uv = unwrap::flatten_chart(&c, method).unwrap();
-                if method == Method::LscmRectify {
-                    let aligned = unwrap::flatten_chart(&c, Method::LscmAlign).unwrap();
+            for method in [Method::LSCM, Method::LSCM_ALIGN, Method::LSCM_RECTIFY] {
+                let mut uv = method.flatten_chart(&c).unwrap();
+                if method == Method::LSCM_RECTIFY {
+                    let aligned = Method::LSCM_ALIGN.flatten_chart(&c).unwrap();
                     applied += usize::from(uv != aligned);
                 }
                 let r = post::finalize(
@@ -361,7 +361,7 @@ fn every_flattened_fixture_chart_is_valid_after_finalize() {
 fn whole_mesh_unwraps_report_validity_per_chart() {
     for (file, ..) in MANIFEST {
         let a = load(file);
-        for method in [Method::LscmAlign, Method::LscmRectify] {
+        for method in [Method::LSCM_ALIGN, Method::LSCM_RECTIFY] {
             let out = unwrap::unwrap_mesh(
                 &a.mesh,
                 &UnwrapOptions {

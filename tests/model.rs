@@ -379,18 +379,20 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
         let mut stages = Vec::new();
         let out =
             dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |s, d, t| {
-                stages.push((s.to_string(), d, t))
+                stages.push((s.name(), d, t));
+                dreamuv::unwrap::Control::Continue
             })
             .unwrap();
         assert!(stages
             .iter()
-            .any(|(s, d, t)| s == "flatten" && d == t && *t > 0));
+            .any(|(s, d, t)| *s == "flatten" && d == t && *t > 0));
         assert_eq!(out.charts.len(), 10);
+        let name = method.name();
         for c in &out.charts {
             assert_eq!(
                 c.method,
                 if c.faces >= 3 {
-                    method.name()
+                    name.as_str()
                 } else {
                     c.method.as_str()
                 },
@@ -416,9 +418,13 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
         {
             assert!(p.x >= 0.0 && p.y >= 0.0 && p.x <= 1.0 && p.y <= 1.0);
         }
-        let again =
-            dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |_, _, _| {})
-                .unwrap();
+        let again = dreamuv::unwrap::unwrap_mesh_with(
+            &asset.mesh,
+            &opts,
+            Some(&net),
+            &mut dreamuv::unwrap::no_progress,
+        )
+        .unwrap();
         assert_eq!(out.layout, again.layout, "deterministic for a seed");
     }
     let _ = std::fs::remove_dir_all(dir);

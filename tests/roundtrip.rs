@@ -419,7 +419,7 @@ fn export_keeps_every_accessor_material_node_and_extension() {
         let asset = load(&bytes, &LoadOptions::default()).unwrap();
         let input = Gltf::parse(&bytes);
         let opts = UnwrapOptions {
-            method: Method::LscmAlign,
+            method: Method::LSCM_ALIGN,
             reseam: true, // new seams: vertices split where the file had none
             ..Default::default()
         };

@@ -243,7 +243,7 @@ fn procedural_meshes_without_uvs_unwrap_validly() {
         ("non-manifold fan", non_manifold_fan()),
     ];
     for (name, mesh) in &shapes {
-        for method in [Method::LscmAlign, Method::LscmRectify, Method::Harmonic] {
+        for method in [Method::LSCM_ALIGN, Method::LSCM_RECTIFY, Method::HARMONIC] {
             let charts = check_unwrap(name, mesh, method);
             assert!(
                 charts >= 2,
@@ -252,10 +252,10 @@ fn procedural_meshes_without_uvs_unwrap_validly() {
         }
     }
     // few, large charts: a cube has one chart per side, a capped cylinder its two caps and a few wall strips
-    assert_eq!(check_unwrap("cube", &cube(), Method::Lscm), 6);
-    let cyl = check_unwrap("capped cylinder", &capped_cylinder(), Method::Lscm);
+    assert_eq!(check_unwrap("cube", &cube(), Method::LSCM), 6);
+    let cyl = check_unwrap("capped cylinder", &capped_cylinder(), Method::LSCM);
     assert!((4..=12).contains(&cyl), "capped cylinder: {cyl} charts");
-    let torus_charts = check_unwrap("torus", &torus(), Method::Lscm);
+    let torus_charts = check_unwrap("torus", &torus(), Method::LSCM);
     assert!(torus_charts <= 40, "torus: {torus_charts} charts");
 }
 
@@ -326,7 +326,7 @@ fn real_meshes_with_their_uvs_stripped_unwrap_validly_and_export() {
         let bytes = std::fs::read(dir.join(name)).unwrap();
         let asset = dreamuv::io::load(&bytes, &Default::default()).unwrap();
         let opts = UnwrapOptions {
-            method: Method::LscmRectify,
+            method: Method::LSCM_RECTIFY,
             reseam: true,
             ..Default::default()
         };
@@ -369,7 +369,7 @@ fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
         let rel = row["path"].as_str().unwrap();
         let bytes = std::fs::read(data.join(rel)).unwrap();
         let asset = dreamuv::io::load(&bytes, &Default::default()).unwrap();
-        for method in [Method::LscmRectify, Method::LscmAlign] {
+        for method in [Method::LSCM_RECTIFY, Method::LSCM_ALIGN] {
             let opts = UnwrapOptions {
                 method,
                 reseam: true,
@@ -384,7 +384,7 @@ fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
                 &out.layout.faces,
             );
             assert_eq!((m.flipped, m.overlap), (0.0, 0.0), "{rel} {method}: {m:?}");
-            if method == Method::LscmRectify {
+            if method == Method::LSCM_RECTIFY {
                 let glb =
                     dreamuv::io::export_glb(&asset, &out.layout, &Default::default()).unwrap();
                 let file = out_dir.join(rel.replace('/', "_"));

@@ -164,8 +164,8 @@ pub fn charts(data: &[u8]) {
             continue;
         }
         for c in &list {
-            for method in Method::CLASSICAL.into_iter().filter(|&m| m != Method::Gt) {
-                if let Ok(uv) = unwrap::flatten_chart(c, method) {
+            for method in Method::CLASSICAL.into_iter().filter(|&m| m != Method::GT) {
+                if let Ok(uv) = method.flatten_chart(c) {
                     assert_eq!(uv.len(), c.positions.len(), "{} UV count", method.name());
                     assert!(
                         uv.iter().all(|p| p.is_finite()),
@@ -178,9 +178,9 @@ pub fn charts(data: &[u8]) {
     }
     // the file's seams; then new seams (segmenting and merging charts) with identical islands stacked
     for (method, reseam) in [
-        (Method::Lscm, false),
-        (Method::LscmRectify, false),
-        (Method::Lscm, true),
+        (Method::LSCM, false),
+        (Method::LSCM_RECTIFY, false),
+        (Method::LSCM, true),
     ] {
         let mut opts = UnwrapOptions {
             method,
@@ -272,7 +272,7 @@ pub fn roundtrip(data: &[u8]) {
     };
     let mesh = &asset.mesh;
     let opts = UnwrapOptions {
-        method: Method::LscmAlign,
+        method: Method::LSCM_ALIGN,
         ..Default::default()
     };
     let Ok(out) = unwrap::unwrap_mesh(mesh, &opts) else {

@@ -82,6 +82,9 @@ pub enum Error {
     /// Reading or writing a file failed (native only).
     #[error("i/o: {0}")]
     Io(String),
+    /// The caller stopped the work (a progress callback answered [`crate::unwrap::Control::Stop`]).
+    #[error("cancelled")]
+    Cancelled,
     /// A bug: an invariant the code relies on did not hold. Please report it.
     #[error("internal error (please report): {0}")]
     Internal(String),

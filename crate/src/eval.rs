@@ -9,7 +9,7 @@
 //! fewer than [`EvalOptions::min_triangles`] triangles, closed charts, non-manifold charts, charts with handles
 //! and charts without any UV area are skipped and counted by reason. A method flattens the chart alone (the
 //! artist's seams) and every metric, plus `artist_rmse`, is computed on the chart alone.
-//! Protocol B: the method unwraps the whole mesh ([`crate::unwrap::unwrap_mesh`], packing included) and the
+//! Protocol B: the method unwraps the whole mesh ([`crate::unwrap::compare`], packing included) and the
 //! metrics judge the whole layout; a row is the mean over meshes.
 
 use std::collections::BTreeMap;
@@ -21,7 +21,7 @@ use crate::charts::{self, Connectivity, Topology};
 use crate::flow::SampleOptions;
 use crate::metrics::{self, Metrics};
 use crate::model::FlowNet;
-use crate::unwrap::{self, Method, UnwrapOptions};
+use crate::unwrap::{self, Control, Method, UnwrapOptions};
 use crate::{classic, Mesh, Result};
 
 /// Which protocol.
@@ -153,7 +153,8 @@ pub fn evaluate_mesh_with(
                     None => true,
                 })
                 .collect();
-            // One deterministic set of samples serves both learned methods; model+rectify rectifies it.
+            // One deterministic set of samples (aligned, not rectified) serves every learned method; a
+            // rectifying one rectifies it afterwards.
             let mut learned: Vec<Option<Result<(Vec<glam::Vec2>, bool)>>> = vec![None; kept.len()];
             if opts.methods.iter().any(|m| m.is_learned()) {
                 let Some((net, sample)) = model else {
@@ -162,11 +163,17 @@ pub fn evaluate_mesh_with(
                         reason: "model needs weights (--weights)".into(),
                     });
                 };
-                learned =
-                    unwrap::flatten_charts_model(net, &kept, sample, 1, false, &mut |_, _| {})
-                        .into_iter()
-                        .map(Some)
-                        .collect();
+                learned = unwrap::flatten_charts_model(
+                    net,
+                    &kept,
+                    Method::MODEL,
+                    sample,
+                    1,
+                    &mut |_, _| Control::Continue,
+                )?
+                .into_iter()
+                .map(Some)
+                .collect();
             }
             for (ci, c) in kept.iter().enumerate() {
                 for &method in &opts.methods {
@@ -174,14 +181,14 @@ pub fn evaluate_mesh_with(
                         let (mut flat, prior) = match learned[ci].clone() {
                             Some(Ok((uv, prior))) => (Ok(uv), prior),
                             Some(Err(e)) => (Err(e), false),
-                            None => (unwrap::flatten_chart(c, method), false),
+                            None => (method.flatten_chart(c), false),
                         };
-                        if let (Method::ModelRectify, Ok(uv)) = (method, flat.as_mut()) {
+                        if let (true, Ok(uv)) = (method.rectify, flat.as_mut()) {
                             unwrap::rectify_or_keep(c, uv);
                         }
                         (flat, prior)
                     } else {
-                        (unwrap::flatten_chart(c, method), false)
+                        (method.flatten_chart(c), false)
                     };
                     // a fallback: the planar projection of a failed method, or a learned method's LSCM prior
                     let (uv, fallback) = match flat {
@@ -207,42 +214,40 @@ pub fn evaluate_mesh_with(
         }
         Protocol::B => {
             let area = mesh.area_3d();
-            for &method in &opts.methods {
-                let t0 = std::time::Instant::now();
-                let (lay, fallback) = if method == Method::Gt {
-                    (layout.clone(), false)
-                } else {
-                    let mut uo = UnwrapOptions {
-                        method,
-                        reseam: opts.reseam,
-                        seams: opts.seams.clone(),
-                        ..Default::default()
-                    };
-                    if let Some((_, sample)) = model {
-                        uo.sample = sample.clone();
-                    }
-                    let u =
-                        unwrap::unwrap_mesh_with(mesh, &uo, model.map(|m| m.0), &mut |_, _, _| {})?;
-                    let fb = u.charts.iter().any(|c| c.fallback.is_some());
-                    (u.layout, fb)
-                };
-                let ms = if method == Method::Gt {
-                    f64::NAN
-                } else {
-                    t0.elapsed().as_secs_f64() * 1e3
-                };
-                let m = metrics::evaluate(&mesh.positions, &mesh.faces, &lay.uv, &lay.faces);
+            let mut base = UnwrapOptions {
+                reseam: opts.reseam,
+                seams: opts.seams.clone(),
+                ..Default::default()
+            };
+            if let Some((_, sample)) = model {
+                base.sample = sample.clone();
+            }
+            let t0 = std::time::Instant::now();
+            let rows = unwrap::compare(
+                mesh,
+                &opts.methods,
+                &base,
+                model.map(|m| m.0),
+                &mut || t0.elapsed().as_secs_f64() * 1e3,
+                &mut |_, _, _| Control::Continue,
+            )?;
+            for r in rows {
+                let scored = r.outcome?;
                 out.samples.push(Sample {
-                    method,
+                    method: r.method,
                     chart: 0,
                     triangles: mesh.faces.len(),
                     area_3d: area,
-                    metrics: m,
+                    metrics: scored.metrics,
                     artist_rmse: f64::NAN,
-                    fallback,
+                    fallback: scored.fallbacks > 0,
                     artist_folded: false,
                     variant: String::new(),
-                    ms,
+                    ms: if r.method.is_source() {
+                        f64::NAN
+                    } else {
+                        r.time
+                    },
                 });
             }
         }
@@ -645,7 +650,7 @@ mod tests {
         let e = evaluate_mesh(
             &mesh,
             &EvalOptions {
-                methods: vec![Method::Gt, Method::Lscm],
+                methods: vec![Method::GT, Method::LSCM],
                 ..Default::default()
             },
         )
@@ -669,7 +674,7 @@ mod tests {
         }
         let t = summarize(
             Protocol::A,
-            &[Method::Gt, Method::Lscm],
+            &[Method::GT, Method::LSCM],
             &[("grid".into(), Ok(e))],
         );
         assert_eq!(t.files, 1);

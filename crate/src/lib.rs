@@ -12,7 +12,8 @@
 //! | training (native only) | `train` | `train::Trainer` |
 //! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
-//! | unwrap a whole mesh | [`unwrap`] | [`Method`], [`UnwrapOptions`], [`unwrap::unwrap_mesh`] |
+//! | what a method is: flattener, align, rectify | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
+//! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | protocols A and B over files | [`eval`] | [`eval::Table`] |
 //! | draw a layout | [`render`] | [`render::render_layout`] |
@@ -40,6 +41,7 @@ pub mod flow;
 pub mod infer;
 pub mod io;
 mod mesh;
+pub mod method;
 pub mod metrics;
 pub mod model;
 pub mod pack;
@@ -62,5 +64,6 @@ pub use mesh::{
     boundary_loops, local_frame, signed_area_2d, tri_area_3d, weld_positions, Mesh, PrimitiveInfo,
     SourceVertex, UvLayout,
 };
+pub use method::{Flattener, Method};
 pub use metrics::Metrics;
-pub use unwrap::{Method, UnwrapOptions};
+pub use unwrap::UnwrapOptions;

@@ -23,8 +23,41 @@
 //! assert!(out.layout.uv.iter().all(|q| q.x >= 0.0 && q.y <= 1.0));
 //! ```
 
-use std::fmt;
-use std::str::FromStr;
+//! Unwrapping a whole mesh, one pipeline: charts → per-chart flattening → validity → packing, with per-chart
+//! fallbacks.
+//!
+//! What runs is described by data: [`UnwrapOptions`] holds the seams source (`reseam`, `seams`, `uv_set`), the
+//! per-chart [`Method`] (flattener, align, rectify), the sampler settings of the learned flattener and the
+//! packing. The stages:
+//!
+//! | stage | item |
+//! |---|---|
+//! | the charts: the file's seams, or new ones | [`mesh_charts`] |
+//! | flatten every chart (with fallbacks) and make it valid | [`flatten`] → [`Flattened`] |
+//! | the learned flattener, many charts per batch | [`flatten_charts_model`] |
+//! | pack the islands into `[0,1]²` (re-runnable alone) | [`Flattened::pack`] |
+//! | all of it | [`unwrap_mesh`], [`unwrap_mesh_with`] |
+//! | every method on one mesh, scored (protocol B, the page's table) | [`compare`] |
+//! | progress and cancellation | [`Stage`], [`Control`] |
+//!
+//! One bad chart never fails the file: a chart the method cannot flatten (closed, non-manifold, solver
+//! failure) is projected onto its best-fit plane instead, and the warning names it. Every flattened chart then
+//! goes through [`post::finalize`] (unless [`UnwrapOptions::validate`] is off): flipped triangles and
+//! self-overlap are repaired there, and each repair is a warning naming the chart.
+//!
+//! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
+//! UVs (or with [`UnwrapOptions::reseam`]) gets new seams from [`seams::segment`], which also cuts any chart of
+//! the file's seams that cannot be flattened (closed, with handles, non-manifold) into disks.
+//!
+//! ```
+//! use glam::{Vec2, Vec3};
+//! let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.2)];
+//! let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::ONE];
+//! let mesh = dreamuv::Mesh::from_triangles(&p, &[[0, 1, 2], [1, 3, 2]], Some(&uv)).unwrap();
+//! let out = dreamuv::unwrap::unwrap_mesh(&mesh, &dreamuv::UnwrapOptions::default()).unwrap();
+//! assert_eq!(out.charts.len(), 1);
+//! assert!(out.layout.uv.iter().all(|q| q.x >= 0.0 && q.y <= 1.0));
+//! ```
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
@@ -33,120 +66,59 @@ use crate::charts::{self, Chart, Connectivity};
 use crate::classic;
 use crate::features::{self, ChartGraph};
 use crate::flow::{self, SampleOptions};
+pub use crate::method::{rectify_or_keep, Flattener, Method};
+use crate::metrics::Metrics;
 use crate::model::FlowNet;
 use crate::pack::{self, PackOptions};
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
-use crate::rectify::{self, RectifyOptions};
 use crate::seams::{self, SeamOptions};
 use crate::{metrics, Error, Mesh, Result, UvLayout};
 
-/// How each chart is flattened.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// The file's own UVs (the artist's layout): a reference in evaluation, nothing is computed.
-    #[serde(rename = "gt")]
-    Gt,
-    /// Least-squares conformal map, free boundary.
-    Lscm,
-    /// LSCM, then each island rotated to its minimum-area bounding box.
-    #[default]
-    #[serde(rename = "lscm+align")]
-    LscmAlign,
-    /// Boundary on a circle by arc length, interior harmonic (cotangent, with a mean-value fallback).
-    Harmonic,
-    /// ABF++ (angle-based flattening, [`classic::abf`]), aligned to the axes: the paper's strongest classical
-    /// baseline and Blender's default unwrapper.
-    Abf,
-    /// LSCM, aligned, then the boundary straightened into axis-aligned runs ([`crate::rectify`]) where that
-    /// keeps the chart valid and packs it better.
-    #[serde(rename = "lscm+rectify")]
-    LscmRectify,
-    /// The learned flow model ([`crate::model::FlowNet`]), sampled with the Euler sampler, then aligned; needs
-    /// weights ([`unwrap_mesh_with`]).
-    Model,
-    /// The model's layout, then straightened by [`crate::rectify`] as for `lscm+rectify` (kept only where that
-    /// stays valid and packs better); needs weights.
-    #[serde(rename = "model+rectify")]
-    ModelRectify,
+/// A stage of the pipeline, as progress reports name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// The charts are known (`done = total =` their number).
+    Charts,
+    /// Flattening: charts done (classical), or Euler steps done over all batches and samples (learned).
+    Flatten,
+    /// Packing is done.
+    Pack,
 }
 
-impl Method {
-    /// Every method, in table order.
-    pub const ALL: [Method; 8] = [
-        Method::Gt,
-        Method::Lscm,
-        Method::LscmAlign,
-        Method::Harmonic,
-        Method::Abf,
-        Method::LscmRectify,
-        Method::Model,
-        Method::ModelRectify,
-    ];
-
-    /// The methods that need no weights.
-    pub const CLASSICAL: [Method; 6] = [
-        Method::Gt,
-        Method::Lscm,
-        Method::LscmAlign,
-        Method::Harmonic,
-        Method::Abf,
-        Method::LscmRectify,
-    ];
-
-    /// The name used on the command line, in JSON and in tables.
+impl Stage {
+    /// The name progress reports use: `charts`, `flatten`, `pack`.
     pub fn name(self) -> &'static str {
         match self {
-            Method::Gt => "gt",
-            Method::Lscm => "lscm",
-            Method::LscmAlign => "lscm+align",
-            Method::Harmonic => "harmonic",
-            Method::Abf => "abf",
-            Method::LscmRectify => "lscm+rectify",
-            Method::Model => "model",
-            Method::ModelRectify => "model+rectify",
-        }
-    }
-
-    /// Whether the method samples the learned model (and needs weights).
-    pub fn is_learned(self) -> bool {
-        matches!(self, Method::Model | Method::ModelRectify)
-    }
-
-    /// The learned methods.
-    pub const LEARNED: [Method; 2] = [Method::Model, Method::ModelRectify];
-
-    /// The method users get when they do not choose: `model+rectify` when model weights are loaded (it is
-    /// closer to the artists than every classical method on the val split, docs/results-val.md), else
-    /// `lscm+align`. The CLI (`--method auto`) and the page use it.
-    pub fn default_for(has_model: bool) -> Method {
-        if has_model {
-            Method::ModelRectify
-        } else {
-            Method::LscmAlign
+            Stage::Charts => "charts",
+            Stage::Flatten => "flatten",
+            Stage::Pack => "pack",
         }
     }
 }
 
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
+/// What a progress callback answers: go on, or stop (the call then returns [`Error::Cancelled`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Control {
+    /// Go on.
+    #[default]
+    Continue,
+    /// Stop as soon as possible.
+    Stop,
 }
 
-impl FromStr for Method {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Method> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| {
-                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-                Error::InvalidOption {
-                    name: "method",
-                    reason: format!("unknown method {s:?}; use one of {}", names.join(", ")),
-                }
-            })
+/// A progress callback: `(stage, done, total)`, answering whether to go on.
+pub type Progress<'a> = dyn FnMut(Stage, usize, usize) -> Control + 'a;
+
+/// A progress callback that never stops.
+pub fn no_progress(_: Stage, _: usize, _: usize) -> Control {
+    Control::Continue
+}
+
+fn go_on(c: Control) -> Result<()> {
+    match c {
+        Control::Continue => Ok(()),
+        Control::Stop => Err(Error::Cancelled),
     }
 }
 
@@ -154,7 +126,7 @@ impl FromStr for Method {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct UnwrapOptions {
-    /// Flattening method. Default [`Method::LscmAlign`], which needs no weights; with weights loaded the CLI
+    /// Flattening method. Default [`Method::LSCM_ALIGN`], which needs no weights; with weights loaded the CLI
     /// and the page default to [`Method::default_for`]`(true)`, the learned `model+rectify`.
     pub method: Method,
     /// The UV set whose seams define the charts when the mesh has one. Default 0.
@@ -223,90 +195,26 @@ pub struct Unwrapped {
     pub warnings: Vec<String>,
 }
 
-/// Flatten one chart with `method`, at 3D scale (UV area = 3D area) for the computed methods.
-///
-/// Errors when the chart is not a disk (with holes) or the solver fails; [`unwrap_mesh`] then falls back.
-pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
-    if method == Method::Gt {
-        return Ok(chart.uv.clone());
-    }
-    if !chart.is_flattenable() {
-        return Err(Error::Chart {
-            chart: chart.id,
-            reason: format!("cannot be flattened: {:?}", chart.topology),
-        });
-    }
-    let relabel = |e: Error| match e {
-        Error::Chart { reason, .. } => Error::Chart {
-            chart: chart.id,
-            reason,
-        },
-        other => other,
-    };
-    let mut uv = match method {
-        Method::Lscm | Method::LscmAlign | Method::LscmRectify => {
-            classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?
-        }
-        Method::Harmonic => {
-            classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
-        }
-        Method::Abf => classic::abf(&chart.positions, &chart.triangles).map_err(relabel)?,
-        Method::Gt => unreachable!("handled above"),
-        Method::Model | Method::ModelRectify => {
-            return Err(Error::InvalidOption {
-                name: "method",
-                reason: "the model method needs weights (unwrap_mesh_with, or --weights on the command line)".into(),
-            })
-        }
-    };
-    if uv.iter().any(|p| !p.is_finite()) {
-        return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
-    }
-    classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-    if matches!(
-        method,
-        Method::LscmAlign | Method::LscmRectify | Method::Abf
-    ) {
-        classic::align_to_axes(&mut uv);
-    }
-    if method == Method::LscmRectify {
-        rectify_or_keep(chart, &mut uv);
-    }
-    Ok(uv)
-}
-
-/// Rectify `uv` in place where [`rectify::rectify`] accepts it; a rejection (or an error) keeps the input, which
-/// is the rectifying methods' fallback by design.
-pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
-    if let Ok(r) = rectify::rectify(
-        &chart.positions,
-        &chart.triangles,
-        uv,
-        &RectifyOptions::default(),
-    ) {
-        if r.applied {
-            *uv = r.uv;
-        }
-    }
-}
-
 /// Vertex budget of one sampling batch (many charts in one graph).
 const MODEL_BATCH_VERTICES: usize = 4000;
 
 /// Flatten charts with the learned model: encode each (LSCM prior), sample `samples` layouts per chart in
-/// batches, bring them to 3D scale and align them to the axes (and rectify them, with `rectify`); flipped
-/// triangles are repaired inside the sample's boundary ([`post::finalize`], interior re-solve only). Per chart
-/// the valid layout that packs best is kept; a chart with no valid sample gets its (equally processed) LSCM
-/// prior when that is valid (the flag beside the UVs says so). One result per chart (an error for charts that
-/// cannot be encoded, e.g. not a disk).
+/// batches, bring them to 3D scale and [`Method::shape`] them with `method` (align, and rectify for
+/// `model+rectify`); flipped triangles are repaired inside the sample's boundary ([`post::finalize`], interior
+/// re-solve only). Per chart the valid layout that packs best is kept; a chart with no valid sample gets its
+/// (equally processed) LSCM prior when that is valid (the flag beside the UVs says so). One result per chart
+/// (an error for charts that cannot be encoded, e.g. not a disk).
+///
+/// `progress(done, total)` counts Euler steps over all batches and samples; [`Control::Stop`] ends the work
+/// after the current batch with [`Error::Cancelled`].
 pub fn flatten_charts_model(
     model: &FlowNet,
     charts: &[&Chart],
+    method: Method,
     sample: &SampleOptions,
     samples: usize,
-    rectify: bool,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Vec<Result<(Vec<Vec2>, bool)>> {
+    progress: &mut dyn FnMut(usize, usize) -> Control,
+) -> Result<Vec<Result<(Vec<Vec2>, bool)>>> {
     let encoded: Vec<Result<ChartGraph>> = charts
         .iter()
         .map(|c| {
@@ -333,6 +241,7 @@ pub fn flatten_charts_model(
     let samples = samples.clamp(1, 64);
     let total = groups.len() * samples * sample.steps.clamp(1, 256);
     let mut done = 0;
+    let mut control = Control::Continue;
     // Aligned (and rectified) 3D-scale layout of a normalised one, with flips repaired inside a kept
     // boundary; scored flip-free first, then by pack.
     let finish = |c: &Chart, g: &ChartGraph, uv: &[[f32; 2]]| -> Option<(f64, Vec<Vec2>)> {
@@ -340,10 +249,7 @@ pub fn flatten_charts_model(
         if uv.iter().any(|p| !p.is_finite()) {
             return None;
         }
-        classic::align_to_axes(&mut uv);
-        if rectify {
-            rectify_or_keep(c, &mut uv);
-        }
+        method.shape(c, &mut uv);
         let valid = post::finalize(
             &c.positions,
             &c.triangles,
@@ -371,10 +277,14 @@ pub fn flatten_charts_model(
                 .iter()
                 .filter_map(|&i| encoded[i].as_ref().ok())
                 .collect();
-            match flow::sample(model, &graphs, &opts, &mut |_, _| {
+            let out = flow::sample(model, &graphs, &opts, &mut |_, _| {
                 done += 1;
-                progress(done, total);
-            }) {
+                if control == Control::Continue {
+                    control = progress(done, total);
+                }
+            });
+            go_on(control)?;
+            match out {
                 Err(e) => group.iter().for_each(|&i| errors[i] = Some(e.clone())),
                 Ok(out) => {
                     for (&i, uv) in group.iter().zip(out) {
@@ -404,7 +314,7 @@ pub fn flatten_charts_model(
             }
         }
     }
-    (0..charts.len())
+    Ok((0..charts.len())
         .map(|i| match (best[i].take(), errors[i].take()) {
             (Some((_, uv)), _) => Ok((uv, prior_used[i])),
             (None, Some(e)) => Err(e),
@@ -413,13 +323,13 @@ pub fn flatten_charts_model(
                 charts[i].id
             ))),
         })
-        .collect()
+        .collect())
 }
 
 /// The charts [`unwrap_mesh`] flattens: the mesh's seams in `opts.uv_set` if it has that set (and
 /// `opts.reseam` is off), else new seams from [`seams::segment`] (a note is added to `warnings`). Charts of
 /// the file's seams that cannot be flattened (closed, with handles, non-manifold) are cut into disks by
-/// [`seams::segment`] as well, each with a warning, unless `opts.method` is `gt`.
+/// [`seams::segment`] as well, each with a warning, unless `opts.method` keeps the file's layout (`gt`).
 pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>) -> Vec<Chart> {
     let all = || (0..mesh.faces.len() as u32).collect::<Vec<_>>();
     let base = if opts.reseam {
@@ -442,7 +352,7 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
         );
     };
     let charts = charts::from_layout(mesh, &base, Connectivity::Edge);
-    if opts.method == Method::Gt || charts.iter().all(|c| c.is_flattenable()) {
+    if opts.method.is_source() || charts.iter().all(|c| c.is_flattenable()) {
         return charts;
     }
     let mut recut = Vec::new();
@@ -516,22 +426,84 @@ fn validate_chart(
     }
 }
 
-/// Unwrap a whole mesh: every chart flattened (with a planar fallback per chart), then packed.
-pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
-    unwrap_mesh_with(mesh, opts, None, &mut |_, _, _| {})
+/// Every chart flattened and made valid, not yet packed: the islands at 3D scale (UV area = 3D area), each in
+/// its own frame. [`Flattened::pack`] places them in `[0,1]²`, as often as the packing options change.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Flattened {
+    /// The charts, in order.
+    pub charts: Vec<Chart>,
+    /// Each chart's UVs, per local vertex.
+    pub uvs: Vec<Vec<Vec2>>,
+    /// One report per chart.
+    pub reports: Vec<ChartReport>,
+    /// Everything the user should know so far, one line each.
+    pub warnings: Vec<String>,
+    /// Faces of the mesh (the layout has one UV face per mesh face).
+    pub faces: usize,
+    /// The method, and whether charts are validated (packing re-checks them when they are).
+    method: Method,
+    validate: bool,
 }
 
-/// [`unwrap_mesh`] with the learned model (required for the [`Method::is_learned`] methods) and a progress callback
-/// `progress(stage, done, total)` with stages "charts", "flatten", "pack".
+impl Flattened {
+    /// The method that flattened the charts.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// Pack the islands into `[0,1]²` with `opts` (the flattened islands are kept, so this can run again
+    /// with other options); the file's own layout (`gt`) is returned as it is.
+    pub fn pack(&self, opts: &PackOptions) -> Unwrapped {
+        self.clone().into_packed(opts)
+    }
+
+    /// [`Flattened::pack`], consuming the flattened result (no copy).
+    pub fn into_packed(mut self, opts: &PackOptions) -> Unwrapped {
+        if !self.method.is_source() {
+            pack::pack(&mut self.uvs, opts);
+            if self.validate {
+                recheck_after_packing(&self.charts, &mut self.uvs, &mut self.warnings);
+            }
+        }
+        Unwrapped {
+            layout: charts::assemble(self.faces, &self.charts, &self.uvs),
+            charts: self.reports,
+            warnings: self.warnings,
+        }
+    }
+}
+
+/// Unwrap a whole mesh: every chart flattened (with a planar fallback per chart), then packed.
+pub fn unwrap_mesh(mesh: &Mesh, opts: &UnwrapOptions) -> Result<Unwrapped> {
+    unwrap_mesh_with(mesh, opts, None, &mut no_progress)
+}
+
+/// [`unwrap_mesh`] with the learned model (required for the [`Method::is_learned`] methods) and a progress
+/// callback ([`Stage`]s `charts`, `flatten`, `pack`); the callback's [`Control::Stop`] ends the unwrap with
+/// [`Error::Cancelled`].
 pub fn unwrap_mesh_with(
     mesh: &Mesh,
     opts: &UnwrapOptions,
     model: Option<&FlowNet>,
-    progress: &mut dyn FnMut(&str, usize, usize),
+    progress: &mut Progress<'_>,
 ) -> Result<Unwrapped> {
+    let out = flatten(mesh, opts, model, progress)?.into_packed(&opts.pack);
+    go_on(progress(Stage::Pack, 1, 1))?;
+    Ok(out)
+}
+
+/// The pipeline up to packing: the charts ([`mesh_charts`]), each flattened with `opts.method` (a learned
+/// method needs `model`), with its fallbacks and validity repairs.
+pub fn flatten(
+    mesh: &Mesh,
+    opts: &UnwrapOptions,
+    model: Option<&FlowNet>,
+    progress: &mut Progress<'_>,
+) -> Result<Flattened> {
     if mesh.faces.is_empty() {
         return Err(Error::NoGeometry("the mesh has no faces".into()));
     }
+    let method = opts.method;
     let mut warnings = Vec::new();
     let charts = mesh_charts(mesh, opts, &mut warnings);
     if charts.len() > opts.max_charts {
@@ -542,24 +514,18 @@ pub fn unwrap_mesh_with(
             option: "max_charts",
         });
     }
-    progress("charts", charts.len(), charts.len());
-    let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match (opts.method, model) {
-        (method, Some(m)) if method.is_learned() => {
+    go_on(progress(Stage::Charts, charts.len(), charts.len()))?;
+    let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match model {
+        Some(m) if method.is_learned() => {
             let refs: Vec<&Chart> = charts.iter().collect();
-            let rectify = method == Method::ModelRectify;
-            flatten_charts_model(
-                m,
-                &refs,
-                &opts.sample,
-                opts.samples,
-                rectify,
-                &mut |d, t| progress("flatten", d, t),
-            )
+            flatten_charts_model(m, &refs, method, &opts.sample, opts.samples, &mut |d, t| {
+                progress(Stage::Flatten, d, t)
+            })?
             .into_iter()
             .map(Some)
             .collect()
         }
-        (method, None) if method.is_learned() => {
+        None if method.is_learned() => {
             return Err(Error::InvalidOption {
                 name: "method",
                 reason: "the model method needs weights (load them first, or pass --weights)"
@@ -573,7 +539,7 @@ pub fn unwrap_mesh_with(
     for (ci, chart) in charts.iter().enumerate() {
         let mut validity = None;
         // a chart of triangles that each repeat a vertex has no area to flatten: its UVs are one point
-        if opts.method != Method::Gt && chart.triangles.iter().all(crate::mesh::repeats_vertex) {
+        if !method.is_source() && chart.triangles.iter().all(crate::mesh::repeats_vertex) {
             warnings.push(format!(
                 "chart {}: {} degenerate triangle(s) (a repeated vertex), mapped to a point",
                 chart.id,
@@ -594,12 +560,8 @@ pub fn unwrap_mesh_with(
         let (flat, prior_used) = match model_uvs[ci].take() {
             Some(Ok((uv, prior))) => (Ok(uv), prior),
             Some(Err(e)) => {
-                let classical = if opts.method == Method::ModelRectify {
-                    Method::LscmRectify
-                } else {
-                    Method::LscmAlign
-                };
-                match flatten_chart(chart, classical) {
+                let classical = method.classical_substitute();
+                match classical.flatten_chart(chart) {
                     Ok(uv) => {
                         substitute = Some((e, classical));
                         (Ok(uv), false)
@@ -607,14 +569,14 @@ pub fn unwrap_mesh_with(
                     Err(_) => (Err(e), false),
                 }
             }
-            None => (flatten_chart(chart, opts.method), false),
+            None => (method.flatten_chart(chart), false),
         };
-        if !opts.method.is_learned() {
-            progress("flatten", ci + 1, charts.len());
+        if !method.is_learned() {
+            go_on(progress(Stage::Flatten, ci + 1, charts.len()))?;
         }
-        let (uv, method, fallback) = match flat {
+        let (uv, method_used, fallback) = match flat {
             Ok(mut uv) => {
-                if opts.validate && opts.method != Method::Gt {
+                if opts.validate && !method.is_source() {
                     validity = validate_chart(chart, &mut uv, &mut warnings);
                 }
                 let note = prior_used.then(|| {
@@ -625,9 +587,9 @@ pub fn unwrap_mesh_with(
                 match substitute {
                     Some((e, m)) => {
                         warnings.push(format!("{e}; used {m} instead"));
-                        (uv, m.name().to_string(), Some(e.to_string()))
+                        (uv, m.name(), Some(e.to_string()))
                     }
-                    None => (uv, opts.method.name().to_string(), note),
+                    None => (uv, method.name(), note),
                 }
             }
             Err(e) => {
@@ -640,38 +602,236 @@ pub fn unwrap_mesh_with(
         reports.push(ChartReport {
             id: chart.id,
             faces: chart.len(),
-            method,
+            method: method_used,
             fallback,
             validity,
         });
         uvs.push(uv);
     }
-    if opts.method != Method::Gt {
-        pack::pack(&mut uvs, &opts.pack);
-        if opts.validate {
-            recheck_after_packing(&charts, &mut uvs, &mut warnings);
-        }
-    }
-    progress("pack", 1, 1);
-    Ok(Unwrapped {
-        layout: charts::assemble(mesh.faces.len(), &charts, &uvs),
-        charts: reports,
+    Ok(Flattened {
+        faces: mesh.faces.len(),
+        charts,
+        uvs,
+        reports,
         warnings,
+        method,
+        validate: opts.validate,
     })
+}
+
+/// One method's result on one mesh ([`compare`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compared {
+    /// The method.
+    pub method: Method,
+    /// The layout and its scores, or why the method failed (for `gt`: the file has no such UV set).
+    pub outcome: Result<Scored>,
+    /// Time the method took (the unwrap, or reading the file's layout for `gt`), in the units of the clock
+    /// given to [`compare`].
+    pub time: f64,
+}
+
+/// A scored layout of [`compare`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    /// The whole layout (packed, except for `gt`).
+    pub layout: UvLayout,
+    /// Its metrics ([`metrics::evaluate`] on the whole mesh).
+    pub metrics: Metrics,
+    /// Charts unwrapped (0 for `gt`).
+    pub charts: usize,
+    /// Charts that took a fallback ([`ChartReport::fallback`]).
+    pub fallbacks: usize,
+}
+
+/// Score every method of `methods` on one mesh: each unwraps the whole mesh with `base` (its method
+/// replaced), `gt` is the file's own layout in `base.uv_set`; the layout is scored with [`metrics::evaluate`].
+/// Protocol B of `dreamuv eval` and the page's comparison table are this function. `clock()` reads the time
+/// (any unit; the shell's own clock, since the core keeps none). `progress(done, total, method)` is called
+/// before each method; [`Control::Stop`] ends with [`Error::Cancelled`], the only error returned.
+pub fn compare(
+    mesh: &Mesh,
+    methods: &[Method],
+    base: &UnwrapOptions,
+    model: Option<&FlowNet>,
+    clock: &mut dyn FnMut() -> f64,
+    progress: &mut dyn FnMut(usize, usize, Method) -> Control,
+) -> Result<Vec<Compared>> {
+    let mut out = Vec::with_capacity(methods.len());
+    for (i, &method) in methods.iter().enumerate() {
+        go_on(progress(i, methods.len(), method))?;
+        let t0 = clock();
+        let layout = if method.is_source() {
+            mesh.uv_layout(base.uv_set).map(|l| (l, 0, 0))
+        } else {
+            let opts = UnwrapOptions {
+                method,
+                ..base.clone()
+            };
+            unwrap_mesh_with(mesh, &opts, model, &mut no_progress).map(|u| {
+                let fallbacks = u.charts.iter().filter(|c| c.fallback.is_some()).count();
+                (u.layout, u.charts.len(), fallbacks)
+            })
+        };
+        let time = clock() - t0;
+        let outcome = layout.map(|(layout, charts, fallbacks)| Scored {
+            metrics: metrics::evaluate(&mesh.positions, &mesh.faces, &layout.uv, &layout.faces),
+            layout,
+            charts,
+            fallbacks,
+        });
+        out.push(Compared {
+            method,
+            outcome,
+            time,
+        });
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Vec3;
+
+    /// A 6x6 grid bent into a quarter cylinder, with UVs: one chart.
+    fn bent_grid() -> Mesh {
+        let n = 7;
+        let mut p = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let a = i as f32 / (n - 1) as f32 * std::f32::consts::FRAC_PI_2;
+                p.push(Vec3::new(a.cos(), a.sin(), j as f32 * 0.25));
+            }
+        }
+        let uv: Vec<Vec2> = (0..n * n)
+            .map(|k| Vec2::new((k % n) as f32, (k / n) as f32) * 0.1)
+            .collect();
+        let mut f = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let v = (j * n + i) as u32;
+                f.push([v, v + 1, v + n as u32 + 1]);
+                f.push([v, v + n as u32 + 1, v + n as u32]);
+            }
+        }
+        Mesh::from_triangles(&p, &f, Some(&uv)).unwrap()
+    }
 
     #[test]
-    fn method_names_round_trip() {
-        for m in Method::ALL {
-            assert_eq!(m.name().parse::<Method>().unwrap(), m);
-            let json = serde_json::to_string(&m).unwrap();
-            assert_eq!(json, format!("\"{}\"", m.name()));
+    fn packing_again_equals_unwrapping_with_those_options() {
+        let mesh = bent_grid();
+        let opts = UnwrapOptions {
+            method: Method::LSCM_RECTIFY,
+            ..Default::default()
+        };
+        let flat = flatten(&mesh, &opts, None, &mut no_progress).unwrap();
+        for padding in [0.0, 0.05] {
+            let pack = PackOptions {
+                padding,
+                ..opts.pack.clone()
+            };
+            let again = flat.pack(&pack);
+            let direct = unwrap_mesh(
+                &mesh,
+                &UnwrapOptions {
+                    pack: pack.clone(),
+                    ..opts.clone()
+                },
+            )
+            .unwrap();
+            assert_eq!(again, direct);
         }
-        let err = "slim".parse::<Method>().unwrap_err().to_string();
-        assert!(err.contains("lscm+align"), "{err}");
+        assert_ne!(
+            flat.pack(&PackOptions {
+                padding: 0.0,
+                ..opts.pack.clone()
+            })
+            .layout,
+            flat.pack(&PackOptions {
+                padding: 0.05,
+                ..opts.pack.clone()
+            })
+            .layout
+        );
+    }
+
+    #[test]
+    fn stop_cancels_at_the_stage_it_is_answered() {
+        let mesh = bent_grid();
+        let opts = UnwrapOptions::default();
+        for stop_at in [Stage::Charts, Stage::Flatten, Stage::Pack] {
+            let mut seen = Vec::new();
+            let r = unwrap_mesh_with(&mesh, &opts, None, &mut |s, _, _| {
+                seen.push(s);
+                if s == stop_at {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            });
+            assert_eq!(r.unwrap_err(), Error::Cancelled, "{stop_at:?}");
+            assert_eq!(seen.last(), Some(&stop_at));
+            assert_eq!(seen.iter().filter(|&&s| s == stop_at).count(), 1);
+        }
+        let mut stages = Vec::new();
+        unwrap_mesh_with(&mesh, &opts, None, &mut |s, d, t| {
+            stages.push((s, d, t));
+            Control::Continue
+        })
+        .unwrap();
+        assert_eq!(
+            stages,
+            [
+                (Stage::Charts, 1, 1),
+                (Stage::Flatten, 1, 1),
+                (Stage::Pack, 1, 1)
+            ]
+        );
+    }
+
+    #[test]
+    fn compare_scores_each_method_and_the_file_layout() {
+        let mesh = bent_grid();
+        let methods = [Method::GT, Method::LSCM_ALIGN, Method::MODEL];
+        let mut ticks = 0.0;
+        let rows = compare(
+            &mesh,
+            &methods,
+            &UnwrapOptions::default(),
+            None,
+            &mut || {
+                ticks += 1.0;
+                ticks
+            },
+            &mut |_, _, _| Control::Continue,
+        )
+        .unwrap();
+        assert_eq!(rows.iter().map(|r| r.method).collect::<Vec<_>>(), methods);
+        let gt = rows[0].outcome.as_ref().unwrap();
+        assert_eq!((gt.charts, gt.layout.uv.len()), (0, 49));
+        let lscm = rows[1].outcome.as_ref().unwrap();
+        let direct = unwrap_mesh(&mesh, &UnwrapOptions::default()).unwrap();
+        assert_eq!((lscm.charts, lscm.fallbacks), (1, 0));
+        assert_eq!(lscm.layout, direct.layout);
+        assert!((lscm.metrics.e_conf - 1.0).abs() < 0.05);
+        // without weights the learned method fails alone; the others are scored
+        assert!(rows[2].outcome.is_err());
+        assert!(rows.iter().all(|r| r.time == 1.0));
+        let stopped = compare(
+            &mesh,
+            &methods,
+            &UnwrapOptions::default(),
+            None,
+            &mut || 0.0,
+            &mut |i, _, _| {
+                if i == 1 {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            },
+        );
+        assert_eq!(stopped.unwrap_err(), Error::Cancelled);
     }
 }

@@ -10,6 +10,7 @@
 //! |---|---|
 //! | `new Unwrapper(weights?)` | an unwrapper; `weights` (model bytes) is optional and not used by the classical methods |
 //! | `u.unwrap(files, options?, onProgress?)` | new UVs: `{ glb, uv, charts, metrics, warnings, method, faces }` |
+//! | `u.repack(options?, onProgress?)` | the last unwrap packed again with `options.pack` (nothing flattened again) |
 //! | `u.compare(files, options?, onProgress?)` | metrics of the file's own UVs and of every classical method |
 //! | `u.evaluate(files, options?)` | metrics of the file's own UV set (`options.uv_set`, default 0) |
 //! | `u.renderLayout(files \| null, options?)` | PNG bytes of a layout: the file's own UVs, or the last unwrap for `null` |
@@ -49,7 +50,7 @@ use wasm_bindgen::JsCast;
 
 use crate::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
 use crate::render::{self, RenderOptions};
-use crate::unwrap::{self, Method, UnwrapOptions};
+use crate::unwrap::{self, Control, Method, UnwrapOptions};
 use crate::UvLayout;
 
 /// Errors cross the boundary as JS values: a crate error becomes an `Error`, and an exception thrown by a
@@ -87,7 +88,7 @@ pub fn default_render_options() -> JsResult<JsValue> {
 pub fn methods() -> Array {
     Method::CLASSICAL
         .iter()
-        .map(|m| JsValue::from_str(m.name()))
+        .map(|m| JsValue::from_str(&m.name()))
         .collect()
 }
 
@@ -174,7 +175,7 @@ struct SourceOptions {
 /// One row of [`Unwrapper::compare`].
 #[derive(Serialize)]
 struct CompareRow {
-    method: &'static str,
+    method: String,
     metrics: Option<crate::Metrics>,
     error: Option<String>,
     /// Wall time of the unwrap (or of reading the layout, for `gt`), in milliseconds.
@@ -187,6 +188,8 @@ struct CompareRow {
 struct Last {
     asset: Asset,
     layout: UvLayout,
+    /// The flattened islands, packed again by `repack`.
+    flat: unwrap::Flattened,
 }
 
 /// Unwraps glTF files into new UV layouts, scores and draws them.
@@ -234,7 +237,7 @@ impl Unwrapper {
     pub fn methods(&self) -> Array {
         self.available()
             .iter()
-            .map(|m| JsValue::from_str(m.name()))
+            .map(|m| JsValue::from_str(&m.name()))
             .collect()
     }
 
@@ -263,7 +266,7 @@ impl Unwrapper {
         let progress = Progress(on_progress.as_ref());
         let opts: UnwrapOptions = from_js_or_default(options, "options")?;
         let shell: ShellOptions = from_js_or_default(options, "options")?;
-        if opts.method == Method::Gt {
+        if opts.method == Method::GT {
             return Err(error_value(
                 "method gt is the file's own layout; pick a method that unwraps (lscm, lscm+align, harmonic)",
             ));
@@ -271,25 +274,62 @@ impl Unwrapper {
         progress.report("parse", 0, 1)?;
         let asset = load_asset(files, options)?;
         progress.report("parse", 1, 1)?;
-        let mut warnings = asset.mesh.warnings.clone();
-        // a progress callback that throws aborts after the current stage
+        // a progress callback that throws stops the unwrap; its exception is rethrown
         let mut thrown: Option<JsValue> = None;
-        let out = unwrap::unwrap_mesh_with(
+        let flat = unwrap::flatten(
             &asset.mesh,
             &opts,
             self.model.as_ref(),
-            &mut |stage, done, total| {
-                if thrown.is_none() {
-                    if let Err(e) = progress.report(stage, done as u32, total as u32) {
-                        thrown = Some(e);
-                    }
+            &mut |stage, done, total| match progress.report(stage.name(), done as u32, total as u32)
+            {
+                Ok(()) => Control::Continue,
+                Err(e) => {
+                    thrown = Some(e);
+                    Control::Stop
                 }
             },
-        )
-        .map_err(js_error)?;
-        if let Some(e) = thrown {
-            return Err(e);
-        }
+        );
+        let flat = match (flat, thrown) {
+            (_, Some(e)) => return Err(e),
+            (r, None) => r.map_err(js_error)?,
+        };
+        self.last = None;
+        self.finish(asset, flat, &opts.pack, shell, &progress)
+    }
+
+    /// Pack the last [`Unwrapper::unwrap`] result again with `options.pack` (padding, resolution, rotate,
+    /// stack) and `options.uv_target`, without flattening again; returns what `unwrap` returns.
+    /// `onProgress` sees the stages `pack`, `export`, `metrics`. Throws when nothing was unwrapped yet.
+    pub fn repack(
+        &mut self,
+        options: &JsValue,
+        on_progress: Option<Function>,
+    ) -> JsResult<JsValue> {
+        let progress = Progress(on_progress.as_ref());
+        let opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        let shell: ShellOptions = from_js_or_default(options, "options")?;
+        let last = self
+            .last
+            .take()
+            .ok_or_else(|| error_value("nothing to pack again: call unwrap() first"))?;
+        self.finish(last.asset, last.flat, &opts.pack, shell, &progress)
+    }
+}
+
+impl Unwrapper {
+    /// Pack `flat`, export the GLB, score the layout, keep it as the last result, and build the object
+    /// `unwrap` and `repack` return.
+    fn finish(
+        &mut self,
+        asset: Asset,
+        flat: unwrap::Flattened,
+        pack: &crate::pack::PackOptions,
+        shell: ShellOptions,
+        progress: &Progress<'_>,
+    ) -> JsResult<JsValue> {
+        let out = flat.pack(pack);
+        progress.report("pack", 1, 1)?;
+        let mut warnings = asset.mesh.warnings.clone();
         warnings.extend(out.warnings.iter().cloned());
         let target = match shell.uv_target {
             TargetName::Replace => UvTarget::ReplaceKeepOriginal,
@@ -315,15 +355,19 @@ impl Unwrapper {
         set(&result, "charts", &to_js(&out.charts)?)?;
         set(&result, "metrics", &to_js(&m)?)?;
         set(&result, "warnings", &to_js(&warnings)?)?;
-        set(&result, "method", &JsValue::from_str(opts.method.name()))?;
+        set(&result, "method", &JsValue::from_str(&flat.method().name()))?;
         set(&result, "faces", &JsValue::from(mesh.faces.len() as u32))?;
         self.last = Some(Last {
             layout: out.layout,
             asset,
+            flat,
         });
         Ok(result.into())
     }
+}
 
+#[wasm_bindgen]
+impl Unwrapper {
     /// Metrics of the file's own UVs (`gt`) and of every classical method on the same charts.
     ///
     /// Returns `[{ method, metrics, error, ms, charts, fallbacks }]` in [`methods`] order; a method that
@@ -341,56 +385,56 @@ impl Unwrapper {
         let mesh = &asset.mesh;
         let methods = self.available();
         let total = methods.len() as u32;
-        let mut rows = Vec::new();
-        for (i, method) in methods.into_iter().enumerate() {
-            progress.report_method("compare", i as u32, total, method.name())?;
-            let t0 = now_ms();
-            let layout = if method == Method::Gt {
-                mesh.uv_layout(base.uv_set).map(|l| (l, 0, 0))
-            } else {
-                let opts = UnwrapOptions {
-                    method,
-                    ..base.clone()
-                };
-                unwrap::unwrap_mesh_with(mesh, &opts, self.model.as_ref(), &mut |_, _, _| {}).map(
-                    |out| {
-                        let fallbacks = out.charts.iter().filter(|c| c.fallback.is_some()).count();
-                        (out.layout, out.charts.len(), fallbacks)
-                    },
-                )
-            };
-            let row = match layout {
-                Ok((layout, charts, fallbacks)) => {
-                    let m = crate::metrics::evaluate(
-                        &mesh.positions,
-                        &mesh.faces,
-                        &layout.uv,
-                        &layout.faces,
-                    );
-                    CompareRow {
-                        method: method.name(),
-                        charts: if method == Method::Gt {
-                            m.islands
-                        } else {
-                            charts
-                        },
-                        metrics: Some(m),
-                        error: None,
-                        ms: now_ms() - t0,
-                        fallbacks,
-                    }
+        // a progress callback that throws stops the comparison; its exception is rethrown
+        let mut thrown: Option<JsValue> = None;
+        let compared = unwrap::compare(
+            mesh,
+            &methods,
+            &base,
+            self.model.as_ref(),
+            &mut now_ms,
+            &mut |i, _, method| match progress.report_method(
+                "compare",
+                i as u32,
+                total,
+                &method.name(),
+            ) {
+                Ok(()) => Control::Continue,
+                Err(e) => {
+                    thrown = Some(e);
+                    Control::Stop
                 }
+            },
+        );
+        let compared = match (compared, thrown) {
+            (_, Some(e)) => return Err(e),
+            (r, None) => r.map_err(js_error)?,
+        };
+        let rows: Vec<CompareRow> = compared
+            .into_iter()
+            .map(|c| match c.outcome {
+                Ok(s) => CompareRow {
+                    method: c.method.name(),
+                    charts: if c.method.is_source() {
+                        s.metrics.islands
+                    } else {
+                        s.charts
+                    },
+                    metrics: Some(s.metrics),
+                    error: None,
+                    ms: c.time,
+                    fallbacks: s.fallbacks,
+                },
                 Err(e) => CompareRow {
-                    method: method.name(),
+                    method: c.method.name(),
                     metrics: None,
                     error: Some(e.to_string()),
-                    ms: now_ms() - t0,
+                    ms: c.time,
                     charts: 0,
                     fallbacks: 0,
                 },
-            };
-            rows.push(row);
-        }
+            })
+            .collect();
         progress.report_method("compare", total, total, "")?;
         to_js(&rows)
     }

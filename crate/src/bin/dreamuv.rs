@@ -769,7 +769,7 @@ fn cmd_unwrap(
         method,
         ..Default::default()
     };
-    if opts.method == Method::Gt {
+    if opts.method == Method::GT {
         return Err(Error::InvalidOption {
             name: "method",
             reason: "gt is the file's own layout; pick a method that unwraps".into(),
@@ -787,7 +787,7 @@ fn cmd_unwrap(
         &asset.mesh,
         &opts,
         net.as_ref().map(|n| &n.0),
-        &mut |_, _, _| {},
+        &mut unwrap::no_progress,
     )?;
     for w in asset.mesh.warnings.iter().chain(&out.warnings) {
         eprintln!("warning: {w}");
@@ -879,15 +879,15 @@ fn cmd_render(
 fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
     // the model is timed when its weights are there (the shipped default, or --weights)
     let net = if model.weights.is_file() {
-        model.load(&[Method::Model])?
+        model.load(&[Method::MODEL])?
     } else {
         None
     };
     let mut methods = vec![
-        Method::Lscm,
-        Method::LscmAlign,
-        Method::Harmonic,
-        Method::LscmRectify,
+        Method::LSCM,
+        Method::LSCM_ALIGN,
+        Method::HARMONIC,
+        Method::LSCM_RECTIFY,
     ];
     if net.is_some() {
         methods.extend(Method::LEARNED);
@@ -916,7 +916,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
             let net = net.as_ref().map(|n| &n.0);
             for _ in 0..reps.max(1) {
                 let t0 = Instant::now();
-                unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut |_, _, _| {})?;
+                unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut unwrap::no_progress)?;
                 best = best.min(t0.elapsed().as_secs_f64() * 1e3);
             }
             let per_step = if method.is_learned() {
@@ -927,7 +927,7 @@ fn cmd_bench(paths: &[PathBuf], reps: usize, model: &ModelArgs) -> Result<()> {
             } else {
                 "–".to_string()
             };
-            if method == Method::Lscm {
+            if method == Method::LSCM {
                 base = best;
             }
             println!(

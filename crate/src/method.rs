@@ -1,0 +1,376 @@
+//! What a method is: a value that says how one chart is flattened.
+//!
+//! A [`Method`] is data, not code: the [`Flattener`] that solves the chart, then whether the island is
+//! rotated to its minimum-area box (`align`) and whether its boundary is straightened ([`crate::rectify`],
+//! `rectify`). The named methods of the tables (`lscm+align`, `model+rectify`, ...) are constants of this
+//! type ([`Method::ALL`]); any other combination parses from its name too (`abf+rectify`, `harmonic+align`).
+//! Everything else that describes a whole unwrap (where the seams come from, sampler settings, packing)
+//! sits beside it in [`crate::UnwrapOptions`], and [`crate::unwrap`] runs the stages.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`Method`], [`Flattener`] | the value and its parts |
+//! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify |
+//! | [`Method::shape`] | the stages after solving (align, rectify), shared with the learned flattener |
+//! | [`rectify_or_keep`] | the rectifying methods' step, which keeps the input where rectification is refused |
+//!
+//! ```
+//! use dreamuv::{Flattener, Method};
+//! let m: Method = "abf+rectify".parse().unwrap();
+//! assert_eq!((m.flattener, m.align, m.rectify), (Flattener::Abf, true, true));
+//! assert_eq!(Method::LSCM_RECTIFY.name(), "lscm+rectify");
+//! assert_eq!("lscm+align".parse::<Method>().unwrap(), Method::LSCM_ALIGN);
+//! ```
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::charts::Chart;
+use crate::classic;
+use crate::rectify::{self, RectifyOptions};
+use crate::{Error, Result};
+
+/// What solves a chart's layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Flattener {
+    /// The file's own UVs (the artist's layout): a reference in evaluation, nothing is computed.
+    Source,
+    /// Least-squares conformal map, free boundary ([`classic::lscm`]).
+    Lscm,
+    /// Boundary on a circle by arc length, interior harmonic ([`classic::harmonic_disk`]).
+    Harmonic,
+    /// Angle-based flattening, ABF++ ([`classic::abf`]).
+    Abf,
+    /// The learned flow model, sampled with the Euler sampler; needs weights.
+    Model,
+}
+
+impl Flattener {
+    /// Every flattener.
+    pub const ALL: [Flattener; 5] = [
+        Flattener::Source,
+        Flattener::Lscm,
+        Flattener::Harmonic,
+        Flattener::Abf,
+        Flattener::Model,
+    ];
+
+    /// The name, as the first part of a method name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flattener::Source => "gt",
+            Flattener::Lscm => "lscm",
+            Flattener::Harmonic => "harmonic",
+            Flattener::Abf => "abf",
+            Flattener::Model => "model",
+        }
+    }
+}
+
+/// How each chart is flattened: a flattener, then optional alignment and rectification.
+///
+/// Serialised (JSON, JS, tables) as its name, e.g. `"lscm+rectify"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(into = "String", try_from = "String")]
+pub struct Method {
+    /// What solves the chart.
+    pub flattener: Flattener,
+    /// Rotate the island to its minimum-area bounding box ([`classic::align_to_axes`]).
+    pub align: bool,
+    /// Straighten the boundary into axis-aligned runs ([`crate::rectify`]) where that keeps the chart valid and
+    /// packs it better; implies `align`.
+    pub rectify: bool,
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method::LSCM_ALIGN
+    }
+}
+
+const fn method(flattener: Flattener, align: bool, rectify: bool) -> Method {
+    Method {
+        flattener,
+        align,
+        rectify,
+    }
+}
+
+impl Method {
+    /// The file's own UVs (the artist's layout): a reference in evaluation, nothing is computed.
+    pub const GT: Method = method(Flattener::Source, false, false);
+    /// Least-squares conformal map, free boundary.
+    pub const LSCM: Method = method(Flattener::Lscm, false, false);
+    /// LSCM, then each island rotated to its minimum-area bounding box. The default without weights.
+    pub const LSCM_ALIGN: Method = method(Flattener::Lscm, true, false);
+    /// Boundary on a circle by arc length, interior harmonic (cotangent, with a mean-value fallback).
+    pub const HARMONIC: Method = method(Flattener::Harmonic, false, false);
+    /// ABF++ ([`classic::abf`]), aligned to the axes: the paper's strongest classical baseline and Blender's
+    /// default unwrapper.
+    pub const ABF: Method = method(Flattener::Abf, true, false);
+    /// LSCM, aligned, then the boundary straightened into axis-aligned runs ([`crate::rectify`]) where that
+    /// keeps the chart valid and packs it better.
+    pub const LSCM_RECTIFY: Method = method(Flattener::Lscm, true, true);
+    /// The learned flow model ([`crate::learned`]), sampled with the Euler sampler, then aligned; needs weights.
+    pub const MODEL: Method = method(Flattener::Model, true, false);
+    /// The model's layout, then straightened as for `lscm+rectify` (kept only where that stays valid and packs
+    /// better); needs weights.
+    pub const MODEL_RECTIFY: Method = method(Flattener::Model, true, true);
+
+    /// The named methods, in table order.
+    pub const ALL: [Method; 8] = [
+        Method::GT,
+        Method::LSCM,
+        Method::LSCM_ALIGN,
+        Method::HARMONIC,
+        Method::ABF,
+        Method::LSCM_RECTIFY,
+        Method::MODEL,
+        Method::MODEL_RECTIFY,
+    ];
+
+    /// The named methods that need no weights.
+    pub const CLASSICAL: [Method; 6] = [
+        Method::GT,
+        Method::LSCM,
+        Method::LSCM_ALIGN,
+        Method::HARMONIC,
+        Method::ABF,
+        Method::LSCM_RECTIFY,
+    ];
+
+    /// The named learned methods.
+    pub const LEARNED: [Method; 2] = [Method::MODEL, Method::MODEL_RECTIFY];
+
+    /// The name used on the command line, in JSON and in tables: the named method's name, else
+    /// `flattener[+align][+rectify]`.
+    pub fn name(self) -> String {
+        if let Some(n) = self.preset_name() {
+            return n.to_string();
+        }
+        let mut s = self.flattener.name().to_string();
+        if self.rectify {
+            s += "+rectify";
+        } else if self.align {
+            s += "+align";
+        }
+        s
+    }
+
+    fn preset_name(self) -> Option<&'static str> {
+        Some(match self {
+            Method::GT => "gt",
+            Method::LSCM => "lscm",
+            Method::LSCM_ALIGN => "lscm+align",
+            Method::HARMONIC => "harmonic",
+            Method::ABF => "abf",
+            Method::LSCM_RECTIFY => "lscm+rectify",
+            Method::MODEL => "model",
+            Method::MODEL_RECTIFY => "model+rectify",
+            _ => return None,
+        })
+    }
+
+    /// Whether the method samples the learned model (and needs weights).
+    pub fn is_learned(self) -> bool {
+        self.flattener == Flattener::Model
+    }
+
+    /// Whether the method keeps the file's own layout (nothing is computed).
+    pub fn is_source(self) -> bool {
+        self.flattener == Flattener::Source
+    }
+
+    /// The method users get when they do not choose: `model+rectify` when model weights are loaded (it is
+    /// closer to the artists than every classical method on the val split, docs/results-val.md), else
+    /// `lscm+align`. The CLI (`--method auto`) and the page use it.
+    pub fn default_for(has_model: bool) -> Method {
+        if has_model {
+            Method::MODEL_RECTIFY
+        } else {
+            Method::LSCM_ALIGN
+        }
+    }
+
+    /// The classical method of the same family, for a chart the learned flattener cannot take:
+    /// `lscm` with this method's align and rectify steps.
+    pub fn classical_substitute(self) -> Method {
+        Method {
+            flattener: Flattener::Lscm,
+            ..self
+        }
+    }
+
+    /// The stages after solving, on a layout at 3D scale: align to the axes, then rectify (keeping the input
+    /// where rectification is refused).
+    pub fn shape(self, chart: &Chart, uv: &mut Vec<Vec2>) {
+        if self.align || self.rectify {
+            classic::align_to_axes(uv);
+        }
+        if self.rectify {
+            rectify_or_keep(chart, uv);
+        }
+    }
+
+    /// Flatten one chart with a classical flattener, at 3D scale (UV area = 3D area), then [`Method::shape`];
+    /// [`Flattener::Source`] returns the chart's own UVs.
+    ///
+    /// Errors when the chart is not a disk (with holes), the solver fails, or the method is learned (which
+    /// flattens many charts at once: [`crate::unwrap::flatten_charts_model`]); [`crate::unwrap`] then falls back.
+    pub fn flatten_chart(self, chart: &Chart) -> Result<Vec<Vec2>> {
+        if self.is_source() {
+            return Ok(chart.uv.clone());
+        }
+        if !chart.is_flattenable() {
+            return Err(Error::Chart {
+                chart: chart.id,
+                reason: format!("cannot be flattened: {:?}", chart.topology),
+            });
+        }
+        let relabel = |e: Error| match e {
+            Error::Chart { reason, .. } => Error::Chart {
+                chart: chart.id,
+                reason,
+            },
+            other => other,
+        };
+        let mut uv = match self.flattener {
+            Flattener::Lscm => classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?,
+            Flattener::Harmonic => {
+                classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
+            }
+            Flattener::Abf => classic::abf(&chart.positions, &chart.triangles).map_err(relabel)?,
+            Flattener::Source => unreachable!("handled above"),
+            Flattener::Model => {
+                return Err(Error::InvalidOption {
+                    name: "method",
+                    reason: "the model method needs weights (unwrap_mesh_with, or --weights on the command line)".into(),
+                })
+            }
+        };
+        if uv.iter().any(|p| !p.is_finite()) {
+            return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
+        }
+        classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
+        self.shape(chart, &mut uv);
+        Ok(uv)
+    }
+}
+
+/// Rectify `uv` in place where [`rectify::rectify`] accepts it; a rejection (or an error) keeps the input, which
+/// is the rectifying methods' fallback by design.
+pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
+    if let Ok(r) = rectify::rectify(
+        &chart.positions,
+        &chart.triangles,
+        uv,
+        &RectifyOptions::default(),
+    ) {
+        if r.applied {
+            *uv = r.uv;
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
+impl From<Method> for String {
+    fn from(m: Method) -> String {
+        m.name()
+    }
+}
+
+impl TryFrom<String> for Method {
+    type Error = Error;
+    fn try_from(s: String) -> Result<Method> {
+        s.parse()
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+    /// A named method (case-insensitive), or `flattener[+align][+rectify]` for any other combination
+    /// (`rectify` implies `align`).
+    fn from_str(s: &str) -> Result<Method> {
+        let s = s.trim().to_ascii_lowercase();
+        if let Some(m) = Method::ALL.into_iter().find(|m| m.name() == s) {
+            return Ok(m);
+        }
+        let unknown = || {
+            let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+            Error::InvalidOption {
+                name: "method",
+                reason: format!(
+                    "unknown method {s:?}; use one of {} (or flattener+align / flattener+rectify)",
+                    names.join(", ")
+                ),
+            }
+        };
+        let mut parts = s.split('+');
+        let head = parts.next().unwrap_or_default();
+        let flattener = Flattener::ALL
+            .into_iter()
+            .find(|f| f.name() == head && *f != Flattener::Source)
+            .ok_or_else(unknown)?;
+        let (mut align, mut rectify) = (false, false);
+        for p in parts {
+            let seen = match p {
+                "align" => &mut align,
+                "rectify" => &mut rectify,
+                _ => return Err(unknown()),
+            };
+            if std::mem::replace(seen, true) {
+                return Err(unknown());
+            }
+        }
+        Ok(method(flattener, align || rectify, rectify))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.name().parse::<Method>().unwrap(), m);
+            let json = serde_json::to_string(&m).unwrap();
+            assert_eq!(json, format!("\"{}\"", m.name()));
+            assert_eq!(serde_json::from_str::<Method>(&json).unwrap(), m);
+        }
+        let err = "slim".parse::<Method>().unwrap_err().to_string();
+        assert!(err.contains("lscm+align"), "{err}");
+        assert!("lscm+align+align".parse::<Method>().is_err());
+        assert!("gt+align".parse::<Method>().is_err());
+    }
+
+    #[test]
+    fn combinations_parse_and_name_themselves() {
+        let m: Method = "ABF+rectify".parse().unwrap();
+        assert_eq!(m, method(Flattener::Abf, true, true));
+        assert_eq!(m.name(), "abf+rectify");
+        let h: Method = "harmonic+align".parse().unwrap();
+        assert_eq!(h.name(), "harmonic+align");
+        assert_eq!(h.name().parse::<Method>().unwrap(), h);
+        // a combination that equals a named method takes its name
+        assert_eq!(
+            "lscm+rectify+align".parse::<Method>(),
+            Ok(Method::LSCM_RECTIFY)
+        );
+        assert_eq!("abf+align".parse::<Method>().unwrap().name(), "abf");
+        assert_eq!(
+            Method::MODEL_RECTIFY.classical_substitute(),
+            Method::LSCM_RECTIFY
+        );
+        assert_eq!(Method::MODEL.classical_substitute(), Method::LSCM_ALIGN);
+    }
+}
