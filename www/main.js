@@ -99,6 +99,7 @@ function startWorker() {
 function restartWorker(message) {
   state.worker.terminate();
   state.current = 0; // replies of the old worker are ignored
+  state.lastUnwrap = null; // the new engine holds no layout to pack again
   state.restarts += 1;
   $("options").disabled = true;
   setStatus(`${message} Starting the engine again…`, true);
@@ -326,9 +327,11 @@ function onMessage(msg) {
       showTable();
       break;
     case "result":
+      state.lastUnwrap = msg; // the layout the engine keeps (what "repack" packs again)
       showResult(msg);
       break;
     case "candidates":
+      state.lastUnwrap = msg.list[msg.list.length - 1];
       showCandidates(msg.list);
       if (msg.list.length) showResult(msg.list[0]);
       break;
@@ -617,7 +620,14 @@ function wire() {
   $("run").addEventListener("click", rerun);
   $("cancel").addEventListener("click", cancel);
   $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
-  $("stack").addEventListener("change", rerun);
+  // packing options alone: pack the shown layout's islands again, without flattening them again
+  $("stack").addEventListener("change", () => {
+    if (!state.rows || !state.result || state.result !== state.lastUnwrap) return rerun();
+    showError("");
+    $("options").disabled = true;
+    setStatus(`${state.name}: packing again…`, true);
+    request("repack", { options: options(), render: renderOptions() });
+  });
   // the model is generative: another seed at a non-zero temperature is another plausible layout
   $("sample-again").addEventListener("click", () => {
     if (!state.name || !state.rows) return;

@@ -105,6 +105,14 @@ const ops = {
     if (!files) throw new Error("no file loaded");
     unwrapChosen(id, msg.options, msg.render);
   },
+  // new packing options only (padding, stack copies): the last unwrap's islands are packed again
+  repack(id, msg) {
+    const progress = (p) => send(id, "progress", { ...p });
+    const out = unwrapper.repack(msg.options, progress);
+    const layout = png(null, msg.render);
+    const body = { ...out, seed: msg.options.sample?.seed ?? 0, glb: out.glb.buffer, uv: out.uv.buffer, png: layout };
+    send(id, "result", body, [out.glb.buffer, out.uv.buffer, layout]);
+  },
   candidates(id, msg) {
     if (!files) throw new Error("no file loaded");
     const count = Math.max(1, Math.min(8, msg.count ?? 4));

@@ -237,6 +237,21 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   assert.match(await page.locator("#layout-caption").textContent(), /harmonic/);
   assert.equal(await page.locator("#sample-again").isDisabled(), true, "a classical method has nothing to resample");
 
+  // "stack copies" changes packing only: the shown layout is packed again, not flattened again
+  await page.evaluate(() => {
+    window.statuses = [];
+    const s = document.getElementById("status");
+    new MutationObserver(() => window.statuses.push(s.textContent)).observe(s, { childList: true, characterData: true, subtree: true });
+  });
+  await page.click("#stack");
+  assert.match(await waitDone(page), /done in/);
+  const statuses = await page.evaluate(() => window.statuses);
+  assert.ok(statuses.some((x) => /packing again/.test(x)), statuses.join(" | "));
+  assert.ok(!statuses.some((x) => /flattening|finding the charts/.test(x)), statuses.join(" | "));
+  assert.match(await page.locator("#layout-caption").textContent(), /harmonic/);
+  await page.click("#stack");
+  assert.match(await waitDone(page), /done in/);
+
   // heat map with its legend; the 3D view on the file's own UVs
   await page.selectOption("#heat", "conformal");
   await waitDone(page);

@@ -162,6 +162,28 @@ test("every method unwraps, and compare() gives one row per method", { skip: noF
   for (const r of noUv.slice(1)) assertFiniteMetrics(r.metrics, r.method);
 });
 
+test("repack() packs the last unwrap again without flattening it again", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  assert.throws(() => u.repack({}), /call unwrap\(\) first/);
+  const bytes = read(fixtures.find((f) => f.includes("tool_axe")) ?? fixtures[0]);
+  const base = { method: "lscm+rectify" };
+  u.unwrap(bytes, base);
+  const stages = [];
+  for (const padding of [0, 12]) {
+    const opts = { ...base, pack: { ...dreamuv.defaultOptions().pack, padding } };
+    const again = u.repack(opts, (p) => stages.push(p.stage));
+    const direct = new dreamuv.Unwrapper().unwrap(bytes, opts);
+    assert.deepEqual(again.uv, direct.uv, `padding ${padding}`);
+    assert.deepEqual(again.metrics, direct.metrics);
+    assert.deepEqual(again.glb, direct.glb);
+    assert.equal(again.method, "lscm+rectify");
+  }
+  assert.ok(!stages.includes("flatten") && !stages.includes("charts"), stages.join(","));
+  assert.ok(stages.includes("pack") && stages.includes("export"));
+  // the last result is the repacked one
+  assert.ok(u.renderLayout(null, { size: 64 }).length > 0);
+});
+
 test("evaluate() equals metrics() and names the missing UV set", { skip: noFixtures }, () => {
   const u = new dreamuv.Unwrapper();
   for (const file of fixtures) {
@@ -266,7 +288,7 @@ test("bad input throws an Error with the library's message, and the instance kee
     }
   }
   assert.throws(() => u.unwrap(good, { method: "gt" }), /own layout/);
-  assert.throws(() => u.unwrap(good, { method: "slim" }), /invalid options: unknown variant `slim`/);
+  assert.throws(() => u.unwrap(good, { method: "slim" }), /invalid options: .*unknown method "slim"/);
   assert.throws(() => u.unwrap(good, { uv_target: "sideways" }), /invalid options/);
   // the caps: a mesh over one fails with a message naming the option, before any work on it
   const capped = [
@@ -277,9 +299,16 @@ test("bad input throws an Error with the library's message, and the instance kee
   ];
   for (const [opts, re] of capped) assert.throws(() => u.unwrap(good, opts), re, JSON.stringify(opts));
   assert.throws(() => u.meshData({ "a.glb": good }, { load: { max_bytes: 100 } }), /file "a\.glb": bytes = /);
-  // a progress callback that throws aborts the unwrap with its own exception
+  // a progress callback that throws stops the unwrap at once, with its own exception
   const stop = new Error("stop here");
-  assert.throws(() => u.unwrap(good, {}, () => { throw stop; }), (e) => e === stop);
+  const seen = [];
+  const throwing = (p) => {
+    seen.push(p.stage);
+    if (p.stage === "charts") throw stop;
+  };
+  assert.throws(() => u.unwrap(good, {}, throwing), (e) => e === stop);
+  assert.deepEqual(seen, ["parse", "parse", "charts"], "nothing runs after the callback threw");
+  assert.throws(() => u.compare(good, {}, () => { throw stop; }), (e) => e === stop);
   // still usable
   assert.equal(u.unwrap(good).faces > 0, true);
 });
