@@ -29,15 +29,15 @@ impl BenchArgs {
         let (reps, model) = (self.reps, &self.model);
         // the model is timed when its weights are there (the shipped default, or --weights)
         let net = if model.weights.is_file() {
-            model.load(&[Method::Model])?
+            model.load(&[Method::MODEL])?
         } else {
             None
         };
         let mut methods = vec![
-            Method::Lscm,
-            Method::LscmAlign,
-            Method::Harmonic,
-            Method::LscmRectify,
+            Method::LSCM,
+            Method::LSCM_ALIGN,
+            Method::HARMONIC,
+            Method::LSCM_RECTIFY,
         ];
         if net.is_some() {
             methods.extend(Method::LEARNED);
@@ -66,7 +66,7 @@ impl BenchArgs {
                 let net = net.as_ref().map(|n| &n.0);
                 for _ in 0..reps.max(1) {
                     let t0 = Instant::now();
-                    unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut |_, _, _| {})?;
+                    unwrap::unwrap_mesh_with(&asset.mesh, &opts, net, &mut unwrap::no_progress)?;
                     best = best.min(t0.elapsed().as_secs_f64() * 1e3);
                 }
                 let per_step = if method.is_learned() {
@@ -77,7 +77,7 @@ impl BenchArgs {
                 } else {
                     "–".to_string()
                 };
-                if method == Method::Lscm {
+                if method == Method::LSCM {
                     base = best;
                 }
                 println!(

@@ -86,7 +86,7 @@ impl UnwrapArgs {
             method: self.method()?,
             ..Default::default()
         };
-        if opts.method == Method::Gt {
+        if opts.method == Method::GT {
             return Err(Error::InvalidOption {
                 name: "method",
                 reason: "gt is the file's own layout; pick a method that unwraps".into(),
@@ -112,7 +112,7 @@ impl UnwrapArgs {
             &asset.mesh,
             &opts,
             net.as_ref().map(|n| &n.0),
-            &mut |_, _, _| {},
+            &mut unwrap::no_progress,
         )?;
         for w in asset.mesh.warnings.iter().chain(&out.warnings) {
             eprintln!("warning: {w}");
