@@ -354,6 +354,15 @@ cmd_test() {
     printf '%sdreamuv test: OK: %d passed, %d skipped in %ds%s\n' "$GREEN" "$passed" "$skipped" "$(($(now) - t0))" "$OFF"
 }
 
+# Record the golden files again (tests/golden.rs): each fixture's scores and layout image per method, in
+# tests/golden/. The test compares with them otherwise; review `git diff --stat tests/golden` before committing.
+cmd_golden() {
+    ensure_cargo
+    say "recording tests/golden/ (tests/golden.rs)"
+    run env DREAMUV_BLESS=1 cargo test --release --test golden "$@"
+    say "recorded: $(find tests/golden -type f | wc -l) files, $(du -sh tests/golden | cut -f1); review git diff --stat tests/golden"
+}
+
 # ------------------------------------------------------------------------------------------ serve, bench
 
 SERVE_PY='
@@ -474,6 +483,8 @@ usage: ./build.sh [command] [args]
                    the wasm build, npm deps of tests/js, tests/node and tests/e2e, node --test
                    tests/node/*.test.mjs, then the page in headless Chromium (tests/e2e, screenshots in
                    $TARGET_DIR/e2e); ends with a summary line and exits non-zero on any failure
+  golden           record the golden files of tests/golden.rs again (DREAMUV_BLESS=1 cargo test --release
+                   --test golden): per fixture and method the scores (JSON) and the layout (PNG) in tests/golden/
   serve [port]     build www/pkg if missing, then serve www/ at http://127.0.0.1:PORT/ (default 8080)
   bench [args]     target/release/dreamuv bench [args], then, when www/pkg is built, the wasm benchmark
                    (tests/node/bench.mjs) and the page in headless Chromium (tests/e2e/bench.mjs: wasm size,
@@ -499,6 +510,7 @@ build) cmd_build "$@" ;;
 native) cmd_native "$@" ;;
 wasm) cmd_wasm "$@" ;;
 test) cmd_test "$@" ;;
+golden) cmd_golden "$@" ;;
 serve) cmd_serve "$@" ;;
 bench) cmd_bench "$@" ;;
 fuzz) cmd_fuzz "$@" ;;
