@@ -27,9 +27,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use dreamuv::model::FlowNet;
 use dreamuv::render::{render_png, RenderOptions};
-use dreamuv::unwrap::{unwrap_mesh_with, Unwrapped};
+use dreamuv::unwrap::{no_progress, unwrap_mesh_with, Unwrapped};
+use dreamuv::Model;
 use dreamuv::{metrics, Mesh, Method, UnwrapOptions};
 use serde_json::{json, Value};
 use tiny_skia::Pixmap;
@@ -65,47 +65,47 @@ struct Config {
 const CONFIGS: [Config; 9] = [
     Config {
         name: "lscm",
-        method: Method::Lscm,
+        method: Method::LSCM,
         reseam: false,
     },
     Config {
         name: "lscm+align",
-        method: Method::LscmAlign,
+        method: Method::LSCM_ALIGN,
         reseam: false,
     },
     Config {
         name: "harmonic",
-        method: Method::Harmonic,
+        method: Method::HARMONIC,
         reseam: false,
     },
     Config {
         name: "abf",
-        method: Method::Abf,
+        method: Method::ABF,
         reseam: false,
     },
     Config {
         name: "lscm+rectify",
-        method: Method::LscmRectify,
+        method: Method::LSCM_RECTIFY,
         reseam: false,
     },
     Config {
         name: "model",
-        method: Method::Model,
+        method: Method::MODEL,
         reseam: false,
     },
     Config {
         name: "model+rectify",
-        method: Method::ModelRectify,
+        method: Method::MODEL_RECTIFY,
         reseam: false,
     },
     Config {
         name: "reseam-lscm+rectify",
-        method: Method::LscmRectify,
+        method: Method::LSCM_RECTIFY,
         reseam: true,
     },
     Config {
         name: "reseam-model+rectify",
-        method: Method::ModelRectify,
+        method: Method::MODEL_RECTIFY,
         reseam: true,
     },
 ];
@@ -155,13 +155,12 @@ fn actual_dir() -> PathBuf {
 }
 
 /// The shipped weights, loaded once.
-fn model() -> &'static FlowNet {
-    static MODEL: OnceLock<FlowNet> = OnceLock::new();
+fn model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
     MODEL.get_or_init(|| {
         let path = root().join("crate/weights/default.safetensors");
         let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        FlowNet::from_safetensors(&bytes, None)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        Model::from_safetensors(&bytes, None).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     })
 }
 
@@ -325,7 +324,7 @@ fn run(fixture: &str, mesh: &Mesh, cfg: &Config) -> (String, Option<Vec<u8>>) {
         ..Default::default()
     };
     let net = cfg.method.is_learned().then(model);
-    let out = unwrap_mesh_with(mesh, &opts, net, &mut |_, _, _| {})
+    let out = unwrap_mesh_with(mesh, &opts, net, &mut no_progress)
         .unwrap_or_else(|e| panic!("{fixture} {}: unwrap failed: {e}", cfg.name));
     let json = summary(fixture, cfg, mesh, &out);
     let text = serde_json::to_string_pretty(&json).expect("a JSON value serialises") + "\n";
