@@ -183,15 +183,17 @@ wasm_opt() {
     rm -f "$bg.opt" "$bg.opt.log"
 }
 
-# Two modules: the engine (dreamuv: model, unwrap, metrics, layout images; the page runs it in a worker)
-# and the 3D view (dreamuv-viewer: wgpu; the page's main thread).
+# Two modules: the engine (package dreamuv-web, the shell over dreamuv: model, unwrap, metrics, layout
+# images; the page runs it in a worker), written out as dreamuv.js + dreamuv_bg.wasm, and the 3D view
+# (dreamuv-viewer: wgpu; the page's main thread).
+WASM_MODULES=(dreamuv_web:dreamuv dreamuv_viewer:dreamuv_viewer) # cargo's artifact name : name in www/pkg
 cmd_wasm() {
-    local t0 dir crate wasm bg raw gz
+    local t0 dir module crate name wasm bg raw gz
     t0="$(now)"
     ensure_cargo
     select_wasm_toolchain
     dir="$WASM_TARGET_BASE/$WASM_MODE"
-    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv -p dreamuv-viewer --lib)
+    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv-web -p dreamuv-viewer --lib)
     [ "$WASM_MODE" = debian ] && args+=(-Z build-std=std,panic_abort)
     say "wasm32 build ($WASM_MODE) into $dir"
     printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${args[*]}" "$OFF"
@@ -200,10 +202,11 @@ cmd_wasm() {
     ensure_wasm_bindgen
     say "JS glue into www/pkg"
     rm -rf "$PKG_DIR"
-    for crate in dreamuv dreamuv_viewer; do
+    for module in "${WASM_MODULES[@]}"; do
+        crate="${module%%:*}" name="${module#*:}"
         wasm="$dir/$WASM_TRIPLE/$WASM_PROFILE/$crate.wasm"
         [ -f "$wasm" ] || die "the build produced no $wasm"
-        run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" "$wasm"
+        run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" --out-name "$name" "$wasm"
     done
     wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm"
     # the viewer is not hot: smaller beats faster
@@ -212,11 +215,12 @@ cmd_wasm() {
     if [ -f "$ROOT/crate/weights/default.safetensors" ]; then
         run cp "$ROOT/crate/weights/default.safetensors" "$PKG_DIR/default.safetensors"
     fi
-    for crate in dreamuv dreamuv_viewer; do
-        bg="$PKG_DIR/${crate}_bg.wasm"
+    for module in "${WASM_MODULES[@]}"; do
+        name="${module#*:}"
+        bg="$PKG_DIR/${name}_bg.wasm"
         raw="$(wc -c <"$bg")"
         gz="$(gzip -9c "$bg" | wc -c)"
-        say "www/pkg: ${crate}_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip)"
+        say "www/pkg: ${name}_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip)"
     done
     say "www/pkg ready in $(($(now) - t0)) s"
 }
@@ -469,7 +473,8 @@ usage: ./build.sh [command] [args]
 
   build            (default) native release build, then the wasm package: www/pkg/dreamuv.js + dreamuv_bg.wasm
   native           native release build only: $TARGET_DIR/release/dreamuv
-  wasm             wasm32 build + JS glue (wasm-bindgen --target web) into www/pkg only
+  wasm             wasm32 build of crate/web (dreamuv-web) and crate/viewer (dreamuv-viewer) + JS glue
+                   (wasm-bindgen --target web) into www/pkg only: dreamuv.js, dreamuv_viewer.js
   test             what CI runs: cargo fmt --check (if rustfmt is installed), cargo test --workspace,
                    the wasm build, npm deps of tests/js, tests/node and tests/e2e, node --test
                    tests/node/*.test.mjs, then the page in headless Chromium (tests/e2e, screenshots in

@@ -5,6 +5,7 @@
 //! | stage | module | key items |
 //! |---|---|---|
 //! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
+//! | a glTF's external files (main file, URIs, embedded images) | [`io`] (`files.rs`) | [`io::main_file`], [`io::external_uris`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
@@ -14,13 +15,13 @@
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | unwrap a whole mesh | [`unwrap`] | [`Method`], [`UnwrapOptions`], [`unwrap::unwrap_mesh`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
-//! | protocols A and B over files | [`eval`] | [`eval::Table`] |
+//! | protocols A and B over files (native only) | [`eval`] | [`eval::Table`] |
 //! | draw a layout | [`render`] | [`render::render_layout`] |
 //! | write glTF back | [`io`] | [`io::export_glb`] |
 //!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
-//! converted on import and export. The `dreamuv` binary (`src/bin`) and the wasm shell (`wasm.rs`) are thin
-//! layers over these modules.
+//! converted on import and export. The `dreamuv` binary (`src/bin`) and the browser shell (package
+//! `dreamuv-web`, `crate/web`) are thin layers over these modules.
 //!
 //! ```no_run
 //! let bytes = std::fs::read("model.glb").unwrap();
@@ -34,6 +35,7 @@
 pub mod charts;
 pub mod classic;
 mod error;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod eval;
 pub mod features;
 pub mod flow;
@@ -50,8 +52,6 @@ pub mod seams;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod train;
 pub mod unwrap;
-#[cfg(target_arch = "wasm32")]
-mod wasm;
 
 /// The vector types of the API (`Vec2`, `Vec3`), re-exported so callers use the same version.
 pub use glam;

@@ -491,34 +491,19 @@ fn read_asset(path: &Path, limits: &LoadOptions) -> Result<Asset> {
         });
     }
     let bytes = std::fs::read(path).map_err(io_error)?;
-    let is_json = bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{');
-    if !is_json {
+    let uris = io::external_uris(&bytes);
+    if uris.is_empty() {
         return io::load(&bytes, limits);
     }
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let mut files = HashMap::new();
-    if let Ok(doc) = serde_json::from_slice::<serde_json::Value>(&bytes) {
-        let dir = path.parent().unwrap_or(Path::new("."));
-        for key in ["buffers", "images"] {
-            for b in doc
-                .get(key)
-                .and_then(|b| b.as_array())
-                .into_iter()
-                .flatten()
-            {
-                if let Some(uri) = b.get("uri").and_then(|u| u.as_str()) {
-                    if !uri.starts_with("data:") {
-                        if let Ok(data) = std::fs::read(dir.join(uri)) {
-                            files.insert(uri.to_string(), data);
-                        }
-                    }
-                }
-            }
-        }
-    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut files: HashMap<String, Vec<u8>> = uris
+        .into_iter()
+        .filter_map(|uri| std::fs::read(dir.join(&uri)).ok().map(|data| (uri, data)))
+        .collect();
     files.insert(name.clone(), bytes);
     io::load_files(&name, &files, limits)
 }

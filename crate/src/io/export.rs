@@ -443,7 +443,7 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
                 .and_then(|r| r.split([';', ',']).next())
                 .filter(|m| m.starts_with("image/"))
                 .map(str::to_string);
-            let (Some(mime), Some(bytes)) = (mime, super::import::decode_data_uri(uri)) else {
+            let (Some(mime), Some(bytes)) = (mime, super::files::decode_data_uri(uri)) else {
                 continue;
             };
             let align = out.bin.len().div_ceil(4) * 4;

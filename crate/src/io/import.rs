@@ -7,7 +7,6 @@
 
 use std::collections::{HashMap, HashSet};
 
-use base64::Engine as _;
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use gltf::json;
 use gltf::json::mesh::{Mode, Semantic};
@@ -15,6 +14,7 @@ use gltf::json::validation::Checked;
 use serde_json::Value;
 
 use super::access::{array_len, item, Doc};
+use super::files::{decode_data_uri, embed_images, resolve};
 use super::{glb, Asset, LoadOptions, PrimitiveSource};
 use crate::{tri_area_3d, weld_positions, Error, Mesh, PrimitiveInfo, Result, SourceVertex};
 
@@ -62,7 +62,8 @@ pub(crate) fn load(
             option: "max_bytes",
         });
     }
-    let (json_bytes, bin) = if glb::is_glb(bytes) {
+    let is_glb = glb::is_glb(bytes);
+    let (json_bytes, bin) = if is_glb {
         let c = glb::split(bytes)?;
         (c.json, c.bin)
     } else {
@@ -77,7 +78,7 @@ pub(crate) fn load(
     let json_bytes = json_bytes
         .strip_prefix(b"\xEF\xBB\xBF")
         .unwrap_or(json_bytes);
-    let json: Value =
+    let mut json: Value =
         serde_json::from_slice(json_bytes).map_err(|e| Error::Malformed(format!("JSON: {e}")))?;
     if !json.is_object() {
         return Err(Error::NotGltf("the JSON is not an object".into()));
@@ -94,6 +95,10 @@ pub(crate) fn load(
             )))
         }
         Some(_) => {}
+    }
+    // A `.gltf`'s external images go into the document, so the exported GLB carries them.
+    if let (false, Some(files)) = (is_glb, files) {
+        embed_images(&mut json, main, files);
     }
     let buffers = load_buffers(&json, bin, main, files, opts)?;
     let doc = Doc {
@@ -207,71 +212,6 @@ fn counts(json: &Value, mesh: usize, p: usize) -> (usize, usize) {
         _ => 0,
     };
     (tris, verts)
-}
-
-/// Decode `%XX` escapes (invalid escapes are kept as they are).
-pub(crate) fn percent_decode(s: &str) -> Vec<u8> {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while let Some(&c) = b.get(i) {
-        if c == b'%' {
-            let hex = b
-                .get(i + 1..i + 3)
-                .and_then(|h| std::str::from_utf8(h).ok())
-                .and_then(|h| u8::from_str_radix(h, 16).ok());
-            if let Some(v) = hex {
-                out.push(v);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(c);
-        i += 1;
-    }
-    out
-}
-
-/// The bytes of a `data:` URI (base64 or percent-encoded), or `None` when it is not one.
-pub(crate) fn decode_data_uri(uri: &str) -> Option<Vec<u8>> {
-    let rest = uri.strip_prefix("data:")?;
-    let (head, payload) = rest.split_once(',')?;
-    if head.ends_with(";base64") {
-        base64::engine::general_purpose::STANDARD
-            .decode(payload.trim())
-            .ok()
-    } else {
-        Some(percent_decode(payload))
-    }
-}
-
-/// `a/b/../c` → `a/c`; `./x` → `x`.
-fn normalize_path(p: &str) -> String {
-    let mut parts: Vec<&str> = Vec::new();
-    for seg in p.split('/') {
-        match seg {
-            "" | "." => {}
-            ".." => {
-                parts.pop();
-            }
-            s => parts.push(s),
-        }
-    }
-    parts.join("/")
-}
-
-/// Find an external buffer: relative to `main`'s folder (percent-decoded), then the URI as given.
-fn resolve<'a>(main: &str, uri: &str, files: &'a HashMap<String, Vec<u8>>) -> Option<&'a Vec<u8>> {
-    let decoded = String::from_utf8_lossy(&percent_decode(uri)).into_owned();
-    let main = main.replace('\\', "/");
-    let dir = main.rfind('/').map_or("", |i| main.get(..=i).unwrap_or(""));
-    let candidates = [
-        normalize_path(&format!("{dir}{decoded}")),
-        decoded.clone(),
-        normalize_path(&decoded),
-        uri.to_string(),
-    ];
-    candidates.iter().find_map(|c| files.get(c))
 }
 
 /// Load every buffer, each cut to exactly its `byteLength`.

@@ -3,7 +3,8 @@
 //! | what | item |
 //! |---|---|
 //! | read a `.glb`, or a `.gltf` whose buffers are data URIs | [`load`] |
-//! | read a `.gltf` with external buffers given as a name → bytes map | [`load_files`] |
+//! | read a `.gltf` with its external buffers and images given as a name → bytes map | [`load_files`] |
+//! | which entry of such a map is the model; the external files a `.gltf` names | [`main_file`], [`external_uris`] |
 //! | limits (triangles, bytes) | [`LoadOptions`] |
 //! | the loaded mesh plus the source document | [`Asset`] |
 //! | write the same file back as one GLB with a new UV set | [`export_glb`], [`ExportOptions`], [`UvTarget`] |
@@ -19,7 +20,8 @@
 //! from the JSON before anything large is allocated, so no input makes the loader panic.
 //!
 //! **Export** works on the original JSON, so everything the loader does not understand (extensions, extras,
-//! materials, animations, skins, images, ...) is kept. All buffers go into the single BIN chunk; each loaded
+//! materials, animations, skins, images, ...) is kept. All buffers and embedded images go into the single
+//! BIN chunk (external images found by [`load_files`] are embedded on import, `files.rs`); each loaded
 //! primitive gets new vertices split along the layout's seams, every attribute (and morph target) copied
 //! for them, new indices and the new UV set. Accessors the old primitives used stay in the file (unused),
 //! so indices that other objects or unknown extensions hold stay valid.
@@ -39,6 +41,7 @@
 
 mod access;
 mod export;
+mod files;
 mod glb;
 mod import;
 #[cfg(test)]
@@ -49,6 +52,8 @@ use std::collections::HashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::{Mesh, Result, UvLayout};
+
+pub use files::{external_uris, main_file};
 
 /// Limits for loading, checked from the file's JSON before anything large is allocated. A file over a limit
 /// fails with [`crate::Error::TooLarge`], which names the limit and the option that raises it.
@@ -141,10 +146,13 @@ pub fn load(bytes: &[u8], opts: &LoadOptions) -> Result<Asset> {
     import::load(bytes, "", None, opts)
 }
 
-/// Load `main` from `files`, resolving external buffer URIs against the other entries of the map.
+/// Load `main` from `files`, resolving external buffer and image URIs against the other entries of the map.
 ///
 /// URIs are percent-decoded and taken relative to `main`'s folder (`"scene/a.gltf"` + `"bin/a.bin"` →
-/// `"scene/bin/a.bin"`); the bare URI is tried too. The main file itself may be a `.glb` or a `.gltf`.
+/// `"scene/bin/a.bin"`); the bare URI is tried too. The main file itself may be a `.glb` or a `.gltf`; a
+/// `.gltf`'s external images found in the map are embedded (as data URIs in [`Asset::json`]), so
+/// [`export_glb`] writes a self-contained GLB. [`main_file`] picks `main` from a map; [`external_uris`]
+/// lists the files a `.gltf` names, for a caller that reads them from disk.
 pub fn load_files(
     main: &str,
     files: &HashMap<String, Vec<u8>>,

@@ -1,9 +1,11 @@
-//! The browser shell: the only module that knows wasm-bindgen.
+//! `dreamuv-web`, the browser shell of [`dreamuv`]: the only package that knows wasm-bindgen. It builds
+//! to `www/pkg/dreamuv.js` + `dreamuv_bg.wasm` (`./build.sh wasm`), the module the page's worker runs; on
+//! other targets the library is empty.
 //!
 //! Converts JS values to and from the pure core and nothing more: options and small results go through
 //! serde-wasm-bindgen (so JS sees the same field names and defaults as the CLI and the results files), big
 //! arrays as typed arrays. Every fallible call returns an `Err` that JS receives as a thrown `Error` carrying
-//! the crate's [`Error`](crate::Error) message ("not a glTF file: ...", "mesh 0 primitive 1 has no
+//! the crate's [`Error`](dreamuv::Error) message ("not a glTF file: ...", "mesh 0 primitive 1 has no
 //! TEXCOORD_0", ...).
 //!
 //! | JS | what |
@@ -21,8 +23,9 @@
 //!
 //! `files` is a `Uint8Array` (a `.glb` or self-contained `.gltf`), or a `Map` / plain object from file name
 //! to `Uint8Array` for a `.gltf` with its `.bin` buffers and textures (names relative to one another, as in
-//! a dropped folder). The model file among them is the one `.glb`/`.gltf` (or `options.main`). External
-//! images found among the files are embedded, so the exported GLB is self-contained.
+//! a dropped folder). The model file among them is the one `.glb`/`.gltf` (or `options.main`,
+//! [`io::main_file`]); [`io::load_files`] resolves the rest and embeds the external images found among the
+//! files, so the exported GLB is self-contained and the same as the CLI's for the same folder.
 //!
 //! UVs returned to JS are per face corner (6 floats per face, in the order of the mesh's faces), **v up**
 //! as in the rest of the crate (glTF's `1 - v` is applied only inside the exported GLB).
@@ -38,19 +41,20 @@
 //! await init();
 //! const out = new Unwrapper().unwrap(bytes, { method: "lscm+align" }, (p) => console.log(p.stage));
 //! ```
+#![cfg(target_arch = "wasm32")]
+#![warn(missing_docs)]
 
 use std::collections::HashMap;
 
-use base64::Engine as _;
 use js_sys::{Array, Float32Array, Function, Object, Reflect, Uint32Array, Uint8Array};
 use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
-use crate::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
-use crate::render::{self, RenderOptions};
-use crate::unwrap::{self, Method, UnwrapOptions};
-use crate::UvLayout;
+use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
+use dreamuv::render::{self, RenderOptions};
+use dreamuv::unwrap::{self, Method, UnwrapOptions};
+use dreamuv::UvLayout;
 
 /// Errors cross the boundary as JS values: a crate error becomes an `Error`, and an exception thrown by a
 /// progress callback passes through untouched.
@@ -93,7 +97,7 @@ pub fn methods() -> Array {
 
 /// Score the first UV set (TEXCOORD_0) of a `.glb` or self-contained `.gltf` file.
 ///
-/// Returns a plain object with the fields of [`Metrics`](crate::Metrics)
+/// Returns a plain object with the fields of [`Metrics`](dreamuv::Metrics)
 /// (`e_conf`, `e_iso`, `overlap`, `s_rect`, `islands`, `pack`, `flipped`, ...).
 /// Throws an `Error` for bytes that are not glTF, a malformed file, or a mesh without UVs.
 #[wasm_bindgen]
@@ -101,7 +105,7 @@ pub fn metrics(glb_bytes: &[u8]) -> JsResult<JsValue> {
     let asset = io::load(glb_bytes, &LoadOptions::default()).map_err(js_error)?;
     let mesh = &asset.mesh;
     let layout = mesh.uv_layout(0).map_err(js_error)?;
-    to_js(&crate::metrics::evaluate(
+    to_js(&dreamuv::metrics::evaluate(
         &mesh.positions,
         &mesh.faces,
         &layout.uv,
@@ -175,7 +179,7 @@ struct SourceOptions {
 #[derive(Serialize)]
 struct CompareRow {
     method: &'static str,
-    metrics: Option<crate::Metrics>,
+    metrics: Option<dreamuv::Metrics>,
     error: Option<String>,
     /// Wall time of the unwrap (or of reading the layout, for `gt`), in milliseconds.
     ms: f64,
@@ -195,7 +199,7 @@ struct Last {
 /// methods need none. Holds the last unwrap so its layout can be drawn again with other options.
 #[wasm_bindgen]
 pub struct Unwrapper {
-    model: Option<crate::model::FlowNet>,
+    model: Option<dreamuv::model::FlowNet>,
     last: Option<Last>,
 }
 
@@ -207,7 +211,7 @@ impl Unwrapper {
     #[wasm_bindgen(constructor)]
     pub fn new(weights: Option<Vec<u8>>) -> JsResult<Unwrapper> {
         let model = match weights.filter(|w| !w.is_empty()) {
-            Some(w) => Some(crate::model::FlowNet::from_safetensors(&w, None).map_err(js_error)?),
+            Some(w) => Some(dreamuv::model::FlowNet::from_safetensors(&w, None).map_err(js_error)?),
             None => None,
         };
         Ok(Unwrapper { model, last: None })
@@ -301,7 +305,7 @@ impl Unwrapper {
         progress.report("export", 1, 1)?;
         progress.report("metrics", 0, 1)?;
         let mesh = &asset.mesh;
-        let m = crate::metrics::evaluate(
+        let m = dreamuv::metrics::evaluate(
             &mesh.positions,
             &mesh.faces,
             &out.layout.uv,
@@ -361,7 +365,7 @@ impl Unwrapper {
             };
             let row = match layout {
                 Ok((layout, charts, fallbacks)) => {
-                    let m = crate::metrics::evaluate(
+                    let m = dreamuv::metrics::evaluate(
                         &mesh.positions,
                         &mesh.faces,
                         &layout.uv,
@@ -401,7 +405,7 @@ impl Unwrapper {
         let asset = load_asset(files, options)?;
         let mesh = &asset.mesh;
         let layout = mesh.uv_layout(src.uv_set).map_err(js_error)?;
-        to_js(&crate::metrics::evaluate(
+        to_js(&dreamuv::metrics::evaluate(
             &mesh.positions,
             &mesh.faces,
             &layout.uv,
@@ -514,7 +518,7 @@ impl Unwrapper {
         &self,
         files: &JsValue,
         options: &JsValue,
-        draw: impl FnOnce(&Asset, &UvLayout, &RenderOptions) -> crate::Result<T>,
+        draw: impl FnOnce(&Asset, &UvLayout, &RenderOptions) -> dreamuv::Result<T>,
     ) -> JsResult<T> {
         let render: RenderOptions = from_js_or_default(options, "render options")?;
         let src: SourceOptions = from_js_or_default(options, "render options")?;
@@ -564,12 +568,9 @@ fn load_asset(files: &JsValue, options: &JsValue) -> JsResult<Asset> {
     if let Some(bytes) = as_bytes(files, &opts)? {
         return io::load(&bytes, &opts).map_err(js_error);
     }
-    let mut map = read_file_map(files, &opts)?;
-    let main = pick_main(&map, input.main.as_deref())?;
-    if let Some(doc) = map.get(&main).and_then(|b| embed_images(&main, b, &map)) {
-        map.insert(main.clone(), doc);
-    }
-    io::load_files(&main, &map, &opts).map_err(js_error)
+    let map = read_file_map(files, &opts)?;
+    let main = io::main_file(&map, input.main.as_deref()).map_err(js_error)?;
+    io::load_files(main, &map, &opts).map_err(js_error)
 }
 
 /// A `Uint8Array` / `ArrayBuffer` as a view (nothing copied yet); `None` for anything else.
@@ -596,7 +597,7 @@ fn check_bytes(name: &str, len: usize, opts: &LoadOptions) -> JsResult<()> {
     if len > opts.max_bytes {
         return Err(error_value(&format!(
             "{name}: {}",
-            crate::Error::TooLarge {
+            dreamuv::Error::TooLarge {
                 what: "bytes",
                 value: len,
                 limit: opts.max_bytes,
@@ -633,112 +634,6 @@ fn read_file_map(files: &JsValue, opts: &LoadOptions) -> JsResult<HashMap<String
         return Err(error_value("no files given"));
     }
     Ok(map)
-}
-
-/// The model file of a map: `main` when given, else the one `.glb`/`.gltf` entry.
-fn pick_main(map: &HashMap<String, Vec<u8>>, main: Option<&str>) -> JsResult<String> {
-    if let Some(m) = main {
-        return if map.contains_key(m) {
-            Ok(m.to_string())
-        } else {
-            Err(error_value(&format!(
-                "options.main {m:?} is not among the files given"
-            )))
-        };
-    }
-    let mut models: Vec<&String> = map
-        .keys()
-        .filter(|k| {
-            let k = k.to_ascii_lowercase();
-            k.ends_with(".glb") || k.ends_with(".gltf")
-        })
-        .collect();
-    models.sort();
-    match models.as_slice() {
-        [one] => Ok((*one).clone()),
-        [] => {
-            let mut names: Vec<&String> = map.keys().collect();
-            names.sort();
-            let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
-            Err(error_value(&format!(
-                "no .glb or .gltf among the files given ({})",
-                names.join(", ")
-            )))
-        }
-        many => {
-            let names: Vec<&str> = many.iter().map(|s| s.as_str()).collect();
-            Err(error_value(&format!(
-                "several models among the files ({}): choose one with options.main",
-                names.join(", ")
-            )))
-        }
-    }
-}
-
-/// A `.gltf` whose external images are among `files`, rewritten with those images as data URIs, so that
-/// export puts them into the GLB. `None` when there is nothing to embed (or `bytes` is not glTF JSON).
-fn embed_images(main: &str, bytes: &[u8], files: &HashMap<String, Vec<u8>>) -> Option<Vec<u8>> {
-    if bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
-        return None;
-    }
-    let mut doc: serde_json::Value = serde_json::from_slice(bytes).ok()?;
-    let dir = main.rfind('/').map_or("", |i| &main[..=i]);
-    let mut changed = false;
-    for img in doc.get_mut("images")?.as_array_mut()? {
-        let Some(uri) = img.get("uri").and_then(|u| u.as_str()) else {
-            continue;
-        };
-        if uri.starts_with("data:") {
-            continue;
-        }
-        let decoded = percent_decode(uri);
-        let found = [format!("{dir}{decoded}"), decoded.clone(), uri.to_string()]
-            .iter()
-            .find_map(|c| files.get(c));
-        let Some(data) = found else { continue };
-        let mime = image_mime(data, &decoded);
-        let encoded = base64::engine::general_purpose::STANDARD.encode(data);
-        img["uri"] = serde_json::Value::String(format!("data:{mime};base64,{encoded}"));
-        changed = true;
-    }
-    if changed {
-        serde_json::to_vec(&doc).ok()
-    } else {
-        None
-    }
-}
-
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
-}
-
-fn image_mime(data: &[u8], name: &str) -> &'static str {
-    if data.starts_with(b"\x89PNG") {
-        "image/png"
-    } else if data.starts_with(&[0xff, 0xd8]) {
-        "image/jpeg"
-    } else if data.len() > 12 && &data[8..12] == b"WEBP" {
-        "image/webp"
-    } else if name.to_ascii_lowercase().ends_with(".ktx2") {
-        "image/ktx2"
-    } else {
-        "application/octet-stream"
-    }
 }
 
 /// A layout's UVs per face corner: 6 floats per face (u0 v0 u1 v1 u2 v2), v up.
@@ -802,6 +697,6 @@ fn error_value(message: &str) -> JsValue {
     JsError::new(message).into()
 }
 
-fn js_error(e: crate::Error) -> JsValue {
+fn js_error(e: dreamuv::Error) -> JsValue {
     error_value(&e.to_string())
 }
