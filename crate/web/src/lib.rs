@@ -51,6 +51,7 @@ use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
+use dreamuv::glam::{Vec2, Vec3};
 use dreamuv::io::{self, Asset, ExportOptions, LoadOptions, UvTarget};
 use dreamuv::render::{self, RenderOptions};
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
@@ -418,16 +419,7 @@ impl Unwrapper {
     /// (`size`, `heat: "conformal" | "isometric"`, `heat_max`, `checker`, `seams`, `highlight`).
     #[wasm_bindgen(js_name = renderLayout)]
     pub fn render_layout(&self, files: &JsValue, options: &JsValue) -> JsResult<Uint8Array> {
-        let png = self.with_layout(files, options, |asset, layout, opts| {
-            let mesh = &asset.mesh;
-            render::render_png(
-                &mesh.positions,
-                &mesh.faces,
-                &layout.uv,
-                &layout.faces,
-                opts,
-            )
-        })?;
+        let png = self.with_layout(files, options, render::render_png)?;
         Ok(Uint8Array::from(png.as_slice()))
     }
 
@@ -435,16 +427,7 @@ impl Unwrapper {
     /// for `new ImageData(data, width, height)`.
     #[wasm_bindgen(js_name = renderLayoutRgba)]
     pub fn render_layout_rgba(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
-        let pm = self.with_layout(files, options, |asset, layout, opts| {
-            let mesh = &asset.mesh;
-            render::render_layout(
-                &mesh.positions,
-                &mesh.faces,
-                &layout.uv,
-                &layout.faces,
-                opts,
-            )
-        })?;
+        let pm = self.with_layout(files, options, render::render_layout)?;
         let mut data = Vec::with_capacity(pm.data().len());
         for p in pm.pixels() {
             let c = p.demultiply();
@@ -513,13 +496,30 @@ impl Unwrapper {
 }
 
 impl Unwrapper {
-    /// Run `draw` on the layout `renderLayout*` asks for.
+    /// Run `draw` (a `render` function: positions, faces, UVs, UV faces, options) on the layout
+    /// `renderLayout*` asks for.
     fn with_layout<T>(
         &self,
         files: &JsValue,
         options: &JsValue,
-        draw: impl FnOnce(&Asset, &UvLayout, &RenderOptions) -> dreamuv::Result<T>,
+        draw: impl FnOnce(
+            &[Vec3],
+            &[[u32; 3]],
+            &[Vec2],
+            &[[u32; 3]],
+            &RenderOptions,
+        ) -> dreamuv::Result<T>,
     ) -> JsResult<T> {
+        let draw = |asset: &Asset, layout: &UvLayout, opts: &RenderOptions| {
+            let mesh = &asset.mesh;
+            draw(
+                &mesh.positions,
+                &mesh.faces,
+                &layout.uv,
+                &layout.faces,
+                opts,
+            )
+        };
         let render: RenderOptions = from_js_or_default(options, "render options")?;
         let src: SourceOptions = from_js_or_default(options, "render options")?;
         if files.is_null() || files.is_undefined() {
