@@ -334,13 +334,8 @@ fn every_flattened_fixture_chart_is_valid_after_finalize() {
                     let aligned = unwrap::flatten_chart(&c, Method::LscmAlign).unwrap();
                     applied += usize::from(uv != aligned);
                 }
-                let r = post::finalize(
-                    &c.positions,
-                    &c.triangles,
-                    &mut uv,
-                    &FinalizeOptions::default(),
-                )
-                .unwrap();
+                let r = post::finalize(&c.patch().unwrap(), &mut uv, &FinalizeOptions::default())
+                    .unwrap();
                 assert!(r.after.is_valid(), "{file} chart {} {method}: {r:?}", c.id);
                 let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
                 assert_eq!(

@@ -23,7 +23,7 @@ fn fixture_charts(name: &str, cfg: &Config) -> Vec<TrainChart> {
         .into_iter()
         .filter(|c| c.len() >= 4 && c.is_flattenable() && c.flipped_faces() == 0)
         .filter_map(|c| {
-            let g = features::encode(&c.positions, &c.triangles, cfg.k).ok()?;
+            let g = features::encode(&c.patch().ok()?, cfg.k).ok()?;
             let target = features::target_uv(&g, &c.uv, &c.triangles, cfg.frame)?;
             Some(TrainChart {
                 graph: g,

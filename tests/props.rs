@@ -4,7 +4,7 @@
 //! re-splitting positions is the identity.
 
 use dreamuv::metrics::evaluate;
-use dreamuv::{classic, weld_positions};
+use dreamuv::{classic, weld_positions, Patch};
 use glam::{Vec2, Vec3};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -78,10 +78,11 @@ proptest! {
 
     #[test]
     fn every_flattener_gives_finite_uvs((p, t) in chart()) {
+        let patch = Patch::new(0, &p, &t).unwrap();
         for (name, uv) in [
-            ("lscm", classic::lscm(&p, &t)),
-            ("abf", classic::abf(&p, &t)),
-            ("harmonic_disk", classic::harmonic_disk(&p, &t)),
+            ("lscm", classic::lscm(&patch)),
+            ("abf", classic::abf(&patch)),
+            ("harmonic_disk", classic::harmonic_disk(&patch)),
         ] {
             let uv = uv.unwrap_or_else(|e| panic!("{name}: {e}"));
             prop_assert_eq!(uv.len(), p.len());
@@ -96,7 +97,7 @@ proptest! {
         shift in (-50.0f32..50.0, -50.0f32..50.0),
         scale in 0.05f32..20.0,
     ) {
-        let uv = classic::lscm(&p, &t).unwrap();
+        let uv = classic::lscm(&Patch::new(0, &p, &t).unwrap()).unwrap();
         let base = evaluate(&p, &t, &uv, &t);
         let (s, c) = angle.sin_cos();
         let moved: Vec<Vec2> = uv

@@ -226,7 +226,7 @@ fn check_unwrap(name: &str, mesh: &Mesh, method: Method) -> usize {
             c.id,
             c.topology
         );
-        let v = dreamuv::post::check(&c.uv, &c.triangles).unwrap();
+        let v = dreamuv::post::check(&c.surface().unwrap(), &c.uv).unwrap();
         assert!(v.is_valid(), "{name} {method}: chart {} {v:?}", c.id);
     }
     out.charts.len()
@@ -434,7 +434,7 @@ fn merging_joins_charts_only_within_the_distortion_limit() {
                 continue; // not merged
             }
             let c = &chart.faces;
-            let uv = dreamuv::classic::lscm(&chart.positions, &chart.triangles).unwrap();
+            let uv = dreamuv::classic::lscm(&chart.patch().unwrap()).unwrap();
             let [conf, iso] = dreamuv::metrics::mean_distortion(
                 &chart.positions,
                 &chart.triangles,

@@ -248,7 +248,8 @@ pub fn sampler(data: &[u8]) {
     let Some(mesh) = small_mesh(data) else { return };
     let steps = 1 + (data.last().copied().unwrap_or(0) % 4) as usize;
     let net = model();
-    let Ok(graph) = dreamuv::features::encode(&mesh.positions, &mesh.faces, net.cfg.k) else {
+    let patch = dreamuv::Patch::new(0, &mesh.positions, &mesh.faces);
+    let Ok(graph) = patch.and_then(|p| dreamuv::features::encode(&p, net.cfg.k)) else {
         return;
     };
     let opts = flow::SampleOptions {

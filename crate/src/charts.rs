@@ -8,6 +8,17 @@
 //! Two notions of connectivity ([`Connectivity`]): faces sharing a UV *edge* (protocol A charts: every chart is
 //! a manifold surface) or sharing a UV *vertex* (the paper's `islands`).
 //!
+//! A [`Patch`] is a chart's surface checked once, the type every per-chart stage takes (the flatteners of
+//! [`crate::classic`], [`crate::post`], [`crate::rectify`], [`crate::features::encode`]):
+//!
+//! | item | what |
+//! |---|---|
+//! | [`Chart`], [`from_layout`], [`build_chart`] | the charts of a layout, with their maps back to the mesh |
+//! | [`classify`], [`Topology`] | disk, disk with holes, handles, closed, non-manifold |
+//! | [`Patch::new`] | every check a flattener needs, once, errors naming the chart ([`Chart::patch`]) |
+//! | [`Patch::surface`] | the index and manifold checks only: for checking and repairing layouts ([`Chart::surface`]) |
+//! | [`assemble`] | per-chart UVs back into one layout |
+//!
 //! ```
 //! use dreamuv::{charts, Mesh};
 //! use glam::{Vec2, Vec3};
@@ -25,8 +36,8 @@ use std::collections::HashMap;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::mesh::{boundary_loops, signed_area_2d, tri_area_3d};
-use crate::{Mesh, UvLayout};
+use crate::mesh::{boundary_loops, repeats_vertex, signed_area_2d, tri_area_3d, UnionFind};
+use crate::{Error, Mesh, Result, UvLayout};
 
 /// Which faces belong to one chart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -120,6 +131,197 @@ impl Chart {
     pub fn flipped_faces(&self) -> usize {
         count_flipped(&self.uv, &self.triangles)
     }
+
+    /// The chart's surface with every check a flattener needs ([`Patch::new`] with the chart's id).
+    pub fn patch(&self) -> Result<Patch<'_>> {
+        Patch::new(self.id, &self.positions, &self.triangles)
+    }
+
+    /// The chart's surface with the index and manifold checks only ([`Patch::surface`] with the chart's id).
+    pub fn surface(&self) -> Result<Patch<'_>> {
+        Patch::surface(self.id, &self.positions, &self.triangles)
+    }
+}
+
+/// One chart's surface in chart-local indexing, checked once: what every per-chart stage takes.
+///
+/// `triangles` index `positions` (model units), counter-clockwise seen from the front. The checks, in this
+/// order, each an [`Error::Chart`] naming the chart's `id`:
+/// 1. every position is finite ([`Patch::new`] only);
+/// 2. every index is in range;
+/// 3. the *proper* triangles (those without a repeated vertex; the others have no area and no edges) form a
+///    manifold whose boundary loops can be followed ([`boundary_loops`]);
+/// 4. ([`Patch::new`] only) there is a proper triangle, a boundary loop, one edge-connected piece (triangles
+///    sharing an edge are joined), and a positive, finite 3D area.
+///
+/// [`Patch::new`] makes all of them: a chart the flatteners take (a disk, or a disk with holes, when its
+/// Euler characteristic says so: see [`classify`]). [`Patch::surface`] makes checks 2 and 3: enough to check
+/// or repair a layout of a chart that need not flatten (closed, in several pieces, of zero area); a
+/// flattener given such a patch makes the remaining checks itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patch<'a> {
+    id: usize,
+    positions: &'a [Vec3],
+    triangles: &'a [[u32; 3]],
+    proper: Vec<[u32; 3]>,
+    used: Vec<bool>,
+    loops: Vec<Vec<u32>>,
+    area_3d: f64,
+    /// Checks 1 and 4 passed.
+    flattenable: bool,
+}
+
+impl<'a> Patch<'a> {
+    /// Every check (see the type's docs): a chart the flatteners take.
+    pub fn new(id: usize, positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Result<Self> {
+        check_finite(id, positions)?;
+        let mut patch = Patch::surface(id, positions, triangles)?;
+        patch.check_flattenable()?;
+        patch.flattenable = true;
+        Ok(patch)
+    }
+
+    /// The index and manifold checks only (checks 2 and 3 of the type's docs).
+    pub fn surface(id: usize, positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Result<Self> {
+        let n = positions.len();
+        check_indices(id, n, triangles)?;
+        let proper: Vec<[u32; 3]> = triangles
+            .iter()
+            .copied()
+            .filter(|t| !repeats_vertex(t))
+            .collect();
+        let loops = boundary_loops(&proper, n).map_err(|e| Error::chart(id, e))?;
+        let mut used = vec![false; n];
+        for t in &proper {
+            for &v in t {
+                used[v as usize] = true;
+            }
+        }
+        let area_3d = proper.iter().map(|t| tri_area_3d(positions, t)).sum();
+        Ok(Patch {
+            id,
+            positions,
+            triangles,
+            proper,
+            used,
+            loops,
+            area_3d,
+            flattenable: false,
+        })
+    }
+
+    /// The chart's id, named by every error about it.
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// Vertex positions (model units).
+    pub fn positions(&self) -> &'a [Vec3] {
+        self.positions
+    }
+
+    /// The triangles as given, repeated-vertex ones included.
+    pub fn triangles(&self) -> &'a [[u32; 3]] {
+        self.triangles
+    }
+
+    /// The triangles without a repeated vertex, in input order: the ones with topology and area.
+    pub fn proper(&self) -> &[[u32; 3]] {
+        &self.proper
+    }
+
+    /// Whether each vertex is used by a proper triangle.
+    pub fn used(&self) -> &[bool] {
+        &self.used
+    }
+
+    /// Boundary loops of the proper triangles (the interior on their left); empty when closed.
+    pub fn loops(&self) -> &[Vec<u32>] {
+        &self.loops
+    }
+
+    /// Total 3D area of the proper triangles (model units²).
+    pub fn area_3d(&self) -> f64 {
+        self.area_3d
+    }
+
+    /// [`Error::Chart`] naming this chart.
+    pub(crate) fn err(&self, reason: impl Into<String>) -> Error {
+        Error::chart(self.id, reason)
+    }
+
+    /// At least one boundary loop.
+    pub(crate) fn require_boundary(&self) -> Result<()> {
+        if self.loops.is_empty() {
+            return Err(self.err("closed surface (no boundary loop)"));
+        }
+        Ok(())
+    }
+
+    /// Checks 1 and 4 (made by [`Patch::new`]; a patch from [`Patch::surface`] makes them here).
+    pub(crate) fn require_flattenable(&self) -> Result<()> {
+        if self.flattenable {
+            return Ok(());
+        }
+        check_finite(self.id, self.positions)?;
+        self.check_flattenable()
+    }
+
+    /// Check 4.
+    fn check_flattenable(&self) -> Result<()> {
+        if self.proper.is_empty() {
+            return Err(self.err("no triangles"));
+        }
+        self.require_boundary()?;
+        // Edge-connectivity over triangles: triangles sharing an undirected edge are joined.
+        let good = &self.proper;
+        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(good.len() * 3);
+        for (f, t) in good.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                edges.push((a.min(b), a.max(b), f as u32));
+            }
+        }
+        edges.sort_unstable();
+        let mut uf = UnionFind::new(good.len());
+        for w in edges.windows(2) {
+            if (w[0].0, w[0].1) == (w[1].0, w[1].1) {
+                uf.union(w[0].2, w[1].2);
+            }
+        }
+        let components = (0..good.len() as u32).filter(|&f| uf.find(f) == f).count();
+        if components > 1 {
+            return Err(self.err(format!("{components} edge-connected pieces (expected one)")));
+        }
+        let area = self.area_3d;
+        if !(area > 0.0) || !area.is_finite() {
+            return Err(self.err("zero 3D area"));
+        }
+        Ok(())
+    }
+}
+
+/// Every position finite (check 1 of [`Patch`]).
+pub(crate) fn check_finite(id: usize, positions: &[Vec3]) -> Result<()> {
+    match positions.iter().position(|p| !p.is_finite()) {
+        Some(i) => Err(Error::chart(id, format!("position {i} is not finite"))),
+        None => Ok(()),
+    }
+}
+
+/// Every index of `tris` below `n` (check 2 of [`Patch`]).
+pub(crate) fn check_indices(id: usize, n: usize, tris: &[[u32; 3]]) -> Result<()> {
+    match tris
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&v| v as usize >= n))
+    {
+        Some((f, t)) => Err(Error::chart(
+            id,
+            format!("triangle {f} {t:?} indexes past the {n} vertices"),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Faces whose signed area sign disagrees with the sign of the total signed area (zero-area faces excluded).
@@ -132,33 +334,10 @@ pub(crate) fn count_flipped(uv: &[Vec2], tris: &[[u32; 3]]) -> usize {
         .count()
 }
 
-/// Union-find with path halving.
-pub(crate) struct Dsu(Vec<u32>);
-
-impl Dsu {
-    pub(crate) fn new(n: usize) -> Self {
-        Dsu((0..n as u32).collect())
-    }
-    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    pub(crate) fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
-    }
-}
-
 /// Connected components of `faces` (UV-vertex indices) under `conn`: a component id per face, numbered in
 /// order of first appearance.
 pub fn components(faces: &[[u32; 3]], conn: Connectivity) -> Vec<u32> {
-    let mut dsu = Dsu::new(faces.len());
+    let mut dsu = UnionFind::new(faces.len());
     match conn {
         Connectivity::Vertex => {
             let mut first: HashMap<u32, u32> = HashMap::new();
@@ -218,22 +397,10 @@ pub fn from_layout(mesh: &Mesh, layout: &UvLayout, conn: Connectivity) -> Vec<Ch
 
 /// Build one chart from a set of mesh faces of `layout`.
 pub fn build_chart(mesh: &Mesh, layout: &UvLayout, id: usize, faces: Vec<u32>) -> Chart {
-    let mut local: HashMap<u32, u32> = HashMap::new();
-    let mut vertex_uv = Vec::new();
-    let mut vertex_pos = Vec::new();
-    let mut triangles = Vec::with_capacity(faces.len());
-    for &f in &faces {
-        let (t, p) = (layout.faces[f as usize], mesh.faces[f as usize]);
-        let mut lt = [0u32; 3];
-        for k in 0..3 {
-            lt[k] = *local.entry(t[k]).or_insert_with(|| {
-                vertex_uv.push(t[k]);
-                vertex_pos.push(p[k]);
-                (vertex_uv.len() - 1) as u32
-            });
-        }
-        triangles.push(lt);
-    }
+    let (triangles, first) = renumber(faces.iter().map(|&f| layout.faces[f as usize]));
+    let corner = |of: &[[u32; 3]], (i, k): (usize, usize)| of[faces[i] as usize][k];
+    let vertex_uv: Vec<u32> = first.iter().map(|&c| corner(&layout.faces, c)).collect();
+    let vertex_pos: Vec<u32> = first.iter().map(|&c| corner(&mesh.faces, c)).collect();
     let positions: Vec<Vec3> = vertex_pos
         .iter()
         .map(|&p| mesh.positions[p as usize])
@@ -259,6 +426,39 @@ pub fn build_chart(mesh: &Mesh, layout: &UvLayout, id: usize, faces: Vec<u32>) -
     }
 }
 
+/// Chart-local numbering of a face set given by its corners' vertex ids: local ids in order of first
+/// appearance. Returns the local triangles and, per local vertex, where it first appears (face position in
+/// the input, corner).
+fn renumber(faces: impl Iterator<Item = [u32; 3]>) -> (Vec<[u32; 3]>, Vec<(usize, usize)>) {
+    let mut local: HashMap<u32, u32> = HashMap::new();
+    let mut first = Vec::new();
+    let tris = faces
+        .enumerate()
+        .map(|(i, t)| {
+            let mut lt = [0u32; 3];
+            for k in 0..3 {
+                lt[k] = *local.entry(t[k]).or_insert_with(|| {
+                    first.push((i, k));
+                    (first.len() - 1) as u32
+                });
+            }
+            lt
+        })
+        .collect();
+    (tris, first)
+}
+
+/// Mesh faces `faces` as their own small mesh over welded positions (not split at UV seams): the positions
+/// they use and their triangles indexing them, numbered as [`build_chart`] numbers a chart's vertices.
+pub(crate) fn submesh(mesh: &Mesh, faces: &[u32]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let (tris, first) = renumber(faces.iter().map(|&f| mesh.faces[f as usize]));
+    let positions = first
+        .iter()
+        .map(|&(i, k)| mesh.positions[mesh.faces[faces[i] as usize][k] as usize])
+        .collect();
+    (positions, tris)
+}
+
 /// Topology of a connected triangle set over `n` vertices: (kind, boundary loops, Euler characteristic).
 pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
     let mut edges = std::collections::HashSet::new();
@@ -276,7 +476,7 @@ pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
         u.iter().filter(|&&x| x).count() as i64
     };
     let euler = used - edges.len() as i64 + tris.len() as i64;
-    if let Some(t) = tris.iter().find(|t| crate::mesh::repeats_vertex(t)) {
+    if let Some(t) = tris.iter().find(|t| repeats_vertex(t)) {
         return (
             Topology::NonManifold(format!("triangle {t:?} repeats a vertex")),
             Vec::new(),

@@ -90,6 +90,16 @@ pub enum Error {
 /// `Result` with the crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+impl Error {
+    /// [`Error::Chart`] for chart `chart`.
+    pub(crate) fn chart(chart: usize, reason: impl Into<String>) -> Error {
+        Error::Chart {
+            chart,
+            reason: reason.into(),
+        }
+    }
+}
+
 impl From<std::io::Error> for Error {
     fn from(e: std::io::Error) -> Self {
         Error::Io(e.to_string())

@@ -15,6 +15,7 @@ use std::collections::BTreeSet;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
+use crate::charts::Patch;
 use crate::{classic, Error, Result};
 
 /// The encoded chart the model reads.
@@ -96,21 +97,23 @@ pub fn normalize_uv(uv: &mut [Vec2], tris: &[[u32; 3]]) -> bool {
 /// Largest normalised coordinate [`encode`] accepts (positions and prior, in units of the chart's size).
 pub const MAX_NORMALISED: f32 = 1e4;
 
-/// Encode one chart (a disk or a disk with holes) with `k` neighbour slots. Computes the LSCM prior.
-pub fn encode(positions: &[Vec3], tris: &[[u32; 3]], k: usize) -> Result<ChartGraph> {
+/// Encode one chart (a disk or a disk with holes) with `k` neighbour slots. Computes the LSCM prior. Errors
+/// about the chart ([`Error::Chart`]) name it.
+pub fn encode(chart: &Patch, k: usize) -> Result<ChartGraph> {
     if k < 2 {
         return Err(Error::InvalidOption {
             name: "k",
             reason: "at least 2 neighbour slots (self + one)".into(),
         });
     }
+    let (positions, tris) = (chart.positions(), chart.triangles());
     let n = positions.len();
-    let mut prior = classic::lscm(positions, tris)?;
+    let mut prior = classic::lscm(chart)?;
     classic::scale_to_area(&mut prior, positions, tris);
     classic::align_to_axes(&mut prior);
     if !normalize_uv(&mut prior, tris) {
         return Err(Error::Chart {
-            chart: 0,
+            chart: chart.id(),
             reason: "zero-area LSCM prior".into(),
         });
     }
@@ -130,7 +133,7 @@ pub fn encode(positions: &[Vec3], tris: &[[u32; 3]], k: usize) -> Result<ChartGr
         || !prior.iter().all(|p| bounded(&p.to_array()))
     {
         return Err(Error::Chart {
-            chart: 0,
+            chart: chart.id(),
             reason: format!("the chart does not normalise (a coordinate is beyond {MAX_NORMALISED} times the chart's size)"),
         });
     }
@@ -153,10 +156,8 @@ pub fn encode(positions: &[Vec3], tris: &[[u32; 3]], k: usize) -> Result<ChartGr
         .map(|v| v.try_normalize().unwrap_or(Vec3::Z).to_array())
         .collect();
     let mut boundary = vec![0.0f32; n];
-    if let Ok(loops) = crate::boundary_loops(tris, n) {
-        for v in loops.iter().flatten() {
-            boundary[*v as usize] = 1.0;
-        }
+    for &v in chart.loops().iter().flatten() {
+        boundary[v as usize] = 1.0;
     }
     let mut nbr = Vec::with_capacity(n * k);
     let mut mask = Vec::with_capacity(n * k);
@@ -297,7 +298,7 @@ mod tests {
     #[test]
     fn encoding_normalises_and_builds_a_masked_neighbour_table() {
         let (p, f) = grid(4);
-        let g = encode(&p, &f, 8).unwrap();
+        let g = encode(&Patch::new(0, &p, &f).unwrap(), 8).unwrap();
         assert_eq!(g.n, 16);
         let mean: Vec3 = g.pos.iter().map(|q| Vec3::from_array(*q)).sum::<Vec3>() / 16.0;
         assert!(mean.length() < 1e-5);
@@ -344,7 +345,7 @@ mod tests {
     #[test]
     fn target_is_reflected_when_mirrored_and_rotated_into_the_prior_frame() {
         let (p, f) = grid(4);
-        let g = encode(&p, &f, 8).unwrap();
+        let g = encode(&Patch::new(0, &p, &f).unwrap(), 8).unwrap();
         // artist UV = prior rotated by 30 degrees and mirrored, at another scale
         let th = 0.5f32;
         let artist: Vec<Vec2> = g

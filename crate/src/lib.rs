@@ -6,6 +6,7 @@
 //! |---|---|---|
 //! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
+//! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
 //! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
 //! | the learned flattener | [`features`], [`model`], [`flow`], [`infer`] | [`model::FlowNet`], [`flow::sample`], [`infer::Fused`] |
@@ -56,7 +57,7 @@ mod wasm;
 /// The vector types of the API (`Vec2`, `Vec3`), re-exported so callers use the same version.
 pub use glam;
 
-pub use charts::Chart;
+pub use charts::{Chart, Patch};
 pub use error::{Error, Result};
 pub use mesh::{
     boundary_loops, local_frame, signed_area_2d, tri_area_3d, weld_positions, Mesh, PrimitiveInfo,

@@ -41,15 +41,20 @@
 //!    strictly convex, so with mean-value weights it is an embedding by Tutte/Floater. It is mirrored when the
 //!    input chart was (majority orientation kept) and scaled to the chart's 3D area.
 //!
+//! Every function takes the chart as a [`Patch`]; one from [`Patch::surface`] is enough (the chart need not
+//! flatten), and errors name the patch's chart.
+//!
 //! ```
 //! use dreamuv::post::{check, finalize, FinalizeOptions, Repair};
+//! use dreamuv::Patch;
 //! use glam::{Vec2, Vec3};
 //! // A square of two triangles with one corner dragged across the diagonal: one triangle flips.
 //! let p = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
 //! let t = [[0, 1, 2], [0, 2, 3]];
+//! let chart = Patch::new(0, &p, &t).unwrap();
 //! let mut uv = vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::new(0.8, 0.2)];
-//! assert!(!check(&uv, &t).unwrap().is_valid());
-//! let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+//! assert!(!check(&chart, &uv).unwrap().is_valid());
+//! let r = finalize(&chart, &mut uv, &FinalizeOptions::default()).unwrap();
 //! assert_eq!(r.repair, Repair::FellBackToDisk);
 //! assert!(r.after.is_valid());
 //! ```
@@ -57,8 +62,8 @@
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
+use crate::charts::Patch;
 use crate::classic::{self, HarmonicWeights};
-use crate::mesh::boundary_loops;
 use crate::{Error, Result};
 
 /// At most this many boundary crossings are counted (the count is "at least" beyond it).
@@ -179,21 +184,6 @@ impl FinalizeReport {
             Repair::FellBackToDisk => "replaced by a disk map",
         };
         format!("{}; {done}; now {}", what(&self.before), what(&self.after))
-    }
-}
-
-/// Triangles without a repeated index (the ones with topology and area).
-fn proper(tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
-    tris.iter()
-        .copied()
-        .filter(|t| !crate::mesh::repeats_vertex(t))
-        .collect()
-}
-
-fn chart_err(reason: impl Into<String>) -> Error {
-    Error::Chart {
-        chart: 0,
-        reason: reason.into(),
     }
 }
 
@@ -396,20 +386,22 @@ fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
     crossings
 }
 
-/// Exact validity counts of `uv` on `tris` (boundary loops found from `tris`; see the module docs).
+/// Exact validity counts of `uv` (one per vertex of the chart) on the chart's proper triangles and boundary
+/// loops (see the module docs). The chart may be closed.
 ///
-/// Errors ([`Error::Chart`], chart id 0) when an index is out of range or the triangles are not a manifold
-/// with a boundary a loop can follow.
-pub fn check(uv: &[Vec2], tris: &[[u32; 3]]) -> Result<Validity> {
-    let n = uv.len();
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
-        return Err(chart_err(format!(
-            "triangle {t:?} indexes past the {n} UVs"
-        )));
+/// Errors: [`Error::Chart`] naming the chart when `uv` and the chart's positions differ in length.
+pub fn check(chart: &Patch, uv: &[Vec2]) -> Result<Validity> {
+    require_one_uv_per_vertex(chart, uv)?;
+    Ok(check_with_loops(uv, chart.proper(), chart.loops()))
+}
+
+/// `uv` has one UV per vertex of `chart`.
+fn require_one_uv_per_vertex(chart: &Patch, uv: &[Vec2]) -> Result<()> {
+    let n = chart.positions().len();
+    if uv.len() != n {
+        return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
     }
-    let good = proper(tris);
-    let loops = boundary_loops(&good, n).map_err(chart_err)?;
-    Ok(check_with_loops(uv, &good, &loops))
+    Ok(())
 }
 
 /// Exact orientation of every triangle.
@@ -491,25 +483,12 @@ fn mirrored(uv: &[Vec2], tris: &[[u32; 3]]) -> bool {
 ///
 /// With mean-value weights and the strictly convex circle, the filled disk's map is an embedding (Tutte,
 /// Floater 2003), so the chart's own triangles neither flip nor overlap (up to rounding on near-degenerate 3D
-/// triangles). The result has positive orientation. Errors as [`check`], plus [`Error::Chart`] for a closed
-/// chart and [`Error::Solver`] on numerical failure.
-pub fn disk_map(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
-    let n = positions.len();
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
-        return Err(chart_err(format!(
-            "triangle {t:?} indexes past the {n} vertices"
-        )));
-    }
-    let good = proper(tris);
-    let loops = boundary_loops(&good, n).map_err(chart_err)?;
-    disk_map_with_loops(positions, &good, &loops)
-}
-
-fn disk_map_with_loops(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    loops: &[Vec<u32>],
-) -> Result<Vec<Vec2>> {
+/// triangles). The result has positive orientation, one UV per vertex of the chart. Errors:
+/// [`Error::Chart`] naming the chart for a closed chart (or one whose pieces the circle does not reach);
+/// [`Error::Solver`] on numerical failure.
+pub fn disk_map(chart: &Patch) -> Result<Vec<Vec2>> {
+    chart.require_boundary()?;
+    let (positions, tris, loops) = (chart.positions(), chart.proper(), chart.loops());
     let n = positions.len();
     let p = |v: u32| positions[v as usize].as_dvec3();
     let perimeter = |lp: &Vec<u32>| -> f64 {
@@ -519,7 +498,7 @@ fn disk_map_with_loops(
     };
     let outer = (0..loops.len())
         .max_by(|&a, &b| perimeter(&loops[a]).total_cmp(&perimeter(&loops[b])))
-        .ok_or_else(|| chart_err("closed chart (no boundary loop)"))?;
+        .ok_or_else(|| Error::Internal("disk map: no boundary loop".into()))?;
     // Close the holes with virtual fans.
     let mut pos: Vec<Vec3> = positions.to_vec();
     let mut all: Vec<[u32; 3]> = tris.to_vec();
@@ -558,7 +537,7 @@ fn disk_map_with_loops(
     }
     let mut best: Option<Vec<Vec2>> = None;
     for w in [HarmonicWeights::Auto, HarmonicWeights::MeanValue] {
-        let h = classic::harmonic_with(&pos, &all, &fixed, w)?;
+        let h = classic::harmonic_for(chart.id(), &pos, &all, &fixed, w)?;
         let mut uv = h.uv;
         uv.truncate(n);
         let ok = check_with_loops(&uv, tris, loops).is_valid();
@@ -572,20 +551,19 @@ fn disk_map_with_loops(
 
 /// Re-solve the interior around the flipped triangles, keeping every boundary vertex: the first valid result
 /// of growing ring neighbourhoods, then the whole interior.
-fn resolve_interior(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    loops: &[Vec<u32>],
-    uv: &[Vec2],
-) -> Option<Vec<Vec2>> {
+fn resolve_interior(chart: &Patch, uv: &[Vec2]) -> Option<Vec<Vec2>> {
+    let (positions, tris, loops, used) = (
+        chart.positions(),
+        chart.proper(),
+        chart.loops(),
+        chart.used(),
+    );
     let n = uv.len();
     let mut boundary = vec![false; n];
     loops
         .iter()
         .flatten()
         .for_each(|&v| boundary[v as usize] = true);
-    let mut used = vec![false; n];
-    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
     if !(0..n).any(|v| used[v] && !boundary[v]) {
         return None;
     }
@@ -606,7 +584,9 @@ fn resolve_interior(
             .filter(|&v| used[v as usize] && !free[v as usize])
             .map(|v| (v, uv[v as usize]))
             .collect();
-        let mut out = classic::harmonic_with(positions, tris, &fixed, w).ok()?.uv;
+        let mut out = classic::harmonic_for(chart.id(), positions, tris, &fixed, w)
+            .ok()?
+            .uv;
         // Unused vertices keep their UVs.
         for v in 0..n {
             if !used[v] {
@@ -661,31 +641,14 @@ fn resolve_interior(
 /// Make one chart's UVs valid (no flipped triangle, no self-overlap), repairing in the order of the module
 /// docs; `uv` is changed in place only when a repair succeeds or the disk fallback runs.
 ///
-/// `positions`/`tris` are the chart (chart-local indices, as for [`crate::classic`]), `uv` one UV per vertex.
-/// Errors ([`Error::Chart`], chart id 0, for the caller to re-label): `uv` and `positions` differ in length, an
-/// index is out of range, or the chart is not a manifold with a boundary (closed charts cannot be repaired
-/// here); [`Error::Solver`] when the fallback solve fails.
-pub fn finalize(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    uv: &mut [Vec2],
-    opts: &FinalizeOptions,
-) -> Result<FinalizeReport> {
-    let n = positions.len();
-    if uv.len() != n {
-        return Err(chart_err(format!("{} UVs for {n} vertices", uv.len())));
-    }
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
-        return Err(chart_err(format!(
-            "triangle {t:?} indexes past the {n} vertices"
-        )));
-    }
-    let good = proper(tris);
-    let loops = boundary_loops(&good, n).map_err(chart_err)?;
-    if loops.is_empty() {
-        return Err(chart_err("closed chart (no boundary loop)"));
-    }
-    let before = check_with_loops(uv, &good, &loops);
+/// `uv` has one UV per vertex of `chart`. Errors ([`Error::Chart`] naming the chart): `uv` and the chart's
+/// positions differ in length, or the chart is closed (it cannot be repaired here); [`Error::Solver`] when
+/// the fallback solve fails.
+pub fn finalize(chart: &Patch, uv: &mut [Vec2], opts: &FinalizeOptions) -> Result<FinalizeReport> {
+    require_one_uv_per_vertex(chart, uv)?;
+    chart.require_boundary()?;
+    let (positions, good, loops) = (chart.positions(), chart.proper(), chart.loops());
+    let before = check_with_loops(uv, good, loops);
     let mut report = FinalizeReport {
         repair: Repair::None,
         before,
@@ -695,23 +658,23 @@ pub fn finalize(
         return Ok(report);
     }
     if opts.interior && before.boundary_ok() {
-        if let Some(out) = resolve_interior(positions, &good, &loops, uv) {
+        if let Some(out) = resolve_interior(chart, uv) {
             uv.copy_from_slice(&out);
             report.repair = Repair::InteriorResolved;
-            report.after = check_with_loops(uv, &good, &loops);
+            report.after = check_with_loops(uv, good, loops);
             return Ok(report);
         }
     }
     if opts.disk_fallback {
-        let was_mirrored = before.non_finite == 0 && mirrored(uv, &good);
-        let mut out = disk_map_with_loops(positions, &good, &loops)?;
+        let was_mirrored = before.non_finite == 0 && mirrored(uv, good);
+        let mut out = disk_map(chart)?;
         if was_mirrored {
             out.iter_mut().for_each(|p| p.x = -p.x);
         }
-        classic::scale_to_area(&mut out, positions, &good);
+        classic::scale_to_area(&mut out, positions, good);
         uv.copy_from_slice(&out);
         report.repair = Repair::FellBackToDisk;
-        report.after = check_with_loops(uv, &good, &loops);
+        report.after = check_with_loops(uv, good, loops);
     }
     Ok(report)
 }
@@ -719,7 +682,13 @@ pub fn finalize(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::boundary_loops;
     use crate::metrics;
+
+    /// The chart (id 0) of `p` and `t`, surface checks only.
+    fn chart<'a>(p: &'a [Vec3], t: &'a [[u32; 3]]) -> Patch<'a> {
+        Patch::surface(0, p, t).unwrap()
+    }
 
     /// An `nx x ny` grid of unit cells in the plane (z = 0), two triangles per cell, counter-clockwise.
     pub(crate) fn grid(nx: usize, ny: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
@@ -749,16 +718,16 @@ mod tests {
     fn a_flat_grid_is_valid_and_untouched() {
         let (p, t) = grid(5, 4);
         let mut uv = flat_uv(&p);
-        let v = check(&uv, &t).unwrap();
+        let v = check(&chart(&p, &t), &uv).unwrap();
         assert!(v.is_valid(), "{v:?}");
         assert_eq!(v.degenerate, 0);
-        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        let r = finalize(&chart(&p, &t), &mut uv, &FinalizeOptions::default()).unwrap();
         assert_eq!(r.repair, Repair::None);
         assert_eq!(uv, flat_uv(&p));
         assert!(r.describe().is_empty());
         // mirrored layouts are valid too (the majority orientation is the reference)
         let m: Vec<Vec2> = uv.iter().map(|q| Vec2::new(-q.x, q.y)).collect();
-        assert!(check(&m, &t).unwrap().is_valid());
+        assert!(check(&chart(&p, &t), &m).unwrap().is_valid());
     }
 
     #[test]
@@ -768,10 +737,10 @@ mod tests {
         // Drag interior vertex (3, 3) past its neighbour (5, 3)'s column: its fan folds over.
         let v = 3 * 7 + 3;
         uv[v] = Vec2::new(4.6, 3.2);
-        let before = check(&uv, &t).unwrap();
+        let before = check(&chart(&p, &t), &uv).unwrap();
         assert!(before.flipped > 0 && before.crossings == 0, "{before:?}");
         let boundary_before: Vec<Vec2> = uv.clone();
-        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        let r = finalize(&chart(&p, &t), &mut uv, &FinalizeOptions::default()).unwrap();
         assert_eq!(r.repair, Repair::InteriorResolved, "{r:?}");
         assert_eq!(r.after.flipped, 0);
         assert!(r.after.is_valid());
@@ -792,9 +761,9 @@ mod tests {
         let mut uv = flat_uv(&p);
         // Pull the boundary vertex (6, 3) far to the left, across the whole chart.
         uv[3 * 7 + 6] = Vec2::new(-2.0, 3.0);
-        let before = check(&uv, &t).unwrap();
+        let before = check(&chart(&p, &t), &uv).unwrap();
         assert!(before.crossings > 0, "{before:?}");
-        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        let r = finalize(&chart(&p, &t), &mut uv, &FinalizeOptions::default()).unwrap();
         assert_eq!(r.repair, Repair::FellBackToDisk, "{r:?}");
         assert!(r.after.is_valid(), "{r:?}");
         assert_eq!(r.after.flipped, 0);
@@ -808,7 +777,7 @@ mod tests {
         let (p, t) = grid(4, 4);
         let mut uv: Vec<Vec2> = flat_uv(&p).iter().map(|q| Vec2::new(-q.x, q.y)).collect();
         uv[2 * 5 + 4] = Vec2::new(3.0, 2.0); // boundary vertex (4, 2), mirrored to x = -4, pulled across
-        let r = finalize(&p, &t, &mut uv, &FinalizeOptions::default()).unwrap();
+        let r = finalize(&chart(&p, &t), &mut uv, &FinalizeOptions::default()).unwrap();
         assert_eq!(r.repair, Repair::FellBackToDisk);
         assert!(r.after.is_valid());
         assert!(mirrored(&uv, &t));
@@ -852,15 +821,17 @@ mod tests {
             !(c.x > 1.0 && c.x < 2.0 && c.y > 1.0 && c.y < 2.0)
         });
         let uv = flat_uv(&p);
-        let v = check(&uv, &t).unwrap();
+        let v = check(&chart(&p, &t), &uv).unwrap();
         assert!(v.is_valid(), "{v:?}");
-        assert!(check(&uv[..3], &t).is_err());
+        assert!(check(&chart(&p, &t), &uv[..3]).is_err());
         let closed = [[0u32, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
         let mut q = vec![Vec2::ZERO; 4];
         let pts = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
-        assert!(finalize(&pts, &closed, &mut q, &FinalizeOptions::default()).is_err());
+        assert!(Patch::surface(0, &pts, &closed)
+            .and_then(|c| finalize(&c, &mut q, &FinalizeOptions::default()))
+            .is_err());
         // A disk map of the annulus is valid, with the hole closed by a fan.
-        let d = disk_map(&p, &t).unwrap();
-        assert!(check(&d, &t).unwrap().is_valid());
+        let d = disk_map(&chart(&p, &t)).unwrap();
+        assert!(check(&chart(&p, &t), &d).unwrap().is_valid());
     }
 }

@@ -28,22 +28,24 @@
 //!
 //! ```
 //! use dreamuv::rectify::{rectify, RectifyOptions};
+//! use dreamuv::Patch;
 //! use glam::{Vec2, Vec3};
 //! // A 2x1 quad strip whose UV boundary bulges a little: rectified into an exact rectangle.
 //! let p: Vec<Vec3> = (0..6).map(|i| Vec3::new((i % 3) as f32, (i / 3) as f32, 0.0)).collect();
 //! let t = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]];
 //! let mut uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
 //! uv[1].y = -0.1;
-//! let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+//! let chart = Patch::new(0, &p, &t).unwrap();
+//! let out = rectify(&chart, &uv, &RectifyOptions::default()).unwrap();
 //! assert!(out.applied, "{:?}", out.reason);
 //! assert_eq!(out.uv[0].y, out.uv[1].y);
 //! ```
 
-use glam::{DVec2, Vec2, Vec3};
+use glam::{DVec2, Vec2};
 use serde::{Deserialize, Serialize};
 
+use crate::charts::Patch;
 use crate::classic::{self, HarmonicWeights};
-use crate::mesh::boundary_loops;
 use crate::post;
 use crate::{Error, Result};
 
@@ -82,13 +84,6 @@ pub struct RectifyOutcome {
     pub applied: bool,
     /// Why it was not accepted (`None` when applied).
     pub reason: Option<String>,
-}
-
-fn chart_err(reason: impl Into<String>) -> Error {
-    Error::Chart {
-        chart: 0,
-        reason: reason.into(),
-    }
 }
 
 /// One piece of the outer loop between two corners.
@@ -134,17 +129,12 @@ fn chart_pack(uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
 
 /// Rectify one chart's UVs (see the module docs for the steps and the acceptance rule).
 ///
-/// `positions`/`tris` are the chart in chart-local indices (as for [`crate::classic`]), `uv` its UVs at 3D
-/// scale. Errors: [`Error::InvalidOption`] for options out of range; [`Error::Chart`] (chart id 0, for the
-/// caller to re-label) when `uv` and `positions` differ in length, an index is out of range, a used UV is not
-/// finite, or the chart is not a manifold with a boundary. Everything else (no corner, nothing to snap, no
-/// closure, a folded or self-intersecting result, no gain) is a rejection: `Ok` with `applied: false`.
-pub fn rectify(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    uv: &[Vec2],
-    opts: &RectifyOptions,
-) -> Result<RectifyOutcome> {
+/// `chart` is the chart (a [`Patch::surface`] is enough), `uv` its UVs at 3D scale, one per vertex. Errors:
+/// [`Error::InvalidOption`] for options out of range; [`Error::Chart`] naming the chart when `uv` and the
+/// chart's positions differ in length, a used UV is not finite, or the chart is closed. Everything else (no
+/// corner, nothing to snap, no closure, a folded or self-intersecting result, no gain) is a rejection: `Ok`
+/// with `applied: false`.
+pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<RectifyOutcome> {
     let bad = |name: &'static str, reason: &str| {
         Err(Error::InvalidOption {
             name,
@@ -160,31 +150,19 @@ pub fn rectify(
     if !(opts.max_closure >= 0.0 && opts.max_closure < 1.0) {
         return bad("max_closure", "must be in [0, 1)");
     }
+    let (positions, good, loops) = (chart.positions(), chart.proper(), chart.loops());
     let n = positions.len();
     if uv.len() != n {
-        return Err(chart_err(format!("{} UVs for {n} vertices", uv.len())));
+        return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
     }
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
-        return Err(chart_err(format!(
-            "triangle {t:?} indexes past the {n} vertices"
-        )));
-    }
-    let good: Vec<[u32; 3]> = tris
-        .iter()
-        .copied()
-        .filter(|t| !crate::mesh::repeats_vertex(t))
-        .collect();
     if let Some(&v) = good
         .iter()
         .flatten()
         .find(|&&v| !uv[v as usize].is_finite())
     {
-        return Err(chart_err(format!("UV of vertex {v} is not finite")));
+        return Err(chart.err(format!("UV of vertex {v} is not finite")));
     }
-    let loops = boundary_loops(&good, n).map_err(chart_err)?;
-    if loops.is_empty() {
-        return Err(chart_err("closed chart (no boundary loop)"));
-    }
+    chart.require_boundary()?;
     let reject = |reason: String| {
         Ok(RectifyOutcome {
             uv: uv.to_vec(),
@@ -208,7 +186,7 @@ pub fn rectify(
     let outer = loops
         .iter()
         .max_by(|a, b| loop_area(a).total_cmp(&loop_area(b)))
-        .ok_or_else(|| chart_err("no boundary loop"))?;
+        .ok_or_else(|| chart.err("no boundary loop"))?;
     let m = outer.len();
     let pts: Vec<DVec2> = outer.iter().map(|&v| at(v)).collect();
     let corner_rad = opts.corner_angle.to_radians();
@@ -370,14 +348,14 @@ pub fn rectify(
         .enumerate()
         .map(|(i, &v)| (v, newpos[i].as_vec2()))
         .collect();
-    let before = post::check_with_loops(uv, &good, &loops);
+    let before = post::check_with_loops(uv, good, loops);
     let mut last = None;
     for w in [HarmonicWeights::Auto, HarmonicWeights::MeanValue] {
-        let h = match classic::harmonic_with(positions, &good, &fixed, w) {
+        let h = match classic::harmonic_for(chart.id(), positions, good, &fixed, w) {
             Ok(h) => h,
             Err(e) => return reject(format!("interior re-fill failed: {e}")),
         };
-        let v = post::check_with_loops(&h.uv, &good, &loops);
+        let v = post::check_with_loops(&h.uv, good, loops);
         let mv = h.weights == HarmonicWeights::MeanValue;
         last = Some((h.uv, v));
         if v.is_valid() || mv {
@@ -407,13 +385,13 @@ pub fn rectify(
             v.degenerate - before.degenerate
         ));
     }
-    let (p_in, p_out) = (chart_pack(uv, &good), chart_pack(&out, &good));
+    let (p_in, p_out) = (chart_pack(uv, good), chart_pack(&out, good));
     if !(p_out > p_in * (1.0 + 1e-9)) {
         return reject(format!(
             "pack {p_out:.4} does not beat the input's {p_in:.4}"
         ));
     }
-    classic::scale_to_area(&mut out, positions, &good);
+    classic::scale_to_area(&mut out, positions, good);
     Ok(RectifyOutcome {
         uv: out,
         applied: true,
@@ -424,7 +402,14 @@ pub fn rectify(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::boundary_loops;
     use crate::metrics;
+    use glam::Vec3;
+
+    /// The chart (id 0) of `p` and `t`.
+    fn chart<'a>(p: &'a [Vec3], t: &'a [[u32; 3]]) -> Patch<'a> {
+        Patch::new(0, p, t).unwrap()
+    }
 
     /// Deterministic noise in `[-1, 1)`.
     struct Lcg(u64);
@@ -517,7 +502,7 @@ mod tests {
         let uv = noisy_uv(&p, &t, 0.06, 0.4);
         let m0 = metrics::evaluate(&p, &t, &uv, &t);
         assert!(m0.s_rect > 1e-3 && m0.pack < 0.9, "input {m0:?}");
-        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(out.applied, "{:?}", out.reason);
         assert!(boundary_edges_axis_aligned(&out.uv, &t));
         let m = metrics::evaluate(&p, &t, &out.uv, &t);
@@ -539,7 +524,7 @@ mod tests {
     fn noisy_l_shape_gets_six_straight_runs() {
         let (p, t) = cells(6, 6, |i, j| i < 3 || j < 3);
         let uv = noisy_uv(&p, &t, 0.06, -0.25);
-        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(out.applied, "{:?}", out.reason);
         assert!(boundary_edges_axis_aligned(&out.uv, &t));
         let m = metrics::evaluate(&p, &t, &out.uv, &t);
@@ -579,7 +564,7 @@ mod tests {
         .collect();
         let t = [[0, 1, 2], [0, 2, 4], [0, 4, 5], [0, 5, 6], [2, 3, 4]];
         let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
-        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(!out.applied);
         assert_eq!(out.uv, uv, "the input comes back unchanged");
         let reason = out.reason.unwrap();
@@ -596,13 +581,13 @@ mod tests {
         }));
         let t: Vec<[u32; 3]> = (0..16u32).map(|i| [0, 1 + i, 1 + (i + 1) % 16]).collect();
         let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
-        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(!out.applied);
         assert!(out.reason.unwrap().contains("corner"));
         // An exact rectangle is already perfect: no gain.
         let (p, t) = cells(3, 2, |_, _| true);
         let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
-        let out = rectify(&p, &t, &uv, &RectifyOptions::default()).unwrap();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(!out.applied);
         assert!(out.reason.unwrap().contains("pack"));
     }
@@ -611,16 +596,16 @@ mod tests {
     fn bad_input_is_an_error() {
         let (p, t) = cells(2, 2, |_, _| true);
         let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
-        assert!(rectify(&p, &t, &uv[..3], &RectifyOptions::default()).is_err());
+        assert!(rectify(&chart(&p, &t), &uv[..3], &RectifyOptions::default()).is_err());
         let mut nan = uv.clone();
         nan[0] = Vec2::NAN;
-        assert!(rectify(&p, &t, &nan, &RectifyOptions::default()).is_err());
+        assert!(rectify(&chart(&p, &t), &nan, &RectifyOptions::default()).is_err());
         let o = RectifyOptions {
             snap_angle: 60.0,
             ..Default::default()
         };
         assert!(matches!(
-            rectify(&p, &t, &uv, &o),
+            rectify(&chart(&p, &t), &uv, &o),
             Err(Error::InvalidOption { .. })
         ));
     }

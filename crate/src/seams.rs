@@ -43,7 +43,7 @@ use std::collections::{BinaryHeap, HashMap};
 use glam::{DVec3, Vec2};
 use serde::{Deserialize, Serialize};
 
-use crate::charts::{classify, Topology};
+use crate::charts::{classify, submesh, Patch, Topology};
 use crate::{Mesh, UvLayout};
 
 /// Options for [`segment`].
@@ -476,14 +476,17 @@ fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
         iso: f64::INFINITY,
         rect: f64::INFINITY,
     };
-    let (positions, tris) = local_chart(mesh, faces);
+    let (positions, tris) = submesh(mesh, faces);
     if classify(&tris, positions.len()).0 != Topology::Disk {
         return bad;
     }
-    let Ok(mut uv) = crate::classic::lscm(&positions, &tris) else {
+    let Ok(chart) = Patch::new(0, &positions, &tris) else {
         return bad;
     };
-    match crate::post::check(&uv, &tris) {
+    let Ok(mut uv) = crate::classic::lscm(&chart) else {
+        return bad;
+    };
+    match crate::post::check(&chart, &uv) {
         Ok(v)
             if v.non_finite == 0
                 && v.flipped == 0
@@ -576,26 +579,8 @@ fn split_to_disks(mesh: &Mesh, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, depth: 
 
 /// Topology of a face set.
 fn topology_of(mesh: &Mesh, faces: &[u32]) -> Topology {
-    let (positions, tris) = local_chart(mesh, faces);
+    let (positions, tris) = submesh(mesh, faces);
     classify(&tris, positions.len()).0
-}
-
-/// A face set as its own small mesh: the positions it uses and its triangles indexing them.
-fn local_chart(mesh: &Mesh, faces: &[u32]) -> (Vec<glam::Vec3>, Vec<[u32; 3]>) {
-    let mut local: HashMap<u32, u32> = HashMap::new();
-    let mut positions = Vec::new();
-    let tris = faces
-        .iter()
-        .map(|&f| {
-            mesh.faces[f as usize].map(|v| {
-                *local.entry(v).or_insert_with(|| {
-                    positions.push(mesh.positions[v as usize]);
-                    (positions.len() - 1) as u32
-                })
-            })
-        })
-        .collect();
-    (positions, tris)
 }
 
 /// Edge-connected parts of a face set (over manifold, consistently oriented edges).

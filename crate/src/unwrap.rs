@@ -29,7 +29,7 @@ use std::str::FromStr;
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use crate::charts::{self, Chart, Connectivity};
+use crate::charts::{self, Chart, Connectivity, Patch};
 use crate::classic;
 use crate::features::{self, ChartGraph};
 use crate::flow::{self, SampleOptions};
@@ -236,21 +236,10 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
             reason: format!("cannot be flattened: {:?}", chart.topology),
         });
     }
-    let relabel = |e: Error| match e {
-        Error::Chart { reason, .. } => Error::Chart {
-            chart: chart.id,
-            reason,
-        },
-        other => other,
-    };
-    let mut uv = match method {
-        Method::Lscm | Method::LscmAlign | Method::LscmRectify => {
-            classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?
-        }
-        Method::Harmonic => {
-            classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
-        }
-        Method::Abf => classic::abf(&chart.positions, &chart.triangles).map_err(relabel)?,
+    let flatten: fn(&Patch) -> Result<Vec<Vec2>> = match method {
+        Method::Lscm | Method::LscmAlign | Method::LscmRectify => classic::lscm,
+        Method::Harmonic => classic::harmonic_disk,
+        Method::Abf => classic::abf,
         Method::Gt => unreachable!("handled above"),
         Method::Model | Method::ModelRectify => {
             return Err(Error::InvalidOption {
@@ -259,6 +248,7 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
             })
         }
     };
+    let mut uv = flatten(&chart.patch()?)?;
     if uv.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
     }
@@ -278,12 +268,8 @@ pub fn flatten_chart(chart: &Chart, method: Method) -> Result<Vec<Vec2>> {
 /// Rectify `uv` in place where [`rectify::rectify`] accepts it; a rejection (or an error) keeps the input, which
 /// is the rectifying methods' fallback by design.
 pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
-    if let Ok(r) = rectify::rectify(
-        &chart.positions,
-        &chart.triangles,
-        uv,
-        &RectifyOptions::default(),
-    ) {
+    let Ok(patch) = chart.surface() else { return };
+    if let Ok(r) = rectify::rectify(&patch, uv, &RectifyOptions::default()) {
         if r.applied {
             *uv = r.uv;
         }
@@ -316,13 +302,7 @@ pub fn flatten_charts_model(
                     reason: format!("cannot be flattened: {:?}", c.topology),
                 });
             }
-            features::encode(&c.positions, &c.triangles, model.cfg.k).map_err(|e| match e {
-                Error::Chart { reason, .. } => Error::Chart {
-                    chart: c.id,
-                    reason,
-                },
-                other => other,
-            })
+            c.patch().and_then(|p| features::encode(&p, model.cfg.k))
         })
         .collect();
     let mut best: Vec<Option<(f64, Vec<Vec2>)>> = vec![None; charts.len()];
@@ -344,13 +324,10 @@ pub fn flatten_charts_model(
         if rectify {
             rectify_or_keep(c, &mut uv);
         }
-        let valid = post::finalize(
-            &c.positions,
-            &c.triangles,
-            &mut uv,
-            &FinalizeOptions::INTERIOR_ONLY,
-        )
-        .is_ok_and(|r| r.after.is_valid());
+        let valid = c
+            .surface()
+            .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
+            .is_ok_and(|r| r.after.is_valid());
         let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
         let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
         Some((score, uv))
@@ -469,19 +446,17 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
 /// place (its boundary, hence the packing, unchanged), else say so.
 fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut Vec<String>) {
     for (chart, uv) in charts.iter().zip(uvs.iter_mut()) {
-        let Ok(v) = post::check(uv, &chart.triangles) else {
+        let Ok(patch) = chart.surface() else {
+            continue;
+        };
+        let Ok(v) = post::check(&patch, uv) else {
             continue;
         };
         if v.flipped == 0 {
             continue;
         }
-        let fixed = post::finalize(
-            &chart.positions,
-            &chart.triangles,
-            uv,
-            &FinalizeOptions::INTERIOR_ONLY,
-        )
-        .is_ok_and(|r| r.after.flipped == 0);
+        let fixed = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
+            .is_ok_and(|r| r.after.flipped == 0);
         if !fixed {
             warnings.push(format!(
                 "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
@@ -497,12 +472,10 @@ fn validate_chart(
     uv: &mut [Vec2],
     warnings: &mut Vec<String>,
 ) -> Option<FinalizeReport> {
-    match post::finalize(
-        &chart.positions,
-        &chart.triangles,
-        uv,
-        &FinalizeOptions::default(),
-    ) {
+    match chart
+        .surface()
+        .and_then(|p| post::finalize(&p, uv, &FinalizeOptions::default()))
+    {
         Ok(r) => {
             if r.repair != Repair::None || !r.after.is_valid() {
                 warnings.push(format!("chart {}: {}", chart.id, r.describe()));

@@ -18,10 +18,9 @@ use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::lscm::lscm_with;
-use super::prepare_chart;
 use super::sparse::{solve, Factor};
-use crate::mesh::boundary_loops;
-use crate::{Error, Result};
+use crate::charts::Patch;
+use crate::Result;
 
 /// Newton iterations at most.
 pub const MAX_ITERATIONS: usize = 20;
@@ -32,12 +31,13 @@ const MAX_ANGLE: f64 = std::f64::consts::PI * 178.0 / 180.0;
 
 /// ABF++ flattening of one chart; the same contract as [`super::lscm`] (one UV per vertex, v up, scale of
 /// the pins, errors for charts that cannot be flattened).
-pub fn abf(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
-    let chart = prepare_chart(positions, tris)?;
-    let alpha = solve_angles(positions, &chart.tris)?;
+pub fn abf(chart: &Patch) -> Result<Vec<Vec2>> {
+    chart.require_flattenable()?;
+    let positions = chart.positions();
+    let alpha = solve_angles(chart);
     // each triangle's shape from its angles (law of sines), at the length of its first 3D edge
     let corners: Vec<[DVec2; 3]> = chart
-        .tris
+        .proper()
         .iter()
         .enumerate()
         .map(|(f, t)| {
@@ -54,7 +54,7 @@ pub fn abf(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
             ]
         })
         .collect();
-    lscm_with(positions, tris, Some(&corners))
+    lscm_with(chart, Some(&corners))
 }
 
 /// The 3D angle at each corner, clamped.
@@ -71,23 +71,19 @@ fn corner_angles(positions: &[Vec3], tris: &[[u32; 3]]) -> Vec<f64> {
     out
 }
 
-/// The ABF++ angles, 3 per triangle (corner `k` of triangle `f` at `3 f + k`).
-fn solve_angles(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<f64>> {
+/// The ABF++ angles, 3 per proper triangle (corner `k` of triangle `f` at `3 f + k`).
+fn solve_angles(chart: &Patch) -> Vec<f64> {
     use std::f64::consts::{PI, TAU};
+    let (positions, tris, used) = (chart.positions(), chart.proper(), chart.used());
     let n = positions.len();
     let nt = tris.len();
     let phi = corner_angles(positions, tris);
-    let loops = boundary_loops(tris, n).map_err(|e| Error::Chart {
-        chart: 0,
-        reason: e,
-    })?;
     let mut on_boundary = vec![false; n];
-    loops
+    chart
+        .loops()
         .iter()
         .flatten()
         .for_each(|&v| on_boundary[v as usize] = true);
-    let mut used = vec![false; n];
-    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
     // interior vertices get rows 0..ni (planarity) and ni..2ni (wheel)
     let mut row = vec![u32::MAX; n];
     let mut ni = 0usize;
@@ -115,7 +111,7 @@ fn solve_angles(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<f64>> {
         .collect();
     let w: Vec<f64> = beta.iter().map(|b| 1.0 / (b * b)).collect();
     if ni == 0 {
-        return Ok(beta); // no interior vertex: every triangle keeps its 3D shape
+        return beta; // no interior vertex: every triangle keeps its 3D shape
     }
     // corner i is "next" in the wheel of vertex vert(prev(i)) and "prev" in that of vert(next(i))
     let nxt = |i: usize| 3 * (i / 3) + (i % 3 + 1) % 3;
@@ -272,19 +268,21 @@ fn solve_angles(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<f64>> {
             *l += x;
         }
     }
-    Ok(best.1)
+    best.1
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::classic::lscm;
     use crate::classic::testmesh::*;
+    use crate::mesh::boundary_loops;
 
     #[test]
     fn a_flat_chart_keeps_its_angles_and_shape() {
         // a planar grid: the 3D angles already satisfy every constraint, so ABF++ reproduces it
         let (p, t) = grid(6, 5, 0.3);
-        let uv = abf(&p, &t).unwrap();
+        let uv = on(&p, &t, abf).unwrap();
         let ang = corner_angles(&p, &t);
         let flat: Vec<Vec3> = uv.iter().map(|q| Vec3::new(q.x, q.y, 0.0)).collect();
         let back = corner_angles(&flat, &t);
@@ -296,7 +294,7 @@ mod tests {
     #[test]
     fn a_curved_chart_satisfies_the_constraints_and_does_not_flip() {
         let (p, t) = cap(8, 12, 1.2);
-        let alpha = solve_angles(&p, &t).unwrap();
+        let alpha = solve_angles(&Patch::new(0, &p, &t).unwrap());
         for f in 0..t.len() {
             let s = alpha[3 * f] + alpha[3 * f + 1] + alpha[3 * f + 2];
             assert!((s - std::f64::consts::PI).abs() < 1e-6, "triangle {f}: {s}");
@@ -313,7 +311,7 @@ mod tests {
             }
         }
         // the reconstruction keeps the solved angles better than LSCM keeps the 3D ones
-        let uv = abf(&p, &t).unwrap();
+        let uv = on(&p, &t, abf).unwrap();
         let flat = |uv: &[Vec2]| -> Vec<f64> {
             let q: Vec<Vec3> = uv.iter().map(|q| Vec3::new(q.x, q.y, 0.0)).collect();
             corner_angles(&q, &t)
@@ -325,7 +323,7 @@ mod tests {
                 .sum::<f64>()
                 .sqrt()
         };
-        let l = crate::classic::lscm(&p, &t).unwrap();
+        let l = on(&p, &t, lscm).unwrap();
         assert!(
             err(&flat(&uv)) < 0.5 * err(&flat(&l)),
             "{} vs lscm {}",

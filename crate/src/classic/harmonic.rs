@@ -20,10 +20,9 @@ use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::sparse::{solve, solve_preconditioned, Factor};
-use super::{
-    chart_err, check_input, index_degenerate, prepare_chart, tri_geom, Dsu, DEGENERATE_EDGE_WEIGHT,
-};
-use crate::mesh::tri_area_3d;
+use super::{index_degenerate, tri_geom, DEGENERATE_EDGE_WEIGHT};
+use crate::charts::{check_finite, check_indices, Patch};
+use crate::mesh::UnionFind;
 use crate::{Error, Result};
 
 /// Cotangent weights below this count as negative in [`HarmonicWeights::Auto`] (they are dimensionless).
@@ -64,48 +63,66 @@ pub fn harmonic(positions: &[Vec3], tris: &[[u32; 3]], fixed: &[(u32, Vec2)]) ->
 ///
 /// `fixed` lists `(vertex, uv)`; a vertex listed twice keeps the last entry. The mesh needs no particular
 /// topology (it need not be a disk or manifold), but every used free vertex must be joined by edges to some
-/// fixed vertex. Unused free vertices get the mean UV of the used ones. Errors: [`Error::Chart`] (chart id 0,
-/// for the caller to re-label) for a non-finite position or fixed UV, an index out of range, no fixed vertex,
-/// or a free vertex not connected to any fixed one; [`Error::Solver`] on numerical failure.
+/// fixed vertex. Unused free vertices get the mean UV of the used ones. Errors: [`Error::Chart`] (chart id 0:
+/// the mesh need not be a chart) for a non-finite position or fixed UV, an index out of range, no fixed
+/// vertex, or a free vertex not connected to any fixed one; [`Error::Solver`] on numerical failure.
 pub fn harmonic_with(
     positions: &[Vec3],
     tris: &[[u32; 3]],
     fixed: &[(u32, Vec2)],
     weights: HarmonicWeights,
 ) -> Result<HarmonicMap> {
-    check_input(positions, tris)?;
+    harmonic_for(0, positions, tris, fixed, weights)
+}
+
+/// [`harmonic_with`] on a mesh made from chart `chart` (the chart itself, or it with its holes closed): its
+/// errors name that chart.
+pub(crate) fn harmonic_for(
+    chart: usize,
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    fixed: &[(u32, Vec2)],
+    weights: HarmonicWeights,
+) -> Result<HarmonicMap> {
+    check_finite(chart, positions)?;
     let n = positions.len();
+    check_indices(chart, n, tris)?;
     let mut fix: Vec<Option<DVec2>> = vec![None; n];
     for &(v, uv) in fixed {
         if v as usize >= n {
-            return Err(chart_err(format!(
-                "fixed vertex {v} is past the {n} vertices"
-            )));
+            return Err(Error::chart(
+                chart,
+                format!("fixed vertex {v} is past the {n} vertices"),
+            ));
         }
         if !uv.is_finite() {
-            return Err(chart_err(format!("fixed UV of vertex {v} is not finite")));
+            return Err(Error::chart(
+                chart,
+                format!("fixed UV of vertex {v} is not finite"),
+            ));
         }
         fix[v as usize] = Some(uv.as_dvec2());
     }
     if fixed.is_empty() {
-        return Err(chart_err("harmonic map without fixed vertices"));
+        return Err(Error::chart(chart, "harmonic map without fixed vertices"));
     }
     let good: Vec<[u32; 3]> = tris
         .iter()
         .copied()
         .filter(|t| !index_degenerate(t))
         .collect();
-    solve_fixed(positions, &good, &fix, weights)
+    solve_fixed(chart, positions, &good, &fix, weights)
 }
 
 /// The longest boundary loop (by 3D length) on a circle by arc length, everything else harmonic.
 ///
 /// The circle is centred at the origin, counter-clockwise (so the chart keeps its orientation), with the
-/// radius that gives it the chart's 3D area. Other boundary loops are free. The chart must be a valid chart as
-/// for [`super::lscm`] (same errors). Weights as [`HarmonicWeights::Auto`]; with mean-value weights the result
-/// is an embedding unless the outer loop's own vertices alone make a triangle.
-pub fn harmonic_disk(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
-    let chart = prepare_chart(positions, tris)?;
+/// radius that gives it the chart's 3D area. Other boundary loops are free. The chart must be one that
+/// [`super::lscm`] takes (same errors). Weights as [`HarmonicWeights::Auto`]; with mean-value weights the
+/// result is an embedding unless the outer loop's own vertices alone make a triangle.
+pub fn harmonic_disk(chart: &Patch) -> Result<Vec<Vec2>> {
+    chart.require_flattenable()?;
+    let positions = chart.positions();
     let p = |v: u32| positions[v as usize].as_dvec3();
     let perimeter = |lp: &Vec<u32>| -> f64 {
         (0..lp.len())
@@ -113,12 +130,12 @@ pub fn harmonic_disk(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>>
             .sum()
     };
     let outer = chart
-        .loops
+        .loops()
         .iter()
         .max_by(|a, b| perimeter(a).total_cmp(&perimeter(b)))
-        .ok_or_else(|| chart_err("no boundary loop"))?;
+        .ok_or_else(|| chart.err("no boundary loop"))?;
     let total = perimeter(outer);
-    let area: f64 = chart.tris.iter().map(|t| tri_area_3d(positions, t)).sum();
+    let area = chart.area_3d();
     let radius = (area / std::f64::consts::PI).sqrt();
     let mut fix: Vec<Option<DVec2>> = vec![None; positions.len()];
     let mut s = 0.0f64;
@@ -132,7 +149,14 @@ pub fn harmonic_disk(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>>
         fix[v as usize] = Some(DVec2::new(a.cos(), a.sin()) * radius);
         s += p(v).distance(p(outer[(k + 1) % outer.len()]));
     }
-    Ok(solve_fixed(positions, &chart.tris, &fix, HarmonicWeights::Auto)?.uv)
+    Ok(solve_fixed(
+        chart.id(),
+        positions,
+        chart.proper(),
+        &fix,
+        HarmonicWeights::Auto,
+    )?
+    .uv)
 }
 
 /// Symmetric cotangent edge weights `(min, max, w)`, merged; degenerate triangles give the regulariser.
@@ -206,6 +230,7 @@ fn merge(mut e: Vec<(u32, u32, f64)>) -> Vec<(u32, u32, f64)> {
 
 /// The shared solver: `fix[v]` = the fixed UV of `v`; `tris` without repeated indices.
 fn solve_fixed(
+    chart: usize,
     positions: &[Vec3],
     tris: &[[u32; 3]],
     fix: &[Option<DVec2>],
@@ -213,7 +238,7 @@ fn solve_fixed(
 ) -> Result<HarmonicMap> {
     let n = positions.len();
     let mut used = vec![false; n];
-    let mut dsu = Dsu::new(n);
+    let mut dsu = UnionFind::new(n);
     for t in tris {
         for k in 0..3 {
             used[t[k] as usize] = true;
@@ -232,9 +257,10 @@ fn solve_fixed(
     for v in 0..n {
         if used[v] && fix[v].is_none() {
             if !root_fixed[dsu.find(v as u32) as usize] {
-                return Err(chart_err(format!(
-                    "vertex {v} is not connected to any fixed vertex"
-                )));
+                return Err(Error::chart(
+                    chart,
+                    format!("vertex {v} is not connected to any fixed vertex"),
+                ));
             }
             var[v] = nfree;
             nfree += 1;
@@ -428,7 +454,7 @@ mod tests {
             assert!((a.truncate() - *b).length() < 1e-4);
         }
         // On a circle (convex), no triangle flips.
-        let uv = harmonic_disk(&p, &t).unwrap();
+        let uv = on(&p, &t, harmonic_disk).unwrap();
         let worst = t
             .iter()
             .map(|f| signed_area_2d(&uv, f))
@@ -439,7 +465,7 @@ mod tests {
     #[test]
     fn disk_map_of_a_cap_has_no_flips() {
         let (p, t) = cap(10, 24, 1.4);
-        let uv = harmonic_disk(&p, &t).unwrap();
+        let uv = on(&p, &t, harmonic_disk).unwrap();
         assert!(t.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
         // the outer loop is on the circle
         let loops = boundary_loops(&t, p.len()).unwrap();
@@ -452,7 +478,7 @@ mod tests {
     #[test]
     fn disk_with_a_hole_keeps_the_hole_free() {
         let (p, t) = annulus(4, 20);
-        let uv = harmonic_disk(&p, &t).unwrap();
+        let uv = on(&p, &t, harmonic_disk).unwrap();
         assert!(uv.iter().all(|u| u.is_finite()));
         assert!(t.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
     }

@@ -14,7 +14,8 @@ use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::sparse::solve_hermitian;
-use super::{fill_unused, prepare_chart, tri_geom, DEGENERATE_EDGE_WEIGHT};
+use super::{fill_unused, tri_geom, DEGENERATE_EDGE_WEIGHT};
+use crate::charts::Patch;
 use crate::mesh::local_frame;
 use crate::{Error, Result};
 
@@ -23,31 +24,28 @@ const EXACT_PIN_LIMIT: usize = 1500;
 
 /// Least-squares conformal map of one chart, free boundary, two pins.
 ///
-/// Returns one UV per vertex of `positions`, v up, oriented so most triangles have positive signed area (the
+/// Returns one UV per vertex of the patch, v up, oriented so most triangles have positive signed area (the
 /// result is reflected if needed). The scale is that of the pins (their UV distance equals their 3D distance)
-/// but is not area-preserving: follow with [`super::scale_to_area`]. Errors: [`Error::Chart`] (chart id 0,
-/// for the caller to re-label) when a position is not finite, an index is out of range, or the chart is
-/// closed, non-manifold, not edge-connected, or has zero area; [`Error::Solver`] on numerical failure.
-/// Degenerate triangles and unused vertices are handled as the [module docs](super) describe.
-pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Vec<Vec2>> {
-    lscm_with(positions, tris, None)
+/// but is not area-preserving: follow with [`super::scale_to_area`]. Errors: [`Error::Chart`] with the
+/// patch's id when a position is not finite or the chart is closed, not edge-connected, or has zero area (the
+/// checks of [`Patch::new`]); [`Error::Solver`] on numerical failure. Degenerate triangles and unused vertices
+/// are handled as the [module docs](super) describe.
+pub fn lscm(chart: &Patch) -> Result<Vec<Vec2>> {
+    lscm_with(chart, None)
 }
 
-/// [`lscm`] with each triangle's target shape given as 2D corners (`corners[f]` for the `f`-th triangle
-/// without a repeated index, in input order) instead of its 3D shape: ABF++ reconstructs its UVs this way.
-pub(super) fn lscm_with(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    corners: Option<&[[DVec2; 3]]>,
-) -> Result<Vec<Vec2>> {
-    let chart = prepare_chart(positions, tris)?;
-    if corners.is_some_and(|c| c.len() != chart.tris.len()) {
+/// [`lscm`] with each triangle's target shape given as 2D corners (`corners[f]` for the `f`-th proper
+/// triangle, [`Patch::proper`]) instead of its 3D shape: ABF++ reconstructs its UVs this way.
+pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result<Vec<Vec2>> {
+    chart.require_flattenable()?;
+    let positions = chart.positions();
+    if corners.is_some_and(|c| c.len() != chart.proper().len()) {
         return Err(Error::Internal(
             "lscm: one corner triple per triangle".into(),
         ));
     }
     let n = positions.len();
-    let mut boundary: Vec<u32> = chart.loops.iter().flatten().copied().collect();
+    let mut boundary: Vec<u32> = chart.loops().iter().flatten().copied().collect();
     boundary.sort_unstable();
     boundary.dedup();
     let (pa, pb) = farthest_pair(positions, &boundary)
@@ -64,17 +62,17 @@ pub(super) fn lscm_with(
     let mut var = vec![u32::MAX; n];
     let mut nfree = 0u32;
     for v in 0..n {
-        if chart.used[v] && pinned[v].is_none() {
+        if chart.used()[v] && pinned[v].is_none() {
             var[v] = nfree;
             nfree += 1;
         }
     }
     // Complex Hermitian normal equations: H_jk = conj(W_j) W_k / (2A) per triangle, lower triangle only.
     let m = nfree as usize;
-    let mut trip: Vec<Triplet<u32, u32, c64>> = Vec::with_capacity(chart.tris.len() * 6);
+    let mut trip: Vec<Triplet<u32, u32, c64>> = Vec::with_capacity(chart.proper().len() * 6);
     let mut rhs = vec![c64::new(0.0, 0.0); m];
     let pin = |v: u32| pinned[v as usize].map(|p| c64::new(p.x, p.y));
-    for (f, t) in chart.tris.iter().enumerate() {
+    for (f, t) in chart.proper().iter().enumerate() {
         let g = tri_geom(positions, t);
         let mut h = [[c64::new(0.0, 0.0); 3]; 3];
         // the triangle's target shape in 2D and twice its area: prescribed, or its own 3D shape
@@ -137,8 +135,8 @@ pub(super) fn lscm_with(
             uv[v] = DVec2::new(z.re, z.im).as_vec2();
         }
     }
-    orient_positive(&mut uv, &chart.tris);
-    fill_unused(&mut uv, &chart.used);
+    orient_positive(&mut uv, chart.proper());
+    fill_unused(&mut uv, chart.used());
     if uv.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solver("lscm: non-finite UV".into()));
     }
@@ -223,7 +221,7 @@ mod tests {
     #[test]
     fn flat_grid_is_reproduced_up_to_similarity() {
         let (p, t) = grid(9, 7, 0.3);
-        let uv = lscm(&pose(&p), &t).unwrap();
+        let uv = on(&pose(&p), &t, lscm).unwrap();
         let truth: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
         let err = procrustes_rms(&uv, &truth);
         assert!(err < 1e-6, "relative RMS {err}");
@@ -233,7 +231,7 @@ mod tests {
     #[test]
     fn flat_disk_is_reproduced_up_to_similarity() {
         let (p, t) = disk(6, 16);
-        let uv = lscm(&pose(&p), &t).unwrap();
+        let uv = on(&pose(&p), &t, lscm).unwrap();
         let truth: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
         assert!(procrustes_rms(&uv, &truth) < 1e-6);
     }
@@ -242,14 +240,14 @@ mod tests {
     fn mirrored_winding_still_gives_positive_orientation() {
         let (p, t) = grid(5, 5, 0.2);
         let flipped: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
-        let uv = lscm(&p, &flipped).unwrap();
+        let uv = on(&p, &flipped, lscm).unwrap();
         assert!(flipped.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
     }
 
     #[test]
     fn developable_cylinder_is_isometric_up_to_scale() {
         let (p, t) = quarter_cylinder(12, 5);
-        let uv = lscm(&p, &t).unwrap();
+        let uv = on(&p, &t, lscm).unwrap();
         let sv = singular_values(&p, &t, &uv);
         let scale = sv[0].0;
         for &(s1, s2) in &sv {
@@ -261,7 +259,7 @@ mod tests {
     #[test]
     fn curved_cap_has_no_flips_and_low_distortion() {
         let (p, t) = cap(8, 20, 1.2);
-        let uv = lscm(&p, &t).unwrap();
+        let uv = on(&p, &t, lscm).unwrap();
         assert!(t.iter().all(|f| signed_area_2d(&uv, f) > 0.0));
         let sv = singular_values(&p, &t, &uv);
         let worst = sv.iter().map(|(a, b)| a / b).fold(1.0, f64::max);
@@ -279,7 +277,7 @@ mod tests {
         // An index-degenerate triangle and an unused vertex.
         t.push([3, 3, 4]);
         p.push(Vec3::new(100.0, 100.0, 100.0));
-        let uv = lscm(&p, &t).unwrap();
+        let uv = on(&p, &t, lscm).unwrap();
         assert!(uv.iter().all(|u| u.is_finite()));
         let mid = (uv[0] + uv[1]) * 0.5;
         assert!((uv[m as usize] - mid).length() < 1e-5 * (uv[0] - uv[1]).length());
@@ -301,7 +299,7 @@ mod tests {
             Vec3::new(2.0, 0.0, 1.0),
             Vec3::new(0.0, 1.0, 0.0),
         ];
-        let uv = lscm(&p, &[[0, 1, 2]]).unwrap();
+        let uv = on(&p, &[[0, 1, 2]], lscm).unwrap();
         for (i, j) in [(0, 1), (1, 2), (2, 0)] {
             let l3 = p[i].distance(p[j]);
             assert!((uv[i].distance(uv[j]) - l3).abs() < 1e-5);
@@ -328,11 +326,11 @@ mod tests {
     fn bench_lscm_10k() {
         let (p, t) = grid(100, 100, 0.2);
         let p = pose(&p);
-        let _ = lscm(&p, &t).unwrap();
+        let _ = on(&p, &t, lscm).unwrap();
         let runs = 5;
         let start = std::time::Instant::now();
         for _ in 0..runs {
-            std::hint::black_box(lscm(&p, &t).unwrap());
+            std::hint::black_box(on(&p, &t, lscm).unwrap());
         }
         let ms = start.elapsed().as_secs_f64() * 1e3 / runs as f64;
         println!(

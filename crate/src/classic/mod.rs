@@ -1,10 +1,11 @@
 //! Classical flatteners for one chart: the baselines, the prior for the learned model, and the interior solver.
 //!
-//! Every function takes one chart in chart-local indexing: `positions` (its vertices, model units) and `tris`
-//! (its triangles, indices into `positions`, counter-clockwise seen from the front). A chart is expected to be
-//! one edge-connected manifold piece with at least one boundary loop (a disk, or a disk with holes). UVs are
-//! returned per vertex of `positions`, v up: a triangle with the orientation of its 3D winding has positive
-//! signed UV area.
+//! The flatteners take one chart as a [`Patch`] (chart-local indexing: its vertices, model units, and its
+//! triangles, counter-clockwise seen from the front), checked once by [`Patch::new`]: one edge-connected
+//! manifold piece with at least one boundary loop (a disk, or a disk with holes) and positive area. UVs are
+//! returned per vertex of the patch, v up: a triangle with the orientation of its 3D winding has positive
+//! signed UV area. The helpers that must take any input ([`planar_projection`], [`scale_to_area`], the
+//! fixed-boundary [`harmonic`] solve, which needs no particular topology) take slices.
 //!
 //! | what | item | how |
 //! |---|---|---|
@@ -17,8 +18,9 @@
 //! | scale | [`scale_to_area`] | total UV area = total 3D area |
 //!
 //! Errors: a chart that cannot be flattened (non-finite position, index out of range, closed, non-manifold,
-//! disconnected, zero area) gives [`Error::Chart`]; a numerical failure gives [`Error::Solver`]. The chart id
-//! is not known here, so `Error::Chart::chart` is always `0`: the caller re-labels it with the chart's id.
+//! disconnected, zero area) gives [`Error::Chart`] with the patch's id (from [`Patch::new`], or from the
+//! flattener for a patch of [`Patch::surface`]); a numerical failure gives [`Error::Solver`]. The slice
+//! functions know no chart: their `Error::Chart::chart` is `0`.
 //!
 //! Degenerate triangles (zero or near-zero area, see [`DEGENERATE_REL`]) contribute nothing to the energies. So
 //! that the systems stay non-singular, the edges of degenerate triangles carry a tiny uniform (graph-Laplacian)
@@ -40,12 +42,13 @@ mod testmesh;
 
 use glam::{DMat3, DVec2, DVec3, Vec2, Vec3};
 
-use crate::charts::Dsu;
-use crate::mesh::{boundary_loops, repeats_vertex as index_degenerate, tri_area_3d};
-use crate::{Error, Result};
+use crate::mesh::{repeats_vertex as index_degenerate, tri_area_3d};
+#[cfg(doc)]
+use crate::{charts::Patch, Error};
 
 pub use abf::abf;
 pub use align::{align_to_axes, min_area_rect_angle};
+pub(crate) use harmonic::harmonic_for;
 pub use harmonic::{harmonic, harmonic_disk, harmonic_with, HarmonicMap, HarmonicWeights};
 pub use lscm::lscm;
 
@@ -57,29 +60,6 @@ pub const DEGENERATE_REL: f64 = 1e-8;
 /// Weight of the uniform regulariser on the edges of degenerate triangles (the energies' weights are O(1),
 /// being dimensionless).
 const DEGENERATE_EDGE_WEIGHT: f64 = 1e-6;
-
-fn chart_err(reason: impl Into<String>) -> Error {
-    Error::Chart {
-        chart: 0,
-        reason: reason.into(),
-    }
-}
-
-/// Reject non-finite positions and out-of-range indices.
-fn check_input(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
-    if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-        return Err(chart_err(format!("position {i} is not finite")));
-    }
-    let n = positions.len();
-    for (f, t) in tris.iter().enumerate() {
-        if t.iter().any(|&v| v as usize >= n) {
-            return Err(chart_err(format!(
-                "triangle {f} {t:?} indexes past the {n} vertices"
-            )));
-        }
-    }
-    Ok(())
-}
 
 /// One triangle in f64, with its degeneracy decided.
 struct TriGeom {
@@ -104,70 +84,6 @@ fn tri_geom(positions: &[Vec3], t: &[u32; 3]) -> TriGeom {
         area2,
         degenerate,
     }
-}
-
-/// A validated chart: what the flatteners need to know about its topology.
-struct Chart {
-    /// Triangles without repeated indices (the ones that define the topology).
-    tris: Vec<[u32; 3]>,
-    /// Whether each vertex is used by one of `tris`.
-    used: Vec<bool>,
-    /// Boundary loops (interior on the left).
-    loops: Vec<Vec<u32>>,
-}
-
-/// Check that `tris` is one edge-connected manifold piece with a boundary and positive area.
-fn prepare_chart(positions: &[Vec3], tris: &[[u32; 3]]) -> Result<Chart> {
-    check_input(positions, tris)?;
-    let n = positions.len();
-    let good: Vec<[u32; 3]> = tris
-        .iter()
-        .copied()
-        .filter(|t| !index_degenerate(t))
-        .collect();
-    if good.is_empty() {
-        return Err(chart_err("no triangles"));
-    }
-    let loops = boundary_loops(&good, n).map_err(chart_err)?;
-    if loops.is_empty() {
-        return Err(chart_err("closed surface (no boundary loop)"));
-    }
-    // Edge-connectivity over triangles: triangles sharing an undirected edge are joined.
-    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(good.len() * 3);
-    for (f, t) in good.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            edges.push((a.min(b), a.max(b), f as u32));
-        }
-    }
-    edges.sort_unstable();
-    let mut dsu = Dsu::new(good.len());
-    for w in edges.windows(2) {
-        if (w[0].0, w[0].1) == (w[1].0, w[1].1) {
-            dsu.union(w[0].2, w[1].2);
-        }
-    }
-    let components = (0..good.len() as u32).filter(|&f| dsu.find(f) == f).count();
-    if components > 1 {
-        return Err(chart_err(format!(
-            "{components} edge-connected pieces (expected one)"
-        )));
-    }
-    let area: f64 = good.iter().map(|t| tri_area_3d(positions, t)).sum();
-    if !(area > 0.0) || !area.is_finite() {
-        return Err(chart_err("zero 3D area"));
-    }
-    let mut used = vec![false; n];
-    for t in &good {
-        for &v in t {
-            used[v as usize] = true;
-        }
-    }
-    Ok(Chart {
-        tris: good,
-        used,
-        loops,
-    })
 }
 
 /// Give every unused vertex the mean UV of the used ones (0 when none is used).
@@ -363,11 +279,12 @@ pub fn scale_to_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]]) {
 mod tests {
     use super::testmesh::*;
     use super::*;
+    use crate::Error;
 
     #[test]
     fn closed_mesh_is_an_error_and_projects_finitely() {
         let (p, t) = tetrahedron();
-        for r in [lscm(&p, &t), harmonic_disk(&p, &t)] {
+        for r in [on(&p, &t, lscm), on(&p, &t, harmonic_disk)] {
             assert!(matches!(r, Err(Error::Chart { chart: 0, .. })), "{r:?}");
         }
         let uv = planar_projection(&p, &t);
@@ -417,7 +334,7 @@ mod tests {
     #[test]
     fn scale_to_area_matches_3d_area() {
         let (p, t) = quarter_cylinder(8, 4);
-        let mut uv = lscm(&p, &t).unwrap();
+        let mut uv = on(&p, &t, lscm).unwrap();
         scale_to_area(&mut uv, &p, &t);
         let a2: f64 = t
             .iter()
@@ -434,21 +351,24 @@ mod tests {
     fn bad_input_is_an_error_not_a_panic() {
         let (mut p, t) = grid(4, 4, 0.2);
         p[5].x = f32::NAN;
-        assert!(matches!(lscm(&p, &t), Err(Error::Chart { .. })));
-        assert!(matches!(harmonic_disk(&p, &t), Err(Error::Chart { .. })));
+        assert!(matches!(on(&p, &t, lscm), Err(Error::Chart { .. })));
+        assert!(matches!(
+            on(&p, &t, harmonic_disk),
+            Err(Error::Chart { .. })
+        ));
         assert!(matches!(
             harmonic(&p, &t, &[(0, Vec2::ZERO)]),
             Err(Error::Chart { .. })
         ));
         let (p, mut t) = grid(4, 4, 0.2);
         t.push([0, 1, 99]);
-        assert!(matches!(lscm(&p, &t), Err(Error::Chart { .. })));
+        assert!(matches!(on(&p, &t, lscm), Err(Error::Chart { .. })));
         assert!(matches!(
             harmonic(&p, &t, &[(0, Vec2::ZERO)]),
             Err(Error::Chart { .. })
         ));
-        assert!(lscm(&p, &[]).is_err());
-        assert!(lscm(&[], &[]).is_err());
+        assert!(on(&p, &[], lscm).is_err());
+        assert!(on(&[], &[], lscm).is_err());
         // disconnected: two separate triangles
         let p2 = [
             Vec3::ZERO,
@@ -459,17 +379,20 @@ mod tests {
             Vec3::Z + Vec3::Y,
         ];
         assert!(matches!(
-            lscm(&p2, &[[0, 1, 2], [3, 4, 5]]),
+            on(&p2, &[[0, 1, 2], [3, 4, 5]], lscm),
             Err(Error::Chart { .. })
         ));
         // non-manifold: three triangles on one edge
         let p3 = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, -Vec3::Y];
         assert!(matches!(
-            lscm(&p3, &[[0, 1, 2], [1, 0, 3], [0, 1, 4]]),
+            on(&p3, &[[0, 1, 2], [1, 0, 3], [0, 1, 4]], lscm),
             Err(Error::Chart { .. })
         ));
         // zero area
         let p4 = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
-        assert!(matches!(lscm(&p4, &[[0, 1, 2]]), Err(Error::Chart { .. })));
+        assert!(matches!(
+            on(&p4, &[[0, 1, 2]], lscm),
+            Err(Error::Chart { .. })
+        ));
     }
 }

@@ -3,7 +3,14 @@
 use glam::{DMat2, DVec2, Vec2, Vec3};
 use std::f32::consts::{FRAC_PI_2, TAU};
 
+use crate::charts::Patch;
 use crate::mesh::{local_frame, signed_area_2d};
+use crate::Result;
+
+/// `f` on the patch (chart 0) of `p` and `t`, or the patch's own error.
+pub fn on<T>(p: &[Vec3], t: &[[u32; 3]], f: impl FnOnce(&Patch) -> Result<T>) -> Result<T> {
+    f(&Patch::new(0, p, t)?)
+}
 
 /// Deterministic pseudo-random numbers in `[-1, 1)`.
 struct Lcg(u64);

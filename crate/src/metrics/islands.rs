@@ -1,38 +1,6 @@
 //! Islands (connected components of triangles sharing a UV vertex) and their orientation.
 
-/// Union-find with path halving and union by size.
-struct Dsu {
-    parent: Vec<u32>,
-    size: Vec<u32>,
-}
-
-impl Dsu {
-    fn new(n: usize) -> Self {
-        Dsu {
-            parent: (0..n as u32).collect(),
-            size: vec![1; n],
-        }
-    }
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.parent[x as usize] != x {
-            let p = self.parent[self.parent[x as usize] as usize];
-            self.parent[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    fn union(&mut self, a: u32, b: u32) {
-        let (mut a, mut b) = (self.find(a), self.find(b));
-        if a == b {
-            return;
-        }
-        if self.size[a as usize] < self.size[b as usize] {
-            std::mem::swap(&mut a, &mut b);
-        }
-        self.parent[b as usize] = a;
-        self.size[a as usize] += self.size[b as usize];
-    }
-}
+use crate::mesh::UnionFind;
 
 /// Island id per face (ids `0..count`, numbered in order of first face) and the island count.
 ///
@@ -42,7 +10,7 @@ pub(crate) fn label(
     n_uv: usize,
     usable: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, usize) {
-    let mut dsu = Dsu::new(n_uv);
+    let mut dsu = UnionFind::new(n_uv);
     let ok = |f: usize| usable(f) && uv_faces[f].iter().all(|&i| (i as usize) < n_uv);
     for (f, t) in uv_faces.iter().enumerate() {
         if ok(f) {
