@@ -7,6 +7,7 @@
 //! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
 //! | a glTF's external files (main file, URIs, embedded images) | [`io`] (`files.rs`) | [`io::main_file`], [`io::external_uris`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
+//! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
 //! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
 //! | the learned flattener | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
@@ -53,7 +54,7 @@ pub mod unwrap;
 /// The vector types of the API (`Vec2`, `Vec3`), re-exported so callers use the same version.
 pub use glam;
 
-pub use charts::Chart;
+pub use charts::{Chart, Patch};
 pub use error::{Error, Result};
 pub use learned::Model;
 pub use mesh::{

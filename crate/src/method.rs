@@ -28,7 +28,7 @@ use std::str::FromStr;
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use crate::charts::Chart;
+use crate::charts::{Chart, Patch};
 use crate::classic;
 use crate::rectify::{self, RectifyOptions};
 use crate::{Error, Result};
@@ -231,19 +231,10 @@ impl Method {
                 reason: format!("cannot be flattened: {:?}", chart.topology),
             });
         }
-        let relabel = |e: Error| match e {
-            Error::Chart { reason, .. } => Error::Chart {
-                chart: chart.id,
-                reason,
-            },
-            other => other,
-        };
-        let mut uv = match self.flattener {
-            Flattener::Lscm => classic::lscm(&chart.positions, &chart.triangles).map_err(relabel)?,
-            Flattener::Harmonic => {
-                classic::harmonic_disk(&chart.positions, &chart.triangles).map_err(relabel)?
-            }
-            Flattener::Abf => classic::abf(&chart.positions, &chart.triangles).map_err(relabel)?,
+        let flatten: fn(&Patch) -> Result<Vec<Vec2>> = match self.flattener {
+            Flattener::Lscm => classic::lscm,
+            Flattener::Harmonic => classic::harmonic_disk,
+            Flattener::Abf => classic::abf,
             Flattener::Source => unreachable!("handled above"),
             Flattener::Model => {
                 return Err(Error::InvalidOption {
@@ -252,6 +243,7 @@ impl Method {
                 })
             }
         };
+        let mut uv = flatten(&chart.patch()?)?;
         if uv.iter().any(|p| !p.is_finite()) {
             return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
         }
@@ -264,12 +256,8 @@ impl Method {
 /// Rectify `uv` in place where [`rectify::rectify`] accepts it; a rejection (or an error) keeps the input, which
 /// is the rectifying methods' fallback by design.
 pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
-    if let Ok(r) = rectify::rectify(
-        &chart.positions,
-        &chart.triangles,
-        uv,
-        &RectifyOptions::default(),
-    ) {
+    let Ok(patch) = chart.surface() else { return };
+    if let Ok(r) = rectify::rectify(&patch, uv, &RectifyOptions::default()) {
         if r.applied {
             *uv = r.uv;
         }

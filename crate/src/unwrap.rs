@@ -223,13 +223,8 @@ pub fn flatten_charts_model(
                     reason: format!("cannot be flattened: {:?}", c.topology),
                 });
             }
-            features::encode(&c.positions, &c.triangles, model.config().k).map_err(|e| match e {
-                Error::Chart { reason, .. } => Error::Chart {
-                    chart: c.id,
-                    reason,
-                },
-                other => other,
-            })
+            c.patch()
+                .and_then(|p| features::encode(&p, model.config().k))
         })
         .collect();
     let mut best: Vec<Option<(f64, Vec<Vec2>)>> = vec![None; charts.len()];
@@ -249,13 +244,10 @@ pub fn flatten_charts_model(
             return None;
         }
         method.shape(c, &mut uv);
-        let valid = post::finalize(
-            &c.positions,
-            &c.triangles,
-            &mut uv,
-            &FinalizeOptions::INTERIOR_ONLY,
-        )
-        .is_ok_and(|r| r.after.is_valid());
+        let valid = c
+            .surface()
+            .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
+            .is_ok_and(|r| r.after.is_valid());
         let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
         let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
         Some((score, uv))
@@ -378,19 +370,17 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
 /// place (its boundary, hence the packing, unchanged), else say so.
 fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut Vec<String>) {
     for (chart, uv) in charts.iter().zip(uvs.iter_mut()) {
-        let Ok(v) = post::check(uv, &chart.triangles) else {
+        let Ok(patch) = chart.surface() else {
+            continue;
+        };
+        let Ok(v) = post::check(&patch, uv) else {
             continue;
         };
         if v.flipped == 0 {
             continue;
         }
-        let fixed = post::finalize(
-            &chart.positions,
-            &chart.triangles,
-            uv,
-            &FinalizeOptions::INTERIOR_ONLY,
-        )
-        .is_ok_and(|r| r.after.flipped == 0);
+        let fixed = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
+            .is_ok_and(|r| r.after.flipped == 0);
         if !fixed {
             warnings.push(format!(
                 "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
@@ -406,12 +396,10 @@ fn validate_chart(
     uv: &mut [Vec2],
     warnings: &mut Vec<String>,
 ) -> Option<FinalizeReport> {
-    match post::finalize(
-        &chart.positions,
-        &chart.triangles,
-        uv,
-        &FinalizeOptions::default(),
-    ) {
+    match chart
+        .surface()
+        .and_then(|p| post::finalize(&p, uv, &FinalizeOptions::default()))
+    {
         Ok(r) => {
             if r.repair != Repair::None || !r.after.is_valid() {
                 warnings.push(format!("chart {}: {}", chart.id, r.describe()));
