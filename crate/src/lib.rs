@@ -10,7 +10,7 @@
 //! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
 //! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
-//! | the learned flattener | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
+//! | the learned flattener (feature `learned`; its options and `features` always) | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
 //! | training (native only) | [`learned`] | `learned::train::Trainer`, `learned::loss` |
 //! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
@@ -18,7 +18,7 @@
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | protocols A and B over files (native only) | [`eval`] | [`eval::Table`] |
-//! | draw a layout | [`render`] | [`render::render_layout`] |
+//! | draw a layout (feature `render`) | `render` | `render::render_layout`, `render::render_png` |
 //! | write glTF back | [`io`] | [`io::export_glb`] |
 //!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
@@ -47,6 +47,7 @@ pub mod metrics;
 pub mod pack;
 pub mod post;
 pub mod rectify;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod seams;
 pub mod unwrap;

@@ -64,8 +64,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::charts::{self, Chart, Connectivity};
 use crate::classic;
+#[cfg(feature = "learned")]
+use crate::learned;
+#[cfg(feature = "learned")]
 use crate::learned::features::{self, ChartGraph};
-use crate::learned::{self, Model, SampleOptions};
+use crate::learned::{Model, SampleOptions};
 pub use crate::method::{rectify_or_keep, Flattener, Method};
 use crate::metrics::Metrics;
 use crate::pack::{self, PackOptions};
@@ -195,6 +198,7 @@ pub struct Unwrapped {
 }
 
 /// Vertex budget of one sampling batch (many charts in one graph).
+#[cfg(feature = "learned")]
 const MODEL_BATCH_VERTICES: usize = 4000;
 
 /// Flatten charts with the learned model: encode each (LSCM prior), sample `samples` layouts per chart in
@@ -206,6 +210,7 @@ const MODEL_BATCH_VERTICES: usize = 4000;
 ///
 /// `progress(done, total)` counts Euler steps over all batches and samples; [`Control::Stop`] ends the work
 /// after the current batch with [`Error::Cancelled`].
+#[cfg(feature = "learned")]
 pub fn flatten_charts_model(
     model: &Model,
     charts: &[&Chart],
@@ -365,6 +370,19 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
     )
 }
 
+/// Without the `learned` feature there is no [`Model`] to pass, so this is never called.
+#[cfg(not(feature = "learned"))]
+pub fn flatten_charts_model(
+    model: &Model,
+    _charts: &[&Chart],
+    _method: Method,
+    _sample: &SampleOptions,
+    _samples: usize,
+    _progress: &mut dyn FnMut(usize, usize) -> Control,
+) -> Result<Vec<Result<(Vec<Vec2>, bool)>>> {
+    match *model {}
+}
+
 /// Packing scales and moves every island in f32, which can flip a sliver triangle (one of near-zero area) that
 /// was valid before. Re-check each packed chart exactly; repair one that flipped by re-solving its interior in
 /// place (its boundary, hence the packing, unchanged), else say so.
@@ -512,13 +530,15 @@ pub fn flatten(
             .map(Some)
             .collect()
         }
-        None if method.is_learned() => {
-            return Err(Error::InvalidOption {
-                name: "method",
-                reason: "the model method needs weights (load them first, or pass --weights)"
-                    .into(),
-            })
-        }
+        None if method.is_learned() => return Err(Error::InvalidOption {
+            name: "method",
+            reason: if cfg!(feature = "learned") {
+                "the model method needs weights (load them first, or pass --weights)"
+            } else {
+                "this build leaves the learned model out (the dreamuv crate's `learned` feature)"
+            }
+            .into(),
+        }),
         _ => vec![None; charts.len()],
     };
     let mut reports = Vec::with_capacity(charts.len());

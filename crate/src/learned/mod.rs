@@ -32,21 +32,35 @@
 //! ```
 
 pub mod features;
+#[cfg(feature = "learned")]
 pub mod fused;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
 pub mod loss;
+#[cfg(feature = "learned")]
 pub mod model;
 pub mod sampler;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
 pub mod train;
 
 pub use features::{ChartGraph, Frame};
+#[cfg(feature = "learned")]
 pub use fused::Fused;
+#[cfg(feature = "learned")]
 pub use model::{BatchData, Config, FlowNet, Prior};
-pub use sampler::{batches, sample, start, Rng, SampleOptions};
+pub use sampler::{batches, Rng, SampleOptions};
+#[cfg(feature = "learned")]
+pub use sampler::{sample, start};
 
+#[cfg(feature = "learned")]
 use crate::Result;
 
+/// Without the `learned` feature there is no model: this type has no values, so every `Option<&Model>` of
+/// the pipeline is `None` and the learned methods answer that the build leaves them out.
+#[cfg(not(feature = "learned"))]
+#[derive(Debug)]
+pub enum Model {}
+
+#[cfg(feature = "learned")]
 /// The network: the velocity `v_θ(x_t, t)` of every vertex of a batch of charts.
 ///
 /// Layouts are flat row-major `[n, 2]` slices over the batch's vertices (chart-normalised units), `t` has one
@@ -69,6 +83,7 @@ pub trait VelocityField {
     ) -> Result<Vec<f32>>;
 }
 
+#[cfg(feature = "learned")]
 /// One set of weights, loaded once: the candle network ([`FlowNet`], for training, the losses and the candle
 /// path) and its fused copy ([`Fused`]), which [`Model::sample`] uses without rebuilding it.
 pub struct Model {
@@ -76,6 +91,7 @@ pub struct Model {
     fused: Fused,
 }
 
+#[cfg(feature = "learned")]
 impl Model {
     /// Wrap a network, building its fused copy.
     pub fn new(net: FlowNet) -> Result<Model> {

@@ -19,9 +19,13 @@
 
 use serde::{Deserialize, Serialize};
 
+#[cfg(feature = "learned")]
 use super::features::ChartGraph;
+#[cfg(feature = "learned")]
 use super::model::{BatchData, Prior};
+#[cfg(feature = "learned")]
 use super::VelocityField;
+#[cfg(feature = "learned")]
 use crate::Result;
 
 /// A small deterministic generator (SplitMix64 + Box-Muller): the same seed gives the same noise natively and
@@ -69,6 +73,7 @@ pub struct SampleOptions {
     pub temperature: Option<f32>,
 }
 
+#[cfg(feature = "learned")]
 impl SampleOptions {
     /// The start-noise scale used for a model with this prior (see [`SampleOptions::temperature`]).
     pub fn temperature_for(&self, prior: Prior) -> f32 {
@@ -92,6 +97,7 @@ impl Default for SampleOptions {
     }
 }
 
+#[cfg(feature = "learned")]
 /// The start `x_0` for each chart: `noise_std · ε` (zero-mean per chart), plus the LSCM prior when the model
 /// is prior-conditioned. Flat `[n_total, 2]` over the charts in order.
 pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng) -> Vec<[f32; 2]> {
@@ -120,6 +126,7 @@ pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng
 /// `graphs` (one batch), with the network `net` (the fused path, [`super::Fused`], or the candle graph,
 /// [`super::FlowNet`]). `progress(step, steps)` is called after each step. Returns each chart's layout in
 /// normalised units.
+#[cfg(feature = "learned")]
 pub fn sample<V: VelocityField>(
     net: &V,
     graphs: &[&ChartGraph],
