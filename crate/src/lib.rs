@@ -21,8 +21,18 @@
 //! | draw a layout (feature `render`) | `render` | `render::render_layout`, `render::render_png` |
 //! | write glTF back | [`io`] | [`io::export_glb`] |
 //!
+//! Where each concept lives (one place each): what a method is — [`method`]; the order of the stages, progress
+//! and cancellation, "score every method on one mesh" — [`unwrap`]; a glTF's external files — `io/files.rs`;
+//! a chart's input checks — [`Patch`]; the union-find — `mesh::UnionFind`; the network's interface —
+//! `learned::VelocityField`, the weights loaded once — [`Model`]; the error type — [`Error`].
+//!
+//! Cargo features: `learned` (the flow model: candle, fused inference, training), `render` (layout images:
+//! tiny-skia) and `cli` (the `dreamuv` binary: clap, indicatif, rayon, walkdir), all on by default;
+//! `default-features = false` leaves the classical pipeline alone (import, seams, flatteners, rectify,
+//! validity, packing, metrics, export).
+//!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
-//! converted on import and export. The `dreamuv` binary (`src/bin`) and the browser shell (package
+//! converted on import and export. The `dreamuv` binary (`src/bin/dreamuv/`, one module per subcommand) and the browser shell (package
 //! `dreamuv-web`, `crate/web`) are thin layers over these modules.
 //!
 //! ```no_run
