@@ -268,6 +268,8 @@ impl<'a> Patch<'a> {
     }
 
     /// Check 4.
+    // `!(x > 0.0)` says "not positive, or NaN".
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn check_flattenable(&self) -> Result<()> {
         if self.proper.is_empty() {
             return Err(self.err("no triangles"));
@@ -626,6 +628,78 @@ mod tests {
             0,
             "a wholly mirrored island is not flipped within itself"
         );
+    }
+
+    #[test]
+    fn patch_checks_name_the_chart_in_order() {
+        let reason = |r: Result<Patch>| match r {
+            Err(Error::Chart { chart: 7, reason }) => reason,
+            other => panic!("{other:?}"),
+        };
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, Vec3::NAN];
+        // a non-finite position is reported before a bad index, and only by `new`
+        let r = reason(Patch::new(7, &p, &[[0, 1, 9]]));
+        assert_eq!(r, "position 4 is not finite");
+        let r = reason(Patch::surface(7, &p, &[[0, 1, 9]]));
+        assert_eq!(r, "triangle 0 [0, 1, 9] indexes past the 5 vertices");
+        let p = &p[..4];
+        let tet = [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
+        assert!(reason(Patch::new(7, p, &tet)).starts_with("closed surface"));
+        let closed = Patch::surface(7, p, &tet).unwrap();
+        assert!(closed.loops().is_empty());
+        // the flatteners make the remaining checks of a surface patch, naming the chart
+        match crate::classic::lscm(&closed) {
+            Err(Error::Chart { chart: 7, reason }) => assert!(reason.starts_with("closed")),
+            other => panic!("{other:?}"),
+        }
+        let r = reason(Patch::new(7, p, &[[0, 1, 2], [1, 0, 3], [0, 1, 3]]));
+        assert!(r.contains("non-manifold edge (0, 1)"), "{r}");
+        assert_eq!(reason(Patch::new(7, p, &[[0, 0, 1]])), "no triangles");
+        let two = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::ONE,
+            Vec3::new(0.0, 1.0, 1.0),
+        ];
+        let r = reason(Patch::new(7, &two, &[[0, 1, 2], [3, 4, 5]]));
+        assert_eq!(r, "2 edge-connected pieces (expected one)");
+        let line = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        assert_eq!(reason(Patch::new(7, &line, &[[0, 1, 2]])), "zero 3D area");
+        // repeated-vertex triangles are set apart and the rest is checked
+        let ok = Patch::new(7, p, &[[0, 1, 2], [2, 2, 3]]).unwrap();
+        assert_eq!(
+            (ok.id(), ok.proper(), ok.triangles().len()),
+            (7, &[[0, 1, 2]][..], 2)
+        );
+        assert_eq!(ok.used(), &[true, true, true, false]);
+        assert_eq!(ok.loops(), &[vec![0, 1, 2]]);
+        assert!((ok.area_3d() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn chart_errors_carry_the_chart_id_from_every_stage() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        let t = [[0u32, 1, 2]];
+        let uv = [Vec2::ZERO, Vec2::X, Vec2::Y];
+        let chart = Patch::surface(3, &p, &t).unwrap();
+        let id = |e: Error| match e {
+            Error::Chart { chart, .. } => chart,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(id(crate::classic::lscm(&chart).unwrap_err()), 3);
+        assert_eq!(id(crate::classic::abf(&chart).unwrap_err()), 3);
+        assert_eq!(id(crate::classic::harmonic_disk(&chart).unwrap_err()), 3);
+        assert_eq!(id(crate::features::encode(&chart, 4).unwrap_err()), 3);
+        assert_eq!(id(crate::post::check(&chart, &uv[..2]).unwrap_err()), 3);
+        let opts = crate::post::FinalizeOptions::default();
+        assert_eq!(
+            id(crate::post::finalize(&chart, &mut [Vec2::ZERO; 2], &opts).unwrap_err()),
+            3
+        );
+        let r = crate::rectify::rectify(&chart, &[Vec2::NAN; 3], &Default::default());
+        assert_eq!(id(r.unwrap_err()), 3);
     }
 
     #[test]
