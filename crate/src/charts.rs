@@ -691,7 +691,10 @@ mod tests {
         assert_eq!(id(crate::classic::lscm(&chart).unwrap_err()), 3);
         assert_eq!(id(crate::classic::abf(&chart).unwrap_err()), 3);
         assert_eq!(id(crate::classic::harmonic_disk(&chart).unwrap_err()), 3);
-        assert_eq!(id(crate::learned::features::encode(&chart, 4).unwrap_err()), 3);
+        assert_eq!(
+            id(crate::learned::features::encode(&chart, 4).unwrap_err()),
+            3
+        );
         assert_eq!(id(crate::post::check(&chart, &uv[..2]).unwrap_err()), 3);
         let opts = crate::post::FinalizeOptions::default();
         assert_eq!(

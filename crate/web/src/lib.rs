@@ -285,19 +285,14 @@ impl Unwrapper {
             &asset.mesh,
             &opts,
             self.model.as_ref(),
-            &mut |stage, done, total| match progress.report(stage.name(), done as u32, total as u32)
-            {
-                Ok(()) => Control::Continue,
-                Err(e) => {
-                    thrown = Some(e);
-                    Control::Stop
-                }
+            &mut |stage, done, total| {
+                keep_thrown(
+                    &mut thrown,
+                    progress.report(stage.name(), done as u32, total as u32),
+                )
             },
         );
-        let flat = match (flat, thrown) {
-            (_, Some(e)) => return Err(e),
-            (r, None) => r.map_err(js_error)?,
-        };
+        let flat = rethrow(flat, thrown)?;
         self.last = None;
         self.finish(asset, flat, &opts.pack, shell, &progress)
     }
@@ -398,23 +393,14 @@ impl Unwrapper {
             &base,
             self.model.as_ref(),
             &mut now_ms,
-            &mut |i, _, method| match progress.report_method(
-                "compare",
-                i as u32,
-                total,
-                &method.name(),
-            ) {
-                Ok(()) => Control::Continue,
-                Err(e) => {
-                    thrown = Some(e);
-                    Control::Stop
-                }
+            &mut |i, _, method| {
+                keep_thrown(
+                    &mut thrown,
+                    progress.report_method("compare", i as u32, total, &method.name()),
+                )
             },
         );
-        let compared = match (compared, thrown) {
-            (_, Some(e)) => return Err(e),
-            (r, None) => r.map_err(js_error)?,
-        };
+        let compared = rethrow(compared, thrown)?;
         let rows: Vec<CompareRow> = compared
             .into_iter()
             .map(|c| match c.outcome {
@@ -578,6 +564,26 @@ impl Unwrapper {
             let layout = asset.mesh.uv_layout(src.uv_set).map_err(js_error)?;
             draw(&asset, &layout, &render).map_err(js_error)
         }
+    }
+}
+
+/// The core's answer to a progress report: go on, or, when the JS callback threw, keep its exception and stop.
+fn keep_thrown(thrown: &mut Option<JsValue>, reported: JsResult<()>) -> Control {
+    match reported {
+        Ok(()) => Control::Continue,
+        Err(e) => {
+            *thrown = Some(e);
+            Control::Stop
+        }
+    }
+}
+
+/// The result of work a progress callback may have stopped: its exception when it threw (the work then ended
+/// with `Error::Cancelled`), else the work's own result.
+fn rethrow<T>(r: dreamuv::Result<T>, thrown: Option<JsValue>) -> JsResult<T> {
+    match thrown {
+        Some(e) => Err(e),
+        None => r.map_err(js_error),
     }
 }
 
