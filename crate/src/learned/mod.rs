@@ -23,7 +23,8 @@
 //! use dreamuv::learned::{features, Model, SampleOptions};
 //! let model = Model::from_safetensors(&std::fs::read("crate/weights/default.safetensors")?, None)?;
 //! # let (positions, triangles): (Vec<dreamuv::glam::Vec3>, Vec<[u32; 3]>) = (vec![], vec![]);
-//! let graph = features::encode(&positions, &triangles, model.config().k)?;
+//! let chart = dreamuv::Patch::new(0, &positions, &triangles)?; // the checked chart
+//! let graph = features::encode(&chart, model.config().k)?;
 //! let layouts = model.sample(&[&graph], &SampleOptions::default(), &mut |_, _| {})?;
 //! let uv = graph.to_chart_uv(&layouts[0]);
 //! # let _ = uv;
