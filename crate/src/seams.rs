@@ -116,6 +116,10 @@ fn adjacency(mesh: &Mesh, faces: &[u32]) -> Adjacency {
             }
         }
     }
+    // the edge map's iteration order differs from run to run: sort, so the same mesh gets the same seams
+    for n in &mut nbrs {
+        n.sort_unstable();
+    }
     Adjacency { nbrs }
 }
 
