@@ -459,21 +459,40 @@ impl Flattened {
     /// Pack the islands into `[0,1]²` with `opts` (the flattened islands are kept, so this can run again
     /// with other options); the file's own layout (`gt`) is returned as it is.
     pub fn pack(&self, opts: &PackOptions) -> Unwrapped {
-        self.clone().into_packed(opts)
+        self.packed(
+            opts,
+            self.uvs.clone(),
+            self.reports.clone(),
+            self.warnings.clone(),
+        )
     }
 
     /// [`Flattened::pack`], consuming the flattened result (no copy).
     pub fn into_packed(mut self, opts: &PackOptions) -> Unwrapped {
+        let uvs = std::mem::take(&mut self.uvs);
+        let reports = std::mem::take(&mut self.reports);
+        let warnings = std::mem::take(&mut self.warnings);
+        self.packed(opts, uvs, reports, warnings)
+    }
+
+    /// Pack `uvs` (this result's islands, or a copy) around the charts, which are only read.
+    fn packed(
+        &self,
+        opts: &PackOptions,
+        mut uvs: Vec<Vec<Vec2>>,
+        reports: Vec<ChartReport>,
+        mut warnings: Vec<String>,
+    ) -> Unwrapped {
         if !self.method.is_source() {
-            pack::pack(&mut self.uvs, opts);
+            pack::pack(&mut uvs, opts);
             if self.validate {
-                recheck_after_packing(&self.charts, &mut self.uvs, &mut self.warnings);
+                recheck_after_packing(&self.charts, &mut uvs, &mut warnings);
             }
         }
         Unwrapped {
-            layout: charts::assemble(self.faces, &self.charts, &self.uvs),
-            charts: self.reports,
-            warnings: self.warnings,
+            layout: charts::assemble(self.faces, &self.charts, &uvs),
+            charts: reports,
+            warnings,
         }
     }
 }
@@ -699,29 +718,13 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec3;
 
-    /// A 6x6 grid bent into a quarter cylinder, with UVs: one chart.
+    /// A 6x6 grid on a quarter cylinder, with UVs: one chart.
     fn bent_grid() -> Mesh {
-        let n = 7;
-        let mut p = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                let a = i as f32 / (n - 1) as f32 * std::f32::consts::FRAC_PI_2;
-                p.push(Vec3::new(a.cos(), a.sin(), j as f32 * 0.25));
-            }
-        }
-        let uv: Vec<Vec2> = (0..n * n)
-            .map(|k| Vec2::new((k % n) as f32, (k / n) as f32) * 0.1)
+        let (p, f) = crate::classic::testmesh::quarter_cylinder(6, 6);
+        let uv: Vec<Vec2> = (0..p.len())
+            .map(|k| Vec2::new((k % 7) as f32, (k / 7) as f32) * 0.1)
             .collect();
-        let mut f = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let v = (j * n + i) as u32;
-                f.push([v, v + 1, v + n as u32 + 1]);
-                f.push([v, v + n as u32 + 1, v + n as u32]);
-            }
-        }
         Mesh::from_triangles(&p, &f, Some(&uv)).unwrap()
     }
 

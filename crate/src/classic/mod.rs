@@ -38,7 +38,7 @@ mod lscm;
 mod sparse;
 
 #[cfg(test)]
-mod testmesh;
+pub(crate) mod testmesh;
 
 use glam::{DMat3, DVec2, DVec3, Vec2, Vec3};
 
