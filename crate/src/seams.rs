@@ -46,10 +46,35 @@ use serde::{Deserialize, Serialize};
 use crate::charts::{classify, submesh, Patch, Topology};
 use crate::{Mesh, UvLayout};
 
+/// Who decides where the seams go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SeamMode {
+    /// Hand-set rules: normal cones, sharp edges, distortion-bounded merging ([`segment`]).
+    #[default]
+    Heuristic,
+    /// The seam model trained on the artists' layouts scores every edge; an executor cuts along the likely
+    /// seams and keeps every chart a disk that flattens validly.
+    Learned,
+}
+
+impl std::str::FromStr for SeamMode {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "heuristic" => Ok(SeamMode::Heuristic),
+            "learned" => Ok(SeamMode::Learned),
+            _ => Err(format!("unknown seam mode {s:?} (heuristic | learned)")),
+        }
+    }
+}
+
 /// Options for [`segment`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SeamOptions {
+    /// Who decides: the learned seam model or the heuristic rules. Default heuristic.
+    pub mode: SeamMode,
     /// Largest angle (degrees) between a face's normal and its chart's mean normal. Default 50; valid (0, 90].
     /// Smaller: flatter charts with less distortion, more of them.
     pub max_angle: f32,
@@ -73,6 +98,7 @@ pub struct SeamOptions {
 impl Default for SeamOptions {
     fn default() -> Self {
         SeamOptions {
+            mode: SeamMode::default(),
             max_angle: 50.0,
             sharp_angle: 70.0,
             materials: true,

@@ -41,6 +41,9 @@ impl LimitArgs {
 /// How new seams are cut (a mesh without UVs, or --reseam).
 #[derive(clap::Args, Clone)]
 pub struct SeamArgs {
+    /// Who places the seams: `learned` (the seam model, crate/weights/seams.safetensors) or `heuristic`.
+    #[arg(long = "seams", default_value = "heuristic")]
+    pub mode: dreamuv::seams::SeamMode,
     /// Largest angle (degrees) between a face's normal and its chart's mean normal.
     #[arg(long, default_value_t = SeamOptions::default().max_angle)]
     pub max_angle: f32,
@@ -57,6 +60,7 @@ impl SeamArgs {
     /// The seam options these arguments set (the rest at their defaults).
     pub fn options(&self) -> SeamOptions {
         SeamOptions {
+            mode: self.mode,
             max_angle: self.max_angle,
             merge_distortion: self.merge_distortion,
             max_chart_area: self.max_chart_area,
