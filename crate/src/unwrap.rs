@@ -340,10 +340,10 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
         }
     };
     let Some(base) = base else {
-        let groups = seams::segment(mesh, &all(), &opts.seams);
+        let cut = new_seams(mesh, &all(), &opts.seams, warnings);
         return charts::from_layout(
             mesh,
-            &seams::seam_layout(mesh, None, &groups),
+            &seams::cut_layout(mesh, None, &cut),
             Connectivity::Edge,
         );
     };
@@ -351,23 +351,44 @@ pub fn mesh_charts(mesh: &Mesh, opts: &UnwrapOptions, warnings: &mut Vec<String>
     if opts.method.is_source() || charts.iter().all(|c| c.is_flattenable()) {
         return charts;
     }
-    let mut recut = Vec::new();
+    let mut recut = seams::Cut::default();
     for c in charts.iter().filter(|c| !c.is_flattenable()) {
-        let pieces = seams::segment(mesh, &c.faces, &opts.seams);
+        let pieces = new_seams(mesh, &c.faces, &opts.seams, warnings);
         warnings.push(format!(
             "chart {} ({} triangles) cannot be flattened on the file's seams ({:?}); cut into {} charts",
             c.id,
             c.len(),
             c.topology,
-            pieces.len()
+            pieces.charts.len()
         ));
-        recut.extend(pieces);
+        recut.charts.extend(pieces.charts);
+        recut.slits.extend(pieces.slits);
     }
     charts::from_layout(
         mesh,
-        &seams::seam_layout(mesh, Some(&base), &recut),
+        &seams::cut_layout(mesh, Some(&base), &recut),
         Connectivity::Edge,
     )
+}
+
+/// New seams for `faces` as `opts.mode` says; where the learned seams are not available (weights that do not
+/// load), the heuristic ones, with a warning.
+fn new_seams(
+    mesh: &Mesh,
+    faces: &[u32],
+    opts: &SeamOptions,
+    warnings: &mut Vec<String>,
+) -> seams::Cut {
+    match seams::cut(mesh, faces, opts) {
+        Ok(cut) => cut,
+        Err(e) => {
+            warnings.push(format!("{e}; the heuristic seams were cut instead"));
+            seams::Cut {
+                charts: seams::segment(mesh, faces, opts),
+                slits: Vec::new(),
+            }
+        }
+    }
 }
 
 /// Without the `learned` feature there is no [`Model`] to pass, so this is never called.

@@ -10,7 +10,7 @@
 //! | module | what |
 //! |---|---|
 //! | `main.rs` | the command enum and its dispatch |
-//! | [`eval`], [`unwrap`], [`render`], [`train`], [`bench`] | one subcommand each: its arguments and `run()` |
+//! | [`eval`], [`unwrap`], [`render`], [`train`], [`train_seams`], [`bench`] | one subcommand each: its arguments and `run()` |
 //! | [`args`] | argument groups several commands share: limits, seams, model weights and sampler |
 //! | [`files`] | reading an asset from disk, listing the inputs of `eval` and `bench` |
 //! | [`progress`] | progress bars on standard error (drawn only on a terminal) |
@@ -22,6 +22,7 @@ mod files;
 mod progress;
 mod render;
 mod train;
+mod train_seams;
 mod unwrap;
 
 use clap::{Parser, Subcommand};
@@ -47,6 +48,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Train the flow model on a dataset's train split (validating on val), writing runs/<name>.
     Train(train::TrainArgs),
+    /// Train the seam model on a dataset's train split (selecting on val), writing f16 weights.
+    TrainSeams(train_seams::TrainSeamsArgs),
     /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
     Bench(bench::BenchArgs),
 }
@@ -57,6 +60,7 @@ fn main() {
         Command::Unwrap(a) => a.run(),
         Command::Render(a) => a.run(),
         Command::Train(a) => a.run(),
+        Command::TrainSeams(a) => a.run(),
         Command::Bench(a) => a.run(),
     };
     if let Err(e) = r {

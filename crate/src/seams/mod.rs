@@ -40,11 +40,21 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 
-use glam::{DVec3, Vec2};
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::charts::{classify, submesh, Patch, Topology};
 use crate::{Mesh, UvLayout};
+
+pub mod execute;
+pub mod graph;
+pub mod net;
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+pub mod train;
+
+pub use execute::{cut, cut_layout, Cut};
+pub use graph::EdgeGraph;
+pub use net::{SeamConfig, SeamNet};
 
 /// Who decides where the seams go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -93,6 +103,12 @@ pub struct SeamOptions {
     /// Largest chart, as a fraction of the 3D area of the faces being cut: growing and merging stop there.
     /// Default 0 = no cap; valid (0, 1]. (A single face larger than the cap is still its own chart.)
     pub max_chart_area: f64,
+    /// Learned seams: cut edges whose seam probability reaches this. Default 0 = the model's own threshold,
+    /// chosen on val; valid (0, 1).
+    pub threshold: f32,
+    /// Learned seams: a chart is kept when its LSCM flattening is valid and its area-weighted mean E_conf and
+    /// E_iso stay at or below this; otherwise it is cut further. Default 1.3; valid > 1.
+    pub max_distortion: f64,
 }
 
 impl Default for SeamOptions {
@@ -105,6 +121,8 @@ impl Default for SeamOptions {
             max_charts: 0,
             merge_distortion: 1.15,
             max_chart_area: 0.0,
+            threshold: 0.0,
+            max_distortion: 1.3,
         }
     }
 }
@@ -500,17 +518,29 @@ struct Flat {
 }
 
 fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
-    let bad = Flat {
+    let (positions, tris) = submesh(mesh, faces);
+    flat_of(&positions, &tris, false)
+}
+
+impl Flat {
+    const BAD: Flat = Flat {
         valid: false,
         conf: f64::INFINITY,
         iso: f64::INFINITY,
         rect: f64::INFINITY,
     };
-    let (positions, tris) = submesh(mesh, faces);
-    if classify(&tris, positions.len()).0 != Topology::Disk {
-        return bad;
+}
+
+/// How a chart (its own vertices and triangles) flattens with LSCM: [`Flat::BAD`] unless it is a disk (or,
+/// with `holes`, a disk with holes) whose flattening is valid.
+fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool) -> Flat {
+    let bad = Flat::BAD;
+    match classify(tris, positions.len()).0 {
+        Topology::Disk => {}
+        Topology::DiskWithHoles { .. } if holes => {}
+        _ => return bad,
     }
-    let Ok(chart) = Patch::new(0, &positions, &tris) else {
+    let Ok(chart) = Patch::new(0, positions, tris) else {
         return bad;
     };
     let Ok(mut uv) = crate::classic::lscm(&chart) else {
@@ -524,8 +554,8 @@ fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
                 && v.extra_positive_loops == 0 => {}
         _ => return bad,
     }
-    crate::classic::scale_to_area(&mut uv, &positions, &tris);
-    let [conf, iso] = crate::metrics::mean_distortion(&positions, &tris, &uv, &tris);
+    crate::classic::scale_to_area(&mut uv, positions, tris);
+    let [conf, iso] = crate::metrics::mean_distortion(positions, tris, &uv, tris);
     if !(conf.is_finite() && iso.is_finite()) {
         return bad;
     }
@@ -642,33 +672,14 @@ fn connected(mesh: &Mesh, faces: &[u32]) -> Vec<Vec<u32>> {
 /// A layout with new seams: the faces of each of `charts` (lists of mesh face ids) get their own copy of
 /// their vertices, so UV vertices split exactly along the new seams (their UVs zero). Every other face keeps
 /// its UV vertices of `base` (or, without a base, fresh vertices of its own). Flatten the charts
-/// [`crate::charts::from_layout`] finds on it.
+/// [`crate::charts::from_layout`] finds on it. ([`cut_layout`] with no cuts inside the charts.)
 pub fn seam_layout(mesh: &Mesh, base: Option<&UvLayout>, charts: &[Vec<u32>]) -> UvLayout {
-    let mut out = match base {
-        Some(b) => b.clone(),
-        None => UvLayout {
-            uv: Vec::new(),
-            faces: vec![[u32::MAX; 3]; mesh.faces.len()],
+    cut_layout(
+        mesh,
+        base,
+        &Cut {
+            charts: charts.to_vec(),
+            slits: Vec::new(),
         },
-    };
-    let mut next = out.uv.len() as u32;
-    for members in charts {
-        let mut local: HashMap<u32, u32> = HashMap::new();
-        for &f in members {
-            out.faces[f as usize] = mesh.faces[f as usize].map(|v| {
-                *local.entry(v).or_insert_with(|| {
-                    next += 1;
-                    next - 1
-                })
-            });
-        }
-    }
-    for f in out.faces.iter_mut() {
-        if f[0] == u32::MAX {
-            *f = [next, next + 1, next + 2];
-            next += 3;
-        }
-    }
-    out.uv.resize(next as usize, Vec2::ZERO);
-    out
+    )
 }

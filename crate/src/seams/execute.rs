@@ -1,0 +1,640 @@
+//! The executor of the learned seams: per-edge seam probabilities ([`SeamNet`]) → a [`Cut`] whose every chart
+//! is a disk that flattens validly, within a distortion bound.
+//!
+//! 1. **Cut** every interior edge whose probability reaches the threshold (the model's own, chosen on val, or
+//!    [`SeamOptions::threshold`]); mesh boundaries, non-manifold and inconsistently oriented edges and (with
+//!    [`SeamOptions::materials`]) material boundaries are always cut. Charts are the faces connected across
+//!    uncut edges.
+//! 2. **Prune** cuts that end inside a chart (a slit to nowhere does not help the flattening): repeatedly
+//!    uncut an edge whose endpoint touches no other cut. What is left inside a chart runs from boundary to
+//!    boundary: the one cut that opens a cylinder into a strip.
+//! 3. **Check** each chart: a disk (or a disk with holes) whose LSCM flattening has no flip and no boundary
+//!    crossing and whose area-weighted E_conf and E_iso stay within [`SeamOptions::max_distortion`]. A chart
+//!    that is not:
+//!    - with holes (a ring around a cylinder): cut the cheapest path (length × (1 − p)) from its outer loop to
+//!      each hole, then check again;
+//!    - otherwise cut its edges down to a lower threshold and check the pieces again;
+//!    - where that does not do it either, the model is unsure there: the heuristic [`super::segment`] cuts
+//!      that chart's faces.
+//! 4. **Confetti**: a chart of one or two triangles joins the neighbour it is least likely to be cut from,
+//!    when the union passes the same check.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`Cut`] | charts (face lists) plus the cuts inside them |
+//! | [`cut`] | faces → [`Cut`], by [`SeamOptions::mode`] |
+//! | [`learned`] | the executor with a given [`SeamNet`] |
+//! | [`cut_layout`] | a [`Cut`] as a [`UvLayout`] split along every cut (UVs zero) |
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap, HashSet};
+
+use glam::Vec3;
+
+use super::graph::EdgeGraph;
+use super::net::SeamNet;
+use super::{flat_of, segment, Flat, SeamMode, SeamOptions};
+use crate::charts::{classify, Topology};
+use crate::mesh::UnionFind;
+use crate::{Mesh, Result, UvLayout};
+
+/// Where to cut a face set: charts, and the seams inside them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Cut {
+    /// Lists of mesh face ids, every face of the set once.
+    pub charts: Vec<Vec<u32>>,
+    /// Edges (welded vertex pairs, smaller first) cut although both their faces are in one chart: a cylinder's
+    /// strip seam.
+    pub slits: Vec<[u32; 2]>,
+}
+
+/// Cut `faces` (mesh face ids) into charts as `opts.mode` says: the heuristic [`segment`], or the learned
+/// seams with the shipped model ([`SeamNet::builtin`]).
+pub fn cut(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Result<Cut> {
+    match opts.mode {
+        SeamMode::Heuristic => Ok(Cut {
+            charts: segment(mesh, faces, opts),
+            slits: Vec::new(),
+        }),
+        SeamMode::Learned => Ok(learned(mesh, faces, opts, SeamNet::builtin()?)),
+    }
+}
+
+/// Lowest threshold the refinement of a chart that fails its check goes down to, as a share of the threshold.
+const REFINE: f32 = 0.5;
+/// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.
+const MAX_CHECKED_FACES: usize = 20_000;
+
+/// The learned executor (see the module docs) with `net`'s probabilities.
+pub fn learned(mesh: &Mesh, faces: &[u32], opts: &SeamOptions, net: &SeamNet) -> Cut {
+    if faces.is_empty() {
+        return Cut::default();
+    }
+    let graph = EdgeGraph::new(mesh, faces);
+    let prob = net.probabilities(&graph, &graph.features(mesh));
+    let threshold = if opts.threshold > 0.0 && opts.threshold < 1.0 {
+        opts.threshold
+    } else {
+        net.config().threshold
+    };
+    execute(mesh, &graph, &prob, threshold, opts)
+}
+
+/// The executor on given probabilities (one per edge of `graph`).
+pub fn execute(
+    mesh: &Mesh,
+    graph: &EdgeGraph,
+    prob: &[f32],
+    threshold: f32,
+    opts: &SeamOptions,
+) -> Cut {
+    let mut x = Exec::new(mesh, graph, prob, opts);
+    for e in 0..graph.len() {
+        if prob[e] >= threshold {
+            x.cut[e] = true;
+        }
+    }
+    x.prune();
+    let all: Vec<u32> = (0..graph.faces.len() as u32).collect();
+    let mut charts: Vec<Vec<u32>> = Vec::new();
+    let mut heuristic: Vec<Vec<u32>> = Vec::new();
+    for piece in x.components(&all) {
+        x.settle(piece, threshold, 0, &mut charts, &mut heuristic);
+    }
+    x.confetti(&mut charts);
+    // the output: mesh face ids, and the cuts left inside charts
+    let mut chart_of = vec![u32::MAX; graph.faces.len()];
+    for (c, m) in charts.iter().enumerate() {
+        for &l in m {
+            chart_of[l as usize] = c as u32;
+        }
+    }
+    let slits = (0..graph.len())
+        .filter(|&e| {
+            let [f, g] = graph.edge_faces[e];
+            graph.interior[e] && x.cut[e] && chart_of[f as usize] == chart_of[g as usize]
+        })
+        .map(|e| graph.edges[e])
+        .collect();
+    let mut out: Vec<Vec<u32>> = charts
+        .into_iter()
+        .map(|m| m.into_iter().map(|l| graph.faces[l as usize]).collect())
+        .collect();
+    for h in heuristic {
+        let global: Vec<u32> = h.iter().map(|&l| graph.faces[l as usize]).collect();
+        out.extend(segment(mesh, &global, opts));
+    }
+    Cut { charts: out, slits }
+}
+
+struct Exec<'a> {
+    mesh: &'a Mesh,
+    g: &'a EdgeGraph,
+    prob: &'a [f32],
+    opts: &'a SeamOptions,
+    /// Per edge: cut (always for edges that are not interior, and for hard edges).
+    cut: Vec<bool>,
+    /// Per edge: must stay cut.
+    hard: Vec<bool>,
+    /// Per welded vertex, its edges.
+    vertex_edges: HashMap<u32, Vec<u32>>,
+}
+
+impl<'a> Exec<'a> {
+    fn new(mesh: &'a Mesh, g: &'a EdgeGraph, prob: &'a [f32], opts: &'a SeamOptions) -> Self {
+        let materials = opts.materials && mesh.primitives.len() > 1;
+        let hard: Vec<bool> = (0..g.len())
+            .map(|e| {
+                let [f, h] = g.edge_faces[e];
+                !g.interior[e]
+                    || (materials
+                        && mesh.face_primitive(g.faces[f as usize] as usize)
+                            != mesh.face_primitive(g.faces[h as usize] as usize))
+            })
+            .collect();
+        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::new();
+        for (e, &[a, b]) in g.edges.iter().enumerate() {
+            vertex_edges.entry(a).or_default().push(e as u32);
+            vertex_edges.entry(b).or_default().push(e as u32);
+        }
+        Exec {
+            mesh,
+            g,
+            prob,
+            opts,
+            cut: hard.clone(),
+            hard,
+            vertex_edges,
+        }
+    }
+
+    /// Uncut edges that end at a vertex touching no other cut, until there are none.
+    fn prune(&mut self) {
+        let mut degree: HashMap<u32, u32> = HashMap::new();
+        for e in 0..self.g.len() {
+            if self.cut[e] {
+                for v in self.g.edges[e] {
+                    *degree.entry(v).or_default() += 1;
+                }
+            }
+        }
+        let mut queue: Vec<u32> = degree
+            .iter()
+            .filter(|&(_, &d)| d == 1)
+            .map(|(&v, _)| v)
+            .collect();
+        queue.sort_unstable();
+        while let Some(v) = queue.pop() {
+            if degree.get(&v) != Some(&1) {
+                continue;
+            }
+            let Some(&e) = self.vertex_edges[&v].iter().find(|&&e| self.cut[e as usize]) else {
+                continue;
+            };
+            if self.hard[e as usize] {
+                continue;
+            }
+            self.cut[e as usize] = false;
+            for w in self.g.edges[e as usize] {
+                let d = degree.entry(w).or_default();
+                *d -= 1;
+                if *d == 1 {
+                    queue.push(w);
+                }
+            }
+        }
+    }
+
+    /// Faces of `faces` (local ids) connected across uncut edges.
+    fn components(&self, faces: &[u32]) -> Vec<Vec<u32>> {
+        let inside: HashSet<u32> = faces.iter().copied().collect();
+        let mut seen: HashSet<u32> = HashSet::new();
+        let mut out = Vec::new();
+        for &s in faces {
+            if !seen.insert(s) {
+                continue;
+            }
+            let mut stack = vec![s];
+            let mut part = Vec::new();
+            while let Some(f) = stack.pop() {
+                part.push(f);
+                for &e in &self.g.face_edges[f as usize] {
+                    if e == u32::MAX || self.cut[e as usize] {
+                        continue;
+                    }
+                    let [a, b] = self.g.edge_faces[e as usize];
+                    let o = if a == f { b } else { a };
+                    if o != u32::MAX && inside.contains(&o) && seen.insert(o) {
+                        stack.push(o);
+                    }
+                }
+            }
+            part.sort_unstable();
+            out.push(part);
+        }
+        out
+    }
+
+    /// A chart (local faces) as its own mesh, split along the cuts inside it: positions, triangles, and per
+    /// chart vertex its welded vertex.
+    fn patch(&self, faces: &[u32]) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>) {
+        let index: HashMap<u32, usize> = faces.iter().enumerate().map(|(i, &f)| (f, i)).collect();
+        let mut uf = UnionFind::new(faces.len() * 3);
+        let corner = |i: usize, v: u32| -> u32 {
+            let t = self.mesh.faces[self.g.faces[faces[i] as usize] as usize];
+            (i * 3 + t.iter().position(|&x| x == v).unwrap_or(0)) as u32
+        };
+        for (i, &f) in faces.iter().enumerate() {
+            for &e in &self.g.face_edges[f as usize] {
+                if e == u32::MAX || self.cut[e as usize] {
+                    continue;
+                }
+                let [a, b] = self.g.edge_faces[e as usize];
+                let o = if a == f { b } else { a };
+                let Some(&j) = index.get(&o) else { continue };
+                if j < i {
+                    continue;
+                }
+                for v in self.g.edges[e as usize] {
+                    uf.union(corner(i, v), corner(j, v));
+                }
+            }
+        }
+        let mut id: HashMap<u32, u32> = HashMap::new();
+        let mut welded = Vec::new();
+        let mut tris = Vec::with_capacity(faces.len());
+        for (i, &f) in faces.iter().enumerate() {
+            let t = self.mesh.faces[self.g.faces[f as usize] as usize];
+            let mut out = [0u32; 3];
+            for k in 0..3 {
+                let r = uf.find((i * 3 + k) as u32);
+                // a face repeating a vertex has one corner per position: keep them apart by corner
+                out[k] = *id.entry(r).or_insert_with(|| {
+                    welded.push(t[k]);
+                    (welded.len() - 1) as u32
+                });
+            }
+            tris.push(out);
+        }
+        let positions = welded
+            .iter()
+            .map(|&v| self.mesh.positions[v as usize])
+            .collect();
+        (positions, tris, welded)
+    }
+
+    fn check(&self, faces: &[u32]) -> Flat {
+        if faces.len() > MAX_CHECKED_FACES {
+            return Flat::BAD;
+        }
+        let (p, t, _) = self.patch(faces);
+        flat_of(&p, &t, true)
+    }
+
+    fn passes(&self, f: &Flat) -> bool {
+        let bound = if self.opts.max_distortion > 1.0 {
+            self.opts.max_distortion
+        } else {
+            SeamOptions::default().max_distortion
+        };
+        f.valid && f.conf <= bound && f.iso <= bound
+    }
+
+    /// Check a chart (local faces); cut it further where it fails (see the module docs). Charts that pass
+    /// go to `out`, charts left to the heuristic to `heuristic`.
+    fn settle(
+        &mut self,
+        faces: Vec<u32>,
+        threshold: f32,
+        depth: usize,
+        out: &mut Vec<Vec<u32>>,
+        heuristic: &mut Vec<Vec<u32>>,
+    ) {
+        if faces.len() <= 1 || self.passes(&self.check(&faces)) {
+            out.push(faces);
+            return;
+        }
+        // holes: open each with its cheapest cut to the outer loop
+        if depth == 0 && self.bridge(&faces) && self.passes(&self.check(&faces)) {
+            out.push(faces);
+            return;
+        }
+        if depth < 2 {
+            let lower = threshold * (1.0 - (1.0 - REFINE) * (depth + 1) as f32 / 2.0);
+            let mut more = false;
+            for &f in &faces {
+                for &e in &self.g.face_edges[f as usize] {
+                    if e != u32::MAX && !self.cut[e as usize] && self.prob[e as usize] >= lower {
+                        self.cut[e as usize] = true;
+                        more = true;
+                    }
+                }
+            }
+            if more {
+                self.prune();
+                for piece in self.components(&faces) {
+                    self.settle(piece, lower, depth + 1, out, heuristic);
+                }
+                return;
+            }
+        }
+        // the model is unsure here: the heuristic cuts these faces (its charts' seams replace any cut inside)
+        for &f in &faces {
+            for &e in &self.g.face_edges[f as usize] {
+                if e != u32::MAX {
+                    self.cut[e as usize] = true;
+                }
+            }
+        }
+        heuristic.push(faces);
+    }
+
+    /// Cut the cheapest path from the chart's first boundary loop to each other loop (Dijkstra over uncut
+    /// interior edges, cost = length × (1.05 − p)). Whether anything was cut.
+    fn bridge(&mut self, faces: &[u32]) -> bool {
+        let (p, t, welded) = self.patch(faces);
+        let (topo, loops, _) = classify(&t, p.len());
+        if !matches!(topo, Topology::DiskWithHoles { .. }) || loops.len() < 2 {
+            return false;
+        }
+        // chart-local vertex graph over uncut, non-boundary edges
+        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::new();
+        for &f in faces {
+            for &e in &self.g.face_edges[f as usize] {
+                if e != u32::MAX && !self.cut[e as usize] {
+                    let [a, b] = self.g.edges[e as usize];
+                    edge_of.insert((a, b), e);
+                }
+            }
+        }
+        let mut adj: Vec<Vec<(u32, f64, u32)>> = vec![Vec::new(); p.len()];
+        for tri in &t {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let (wa, wb) = (welded[a as usize], welded[b as usize]);
+                if let Some(&e) = edge_of.get(&(wa.min(wb), wa.max(wb))) {
+                    let len = (p[a as usize] - p[b as usize]).length() as f64;
+                    let cost = len * (1.05 - self.prob[e as usize] as f64);
+                    adj[a as usize].push((b, cost, e));
+                    adj[b as usize].push((a, cost, e));
+                }
+            }
+        }
+        let mut reached: HashSet<u32> = loops[0].iter().copied().collect();
+        let mut any = false;
+        for target in &loops[1..] {
+            let goal: HashSet<u32> = target.iter().copied().collect();
+            let mut dist = vec![f64::INFINITY; p.len()];
+            let mut from: Vec<Option<(u32, u32)>> = vec![None; p.len()];
+            let mut heap = BinaryHeap::new();
+            for &s in &reached {
+                dist[s as usize] = 0.0;
+                heap.push(Reverse((0u64, s)));
+            }
+            let mut hit = None;
+            while let Some(Reverse((d, v))) = heap.pop() {
+                let d = f64::from_bits(d);
+                if d > dist[v as usize] {
+                    continue;
+                }
+                if goal.contains(&v) {
+                    hit = Some(v);
+                    break;
+                }
+                for &(w, c, e) in &adj[v as usize] {
+                    let nd = d + c;
+                    if nd < dist[w as usize] {
+                        dist[w as usize] = nd;
+                        from[w as usize] = Some((v, e));
+                        heap.push(Reverse((nd.to_bits(), w)));
+                    }
+                }
+            }
+            let Some(mut v) = hit else { continue };
+            while let Some((u, e)) = from[v as usize] {
+                self.cut[e as usize] = true;
+                reached.insert(v);
+                any = true;
+                v = u;
+            }
+            reached.extend(target.iter().copied());
+        }
+        any
+    }
+
+    /// Charts of one or two faces join the neighbour they are least likely to be cut from, when the union
+    /// passes the check.
+    fn confetti(&mut self, charts: &mut [Vec<u32>]) {
+        let mut chart_of: HashMap<u32, usize> = HashMap::new();
+        for (c, m) in charts.iter().enumerate() {
+            for &f in m {
+                chart_of.insert(f, c);
+            }
+        }
+        for c in 0..charts.len() {
+            if charts[c].is_empty() || charts[c].len() > 2 {
+                continue;
+            }
+            // neighbours across cut, non-hard edges, by mean probability of the shared edges
+            let mut shared: HashMap<usize, (f32, u32, Vec<u32>)> = HashMap::new();
+            for &f in &charts[c] {
+                for &e in &self.g.face_edges[f as usize] {
+                    if e == u32::MAX || self.hard[e as usize] {
+                        continue;
+                    }
+                    let [a, b] = self.g.edge_faces[e as usize];
+                    let o = if a == f { b } else { a };
+                    if let Some(&oc) = chart_of.get(&o) {
+                        if oc != c {
+                            let s = shared.entry(oc).or_insert((0.0, 0, Vec::new()));
+                            s.0 += self.prob[e as usize];
+                            s.1 += 1;
+                            s.2.push(e);
+                        }
+                    }
+                }
+            }
+            let mut options: Vec<(f32, usize, Vec<u32>)> = shared
+                .into_iter()
+                .map(|(o, (sum, n, es))| (sum / n as f32, o, es))
+                .collect();
+            options.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for (_, o, es) in options.into_iter().take(3) {
+                for &e in &es {
+                    self.cut[e as usize] = false;
+                }
+                let union: Vec<u32> = charts[c].iter().chain(&charts[o]).copied().collect();
+                if self.passes(&self.check(&union)) {
+                    let moved = std::mem::take(&mut charts[c]);
+                    for &f in &moved {
+                        chart_of.insert(f, o);
+                    }
+                    charts[o].extend(moved);
+                    break;
+                }
+                for &e in &es {
+                    self.cut[e as usize] = true;
+                }
+            }
+        }
+    }
+}
+
+/// `cut` as a layout over the whole mesh: every chart's faces get their own UV vertices, split again along
+/// the cuts inside the chart (UVs zero); faces outside every chart keep their UV vertices of `base` (or get
+/// fresh ones without a base). Flatten the charts [`crate::charts::from_layout`] finds on it.
+pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
+    let mut out = match base {
+        Some(b) => b.clone(),
+        None => UvLayout {
+            uv: Vec::new(),
+            faces: vec![[u32::MAX; 3]; mesh.faces.len()],
+        },
+    };
+    let slits: HashSet<[u32; 2]> = cut.slits.iter().copied().collect();
+    let mut next = out.uv.len() as u32;
+    for members in &cut.charts {
+        // corners of the chart's faces, joined across the chart's uncut edges
+        let mut uf = UnionFind::new(members.len() * 3);
+        let mut first: HashMap<[u32; 2], usize> = HashMap::new();
+        for (i, &f) in members.iter().enumerate() {
+            let t = mesh.faces[f as usize];
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b {
+                    continue;
+                }
+                let key = [a.min(b), a.max(b)];
+                if slits.contains(&key) {
+                    continue;
+                }
+                match first.get(&key) {
+                    // the other face of the edge: corners at a and at b join theirs
+                    Some(&j) => {
+                        let tj = mesh.faces[members[j] as usize];
+                        let at = |v: u32| tj.iter().position(|&x| x == v).unwrap_or(0);
+                        uf.union((i * 3 + k) as u32, (j * 3 + at(a)) as u32);
+                        uf.union((i * 3 + (k + 1) % 3) as u32, (j * 3 + at(b)) as u32);
+                    }
+                    None => {
+                        first.insert(key, i);
+                    }
+                }
+            }
+        }
+        let mut id: HashMap<u32, u32> = HashMap::new();
+        for (i, &f) in members.iter().enumerate() {
+            let mut face = [0u32; 3];
+            for (k, slot) in face.iter_mut().enumerate() {
+                let r = uf.find((i * 3 + k) as u32);
+                *slot = *id.entry(r).or_insert_with(|| {
+                    next += 1;
+                    next - 1
+                });
+            }
+            out.faces[f as usize] = face;
+        }
+    }
+    for f in out.faces.iter_mut() {
+        if f[0] == u32::MAX {
+            *f = [next, next + 1, next + 2];
+            next += 3;
+        }
+    }
+    out.uv.resize(next as usize, glam::Vec2::ZERO);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::charts::{self, Connectivity};
+    use glam::Vec3;
+
+    /// An open cylinder of `n` segments around and `m` rings, axis y.
+    fn tube(n: u32, m: u32) -> Mesh {
+        let mut p = Vec::new();
+        for j in 0..=m {
+            for i in 0..n {
+                let a = i as f32 / n as f32 * std::f32::consts::TAU;
+                p.push(Vec3::new(a.cos(), j as f32 * 0.5, -a.sin()));
+            }
+        }
+        let mut t = Vec::new();
+        for j in 0..m {
+            for i in 0..n {
+                let (a, b) = (j * n + i, j * n + (i + 1) % n);
+                let (c, d) = (a + n, b + n);
+                t.push([a, b, d]);
+                t.push([a, d, c]);
+            }
+        }
+        Mesh::from_triangles(&p, &t, None).unwrap()
+    }
+
+    #[test]
+    fn an_uncut_tube_is_opened_by_one_strip_seam() {
+        let mesh = tube(16, 4);
+        let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let g = EdgeGraph::new(&mesh, &all);
+        // the model sees nothing to cut, except a slight preference for the seam at angle 0
+        let prob: Vec<f32> = (0..g.len())
+            .map(|e| {
+                let [a, b] = g.edges[e];
+                if a % 16 == 0 && b % 16 == 0 {
+                    0.3
+                } else if g.interior[e] {
+                    0.01
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let cut = execute(&mesh, &g, &prob, 0.5, &SeamOptions::default());
+        assert_eq!(cut.charts.len(), 1, "{:?}", cut.charts.len());
+        // the strip seam runs along the preferred line, one edge per ring
+        assert_eq!(cut.slits.len(), 4);
+        assert!(cut.slits.iter().all(|[a, b]| a % 16 == 0 && b % 16 == 0));
+        let layout = cut_layout(&mesh, None, &cut);
+        let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+        assert_eq!(c.len(), 1);
+        assert_eq!(c[0].topology, Topology::Disk);
+    }
+
+    #[test]
+    fn dangling_cuts_are_pruned_and_closed_loops_kept() {
+        let mesh = tube(12, 6);
+        let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let g = EdgeGraph::new(&mesh, &all);
+        // a ring around the middle (a closed loop: two charts) and a short dangling cut
+        let prob: Vec<f32> = (0..g.len())
+            .map(|e| {
+                let [a, b] = g.edges[e];
+                let ring = a / 12 == 3 && b / 12 == 3;
+                let dangling = (a, b) == (1, 13);
+                if ring || dangling || !g.interior[e] {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let opts = SeamOptions::default();
+        let mut x = Exec::new(&mesh, &g, &prob, &opts);
+        for e in 0..g.len() {
+            x.cut[e] = prob[e] >= 0.5;
+        }
+        x.prune();
+        let id = |a: u32, b: u32| g.edges.iter().position(|&e| e == [a, b]).unwrap();
+        assert!(!x.cut[id(1, 13)], "the dangling cut is pruned");
+        assert!(x.cut[id(36, 37)], "the ring stays");
+        let all: Vec<u32> = (0..g.faces.len() as u32).collect();
+        assert_eq!(x.components(&all).len(), 2);
+        // the whole executor: two pieces, each a disk after its strip seam (it prefers the likely edges)
+        let cut = execute(&mesh, &g, &prob, 0.5, &opts);
+        assert_eq!(cut.charts.len(), 2);
+        let layout = cut_layout(&mesh, None, &cut);
+        let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+        assert!(c.iter().all(|c| c.topology == Topology::Disk), "{:?}", c.iter().map(|c| &c.topology).collect::<Vec<_>>());
+    }
+}

@@ -1,0 +1,626 @@
+//! The edge graph the seam model reads: every edge of a face set, its faces, its four "wing" neighbours, and
+//! per edge the [`FEATURES`] local and mesh-level features; plus the artists' seams of a layout as labels.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`EdgeGraph::new`] | faces → edges (welded vertex pairs), their faces and wing edges |
+//! | [`EdgeGraph::features`] | `[edges, FEATURES]` features, row-major (see [`FEATURE_NAMES`]) |
+//! | [`EdgeGraph::labels`] | the seams of a layout, per interior edge (the training target) |
+//!
+//! An edge is *interior* when exactly two faces of the set use it, once in each direction (manifold and
+//! consistently oriented); only interior edges are scored or labelled. Seams of a layout follow
+//! `docs/METRICS.md`: an interior edge whose two faces do not share both UV vertices.
+//!
+//! The features are what an artist sees when choosing where to cut: the signed dihedral angle (convex or a
+//! concave crease where a seam hides), the edge's length, direction and place in the bounding box, the faces'
+//! shapes, the endpoints' curvature and valence, how far the edge continues a crease line (a seam runs in
+//! chains), the mesh's mirror plane (artists cut symmetric meshes into halves to mirror them) and mesh-level
+//! signals of how much the mesh is cut (its size, its share of sharp edges, where this edge's angle ranks).
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use crate::{Mesh, UvLayout};
+
+/// Number of features per edge.
+pub const FEATURES: usize = 40;
+
+/// What each feature column is.
+pub const FEATURE_NAMES: [&str; FEATURES] = [
+    "interior",
+    "boundary",
+    "non_manifold",
+    "dihedral_signed",
+    "dihedral_abs",
+    "normal_dot",
+    "log_length",
+    "length_diag",
+    "opposite_angle_min",
+    "opposite_angle_max",
+    "log_area_min",
+    "log_area_max",
+    "normal_x_abs",
+    "normal_y",
+    "normal_z_abs",
+    "dir_x_abs",
+    "dir_y_abs",
+    "dir_z_abs",
+    "box_x",
+    "box_y",
+    "box_z",
+    "facing_out",
+    "symmetry",
+    "plane_distance",
+    "on_plane",
+    "mirror_edge",
+    "valence_min",
+    "valence_max",
+    "boundary_ends",
+    "curvature_max",
+    "curvature_sum",
+    "wing_dihedral_max",
+    "wing_dihedral_mean",
+    "chain_dihedral_min",
+    "chain_dihedral_max",
+    "chain_straightness",
+    "log_faces",
+    "sharp_share",
+    "dihedral_rank",
+    "material_boundary",
+];
+
+/// Edges of a face set with their faces and neighbours.
+#[derive(Debug, Clone, Default)]
+pub struct EdgeGraph {
+    /// The mesh faces (ids into [`Mesh::faces`]) the graph covers; "local face" = index into this.
+    pub faces: Vec<u32>,
+    /// Per edge, its welded endpoints (smaller id first).
+    pub edges: Vec<[u32; 2]>,
+    /// Per edge, its local faces: the one using it as `a → b`, then the other (`u32::MAX` where missing).
+    pub edge_faces: Vec<[u32; 2]>,
+    /// Per edge: exactly two faces, one each way.
+    pub interior: Vec<bool>,
+    /// Per edge, its wing edges (the other edges of its faces), padded with the edge itself.
+    pub nbrs: Vec<[u32; 4]>,
+    /// Per local face, its three edges (`face_edges[f][k]` joins corners `k` and `k + 1`).
+    pub face_edges: Vec<[u32; 3]>,
+    /// Per edge, more than two faces or two faces the same way round.
+    pub non_manifold: Vec<bool>,
+}
+
+impl EdgeGraph {
+    /// The edges of `faces` (mesh face ids). Faces with a repeated corner still join the graph; their
+    /// collapsed edge does not.
+    pub fn new(mesh: &Mesh, faces: &[u32]) -> EdgeGraph {
+        let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity(faces.len() * 2);
+        let mut edges = Vec::new();
+        // per edge: faces seen (up to 2), and how many faces use it each way
+        let mut users: Vec<Vec<(u32, bool)>> = Vec::new();
+        let mut face_edges = vec![[u32::MAX; 3]; faces.len()];
+        for (l, &f) in faces.iter().enumerate() {
+            let t = mesh.faces[f as usize];
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b {
+                    continue;
+                }
+                let key = (a.min(b), a.max(b));
+                let e = *ids.entry(key).or_insert_with(|| {
+                    edges.push([key.0, key.1]);
+                    users.push(Vec::new());
+                    (edges.len() - 1) as u32
+                });
+                users[e as usize].push((l as u32, a < b));
+                face_edges[l][k] = e;
+            }
+        }
+        let n = edges.len();
+        let mut edge_faces = vec![[u32::MAX; 2]; n];
+        let mut interior = vec![false; n];
+        let mut non_manifold = vec![false; n];
+        for e in 0..n {
+            let u = &users[e];
+            match u.as_slice() {
+                [(f, _)] => edge_faces[e] = [*f, u32::MAX],
+                [(f, fwd), (g, gwd)] => {
+                    // the face that uses the edge as a → b (a < b) first
+                    edge_faces[e] = if *fwd { [*f, *g] } else { [*g, *f] };
+                    interior[e] = fwd != gwd && f != g;
+                    non_manifold[e] = !interior[e];
+                }
+                _ => {
+                    edge_faces[e] = [u[0].0, u[1].0];
+                    non_manifold[e] = true;
+                }
+            }
+        }
+        let mut nbrs = vec![[0u32; 4]; n];
+        for (e, slot) in nbrs.iter_mut().enumerate() {
+            let mut k = 0;
+            for &f in &edge_faces[e] {
+                if f == u32::MAX {
+                    continue;
+                }
+                for &o in &face_edges[f as usize] {
+                    if o != e as u32 && o != u32::MAX && k < 4 {
+                        slot[k] = o;
+                        k += 1;
+                    }
+                }
+            }
+            for s in slot.iter_mut().skip(k) {
+                *s = e as u32;
+            }
+        }
+        EdgeGraph {
+            faces: faces.to_vec(),
+            edges,
+            edge_faces,
+            interior,
+            nbrs,
+            face_edges,
+            non_manifold,
+        }
+    }
+
+    /// Number of edges.
+    pub fn len(&self) -> usize {
+        self.edges.len()
+    }
+
+    /// No edges.
+    pub fn is_empty(&self) -> bool {
+        self.edges.is_empty()
+    }
+
+    /// The seams of `layout` (one UV face per mesh face): per edge, `Some(true)` for an interior edge whose two
+    /// faces do not share both UV vertices, `Some(false)` for one they share, `None` for the other edges.
+    pub fn labels(&self, mesh: &Mesh, layout: &UvLayout) -> Vec<Option<bool>> {
+        let uv_at = |local: u32, v: u32| -> u32 {
+            let f = self.faces[local as usize] as usize;
+            let k = mesh.faces[f].iter().position(|&x| x == v).unwrap_or(0);
+            layout.faces[f][k]
+        };
+        (0..self.len())
+            .map(|e| {
+                if !self.interior[e] {
+                    return None;
+                }
+                let [a, b] = self.edges[e];
+                let [f, g] = self.edge_faces[e];
+                Some(uv_at(f, a) != uv_at(g, a) || uv_at(f, b) != uv_at(g, b))
+            })
+            .collect()
+    }
+
+    /// The features of every edge, row-major `[edges, FEATURES]` (see [`FEATURE_NAMES`]); non-finite input
+    /// gives zeros, never NaN.
+    pub fn features(&self, mesh: &Mesh) -> Vec<f32> {
+        let n = self.len();
+        let mut out = vec![0f32; n * FEATURES];
+        if n == 0 {
+            return out;
+        }
+        let pos = |v: u32| mesh.positions[v as usize].as_dvec3();
+        // faces: unit normal, area, centroid
+        let nf = self.faces.len();
+        let mut normal = vec![DVec3::ZERO; nf];
+        let mut area = vec![0f64; nf];
+        let mut centroid = vec![DVec3::ZERO; nf];
+        for (l, &f) in self.faces.iter().enumerate() {
+            let t = mesh.faces[f as usize];
+            let [p0, p1, p2] = t.map(pos);
+            let c = (p1 - p0).cross(p2 - p0);
+            let len = c.length();
+            if len > 0.0 && len.is_finite() {
+                normal[l] = c / len;
+                area[l] = 0.5 * len;
+            }
+            centroid[l] = (p0 + p1 + p2) / 3.0;
+        }
+        // the bounding box and scales
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for e in &self.edges {
+            for &v in e {
+                lo = lo.min(pos(v));
+                hi = hi.max(pos(v));
+            }
+        }
+        let ext = (hi - lo).max(DVec3::splat(1e-12));
+        let centre = (lo + hi) * 0.5;
+        let diag = ext.length().max(1e-12);
+        let mean_len = self
+            .edges
+            .iter()
+            .map(|&[a, b]| (pos(a) - pos(b)).length())
+            .sum::<f64>()
+            / n as f64;
+        let mean_len = mean_len.max(1e-12);
+        let mean_area = (area.iter().sum::<f64>() / nf.max(1) as f64).max(1e-24);
+        // vertices: angle sums, valence, boundary
+        let nv = mesh.positions.len();
+        let mut angle_sum = vec![0f64; nv];
+        let mut valence = vec![0u32; nv];
+        let mut on_boundary = vec![false; nv];
+        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::new();
+        for (l, &f) in self.faces.iter().enumerate() {
+            let t = mesh.faces[f as usize];
+            if area[l] == 0.0 {
+                continue;
+            }
+            for k in 0..3 {
+                let (a, b, c) = (pos(t[k]), pos(t[(k + 1) % 3]), pos(t[(k + 2) % 3]));
+                angle_sum[t[k] as usize] += (b - a).angle_between(c - a);
+            }
+        }
+        for (e, &[a, b]) in self.edges.iter().enumerate() {
+            valence[a as usize] += 1;
+            valence[b as usize] += 1;
+            if !self.interior[e] {
+                on_boundary[a as usize] = true;
+                on_boundary[b as usize] = true;
+            }
+            vertex_edges.entry(a).or_default().push(e as u32);
+            vertex_edges.entry(b).or_default().push(e as u32);
+        }
+        let curvature = |v: u32| -> f64 {
+            let full = if on_boundary[v as usize] {
+                std::f64::consts::PI
+            } else {
+                std::f64::consts::TAU
+            };
+            (full - angle_sum[v as usize]) / std::f64::consts::PI
+        };
+        // dihedral angles (radians, signed: + convex, - concave)
+        let dihedral: Vec<f64> = (0..n)
+            .map(|e| {
+                let [f, g] = self.edge_faces[e];
+                if !self.interior[e] {
+                    return 0.0;
+                }
+                let (nf, ng) = (normal[f as usize], normal[g as usize]);
+                if nf == DVec3::ZERO || ng == DVec3::ZERO {
+                    return 0.0;
+                }
+                let angle = nf.dot(ng).clamp(-1.0, 1.0).acos();
+                let convex = (centroid[g as usize] - centroid[f as usize]).dot(nf) <= 0.0;
+                if convex {
+                    angle
+                } else {
+                    -angle
+                }
+            })
+            .collect();
+        // mesh-level: share of sharp interior edges, rank of each edge's angle
+        let interior_ids: Vec<usize> = (0..n).filter(|&e| self.interior[e]).collect();
+        let sharp_share = if interior_ids.is_empty() {
+            0.0
+        } else {
+            interior_ids
+                .iter()
+                .filter(|&&e| dihedral[e].abs() > 30f64.to_radians())
+                .count() as f64
+                / interior_ids.len() as f64
+        };
+        let mut rank = vec![0f64; n];
+        {
+            let mut order = interior_ids.clone();
+            order.sort_by(|&a, &b| dihedral[a].abs().total_cmp(&dihedral[b].abs()));
+            let m = order.len().max(2) - 1;
+            for (i, &e) in order.iter().enumerate() {
+                rank[e] = i as f64 / m as f64;
+            }
+        }
+        let sym = Symmetry::find(mesh, &self.edges, lo, hi);
+        let edge_id: HashMap<(u32, u32), u32> = self
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(e, &[a, b])| ((a, b), e as u32))
+            .collect();
+        let prim = |l: u32| mesh.face_primitive(self.faces[l as usize] as usize);
+        let log_faces = (nf as f64).ln() / 10.0;
+        for e in 0..n {
+            let [a, b] = self.edges[e];
+            let (pa, pb) = (pos(a), pos(b));
+            let d = pb - pa;
+            let len = d.length();
+            let dir = if len > 0.0 { d / len } else { DVec3::ZERO };
+            let mid = (pa + pb) * 0.5;
+            let [f, g] = self.edge_faces[e];
+            let has = |x: u32| x != u32::MAX;
+            let nsum = [f, g]
+                .iter()
+                .filter(|&&x| has(x))
+                .map(|&x| normal[x as usize])
+                .sum::<DVec3>();
+            let navg = nsum.normalize_or_zero();
+            let opposite = |x: u32| -> f64 {
+                if !has(x) {
+                    return 0.0;
+                }
+                let t = mesh.faces[self.faces[x as usize] as usize];
+                let o = t.iter().copied().find(|&v| v != a && v != b).unwrap_or(a);
+                let po = pos(o);
+                (pa - po).angle_between(pb - po) / std::f64::consts::PI
+            };
+            let (oa, ob) = (opposite(f), opposite(g));
+            let la = |x: u32| -> f64 {
+                if has(x) && area[x as usize] > 0.0 {
+                    (area[x as usize] / mean_area).ln().clamp(-6.0, 6.0)
+                } else {
+                    -6.0
+                }
+            };
+            let (af, ag) = if has(g) { (la(f), la(g)) } else { (la(f), la(f)) };
+            let wings: Vec<f64> = self.nbrs[e]
+                .iter()
+                .filter(|&&o| o as usize != e)
+                .map(|&o| dihedral[o as usize].abs())
+                .collect();
+            let wing_max = wings.iter().copied().fold(0.0, f64::max);
+            let wing_mean = if wings.is_empty() {
+                0.0
+            } else {
+                wings.iter().sum::<f64>() / wings.len() as f64
+            };
+            // the crease line through each endpoint: the other edge there most nearly continuing this one
+            let chain = |v: u32, away: DVec3| -> (f64, f64) {
+                let mut best = (f64::NEG_INFINITY, 0.0);
+                for &o in vertex_edges.get(&v).map(Vec::as_slice).unwrap_or(&[]) {
+                    if o as usize == e {
+                        continue;
+                    }
+                    let [x, y] = self.edges[o as usize];
+                    let w = if x == v { y } else { x };
+                    let dd = (pos(w) - pos(v)).normalize_or_zero();
+                    let straight = dd.dot(away);
+                    if straight > best.0 {
+                        best = (straight, dihedral[o as usize].abs());
+                    }
+                }
+                if best.0 == f64::NEG_INFINITY {
+                    (0.0, 0.0)
+                } else {
+                    best
+                }
+            };
+            let (sa, da) = chain(a, -dir);
+            let (sb, db) = chain(b, dir);
+            let (plane_dist, on_plane, mirror) = sym.edge(pa, pb, a, b, &edge_id);
+            let material = has(g) && prim(f) != prim(g);
+            let row = &mut out[e * FEATURES..(e + 1) * FEATURES];
+            let pi = std::f64::consts::PI;
+            let v: [f64; FEATURES] = [
+                self.interior[e] as u8 as f64,
+                (!has(g)) as u8 as f64,
+                self.non_manifold[e] as u8 as f64,
+                dihedral[e] / pi,
+                dihedral[e].abs() / pi,
+                if self.interior[e] {
+                    normal[f as usize].dot(normal[g as usize])
+                } else {
+                    1.0
+                },
+                (len / mean_len).max(1e-6).ln().clamp(-4.0, 4.0),
+                len / diag,
+                oa.min(ob),
+                oa.max(ob),
+                af.min(ag),
+                af.max(ag),
+                navg.x.abs(),
+                navg.y,
+                navg.z.abs(),
+                dir.x.abs(),
+                dir.y.abs(),
+                dir.z.abs(),
+                (mid.x - lo.x) / ext.x,
+                (mid.y - lo.y) / ext.y,
+                (mid.z - lo.z) / ext.z,
+                {
+                    let r = mid - centre;
+                    let l = r.length();
+                    if l > 0.0 {
+                        r.dot(navg) / l
+                    } else {
+                        0.0
+                    }
+                },
+                sym.score,
+                plane_dist,
+                on_plane as u8 as f64,
+                mirror as u8 as f64,
+                (valence[a as usize].min(valence[b as usize]) as f64 / 8.0).min(2.0),
+                (valence[a as usize].max(valence[b as usize]) as f64 / 8.0).min(2.0),
+                (on_boundary[a as usize] as u8 + on_boundary[b as usize] as u8) as f64 / 2.0,
+                curvature(a).abs().max(curvature(b).abs()).min(2.0),
+                (curvature(a) + curvature(b)).clamp(-2.0, 2.0),
+                wing_max / pi,
+                wing_mean / pi,
+                da.min(db) / pi,
+                da.max(db) / pi,
+                sa.min(sb),
+                log_faces,
+                sharp_share,
+                rank[e],
+                material as u8 as f64,
+            ];
+            for (o, x) in row.iter_mut().zip(v) {
+                *o = if x.is_finite() { x as f32 } else { 0.0 };
+            }
+        }
+        out
+    }
+}
+
+/// The mesh's best mirror plane among the three axis planes through its bounding box's centre.
+struct Symmetry {
+    /// Share of vertices whose mirror image is a vertex (0 = no symmetry).
+    score: f64,
+    axis: usize,
+    centre: f64,
+    extent: f64,
+    tol: f64,
+    /// Per welded vertex, its mirror partner (`u32::MAX`: none).
+    partner: HashMap<u32, u32>,
+}
+
+impl Symmetry {
+    fn find(mesh: &Mesh, edges: &[[u32; 2]], lo: DVec3, hi: DVec3) -> Symmetry {
+        let mut verts: Vec<u32> = edges.iter().flatten().copied().collect();
+        verts.sort_unstable();
+        verts.dedup();
+        let diag = (hi - lo).length().max(1e-12);
+        let tol = 1e-3 * diag;
+        let cell = |p: DVec3| -> (i64, i64, i64) {
+            let q = (p - lo) / tol;
+            (q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64)
+        };
+        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        for &v in &verts {
+            grid.entry(cell(mesh.positions[v as usize].as_dvec3()))
+                .or_default()
+                .push(v);
+        }
+        let nearest = |p: DVec3| -> Option<u32> {
+            let (cx, cy, cz) = cell(p);
+            let mut best: Option<(f64, u32)> = None;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for &v in grid.get(&(cx + dx, cy + dy, cz + dz)).into_iter().flatten() {
+                            let d = (mesh.positions[v as usize].as_dvec3() - p).length();
+                            if d <= tol && best.is_none_or(|b| d < b.0) {
+                                best = Some((d, v));
+                            }
+                        }
+                    }
+                }
+            }
+            best.map(|b| b.1)
+        };
+        let centre = (lo + hi) * 0.5;
+        let mut best = Symmetry {
+            score: 0.0,
+            axis: 0,
+            centre: centre.x,
+            extent: (hi - lo).x.max(1e-12),
+            tol,
+            partner: HashMap::new(),
+        };
+        for axis in 0..3 {
+            let mut partner = HashMap::new();
+            for &v in &verts {
+                let mut p = mesh.positions[v as usize].as_dvec3();
+                p[axis] = 2.0 * centre[axis] - p[axis];
+                if let Some(w) = nearest(p) {
+                    partner.insert(v, w);
+                }
+            }
+            let score = partner.len() as f64 / verts.len().max(1) as f64;
+            if score > best.score {
+                best = Symmetry {
+                    score,
+                    axis,
+                    centre: centre[axis],
+                    extent: (hi - lo)[axis].max(1e-12),
+                    tol,
+                    partner,
+                };
+            }
+        }
+        best
+    }
+
+    /// An edge's distance to the plane (of the axis extent), whether it lies in the plane, whether its mirror
+    /// image is an edge.
+    fn edge(
+        &self,
+        pa: DVec3,
+        pb: DVec3,
+        a: u32,
+        b: u32,
+        edge_id: &HashMap<(u32, u32), u32>,
+    ) -> (f64, bool, bool) {
+        if self.score == 0.0 {
+            return (1.0, false, false);
+        }
+        let da = (pa[self.axis] - self.centre).abs();
+        let db = (pb[self.axis] - self.centre).abs();
+        let dist = (0.5 * (da + db) / (0.5 * self.extent)).min(1.0);
+        let on = da <= self.tol && db <= self.tol;
+        let mirror = match (self.partner.get(&a), self.partner.get(&b)) {
+            (Some(&x), Some(&y)) => edge_id.contains_key(&(x.min(y), x.max(y))),
+            _ => false,
+        };
+        (dist, on, mirror)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Vec2, Vec3};
+
+    fn cube() -> Mesh {
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let tris: Vec<[u32; 3]> = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        Mesh::from_triangles(&p, &tris, None).unwrap()
+    }
+
+    #[test]
+    fn a_cube_has_18_interior_edges_with_12_convex_right_angles() {
+        let m = cube();
+        let all: Vec<u32> = (0..12).collect();
+        let g = EdgeGraph::new(&m, &all);
+        assert_eq!(g.len(), 18);
+        assert!(g.interior.iter().all(|&i| i));
+        let x = g.features(&m);
+        let signed: Vec<f32> = (0..18).map(|e| x[e * FEATURES + 3]).collect();
+        assert_eq!(signed.iter().filter(|&&d| (d - 0.5).abs() < 1e-5).count(), 12);
+        assert_eq!(signed.iter().filter(|&&d| d.abs() < 1e-5).count(), 6);
+        // the cube is mirror-symmetric: every cube edge has its mirror image (the diagonals need not)
+        assert!(x.chunks(FEATURES).all(|r| r[22] == 1.0));
+        assert!(x
+            .chunks(FEATURES)
+            .filter(|r| (r[3] - 0.5).abs() < 1e-5)
+            .all(|r| r[25] == 1.0));
+        assert!(x.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn labels_are_the_uv_splits() {
+        // two triangles sharing the edge 1-2: one layout shares the UVs, the other splits them
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        let tris = [[0, 1, 2], [2, 1, 3]];
+        let m = Mesh::from_triangles(&p, &tris, None).unwrap();
+        let g = EdgeGraph::new(&m, &[0, 1]);
+        assert_eq!(g.interior.iter().filter(|&&i| i).count(), 1);
+        let joined = UvLayout {
+            uv: vec![Vec2::ZERO; 4],
+            faces: vec![[0, 1, 2], [2, 1, 3]],
+        };
+        let split = UvLayout {
+            uv: vec![Vec2::ZERO; 6],
+            faces: vec![[0, 1, 2], [4, 5, 3]],
+        };
+        let count = |l: &UvLayout| g.labels(&m, l).iter().filter(|x| **x == Some(true)).count();
+        assert_eq!((count(&joined), count(&split)), (0, 1));
+        // boundary edges are never labelled
+        assert_eq!(g.labels(&m, &split).iter().filter(|x| x.is_none()).count(), 4);
+    }
+}
