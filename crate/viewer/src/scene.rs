@@ -11,6 +11,10 @@ pub const VERTEX_BYTES: usize = VERTEX_FLOATS * 4;
 pub const CHECKER_SIZE: u32 = 512;
 /// The view's background (linear RGB, as the shader writes colours).
 pub const BACKGROUND: [f64; 3] = [0.96, 0.96, 0.97];
+/// Floats per seam segment (one GPU instance): its two ends, xyz each.
+pub const SEAM_FLOATS: usize = 6;
+/// Bytes per seam segment in the GPU buffer.
+pub const SEAM_BYTES: usize = SEAM_FLOATS * 4;
 
 /// A camera orbiting a mesh's bounding-box centre: drag turns it, the wheel moves it closer or away.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,19 +121,21 @@ pub struct ViewMesh {
     corners: Vec<f32>,
     /// xyz per corner.
     normals: Vec<f32>,
+    /// The edges two or more faces share, for [`ViewMesh::seams`].
+    edges: SharedEdges,
 }
 
 impl ViewMesh {
     /// From vertex `positions` (xyz), triangle `indices` and per-corner `normals` (xyz per index), as the
     /// engine's `meshData()` gives them. Wrong lengths or an index out of range are an error.
     pub fn new(positions: &[f32], indices: &[u32], normals: &[f32]) -> Result<ViewMesh, String> {
-        if positions.len() % 3 != 0 {
+        if !positions.len().is_multiple_of(3) {
             return Err(format!(
                 "positions: {} floats is not a whole number of xyz triples",
                 positions.len()
             ));
         }
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(format!(
                 "indices: {} is not a whole number of triangles",
                 indices.len()
@@ -154,7 +160,29 @@ impl ViewMesh {
         Ok(ViewMesh {
             corners,
             normals: normals.to_vec(),
+            edges: SharedEdges::new(indices),
         })
+    }
+
+    /// The seam segments of the layout `uv` (u, v per corner), as GPU instance data: [`SEAM_FLOATS`]
+    /// little-endian f32 per segment (see [`SharedEdges::seams`]). A wrong length is an error.
+    pub fn seams(&self, uv: &[f32]) -> Result<Vec<u8>, String> {
+        let m = self.corners();
+        if uv.len() != m * 2 {
+            return Err(format!(
+                "uv: {} floats for {m} face corners (want 2 per corner)",
+                uv.len()
+            ));
+        }
+        let mut out = Vec::new();
+        for [a, b] in self.edges.seams(uv) {
+            for c in [a, b] {
+                for k in 0..3 {
+                    out.extend_from_slice(&self.corners[c as usize * 3 + k].to_le_bytes());
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// Number of face corners (three per triangle).
@@ -214,6 +242,92 @@ impl ViewMesh {
         }
         Ok(out)
     }
+}
+
+/// The edges of a triangle mesh with the face corners at their two ends: what [`SharedEdges::seams`] needs
+/// to find a layout's seams (among the edges two or more faces share) quickly, again for every new layout
+/// of the same mesh.
+#[derive(Clone, Debug, Default)]
+pub struct SharedEdges {
+    /// Per face side: (lower vertex, higher vertex, corner at the lower, corner at the higher), sorted, so
+    /// the sides of one edge are neighbours (an edge with one side is on the boundary).
+    sides: Vec<[u32; 4]>,
+}
+
+impl SharedEdges {
+    /// From triangle `indices` (three vertex indices per face; corner `c` is `indices[c]`). Degenerate
+    /// edges (both ends the same vertex) are left out.
+    pub fn new(indices: &[u32]) -> SharedEdges {
+        let mut sides = Vec::with_capacity(indices.len());
+        for f in 0..indices.len() / 3 {
+            let c0 = (f * 3) as u32;
+            for k in 0..3u32 {
+                let (ca, cb) = (c0 + k, c0 + (k + 1) % 3);
+                let (a, b) = (indices[ca as usize], indices[cb as usize]);
+                match a.cmp(&b) {
+                    std::cmp::Ordering::Less => sides.push([a, b, ca, cb]),
+                    std::cmp::Ordering::Greater => sides.push([b, a, cb, ca]),
+                    std::cmp::Ordering::Equal => {}
+                }
+            }
+        }
+        // sorted by (lower, higher vertex): two stable counting sorts, by the higher then by the lower
+        let n = indices.iter().max().map_or(0, |&m| m as usize + 1);
+        let sides = by_vertex(&by_vertex(&sides, 1, n), 0, n);
+        SharedEdges { sides }
+    }
+
+    /// The seams of the layout `uv` (u, v per face corner, at least two floats per corner the indices
+    /// name): the interior edges whose faces do not all have the same UV coordinates at both ends. Each is
+    /// given once, as the corners (of its first face) at its lower and higher vertex. UVs compare as
+    /// numbers, and a non-finite coordinate matches only the same bits.
+    pub fn seams(&self, uv: &[f32]) -> Vec<[u32; 2]> {
+        let at = |c: u32| {
+            let c = c as usize * 2;
+            (uv[c], uv[c + 1])
+        };
+        let same = |x: f32, y: f32| x == y || x.to_bits() == y.to_bits();
+        let agree = |p: u32, q: u32| {
+            let (a, b) = (at(p), at(q));
+            same(a.0, b.0) && same(a.1, b.1)
+        };
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < self.sides.len() {
+            let first = self.sides[i];
+            let mut j = i + 1;
+            let mut seam = false;
+            while j < self.sides.len() && self.sides[j][..2] == first[..2] {
+                let s = self.sides[j];
+                seam |= !(agree(first[2], s[2]) && agree(first[3], s[3]));
+                j += 1;
+            }
+            if seam {
+                out.push([first[2], first[3]]);
+            }
+            i = j;
+        }
+        out
+    }
+}
+
+/// `sides` ordered by their vertex `at` (0 or 1, below `n`), stably (a counting sort: linear, and small
+/// code where the view's module size counts).
+fn by_vertex(sides: &[[u32; 4]], at: usize, n: usize) -> Vec<[u32; 4]> {
+    let mut next = vec![0usize; n + 1];
+    for s in sides {
+        next[s[at] as usize + 1] += 1;
+    }
+    for i in 0..n {
+        next[i + 1] += next[i];
+    }
+    let mut out = vec![[0; 4]; sides.len()];
+    for s in sides {
+        let slot = &mut next[s[at] as usize];
+        out[*slot] = *s;
+        *slot += 1;
+    }
+    out
 }
 
 /// The checker texture, RGBA8, from `size`² down to 1², each level a 2×2 box filter of the one above:
@@ -394,6 +508,85 @@ mod tests {
             .vertices(None, Some(&[1, 1]))
             .unwrap_err()
             .contains("highlight"));
+    }
+
+    /// Corner UVs of `per_vertex` (u, v per vertex) through `indices`.
+    fn corner_uv(indices: &[u32], per_vertex: impl Fn(usize, u32) -> [f32; 2]) -> Vec<f32> {
+        indices
+            .iter()
+            .enumerate()
+            .flat_map(|(c, &v)| per_vertex(c / 3, v))
+            .collect()
+    }
+
+    #[test]
+    fn two_quads_cut_apart_have_one_seam() {
+        // vertices 0 1 2 on the bottom row, 3 4 5 on the top; quad A = 0 1 4 3, quad B = 1 2 5 4
+        let indices = [0, 1, 4, 0, 4, 3, 1, 2, 5, 1, 5, 4];
+        let edges = SharedEdges::new(&indices);
+        let grid = |v: u32| [(v % 3) as f32, (v / 3) as f32];
+        // one island: every shared edge agrees, the boundary is no seam
+        assert!(edges.seams(&corner_uv(&indices, |_, v| grid(v))).is_empty());
+        // quad B moved right by 2 in UV: the edge 1-4 between the quads is the only seam
+        let split = corner_uv(&indices, |f, v| {
+            let [u, w] = grid(v);
+            [if f >= 2 { u + 2.0 } else { u }, w]
+        });
+        let seams = edges.seams(&split);
+        assert_eq!(seams.len(), 1, "{seams:?}");
+        let ends: Vec<u32> = seams[0].iter().map(|&c| indices[c as usize]).collect();
+        assert_eq!(ends, [1, 4]);
+        // a difference at one end is enough; matching NaNs are no seam
+        let mut one_end = corner_uv(&indices, |_, v| grid(v));
+        one_end[2 * 6 + 1] = 0.5; // face 2's corner at vertex 1
+        assert_eq!(edges.seams(&one_end).len(), 1);
+        let nan = corner_uv(
+            &indices,
+            |_, v| if v == 4 { [f32::NAN; 2] } else { grid(v) },
+        );
+        assert!(edges.seams(&nan).is_empty());
+    }
+
+    #[test]
+    fn a_cube_with_one_island_per_side_has_twelve_seams() {
+        // vertex v at (v & 1, v >> 1 & 1, v >> 2 & 1); two triangles per side
+        let sides: [[u32; 4]; 6] = [
+            [0, 1, 3, 2],
+            [4, 6, 7, 5],
+            [0, 4, 5, 1],
+            [2, 3, 7, 6],
+            [0, 2, 6, 4],
+            [1, 5, 7, 3],
+        ];
+        let indices: Vec<u32> = sides
+            .iter()
+            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+            .collect();
+        let positions: Vec<f32> = (0..8u32)
+            .flat_map(|v| [(v & 1) as f32, (v >> 1 & 1) as f32, (v >> 2 & 1) as f32])
+            .collect();
+        let normals = vec![0.0; indices.len() * 3];
+        let mesh = ViewMesh::new(&positions, &indices, &normals).unwrap();
+        // each side its own unit square, side k at u = 2k
+        let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let uv: Vec<f32> = (0..6)
+            .flat_map(|k| {
+                let at = |i: usize| [square[i][0] + 2.0 * k as f32, square[i][1]];
+                [at(0), at(1), at(2), at(0), at(2), at(3)]
+            })
+            .flatten()
+            .collect();
+        let seams = floats(&mesh.seams(&uv).unwrap());
+        assert_eq!(seams.len(), 12 * SEAM_FLOATS);
+        // every segment is one of the cube's edges: unit length along one axis, never a side's diagonal
+        for s in seams.chunks_exact(SEAM_FLOATS) {
+            let d: f32 = (0..3).map(|k| (s[k] - s[k + 3]).abs()).sum();
+            assert_eq!(d, 1.0, "{s:?}");
+        }
+        // one island wrapped around the whole cube has no seam at all: every vertex keeps one UV
+        let welded: Vec<f32> = indices.iter().flat_map(|&v| [v as f32, 0.0]).collect();
+        assert!(mesh.seams(&welded).unwrap().is_empty());
+        assert!(mesh.seams(&uv[2..]).unwrap_err().contains("uv"));
     }
 
     #[test]
