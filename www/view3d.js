@@ -1,5 +1,6 @@
-// The 3D view: the mesh with a checker texture mapped by a chosen UV set, orbit (drag) and zoom (wheel),
-// and one highlighted set of faces (the island under the pointer in the layout view). Drawing is done by
+// The 3D view: the mesh with a checker texture mapped by a chosen UV set and that set's seams drawn on it,
+// orbit (drag) and zoom (wheel), and one highlighted set of faces (the island under the pointer in the
+// layout view). Drawing is done by
 // the viewer module (crate/viewer, wgpu: WebGPU where the browser has an adapter, WebGL2 where not);
 // this file only wires the canvas's events to it.
 
@@ -43,10 +44,22 @@ export class MeshView {
     this.draw();
   }
 
-  /** UVs per face corner (6 floats per face, v up), or null for an untextured grey mesh. */
+  /** UVs per face corner (6 floats per face, v up), or null for an untextured grey mesh; their seams are
+   * drawn while `setShowSeams(true)` (the default). */
   setUv(uv) {
     this.#guard(() => this.viewer.setUv(uv));
     this.draw();
+  }
+
+  /** Draw the seams of the current UVs as lines on the mesh, or not. */
+  setShowSeams(on) {
+    this.viewer.showSeams = !!on;
+    this.draw();
+  }
+
+  /** Seam segments of the current UVs (edges whose faces do not meet in UV), drawn or not. */
+  get seamCount() {
+    return this.viewer.seamCount;
   }
 
   draw() {

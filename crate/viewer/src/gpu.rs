@@ -1,11 +1,32 @@
-//! The wgpu renderer behind the 3D view. One pipeline, one vertex buffer (per face corner), the checker
-//! texture with mips, 4× MSAA where the target format allows it. WebGPU when the browser has an adapter,
-//! else WebGL2 through wgpu's GLES backend; the same WGSL shader on both.
+//! The wgpu renderer behind the 3D view. Two pipelines: the mesh (one vertex buffer, per face corner, the
+//! checker texture with mips) and its seams on top (one instance per segment, a screen-space quad each);
+//! 4× MSAA where the target format allows it. WebGPU when the browser has an adapter, else WebGL2 through
+//! wgpu's GLES backend; the same WGSL shader on both.
 
-use crate::scene::{checker_mips, BACKGROUND, CHECKER_SIZE, VERTEX_BYTES};
+use crate::scene::{checker_mips, BACKGROUND, CHECKER_SIZE, SEAM_BYTES, VERTEX_BYTES};
 use wgpu::util::DeviceExt;
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
+/// Bytes of the uniforms: the matrix and three vec4 (shader.wgsl's `Uniforms`).
+const UNIFORM_BYTES: usize = 112;
+/// Half a seam line's width, in pixels.
+const SEAM_HALF_WIDTH: f32 = 1.25;
+/// How far the seams move towards the eye, as a fraction of their distance to it.
+const SEAM_BIAS: f32 = 0.004;
+
+/// What one frame shows besides the geometry.
+pub struct Frame {
+    /// Projection × view, column-major.
+    pub mvp: [f32; 16],
+    /// The camera's position.
+    pub eye: [f32; 3],
+    /// Draw the checker (the mesh has UVs).
+    pub textured: bool,
+    /// Tint the highlighted faces and dim the rest.
+    pub highlight: bool,
+    /// Draw the seam segments.
+    pub seams: bool,
+}
 
 pub struct Gpu {
     surface: wgpu::Surface<'static>,
@@ -13,12 +34,15 @@ pub struct Gpu {
     queue: wgpu::Queue,
     config: wgpu::SurfaceConfiguration,
     pipeline: wgpu::RenderPipeline,
+    seam_pipeline: wgpu::RenderPipeline,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     samples: u32,
     /// Depth (and, with MSAA, colour) targets for the current size.
     targets: Option<(wgpu::TextureView, Option<wgpu::TextureView>)>,
     vertices: Option<(wgpu::Buffer, u32)>,
+    /// Seam segments (instances) and their number.
+    seams: Option<(wgpu::Buffer, u32)>,
     backend: &'static str,
     srgb: bool,
     /// The last error the device reported (validation, out of memory); shown instead of panicking.
@@ -149,7 +173,7 @@ impl Gpu {
         });
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("view uniforms"),
-            size: 80,
+            size: UNIFORM_BYTES as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -258,6 +282,47 @@ impl Gpu {
             multiview_mask: None,
             cache: None,
         });
+        let seam_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("seam pipeline"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_seam"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: SEAM_BYTES as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: samples,
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_seam"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
         Ok(Gpu {
             surface,
             device,
@@ -265,11 +330,13 @@ impl Gpu {
             srgb: format.is_srgb(),
             config,
             pipeline,
+            seam_pipeline,
             uniforms,
             bind_group,
             samples,
             targets: None,
             vertices: None,
+            seams: None,
             backend,
             errors,
         })
@@ -287,45 +354,69 @@ impl Gpu {
 
     /// Replace the vertex data (bytes as `scene::ViewMesh::vertices` makes them); empty: draw nothing.
     pub fn set_vertices(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut slot = self.vertices.take();
+        let out = self.fill(
+            &mut slot,
+            bytes,
+            VERTEX_BYTES,
+            "vertex data",
+            "view vertices",
+        );
+        self.vertices = slot;
+        out
+    }
+
+    /// Replace the seam segments (bytes as `scene::ViewMesh::seams` makes them); empty: none.
+    pub fn set_seams(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut slot = self.seams.take();
+        let out = self.fill(&mut slot, bytes, SEAM_BYTES, "seam data", "view seams");
+        self.seams = slot;
+        out
+    }
+
+    /// Put `bytes` (items of `stride` bytes) into the vertex buffer in `slot`, reusing it when the count is
+    /// the same; empty: no buffer. Too many bytes for the device: an error, and no buffer.
+    fn fill(
+        &self,
+        slot: &mut Option<(wgpu::Buffer, u32)>,
+        bytes: &[u8],
+        stride: usize,
+        what: &str,
+        label: &str,
+    ) -> Result<(), String> {
         if bytes.is_empty() {
-            self.vertices = None;
+            *slot = None;
             return Ok(());
         }
         let max = self.device.limits().max_buffer_size;
         if bytes.len() as u64 > max {
+            *slot = None;
             return Err(format!(
-                "the mesh needs {} MiB of vertex data, more than the {} device allows ({} MiB): the 3D view is off for it",
+                "the mesh needs {} MiB of {what}, more than the {} device allows ({} MiB): the 3D view is off for it",
                 bytes.len() >> 20,
                 self.backend,
                 max >> 20
             ));
         }
-        let count = (bytes.len() / VERTEX_BYTES) as u32;
-        match &self.vertices {
+        let count = (bytes.len() / stride) as u32;
+        match slot {
             Some((buffer, n)) if *n == count => self.queue.write_buffer(buffer, 0, bytes),
             _ => {
                 let buffer = self
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("view vertices"),
+                        label: Some(label),
                         contents: bytes,
                         usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
                     });
-                self.vertices = Some((buffer, count));
+                *slot = Some((buffer, count));
             }
         }
         Ok(())
     }
 
-    /// Draw one frame of `width` × `height` pixels with this projection and flags (textured, highlight).
-    pub fn draw(
-        &mut self,
-        width: u32,
-        height: u32,
-        mvp: [f32; 16],
-        textured: bool,
-        highlight: bool,
-    ) -> Result<(), String> {
+    /// Draw one frame of `width` × `height` pixels.
+    pub fn draw(&mut self, width: u32, height: u32, frame: &Frame) -> Result<(), String> {
         let (width, height) = (width.clamp(1, 8192), height.clamp(1, 8192));
         if self.config.width != width || self.config.height != height || self.targets.is_none() {
             self.config.width = width;
@@ -334,17 +425,20 @@ impl Gpu {
             self.targets = None;
         }
         let flags = [
-            textured as u8 as f32,
-            highlight as u8 as f32,
+            frame.textured as u8 as f32,
+            frame.highlight as u8 as f32,
             self.srgb as u8 as f32,
             0.0,
         ];
-        let mut u = Vec::with_capacity(80);
-        for x in mvp.iter().chain(flags.iter()) {
+        let [ex, ey, ez] = frame.eye;
+        let eye = [ex, ey, ez, SEAM_BIAS];
+        let viewport = [width as f32, height as f32, SEAM_HALF_WIDTH, 0.0];
+        let mut u = Vec::with_capacity(UNIFORM_BYTES);
+        for x in frame.mvp.iter().chain(&flags).chain(&eye).chain(&viewport) {
             u.extend_from_slice(&x.to_le_bytes());
         }
         self.queue.write_buffer(&self.uniforms, 0, &u);
-        let frame = match self.surface.get_current_texture() {
+        let surface_texture = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
@@ -365,7 +459,7 @@ impl Gpu {
                 }
             }
         };
-        let view = frame.texture.create_view(&Default::default());
+        let view = surface_texture.texture.create_view(&Default::default());
         let (depth, msaa) = &*self
             .targets
             .get_or_insert_with(|| make_targets(&self.device, &self.config, self.samples));
@@ -413,10 +507,15 @@ impl Gpu {
                 pass.set_bind_group(0, &self.bind_group, &[]);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..*count, 0..1);
+                if let (true, Some((seams, n))) = (frame.seams, &self.seams) {
+                    pass.set_pipeline(&self.seam_pipeline);
+                    pass.set_vertex_buffer(0, seams.slice(..));
+                    pass.draw(0..6, 0..*n);
+                }
             }
         }
         self.queue.submit([encoder.finish()]);
-        self.queue.present(frame);
+        self.queue.present(surface_texture);
         match self.take_error() {
             Some(e) => Err(format!("the {} device reported: {e}", self.backend)),
             None => Ok(()),

@@ -1,7 +1,7 @@
 //! The `Viewer` class JS sees. The page wires pointer and wheel events to `rotate` / `zoom` and calls
 //! `draw` with the canvas's pixel size; everything that can go wrong is a JS `Error`.
 
-use crate::gpu::Gpu;
+use crate::gpu::{Frame, Gpu};
 use crate::scene::{Orbit, ViewMesh};
 use wasm_bindgen::prelude::*;
 
@@ -17,6 +17,9 @@ pub struct Viewer {
     mesh: Option<ViewMesh>,
     uv: Option<Vec<f32>>,
     faces: Option<Vec<u8>>,
+    /// Seam segments of the current UVs.
+    seam_count: u32,
+    show_seams: bool,
 }
 
 #[wasm_bindgen]
@@ -32,6 +35,8 @@ impl Viewer {
             mesh: None,
             uv: None,
             faces: None,
+            seam_count: 0,
+            show_seams: true,
         })
     }
 
@@ -41,8 +46,9 @@ impl Viewer {
         self.gpu.backend().to_string()
     }
 
-    /// New geometry: vertex `positions` (xyz), triangle `indices`, per-corner `normals` (xyz per index).
-    /// Clears the UVs and the highlight and frames the mesh.
+    /// New geometry: vertex `positions` (xyz, welded: faces that share an edge share its vertices),
+    /// triangle `indices`, per-corner `normals` (xyz per index). Clears the UVs, their seams and the
+    /// highlight and frames the mesh.
     #[wasm_bindgen(js_name = setMesh)]
     pub fn set_mesh(
         &mut self,
@@ -55,14 +61,39 @@ impl Viewer {
         self.mesh = Some(mesh);
         self.uv = None;
         self.faces = None;
+        self.set_seams(&[])?;
         self.upload()
     }
 
-    /// UVs per face corner (u, v each, v up), or nothing for an untextured grey mesh.
+    /// UVs per face corner (u, v each, v up), or nothing for an untextured grey mesh. Their seams (the
+    /// edges whose two faces do not meet in UV) are drawn on the mesh while `showSeams` is on.
     #[wasm_bindgen(js_name = setUv)]
     pub fn set_uv(&mut self, uv: Option<Vec<f32>>) -> Result<(), JsError> {
         let old = std::mem::replace(&mut self.uv, uv);
-        self.upload().inspect_err(|_| self.uv = old)
+        self.upload().inspect_err(|_| self.uv = old)?;
+        let seams = match (&self.mesh, &self.uv) {
+            (Some(mesh), Some(uv)) => mesh.seams(uv).map_err(js)?,
+            _ => Vec::new(),
+        };
+        self.set_seams(&seams)
+    }
+
+    /// Number of seam segments of the current UVs (drawn or not).
+    #[wasm_bindgen(getter, js_name = seamCount)]
+    pub fn seam_count(&self) -> u32 {
+        self.seam_count
+    }
+
+    /// Whether the seams are drawn (default on).
+    #[wasm_bindgen(getter, js_name = showSeams)]
+    pub fn show_seams(&self) -> bool {
+        self.show_seams
+    }
+
+    /// Draw the seams or not.
+    #[wasm_bindgen(setter, js_name = showSeams)]
+    pub fn set_show_seams(&mut self, on: bool) {
+        self.show_seams = on;
     }
 
     /// Faces to highlight (non-zero per face, e.g. one UV island), or nothing for none.
@@ -77,6 +108,7 @@ impl Viewer {
         self.mesh = None;
         self.uv = None;
         self.faces = None;
+        self.set_seams(&[])?;
         self.gpu.set_vertices(&[]).map_err(js)
     }
 
@@ -96,9 +128,21 @@ impl Viewer {
             .orbit
             .view_proj(width.max(1) as f32 / height.max(1) as f32)
             .to_cols_array();
-        self.gpu
-            .draw(width, height, mvp, self.uv.is_some(), self.faces.is_some())
-            .map_err(js)
+        let frame = Frame {
+            mvp,
+            eye: self.orbit.eye().to_array(),
+            textured: self.uv.is_some(),
+            highlight: self.faces.is_some(),
+            seams: self.show_seams,
+        };
+        self.gpu.draw(width, height, &frame).map_err(js)
+    }
+
+    fn set_seams(&mut self, bytes: &[u8]) -> Result<(), JsError> {
+        self.seam_count = 0;
+        self.gpu.set_seams(bytes).map_err(js)?;
+        self.seam_count = (bytes.len() / crate::scene::SEAM_BYTES) as u32;
+        Ok(())
     }
 
     fn upload(&mut self) -> Result<(), JsError> {
