@@ -38,6 +38,7 @@ const state = {
   files: null, // the page's own copy of what the user gave ({ name: ArrayBuffer }): survives a worker restart
   restarts: 0,
   busy: false,
+  reseam: false, // the user's "cut new seams" (a mesh without UVs gets new seams whatever it says)
 };
 
 // ------------------------------------------------------------------------------------------ messages
@@ -137,9 +138,27 @@ function options() {
     method: $("method").value || d.method,
     pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)), stack: $("stack").checked },
     uv_target: $("uv-target").value,
+    reseam: $("reseam").checked,
+    seams: { ...d.seams, mode: $("seam-mode").value },
     sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 4)), temperature: $("temperature").value === "" ? null : num("temperature", 1) },
   };
 }
+
+/** "cut new seams": the user's choice for a mesh with UVs; checked and fixed for one without (the engine
+ * always cuts those). The seam source only matters where new seams are cut. */
+function syncSeamControls() {
+  const noUv = !!state.mesh && !state.mesh.uv;
+  const box = $("reseam");
+  box.disabled = noUv;
+  box.checked = noUv || state.reseam;
+  $("reseam-label").title = noUv
+    ? "This mesh has no UVs of its own: new seams are always cut"
+    : "Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams)";
+  $("seam-mode").disabled = !box.checked;
+}
+
+/** Whether `opts` cut new seams with the learned seam model (for the hint when that fails). */
+const learnedSeams = (opts) => opts.reseam && opts.seams?.mode === "learned";
 
 /** Options that explore: the start noise at the given temperature, or the training distribution's (1). */
 function exploring(opts) {
@@ -313,6 +332,7 @@ function onMessage(msg) {
     case "mesh":
       state.mesh = msg.mesh;
       state.ownUv = msg.mesh.uv;
+      syncSeamControls();
       if (state.view) {
         state.view.setMesh(msg.mesh);
         updateView();
@@ -357,7 +377,9 @@ function onMessage(msg) {
           "with your file; the engine was restarted, so you can try again or try another file.");
         restartWorker(`${state.name}: the engine failed.`);
       } else {
-        showError(`${state.name}: ${msg.message}`);
+        const hint = learnedSeams(options()) && /seam/i.test(msg.message)
+          ? ' (the learned seams failed: "seams: heuristic" cuts them by the rules instead)' : "";
+        showError(`${state.name}: ${msg.message}${hint}`);
       }
       if (!state.result) {
         // nothing came out of this file: say so where the pictures would be
@@ -395,6 +417,8 @@ function onReady(msg) {
     $("padding").value = msg.defaults.pack.padding;
     $("resolution").value = msg.defaults.pack.resolution;
     $("stack").checked = msg.defaults.pack.stack;
+    state.reseam = !!msg.defaults.reseam;
+    syncSeamControls();
   }
   $("options").disabled = false;
   if (msg.note) setStatus(msg.note);
@@ -469,8 +493,16 @@ function updateView() {
   const own = $("view-uv").value === "own";
   const uv = own ? state.ownUv : state.result ? new Float32Array(state.result.uv) : null;
   state.view.setUv(uv);
+  showSeamCount();
   $("view-error").hidden = !(own && !state.ownUv);
   $("view-error").textContent = "The file has no UVs of its own: the mesh is shown untextured.";
+}
+
+/** How many seam edges the 3D view has for its UVs (also on the canvas, as data-seams). */
+function showSeamCount() {
+  const n = state.view && state.mesh ? state.view.seamCount : 0;
+  $("view3d").dataset.seams = String(n);
+  $("seam-count").textContent = state.view && state.mesh ? `(${plural(n, "edge")})` : "";
 }
 
 // ---------------------------------------------------------------------------------------------- inputs
@@ -487,12 +519,14 @@ function load(name, files, notes = []) {
   state.rows = null;
   state.mesh = null;
   state.notes = notes;
+  syncSeamControls();
   showError("");
   showWarnings(notes);
   $("metrics").hidden = true;
   $("charts").textContent = "";
   $("legend").hidden = true;
   state.view?.clear();
+  showSeamCount();
   $("download-glb").disabled = true;
   $("download-png").disabled = true;
   setImage("layout", "layout-empty", null, "Working…");
@@ -609,17 +643,25 @@ function wire() {
     b.addEventListener("click", () => loadSample(file));
     $("samples").append(b);
   }
-  const rerun = () => {
+  // table: score every method again too (options that change the charts, which every row is built on)
+  const rerun = ({ table = false } = {}) => {
     if (!state.name || !state.files) return;
     if (!state.rows) return load(state.name, state.files, state.notes); // the first run did not finish
     showError("");
     $("options").disabled = true;
     setStatus(`${state.name}: unwrapping…`, true);
-    request("unwrap", { options: options(), render: renderOptions() });
+    request("unwrap", { options: options(), render: renderOptions(), table });
   };
-  $("run").addEventListener("click", rerun);
+  $("run").addEventListener("click", () => rerun());
   $("cancel").addEventListener("click", cancel);
   $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
+  // the seams make the charts every method flattens: the whole table is scored again
+  $("reseam").addEventListener("change", () => {
+    state.reseam = $("reseam").checked;
+    syncSeamControls();
+    rerun({ table: true });
+  });
+  $("seam-mode").addEventListener("change", () => rerun({ table: true }));
   // packing options alone: pack the shown layout's islands again, without flattening them again
   $("stack").addEventListener("change", () => {
     if (!state.rows || !state.result || state.result !== state.lastUnwrap) return rerun();
@@ -651,6 +693,7 @@ function wire() {
     request("render", { render: renderOptions() });
   });
   $("view-uv").addEventListener("change", updateView);
+  $("show-seams").addEventListener("change", () => state.view?.setShowSeams($("show-seams").checked));
   $("download-glb").addEventListener("click", () => {
     if (state.result) download(state.result.glb, `${baseName()}.${state.result.method.replace("+", "_")}.glb`, "model/gltf-binary");
   });
@@ -669,6 +712,7 @@ async function startView() {
     const view = await MeshView.create($("view3d"));
     view.onerror = off;
     state.view = view;
+    view.setShowSeams($("show-seams").checked);
     $("view-backend").textContent = `drawn with ${view.backend}`;
     if (state.mesh) {
       view.setMesh(state.mesh);

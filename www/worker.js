@@ -1,7 +1,8 @@
 // The page's engine: a module worker that owns the wasm instance, so the page never blocks.
 //
 // Requests  { id, op: "load" | "keep" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer },
-//             options?, render?, count?, own? }  ("render": both layouts again, or only the new one with own: false)  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
+//             options?, render?, count?, own?, table? }  ("unwrap" with table: true scores every method
+//             again first and sends the "table", as "load" does: for options that change the charts)  ("render": both layouts again, or only the new one with own: false)  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
 //             "keep": only store the files, for a worker started again after a cancel or a crash; no reply)
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
@@ -103,6 +104,10 @@ const ops = {
   },
   unwrap(id, msg) {
     if (!files) throw new Error("no file loaded");
+    if (msg.table) {
+      const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
+      send(id, "table", { rows });
+    }
     unwrapChosen(id, msg.options, msg.render);
   },
   // new packing options only (padding, stack copies): the last unwrap's islands are packed again

@@ -155,6 +155,21 @@ async function viewPixels(page) {
   });
 }
 
+/** Pixels of the 3D view in the seams' colour (a magenta no face has: the checker is grey with a slight
+ * tint, the highlight orange), redrawn first in the same task (see `coverage`). */
+async function seamPixels(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById("view3d");
+    c.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
+    const x = Object.assign(document.createElement("canvas"), { width: c.width, height: c.height });
+    x.getContext("2d").drawImage(c, 0, 0);
+    const d = x.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i] - d[i + 1] > 120 && d[i + 2] - d[i + 1] > 60) n++;
+    return n;
+  });
+}
+
 async function metricsTable(page) {
   return page.$$eval("#metrics tbody tr", (rows) =>
     rows.map((tr) => ({
@@ -284,6 +299,10 @@ test("a .gltf with its .bin (no UVs) unwraps, and the page says it had no UVs", 
   assert.match(await page.locator("#own-empty").textContent(), /No own UVs/);
   const gt = (await metricsTable(page)).find((r) => r.method === "gt");
   assert.match(gt.cells.join(" "), /TEXCOORD_0/);
+  // no UVs of its own: new seams are cut whatever the checkbox said, so it shows checked and fixed
+  assert.equal(await page.locator("#reseam").isChecked(), true);
+  assert.equal(await page.locator("#reseam").isDisabled(), true);
+  assert.equal(await page.locator("#seam-mode").isDisabled(), false);
   // the .gltf alone: the page names the missing buffer
   await page.setInputFiles("#file", [{ name: "cube.gltf", mimeType: "model/gltf+json", buffer: Buffer.from(JSON.stringify(json)) }]);
   await waitDone(page);
@@ -409,6 +428,11 @@ test("the 3D view draws with WebGPU where the browser has an adapter, and orbits
   await page.mouse.up();
   assert.notEqual(await pixels(), before, "dragging did not turn the view");
   await page.screenshot({ path: path.join(outDir, "helmet-webgpu.png"), fullPage: true });
+  // the seams' pipeline draws on WebGPU too (the helmet is one island: the axe has seams)
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page, "tool_axe.glb"), /done in/);
+  assert.ok(Number(await page.locator("#view3d").getAttribute("data-seams")) > 0);
+  assert.ok(await seamPixels(page) > 20, "no seams drawn with WebGPU");
   assert.deepEqual(problems, []);
 });
 
@@ -423,5 +447,76 @@ test("without WebGPU and WebGL2 the page says the 3D view is off and still unwra
   assert.match(await waitDone(page), /done in/);
   const layout = await coverage(page, "#layout");
   assert.ok(layout.fraction > 0.05, `layout looks blank: ${JSON.stringify(layout)}`);
+  assert.deepEqual(problems, []);
+});
+
+test("cut new seams on a mesh with UVs: the options reach the worker, the table is scored again, seams drawn", async (t) => {
+  const { page, problems } = await openPage(t);
+  // what the page asks the worker, options included
+  await page.evaluate(() => {
+    window.sent = [];
+    const post = Worker.prototype.postMessage;
+    Worker.prototype.postMessage = function (m, transfer) {
+      window.sent.push(JSON.parse(JSON.stringify({ op: m.op, options: m.options, table: m.table })));
+      return post.call(this, m, transfer);
+    };
+  });
+  assert.equal(await page.locator("#reseam").isChecked(), false);
+  assert.equal(await page.locator("#seam-mode").inputValue(), "learned");
+  assert.equal(await page.locator("#seam-mode").isDisabled(), true, "no new seams are cut: the seam source does not apply");
+  assert.equal(await page.locator("#show-seams").isChecked(), true);
+  await page.selectOption("#method", "lscm+align");
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page), /done in/);
+  assert.equal(await page.locator("#reseam").isDisabled(), false);
+  const last = () => page.evaluate(() => window.sent.at(-1));
+  assert.equal((await last()).options.reseam, false);
+
+  // the file's own seams, as laid out by the unwrap: drawn on the mesh
+  const islands = async () => (await metricsTable(page)).map((r) => `${r.method}:${r.cells[4]}`).join(" ");
+  const seamsOf = async () => Number(await page.locator("#view3d").getAttribute("data-seams"));
+  const before = { islands: await islands(), seams: await seamsOf(), charts: await page.locator("#charts").textContent() };
+  assert.ok(before.seams > 0, `no seams on the axe: ${before.seams}`);
+  assert.match(await page.locator("#seam-count").textContent(), new RegExp(`\\(${before.seams} edges\\)`));
+  assert.ok(await seamPixels(page) > 20, "the seams are not drawn on the 3D view");
+  await page.click("#show-seams");
+  assert.equal(await seamPixels(page), 0, "seams are drawn with show seams off");
+  await page.click("#show-seams");
+  assert.ok(await seamPixels(page) > 20);
+  // the file's own UVs have seams too
+  await page.selectOption("#view-uv", "own");
+  assert.ok(await seamsOf() > 0);
+  await page.selectOption("#view-uv", "new");
+
+  // new seams (the learned seam source by default): unwrap and table again, other charts
+  await page.click("#reseam");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal(await page.locator("#error").isHidden(), true, await page.locator("#error").textContent());
+  const reseamed = await last();
+  assert.equal(reseamed.op, "unwrap");
+  assert.equal(reseamed.table, true);
+  assert.equal(reseamed.options.reseam, true);
+  assert.equal(reseamed.options.seams.mode, "learned");
+  assert.equal(await page.locator("#seam-mode").isDisabled(), false);
+  const after = { islands: await islands(), seams: await seamsOf(), charts: await page.locator("#charts").textContent() };
+  assert.notDeepEqual(after, before, "cutting new seams changed nothing");
+  assert.notEqual(after.islands, before.islands, `the islands did not change: ${after.islands}`);
+  assert.equal(after.islands.split(" ")[0], before.islands.split(" ")[0], "the file's own layout (gt) does not depend on the seams");
+  assert.ok(after.seams > 0 && await seamPixels(page) > 20);
+  await page.screenshot({ path: path.join(outDir, "axe-reseam.png"), fullPage: true });
+
+  // the rule-based seams: another request, scored again
+  await page.selectOption("#seam-mode", "heuristic");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal(await page.locator("#error").isHidden(), true, await page.locator("#error").textContent());
+  const heuristic = await last();
+  assert.equal(heuristic.options.seams.mode, "heuristic");
+  assert.equal(heuristic.table, true);
+  // and back to the file's seams
+  await page.click("#reseam");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal((await last()).options.reseam, false);
+  assert.equal(await islands(), before.islands);
+  assert.equal(await seamsOf(), before.seams);
   assert.deepEqual(problems, []);
 });
