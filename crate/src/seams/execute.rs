@@ -94,7 +94,9 @@ pub fn execute(
             x.cut[e] = true;
         }
     }
-    x.prune();
+    if std::env::var("DREAMUV_PRUNE").is_ok() {
+        x.prune();
+    }
     let all: Vec<u32> = (0..graph.faces.len() as u32).collect();
     let mut charts: Vec<Vec<u32>> = Vec::new();
     let mut heuristic: Vec<Vec<u32>> = Vec::new();

@@ -53,31 +53,45 @@ impl Default for SeamConfig {
     }
 }
 
-/// A dense layer, `y = W x + b`, `W` row-major `[out, in]` as the training side stores it.
+/// A dense layer, `y = W x + b`, with `W` kept transposed (`[in, out]`) so each input row is a sum of weight
+/// rows (a loop the compiler vectorises).
 #[derive(Debug, Clone)]
 struct Dense {
-    w: Vec<f32>,
+    wt: Vec<f32>,
     b: Vec<f32>,
     inp: usize,
     out: usize,
 }
 
 impl Dense {
+    /// From `W` row-major `[out, in]` as the training side stores it.
+    fn new(w: Vec<f32>, b: Vec<f32>, inp: usize, out: usize) -> Dense {
+        let mut wt = vec![0f32; inp * out];
+        for o in 0..out {
+            for i in 0..inp {
+                wt[i * out + o] = w[o * inp + i];
+            }
+        }
+        Dense { wt, b, inp, out }
+    }
+
     /// `x`: `[rows, inp]` → `[rows, out]`, optionally ReLU'd.
     fn apply(&self, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
         let mut y = vec![0f32; rows * self.out];
-        for r in 0..rows {
-            let xr = &x[r * self.inp..(r + 1) * self.inp];
-            let yr = &mut y[r * self.out..(r + 1) * self.out];
-            for (o, y) in yr.iter_mut().enumerate() {
-                let w = &self.w[o * self.inp..(o + 1) * self.inp];
-                let mut s = self.b[o];
-                for (a, b) in w.iter().zip(xr) {
-                    s += a * b;
+        for (xr, yr) in x.chunks_exact(self.inp).zip(y.chunks_exact_mut(self.out)) {
+            yr.copy_from_slice(&self.b);
+            for (&xi, w) in xr.iter().zip(self.wt.chunks_exact(self.out)) {
+                if xi != 0.0 {
+                    for (y, w) in yr.iter_mut().zip(w) {
+                        *y += xi * w;
+                    }
                 }
-                *y = if relu { s.max(0.0) } else { s };
+            }
+            if relu {
+                yr.iter_mut().for_each(|v| *v = v.max(0.0));
             }
         }
+        debug_assert_eq!(y.len(), rows * self.out);
         y
     }
 }
@@ -134,12 +148,12 @@ impl SeamNet {
             Ok(v)
         };
         let dense = |name: &str, inp: usize, out: usize| -> Result<Dense> {
-            Ok(Dense {
-                w: tensor(&format!("{name}.weight"), &[out, inp])?,
-                b: tensor(&format!("{name}.bias"), &[out])?,
+            Ok(Dense::new(
+                tensor(&format!("{name}.weight"), &[out, inp])?,
+                tensor(&format!("{name}.bias"), &[out])?,
                 inp,
                 out,
-            })
+            ))
         };
         let h = config.hidden;
         if h == 0 || h > 1024 || config.rounds > 16 {

@@ -300,6 +300,57 @@ pub fn prf(tp: usize, pred: usize, art: usize) -> (f64, f64, f64) {
     (p, r, f)
 }
 
+/// Per edge of `graph`, whether `cut` makes it a seam (its faces in different charts, or a cut inside one).
+pub fn cut_seams(graph: &EdgeGraph, cut: &super::Cut) -> Vec<bool> {
+    let chart: HashMap<u32, usize> = cut
+        .charts
+        .iter()
+        .enumerate()
+        .flat_map(|(c, m)| m.iter().map(move |&f| (f, c)))
+        .collect();
+    let slits: std::collections::HashSet<[u32; 2]> = cut.slits.iter().copied().collect();
+    (0..graph.len())
+        .map(|e| {
+            let [f, g] = graph.edge_faces[e];
+            graph.interior[e]
+                && (slits.contains(&graph.edges[e])
+                    || chart.get(&graph.faces[f as usize]) != chart.get(&graph.faces[g as usize]))
+        })
+        .collect()
+}
+
+/// Islands of a seam set: faces connected across interior edges that are not seams.
+pub fn islands(graph: &EdgeGraph, seam: &[bool]) -> usize {
+    let mut uf = crate::mesh::UnionFind::new(graph.faces.len());
+    for e in 0..graph.len() {
+        if graph.interior[e] && !seam[e] {
+            let [f, g] = graph.edge_faces[e];
+            uf.union(f, g);
+        }
+    }
+    (0..graph.faces.len() as u32).filter(|&f| uf.find(f) == f).count()
+}
+
+/// One mesh's scores of a seam set against the artist's: (precision, recall, F1, islands / artist islands).
+pub fn seam_scores(graph: &EdgeGraph, seam: &[bool], labels: &[Option<bool>]) -> [f64; 4] {
+    let (mut tp, mut pred, mut art) = (0, 0, 0);
+    let artist: Vec<bool> = labels.iter().map(|l| *l == Some(true)).collect();
+    for e in 0..graph.len() {
+        if labels[e].is_some() {
+            tp += (seam[e] && artist[e]) as usize;
+            pred += seam[e] as usize;
+            art += artist[e] as usize;
+        }
+    }
+    let (p, r, f) = prf(tp, pred, art);
+    [
+        p,
+        r,
+        f,
+        islands(graph, seam) as f64 / islands(graph, &artist).max(1) as f64,
+    ]
+}
+
 /// Median of a list (NaN when empty).
 pub fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {

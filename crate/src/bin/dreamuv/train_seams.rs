@@ -38,10 +38,86 @@ pub struct TrainSeamsArgs {
     /// Worker threads for loading the dataset.
     #[arg(long, default_value_t = 2)]
     threads: usize,
+    /// Do not train: score these weights' seams on --split (the executor's charts and the heuristic's,
+    /// against the artist's: median precision, recall, F1, islands ratio, ms per mesh).
+    #[arg(long)]
+    evaluate: Option<PathBuf>,
+    /// The split --evaluate scores.
+    #[arg(long, default_value = "val")]
+    split: String,
+    /// --evaluate: the cut threshold (0: the weights' own).
+    #[arg(long, default_value_t = 0.0)]
+    threshold: f32,
+    /// --evaluate: the executor's distortion bound.
+    #[arg(long, default_value_t = dreamuv::seams::SeamOptions::default().max_distortion)]
+    max_distortion: f64,
 }
 
 impl TrainSeamsArgs {
+    fn evaluate(&self, weights: &std::path::Path) -> Result<()> {
+        use dreamuv::seams::{self, SeamOptions};
+        let net = seams::SeamNet::from_safetensors(&std::fs::read(weights)?)?;
+        let (set, failed) = train::load_split(&self.data, &self.split, self.threads)?;
+        let mut meshes = Vec::new();
+        for s in &set {
+            let bytes = std::fs::read(self.data.join(&s.name))?;
+            meshes.push(dreamuv::io::load(&bytes, &Default::default())?.mesh);
+        }
+        let opts = SeamOptions {
+            threshold: self.threshold,
+            max_distortion: self.max_distortion,
+            ..Default::default()
+        };
+        let t = if self.threshold > 0.0 { self.threshold } else { net.config().threshold };
+        let mut rows: Vec<(&str, Vec<[f64; 5]>)> = vec![("edges", vec![]), ("learned", vec![]), ("heuristic", vec![])];
+        for (s, mesh) in set.iter().zip(&meshes) {
+            let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+            let t0 = std::time::Instant::now();
+            let p = net.probabilities(&s.graph, &s.features);
+            let edge_seams: Vec<bool> = p.iter().zip(&s.graph.interior).map(|(p, &i)| i && *p >= t).collect();
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            let [a, b, c, d] = train::seam_scores(&s.graph, &edge_seams, &s.labels);
+            rows[0].1.push([a, b, c, d, ms]);
+            let t0 = std::time::Instant::now();
+            let cut = seams::execute::learned(mesh, &all, &opts, &net);
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
+            rows[1].1.push([a, b, c, d, ms]);
+            let t0 = std::time::Instant::now();
+            let cut = seams::cut(mesh, &all, &SeamOptions::default())?;
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
+            rows[2].1.push([a, b, c, d, ms]);
+        }
+        println!(
+            "{} {} meshes ({failed} failed), threshold {t}, max distortion {}",
+            self.split,
+            set.len(),
+            self.max_distortion
+        );
+        println!("| seams | precision | recall | F1 | islands ratio | ms (mean) | F1, meshes with artist seams |");
+        println!("|---|---|---|---|---|---|---|");
+        let has: Vec<bool> = set.iter().map(|s| s.labels.iter().any(|l| *l == Some(true))).collect();
+        for (name, r) in &rows {
+            let med = |k: usize| train::median(r.iter().map(|x| x[k]).collect());
+            let f_seamed = train::median(r.iter().zip(&has).filter(|x| *x.1).map(|x| x.0[2]).collect());
+            println!(
+                "| {name} | {:.3} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} |",
+                med(0),
+                med(1),
+                med(2),
+                med(3),
+                r.iter().map(|x| x[4]).sum::<f64>() / r.len().max(1) as f64,
+                f_seamed
+            );
+        }
+        Ok(())
+    }
+
     pub fn run(self) -> Result<()> {
+        if let Some(w) = &self.evaluate {
+            return self.evaluate(w);
+        }
         let opts = TrainOptions {
             hidden: self.hidden,
             rounds: self.rounds,
