@@ -12,6 +12,8 @@
 //! | [`artist_rmse`] | protocol A: distance of a chart layout from the artist's, up to similarity and mirror |
 //! | [`island_ids`] | island (UV-vertex-connected component) of every face |
 //! | [`overlap()`], [`s_rect()`] | single metrics, for callers that need only one |
+//! | [`seam_scores`] → [`SeamScores`] | protocol B: seam precision / recall / F1 and islands ratio against the artist's layout |
+//! | [`seam_edges`], [`interior_edges`], [`EdgeKey`] | a layout's seams, keyed by the edge's 3D endpoint positions |
 //! | [`median`], [`median_weighted`], [`mean_weighted`], [`share`] | aggregation over faces or charts |
 //!
 //! How each metric is computed (all in f64):
@@ -56,9 +58,11 @@ mod boundary;
 mod distortion;
 mod islands;
 mod overlap;
+mod seams;
 mod stats;
 
 pub use artist::artist_rmse;
+pub use seams::{interior_edges, position_key, seam_edges, seam_scores, EdgeKey, SeamScores};
 pub use stats::{mean_weighted, median, median_weighted, share};
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
@@ -68,7 +72,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 pub const VALID_AREA_FACTOR: f64 = 1e-10;
 
 /// `null` (how JSON stores NaN) reads back as NaN.
-fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+pub(crate) fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
