@@ -10,18 +10,29 @@
 //! and charts without any UV area are skipped and counted by reason. A method flattens the chart alone (the
 //! artist's seams) and every metric, plus `artist_rmse`, is computed on the chart alone.
 //! Protocol B: the method unwraps the whole mesh ([`crate::unwrap::compare`], packing included) and the
-//! metrics judge the whole layout; a row is the mean over meshes.
+//! metrics judge the whole layout; a row is the mean over meshes. Every layout is also compared with the
+//! artist's (UV set 0): seam precision / recall / F1 and the islands ratio ([`metrics::seam_scores`]), and
+//! the table splits meshes by size ([`MESH_BUCKETS`]). Another tool's layouts, read from files, are scored
+//! the same way as rows of their own ([`evaluate_external`], [`summarize_rows`]).
+//!
+//! | item | what |
+//! |---|---|
+//! | [`evaluate_mesh`], [`evaluate_mesh_with`] → [`MeshEval`] of [`Sample`]s | score one mesh, every method |
+//! | [`external_layout`], [`evaluate_external`] | another tool's layout of the same mesh (faces matched by position), scored |
+//! | [`summarize`], [`summarize_variants`], [`summarize_rows`] → [`Table`] of [`Row`]s | aggregate over meshes |
+//! | [`Table::markdown`], [`Table::to_json`], [`Table::document`] | print or write the table |
+//! | [`BUCKETS`], [`ARTIST_GROUPS`] (A), [`MESH_BUCKETS`], [`ARTIST_SEAMS_GROUP`] (B) | the groups of the bucket tables |
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::charts::{self, Connectivity, Topology};
 use crate::learned::{Model, SampleOptions};
-use crate::metrics::{self, Metrics};
+use crate::metrics::{self, Metrics, SeamScores};
 use crate::unwrap::{self, Control, Method, UnwrapOptions};
-use crate::{classic, Mesh, Result};
+use crate::{classic, Error, Mesh, Result, UvLayout};
 
 /// Which protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -92,6 +103,13 @@ pub struct Sample {
     /// for `gt` and in protocol A.
     #[serde(default = "nan")]
     pub ms: f64,
+    /// Protocol B: the layout's seams and islands against the artist's (UV set 0); `None` in protocol A.
+    #[serde(default)]
+    pub seams: Option<SeamScores>,
+    /// The tool whose layout this is, for a layout read from another tool's file ([`evaluate_external`]);
+    /// `method` is then [`Method::GT`] and means nothing. Empty for the methods of this crate.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub external: String,
 }
 
 fn nan() -> f64 {
@@ -207,6 +225,8 @@ pub fn evaluate_mesh_with(
                         artist_folded: c.flipped_faces() > 0,
                         variant: String::new(),
                         ms: f64::NAN,
+                        seams: None,
+                        external: String::new(),
                     });
                 }
             }
@@ -232,6 +252,7 @@ pub fn evaluate_mesh_with(
             )?;
             for r in rows {
                 let scored = r.outcome?;
+                let seams = metrics::seam_scores(mesh, &scored.layout, mesh, &layout);
                 out.samples.push(Sample {
                     method: r.method,
                     chart: 0,
@@ -247,6 +268,8 @@ pub fn evaluate_mesh_with(
                     } else {
                         r.time
                     },
+                    seams: Some(seams),
+                    external: String::new(),
                 });
             }
         }
@@ -254,9 +277,107 @@ pub fn evaluate_mesh_with(
     Ok(out)
 }
 
+/// The layout another tool wrote for the same model, on `mesh`: `external` is that tool's file as loaded (its
+/// UV set `set`), which may order faces and vertices differently and split vertices anywhere. Every face of
+/// `mesh` is matched with a face of `external` with the same three welded positions (bit for bit, as
+/// [`metrics::position_key`]; the one with the same winding first, duplicates one for one), and each corner
+/// takes the UV of the corner at the same position. UV vertices are then welded on (vertex, UV coordinates),
+/// so vertices the other tool duplicated with equal UVs are one again. Faces `external` lacks are an error;
+/// faces only `external` has are ignored.
+pub fn external_layout(mesh: &Mesh, external: &Mesh, set: usize) -> Result<UvLayout> {
+    let theirs = external.uv_layout(set)?;
+    let keys = |m: &Mesh, t: &[u32; 3]| t.map(|i| metrics::position_key(m.positions[i as usize]));
+    let sorted = |mut k: [[u32; 3]; 3]| {
+        k.sort_unstable();
+        k
+    };
+    let mut by_positions: HashMap<[[u32; 3]; 3], Vec<usize>> = HashMap::new();
+    for (g, t) in external.faces.iter().enumerate() {
+        by_positions
+            .entry(sorted(keys(external, t)))
+            .or_default()
+            .push(g);
+    }
+    let mut ids: HashMap<(u32, [u32; 2]), u32> = HashMap::new();
+    let mut uv = Vec::new();
+    let mut faces = Vec::with_capacity(mesh.faces.len());
+    for (f, t) in mesh.faces.iter().enumerate() {
+        let k = keys(mesh, t);
+        let candidates = by_positions
+            .get_mut(&sorted(k))
+            .filter(|c| !c.is_empty())
+            .ok_or_else(|| {
+                Error::Malformed(format!(
+                    "the external layout has no face at the positions of face {f} ({:?})",
+                    t.map(|i| mesh.positions[i as usize].to_array())
+                ))
+            })?;
+        let same_winding = candidates.iter().position(|&g| {
+            let kg = keys(external, &external.faces[g]);
+            (0..3).any(|r| (0..3).all(|c| kg[(c + r) % 3] == k[c]))
+        });
+        let g = candidates.remove(same_winding.unwrap_or(0));
+        let kg = keys(external, &external.faces[g]);
+        let mut face = [0u32; 3];
+        for c in 0..3 {
+            let j = kg.iter().position(|x| *x == k[c]).unwrap_or(c);
+            let p = theirs
+                .faces
+                .get(g)
+                .and_then(|tf| theirs.uv.get(tf[j] as usize))
+                .copied()
+                .unwrap_or(glam::Vec2::NAN);
+            let key = (t[c], [p.x, p.y].map(|x| (x + 0.0).to_bits()));
+            face[c] = *ids.entry(key).or_insert_with(|| {
+                uv.push(p);
+                (uv.len() - 1) as u32
+            });
+        }
+        faces.push(face);
+    }
+    Ok(UvLayout { uv, faces })
+}
+
+/// Score another tool's layout of `mesh` (protocol B): `external` is that tool's file as loaded, mapped
+/// onto `mesh` by [`external_layout`] (UV set 0), then scored like [`evaluate_mesh`]'s layouts, against the
+/// artist's (UV set 0 of `mesh`). The sample is labelled `name` ([`Sample::external`]); `ms` is the tool's
+/// own time for this mesh (NaN when unknown).
+pub fn evaluate_external(mesh: &Mesh, external: &Mesh, name: &str, ms: f64) -> Result<Sample> {
+    let artist = mesh.uv_layout(0)?;
+    let layout = external_layout(mesh, external, 0)?;
+    let m = metrics::evaluate(&mesh.positions, &mesh.faces, &layout.uv, &layout.faces);
+    let seams = metrics::seam_scores(mesh, &layout, mesh, &artist);
+    Ok(Sample {
+        method: Method::GT,
+        chart: 0,
+        triangles: mesh.faces.len(),
+        area_3d: mesh.area_3d(),
+        metrics: m,
+        artist_rmse: f64::NAN,
+        fallback: false,
+        artist_folded: false,
+        variant: String::new(),
+        ms,
+        seams: Some(seams),
+        external: name.to_string(),
+    })
+}
+
 /// Chart size buckets of METRICS.md, by triangle count.
 pub const BUCKETS: [(&str, usize, usize); 3] =
     [("<16", 0, 16), ("16-39", 16, 40), (">=40", 40, usize::MAX)];
+
+/// Mesh size buckets of protocol B, by triangles per mesh: small props, the middle, and the larger meshes
+/// (on the OAD dataset each holds roughly a third of the meshes).
+pub const MESH_BUCKETS: [(&str, usize, usize); 3] = [
+    ("<200", 0, 200),
+    ("200-999", 200, 1000),
+    (">=1000", 1000, usize::MAX),
+];
+
+/// Protocol B: the group of meshes whose artist's layout has at least one seam (among the edges interior in
+/// the mesh), where seam recall is not 1 by default.
+pub const ARTIST_SEAMS_GROUP: &str = "artist has seams";
 
 /// Groups by the artist's chart (protocol A): flip-free, or with mirror folds ([`Sample::artist_folded`]).
 pub const ARTIST_GROUPS: [(&str, bool); 2] = [("artist flip-free", false), ("artist folded", true)];
@@ -277,7 +398,9 @@ pub struct Row {
     /// Share of samples with any overlap.
     pub share_overlap: f64,
     /// Per size bucket (protocol A): samples and medians of pack, artist_rmse, e_conf, s_rect, and the
-    /// share of samples with a flip.
+    /// share of samples with a flip. Protocol B: per [`MESH_BUCKETS`] bucket, samples and medians of
+    /// seam_f1, islands_ratio, pack, e_conf and ms; and [`ARTIST_SEAMS_GROUP`] with samples and medians of
+    /// seam_p, seam_r, seam_f1, islands_ratio.
     pub buckets: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
@@ -337,6 +460,16 @@ fn values(s: &Sample) -> [f64; 14] {
     ]
 }
 
+/// Protocol B only: the seam values a row aggregates too (see [`seam_values`]).
+const SEAM_NAMES: [&str; 4] = ["seam_p", "seam_r", "seam_f1", "islands_ratio"];
+
+/// `[precision, recall, F1, islands ratio]` of a sample (NaN without seam scores).
+fn seam_values(s: &Sample) -> [f64; 4] {
+    s.seams.map_or([f64::NAN; 4], |q| {
+        [q.precision, q.recall, q.f1, q.islands_ratio]
+    })
+}
+
 fn share(samples: &[&Sample], f: impl Fn(&Sample) -> bool) -> f64 {
     if samples.is_empty() {
         return f64::NAN;
@@ -363,7 +496,50 @@ fn row(samples: &[&Sample], protocol: Protocol) -> Row {
             (metrics::median(&v), metrics::mean_weighted(&v, &w)),
         );
     }
+    if protocol == Protocol::B {
+        for (k, name) in SEAM_NAMES.iter().enumerate() {
+            let v: Vec<f64> = samples.iter().map(|s| seam_values(s)[k]).collect();
+            stats.insert(
+                name.to_string(),
+                (
+                    metrics::median(&v),
+                    metrics::mean_weighted(&v, &vec![1.0; v.len()]),
+                ),
+            );
+        }
+    }
     let mut buckets = BTreeMap::new();
+    if protocol == Protocol::B {
+        let med = |b: &[&Sample], f: &dyn Fn(&Sample) -> f64| {
+            metrics::median(&b.iter().map(|s| f(s)).collect::<Vec<_>>())
+        };
+        for (name, lo, hi) in MESH_BUCKETS {
+            let b: Vec<&Sample> = samples
+                .iter()
+                .copied()
+                .filter(|s| s.triangles >= lo && s.triangles < hi)
+                .collect();
+            let mut e = BTreeMap::new();
+            e.insert("samples".to_string(), b.len() as f64);
+            e.insert("seam_f1".to_string(), med(&b, &|s| seam_values(s)[2]));
+            e.insert("islands_ratio".to_string(), med(&b, &|s| seam_values(s)[3]));
+            e.insert("pack".to_string(), med(&b, &|s| s.metrics.pack));
+            e.insert("e_conf".to_string(), med(&b, &|s| s.metrics.e_conf));
+            e.insert("ms".to_string(), med(&b, &|s| s.ms));
+            buckets.insert(name.to_string(), e);
+        }
+        let b: Vec<&Sample> = samples
+            .iter()
+            .copied()
+            .filter(|s| s.seams.is_some_and(|q| q.artist_seams > 0))
+            .collect();
+        let mut e = BTreeMap::new();
+        e.insert("samples".to_string(), b.len() as f64);
+        for (k, name) in SEAM_NAMES.iter().enumerate() {
+            e.insert(name.to_string(), med(&b, &|s| seam_values(s)[k]));
+        }
+        buckets.insert(ARTIST_SEAMS_GROUP.to_string(), e);
+    }
     if protocol == Protocol::A {
         let groups = BUCKETS
             .iter()
@@ -422,6 +598,17 @@ pub fn summarize_variants(
     rows: &[(Method, String)],
     results: &[(String, Result<MeshEval>)],
 ) -> Table {
+    summarize_rows(protocol, rows, &[], results)
+}
+
+/// [`summarize_variants`], then one row per name of `external`: the samples of other tools' layouts
+/// ([`evaluate_external`], [`Sample::external`]), labelled by the name.
+pub fn summarize_rows(
+    protocol: Protocol,
+    rows: &[(Method, String)],
+    external: &[String],
+    results: &[(String, Result<MeshEval>)],
+) -> Table {
     let mut t = Table {
         protocol,
         ..Default::default()
@@ -444,7 +631,7 @@ pub fn summarize_variants(
         let s: Vec<&Sample> = all
             .iter()
             .copied()
-            .filter(|s| s.method == *m && s.variant == *v)
+            .filter(|s| s.method == *m && s.variant == *v && s.external.is_empty())
             .collect();
         let label = if v.is_empty() {
             m.name().to_string()
@@ -452,6 +639,14 @@ pub fn summarize_variants(
             format!("{}@{v}", m.name())
         };
         t.rows.push((label, row(&s, protocol)));
+    }
+    for name in external {
+        let s: Vec<&Sample> = all
+            .iter()
+            .copied()
+            .filter(|s| s.external == *name)
+            .collect();
+        t.rows.push((name.clone(), row(&s, protocol)));
     }
     t
 }
@@ -474,7 +669,12 @@ impl Table {
         // layout is new) and shows the time per mesh instead
         let cols: Vec<&str> = match self.protocol {
             Protocol::A => VALUE_NAMES[..8].to_vec(),
-            Protocol::B => VALUE_NAMES[..7].iter().copied().chain(["ms"]).collect(),
+            Protocol::B => VALUE_NAMES[..7]
+                .iter()
+                .copied()
+                .chain(["ms"])
+                .chain(SEAM_NAMES)
+                .collect(),
         };
         let mut s = String::new();
         let samples_name = if self.protocol == Protocol::A {
@@ -500,7 +700,7 @@ impl Table {
         s += "\n\n";
         s += match self.protocol {
             Protocol::A => "Each chart of the artist's layout (edge-connected, >= 4 triangles, a disk or a disk with holes) is flattened alone on the artist's seams; `gt` is the artist's own layout. `artist_rmse`: distance to the artist's layout after centring, unit area, handedness and the best rotation.\n\n",
-            Protocol::B => "Each method unwraps the whole mesh on the mesh's own seams (UV set 0), or on new seams with `--reseam`, and packs the islands into [0,1]²; `gt` is the artist's layout as stored (game art stacks and mirrors islands, so its overlap and pack are large). `ms`: wall time of the whole unwrap per mesh on this machine, native, one mesh per worker thread (noisy; compare methods within one table).\n\n",
+            Protocol::B => "Each method unwraps the whole mesh on the mesh's own seams (UV set 0), or on new seams with `--reseam`, and packs the islands into [0,1]²; `gt` is the artist's layout as stored (game art stacks and mirrors islands, so its overlap and pack are large). `ms`: wall time of the whole unwrap per mesh on this machine, native, one mesh per worker thread (noisy; compare methods within one table). `seam_p`, `seam_r`, `seam_f1`: precision, recall and F1 of the layout's seams (interior edges whose two faces' UVs differ) against the artist's seams (UV set 0), per mesh, an empty set counting 1; `islands_ratio`: islands / the artist's islands. A row that is not a method of this crate (`--external`) is another tool's layout read from its files and scored the same way; its `ms` is that tool's own time.\n\n",
         };
         let (first, second) = match self.protocol {
             Protocol::A => ("Medians over charts", "3D-area-weighted means over charts"),
@@ -563,6 +763,42 @@ impl Table {
                                 fmt(g("e_conf")),
                                 fmt(g("s_rect")),
                                 fmt(g("share_flipped"))
+                            );
+                        }
+                    }
+                }
+                s += "\n";
+            }
+        }
+        if self.protocol == Protocol::B {
+            let by_size = MESH_BUCKETS.map(|b| b.0);
+            let tables: [(&str, &[&str], &[&str]); 2] = [
+                (
+                    "By mesh size** (medians; triangles per mesh)",
+                    &by_size,
+                    &["seam_f1", "islands_ratio", "pack", "e_conf", "ms"],
+                ),
+                (
+                    "Meshes whose artist's layout has seams** (medians; the others score recall 1 whatever the method cuts)",
+                    &[ARTIST_SEAMS_GROUP],
+                    &SEAM_NAMES,
+                ),
+            ];
+            for (title, names, keys) in tables {
+                s += &format!(
+                    "**{title}\n\n| method | group | meshes | {} |\n|---|---|---|{}\n",
+                    keys.join(" | "),
+                    "---|".repeat(keys.len())
+                );
+                for (m, r) in &self.rows {
+                    for b in names {
+                        if let Some(e) = r.buckets.get(*b) {
+                            let g = |k: &str| e.get(k).copied().unwrap_or(f64::NAN);
+                            let vals: Vec<String> = keys.iter().map(|k| fmt(g(k))).collect();
+                            s += &format!(
+                                "| {m} | {b} | {} | {} |\n",
+                                g("samples"),
+                                vals.join(" | ")
                             );
                         }
                     }
@@ -698,6 +934,73 @@ mod tests {
         assert_eq!(j["methods"]["lscm"]["samples"], 1);
         assert!((j["methods"]["gt"]["pack_median"].as_f64().unwrap() - 1.0).abs() < 1e-6);
         assert!(t.markdown().contains("| lscm | 1 |"));
+    }
+
+    #[test]
+    fn protocol_b_scores_seams_and_the_artist_scores_one() {
+        let mesh = grid_mesh();
+        let methods = [Method::GT, Method::LSCM_ALIGN];
+        let opts = EvalOptions {
+            methods: methods.to_vec(),
+            protocol: Protocol::B,
+            reseam: true,
+            ..Default::default()
+        };
+        let e = evaluate_mesh(&mesh, &opts).unwrap();
+        let gt = e.samples[0].seams.unwrap();
+        assert_eq!(
+            (gt.precision, gt.recall, gt.f1, gt.islands_ratio),
+            (1.0, 1.0, 1.0, 1.0)
+        );
+        // the artist's grid has no seam; whatever the method cuts, recall is 1
+        assert_eq!(gt.artist_seams, 0);
+        let m = e.samples[1].seams.unwrap();
+        assert_eq!(m.recall, 1.0);
+        assert_eq!(m.islands, e.samples[1].metrics.islands);
+        // an external layout equal to the artist's scores like gt, and rows come out in order
+        let x = evaluate_external(&mesh, &mesh, "copy", 2.5).unwrap();
+        assert_eq!(x.seams, Some(gt));
+        assert_eq!(x.metrics.islands, e.samples[0].metrics.islands);
+        let mut e2 = e.clone();
+        e2.samples.push(x);
+        let rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
+        let t = summarize_rows(
+            Protocol::B,
+            &rows,
+            &["copy".to_string()],
+            &[("grid".into(), Ok(e2))],
+        );
+        let labels: Vec<&str> = t.rows.iter().map(|r| r.0.as_str()).collect();
+        assert_eq!(labels, ["gt", "lscm+align", "copy"]);
+        assert_eq!(
+            t.rows[0].1.samples, 1,
+            "the external sample is not a gt sample"
+        );
+        assert_eq!(t.rows[2].1.stats["seam_f1"], (1.0, 1.0));
+        assert_eq!(t.rows[2].1.stats["ms"], (2.5, 2.5));
+        assert_eq!(t.rows[2].1.buckets["<200"]["samples"], 1.0);
+        assert_eq!(t.rows[2].1.buckets[ARTIST_SEAMS_GROUP]["samples"], 0.0);
+        let md = t.markdown();
+        assert!(md.contains("seam_f1 | islands_ratio |"), "{md}");
+        assert!(md.contains("| copy | <200 | 1 |"), "{md}");
+        let j = t.to_json();
+        assert_eq!(j["methods"]["gt"]["seam_f1_median"], 1.0);
+        // old samples (no seams field) still read
+        let mut v = serde_json::to_value(&e.samples[1]).unwrap();
+        v.as_object_mut().unwrap().remove("seams");
+        v["artist_rmse"] = Value::from(0.0);
+        v["ms"] = Value::from(1.0);
+        let back: Sample = serde_json::from_value(v).unwrap();
+        assert_eq!((back.seams, back.external.as_str()), (None, ""));
+    }
+
+    #[test]
+    fn protocol_a_has_no_seam_columns() {
+        let e = evaluate_mesh(&grid_mesh(), &EvalOptions::default()).unwrap();
+        assert!(e.samples.iter().all(|s| s.seams.is_none()));
+        let t = summarize(Protocol::A, &[Method::LSCM], &[("grid".into(), Ok(e))]);
+        assert!(!t.rows[0].1.stats.contains_key("seam_f1"));
+        assert!(!t.markdown().contains("seam_f1"));
     }
 
     #[test]
