@@ -1,6 +1,7 @@
 //! `dreamuv eval`: score methods on files with protocol A or B ([`dreamuv::eval`]), files in parallel, and
 //! print (or write) the table.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -42,6 +43,9 @@ pub struct EvalArgs {
     /// Dataset split to use when the folder has a manifest.jsonl (train, val, test).
     #[arg(long)]
     split: Option<String>,
+    /// Only every Nth file (the 1st, the N+1th, ... in sorted order), before --limit.
+    #[arg(long, value_name = "N")]
+    every: Option<usize>,
     /// Only the first N files (in sorted order).
     #[arg(long)]
     limit: Option<usize>,
@@ -62,10 +66,113 @@ pub struct EvalArgs {
     /// @STEPS (Euler steps for this variant; default --steps).
     #[arg(long = "variant", value_name = "NAME=PATH")]
     variants: Vec<String>,
+    /// Protocol B: also score another tool's layouts as a row NAME (repeatable). For each input file, DIR
+    /// holds that tool's output for it: DIR/<the file's path relative to PATH, extension .glb>, else
+    /// DIR/<file stem>.glb; its faces are matched with ours by position (eval::external_layout). The row's
+    /// ms come from DIR/timings.json ({"<relative path>": ms, ...}), when there. A file whose external
+    /// layout is missing or lacks faces fails as a whole, so every row scores the same meshes.
+    #[arg(long = "external", value_name = "NAME=DIR")]
+    externals: Vec<String>,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
     seams: SeamArgs,
+}
+
+/// An `--external`: another tool's layouts, one file per input, and its timings.
+struct External {
+    name: String,
+    dir: PathBuf,
+    timings: HashMap<String, f64>,
+}
+
+impl External {
+    /// Parse `NAME=DIR` and read DIR/timings.json (a warning, no timings, when it is missing).
+    fn parse(v: &str) -> Result<External> {
+        let Some((name, dir)) = v
+            .split_once('=')
+            .filter(|(n, d)| !n.is_empty() && !d.is_empty())
+        else {
+            return Err(Error::InvalidOption {
+                name: "external",
+                reason: format!("{v:?} is not NAME=DIR"),
+            });
+        };
+        let dir = PathBuf::from(dir);
+        if !dir.is_dir() {
+            return Err(Error::Io(format!(
+                "--external {name}: {} is not a folder",
+                dir.display()
+            )));
+        }
+        let file = dir.join("timings.json");
+        let timings = match std::fs::read_to_string(&file) {
+            Ok(text) => serde_json::from_str::<HashMap<String, Option<f64>>>(&text)
+                .map_err(|e| Error::Io(format!("{}: {e}", file.display())))?
+                .into_iter()
+                .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                .collect(),
+            Err(e) => {
+                eprintln!(
+                    "warning: --external {name}: {}: {e}; its ms are left out",
+                    file.display()
+                );
+                HashMap::new()
+            }
+        };
+        Ok(External {
+            name: name.to_string(),
+            dir,
+            timings,
+        })
+    }
+
+    /// Score this tool's layout of `mesh`, the input file `rel` (relative to the eval's PATH, `/`-separated).
+    fn sample(&self, mesh: &dreamuv::Mesh, rel: &str) -> Result<eval::Sample> {
+        let rel_path = Path::new(rel);
+        let stem = rel_path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let candidates = [
+            self.dir.join(rel_path.with_extension("glb")),
+            self.dir.join(format!("{stem}.glb")),
+        ];
+        let Some(file) = candidates.iter().find(|c| c.is_file()) else {
+            return Err(Error::Io(format!(
+                "--external {}: no {} (nor {})",
+                self.name,
+                candidates[0].display(),
+                candidates[1].display()
+            )));
+        };
+        let ms = self
+            .timings
+            .get(rel)
+            .or_else(|| self.timings.get(&format!("{stem}.glb")))
+            .copied()
+            .unwrap_or(f64::NAN);
+        let context =
+            |e: Error| Error::Io(format!("--external {}: {}: {e}", self.name, file.display()));
+        let asset = read_asset(file, &LoadOptions::default()).map_err(context)?;
+        eval::evaluate_external(mesh, &asset.mesh, &self.name, ms).map_err(context)
+    }
+}
+
+/// `file`'s path relative to the eval's `root` with `/` separators (its file name when `root` is the file).
+fn relative_name(file: &Path, root: &Path) -> String {
+    let rel = file.strip_prefix(root).unwrap_or(file);
+    let parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().to_string())
+        .collect();
+    if parts.is_empty() {
+        file.file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default()
+    } else {
+        parts.join("/")
+    }
 }
 
 /// A `--variant`: other weights (and steps) for the learned methods, scored as rows `method@name`.
@@ -94,8 +201,28 @@ impl EvalArgs {
             ProtocolArg::A => Protocol::A,
             ProtocolArg::B => Protocol::B,
         };
+        let externals = self
+            .externals
+            .iter()
+            .map(|v| External::parse(v))
+            .collect::<Result<Vec<_>>>()?;
+        if !externals.is_empty() && protocol != Protocol::B {
+            return Err(Error::InvalidOption {
+                name: "external",
+                reason: "--external needs --protocol b".into(),
+            });
+        }
         let path = self.path.as_path();
         let mut files = list_files(path, self.split.as_deref())?;
+        if let Some(n) = self.every {
+            if n == 0 {
+                return Err(Error::InvalidOption {
+                    name: "every",
+                    reason: "must be at least 1".into(),
+                });
+            }
+            files = files.into_iter().step_by(n).collect();
+        }
         if let Some(n) = self.limit {
             files.truncate(n);
         }
@@ -126,7 +253,7 @@ impl EvalArgs {
             files
                 .par_iter()
                 .map(|f| {
-                    let name = f.strip_prefix(path).unwrap_or(f).display().to_string();
+                    let name = relative_name(f, path);
                     let r = read_asset(f, &LoadOptions::default()).and_then(|a| {
                         let mut e = eval::evaluate_mesh_with(
                             &a.mesh,
@@ -148,6 +275,9 @@ impl EvalArgs {
                                 .for_each(|s| s.variant = v.name.clone());
                             e.samples.extend(s.samples);
                         }
+                        for x in &externals {
+                            e.samples.push(x.sample(&a.mesh, &name)?);
+                        }
                         Ok(e)
                     });
                     pb.inc(1);
@@ -160,7 +290,8 @@ impl EvalArgs {
         for v in &variants {
             rows.extend(learned.iter().map(|&m| (m, v.name.clone())));
         }
-        let table = eval::summarize_variants(protocol, &rows, &results);
+        let names: Vec<String> = externals.iter().map(|x| x.name.clone()).collect();
+        let table = eval::summarize_rows(protocol, &rows, &names, &results);
         let secs = t0.elapsed().as_secs_f64();
         if self.json {
             println!(
