@@ -415,6 +415,45 @@ cmd_bench() {
     fi
 }
 
+# ./build.sh seams-table [split] [every]: protocol B with new seams (--reseam) on every EVERY-th mesh of a
+# dataset split (default val, every 1), this crate's classical methods and xatlas side by side: the Node
+# bench (tests/node/xatlas.mjs: watlas via glTF-Transform, the same padding and resolution) writes xatlas's
+# layouts and timings to $TARGET_DIR/xatlas/<split>-every<N>/, then `dreamuv eval --external xatlas=...` scores
+# them with the same metrics (seams against the artist's included) into docs/results-seams-<split>.md.
+# Dataset: $DREAMUV_DATA (default ../shared/datasets/oad, a folder with manifest.jsonl); methods:
+# $DREAMUV_SEAMS_METHODS (default gt,lscm+align,abf,lscm+rectify).
+cmd_seams_table() {
+    local split="${1:-val}" every="${2:-1}" data="${DREAMUV_DATA:-../shared/datasets/oad}" dir rel out tmp
+    local methods="${DREAMUV_SEAMS_METHODS:-gt,lscm+align,abf,lscm+rectify}"
+    [[ "$every" =~ ^[1-9][0-9]*$ ]] || die "every must be a positive number: $every"
+    [ -f "$data/manifest.jsonl" ] || die "$data/manifest.jsonl not found (set DREAMUV_DATA to the dataset folder)"
+    ensure_cargo
+    run cargo build --release -p dreamuv
+    ensure_node
+    [ -d tests/node/node_modules/watlas ] || npm_deps tests/node
+    dir="$TARGET_DIR/xatlas/$split-every$every"
+    rel="$(realpath -m --relative-to="$ROOT" "$dir" 2>/dev/null || echo "$dir")"
+    out="docs/results-seams-$split.md"
+    rm -rf "$dir"
+    say "xatlas layouts of $split (every $every) into $rel"
+    # files xatlas fails on are logged and skipped; dreamuv eval then reports them as failed files
+    run node tests/node/xatlas.mjs --data "$data" --split "$split" --every "$every" --out "$rel" || warn "xatlas failed on some files"
+    say "protocol B table into $out"
+    run "$TARGET_DIR/release/dreamuv" eval "$data" --split "$split" --every "$every" --protocol b --reseam \
+        --method "$methods" --external "xatlas=$rel" --out "$out"
+    tmp="$(mktemp)"
+    {
+        printf '<!-- made by `./build.sh seams-table %s %s`; do not edit by hand -->\n' "$split" "$every"
+        sed -n '1,/^# /p' "$out"
+        printf '\nMade by `./build.sh seams-table %s %s`: the `xatlas` row is xatlas (watlas %s via glTF-Transform %s, `groupBy: "scene"`, padding 4 texels at resolution 1024 like dreamuv, re-packed to exactly 1024² where xatlas missed it) run by `node tests/node/xatlas.mjs --data %s --split %s --every %s --out %s` on the welded positions alone (TEXCOORD_n and NORMAL dropped); its `ms` is that unwrap alone, one file at a time in one Node thread (wasm), against native Rust on worker threads for the other rows. Then:\n' \
+            "$split" "$every" "$(node -p 'require("./tests/node/node_modules/watlas/package.json").version')" \
+            "$(node -p 'require("./tests/node/node_modules/@gltf-transform/core/package.json").version')" "$data" "$split" "$every" "$rel"
+        sed '1,/^# /d' "$out"
+    } >"$tmp"
+    mv "$tmp" "$out"
+    say "wrote $out"
+}
+
 # ------------------------------------------------------------------------------------------------- fuzz
 
 FUZZ_DIR="$ROOT/crate/fuzz"
@@ -497,6 +536,11 @@ usage: ./build.sh [command] [args]
   fuzz [s] [t...]  each fuzz target (crate/fuzz: import, import_files, charts, metrics, sampler, roundtrip),
                    or the named ones, under libFuzzer for s seconds (default 60); installs cargo-fuzz; table in
                    $TARGET_DIR/fuzz/summary.md. ./build.sh test replays the corpus (tests/fuzz.rs)
+  seams-table [split] [every]
+                   protocol B on new seams (--reseam) for every EVERY-th mesh of a dataset split (default val 1):
+                   xatlas layouts from tests/node/xatlas.mjs (npm deps of tests/node), then dreamuv eval
+                   --external xatlas=... into docs/results-seams-<split>.md (dataset: \$DREAMUV_DATA, default
+                   ../shared/datasets/oad; methods: \$DREAMUV_SEAMS_METHODS)
   setup            install what is missing (needs root for apt): Rust, a wasm32 toolchain, wasm-bindgen-cli
                    at the version in Cargo.lock, Node.js and npm, Debian's chromium
   help             this text
@@ -519,6 +563,7 @@ golden) cmd_golden "$@" ;;
 serve) cmd_serve "$@" ;;
 bench) cmd_bench "$@" ;;
 fuzz) cmd_fuzz "$@" ;;
+seams-table) cmd_seams_table "$@" ;;
 setup) cmd_setup "$@" ;;
 help | -h | --help) cmd_help ;;
 *) cmd_help >&2 && die "unknown command: $cmd" ;;

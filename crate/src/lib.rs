@@ -17,7 +17,9 @@
 //! | what a method is: flattener, align, rectify | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
-//! | protocols A and B over files (native only) | [`eval`] | [`eval::Table`] |
+//! | a layout's seams against the artist's (protocol B) | [`metrics`] (`seams.rs`) | [`metrics::seam_scores`], [`metrics::SeamScores`], [`metrics::seam_edges`] |
+//! | protocols A and B over files (native only) | [`eval`] | [`eval::evaluate_mesh`], [`eval::Table`] |
+//! | another tool's layout of the same mesh, scored (native only) | [`eval`] | [`eval::external_layout`], [`eval::evaluate_external`] |
 //! | draw a layout (feature `render`) | `render` | `render::render_layout`, `render::render_png` |
 //! | write glTF back | [`io`] | [`io::export_glb`] |
 //!

@@ -23,7 +23,7 @@ import { mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { performance } from "node:perf_hooks";
 
-import { NodeIO, PropertyType } from "@gltf-transform/core";
+import { Logger, NodeIO, PropertyType } from "@gltf-transform/core";
 import { ALL_EXTENSIONS } from "@gltf-transform/extensions";
 import { prune, unwrap, weld } from "@gltf-transform/functions";
 import * as watlas from "watlas";
@@ -157,6 +157,7 @@ async function main() {
     const outFile = path.join(args.out, rel.replace(/\.(glb|gltf)$/i, "") + ".glb");
     try {
       const doc = await io.read(file);
+      doc.setLogger(new Logger(Logger.Verbosity.WARN));
       for (const mesh of doc.getRoot().listMeshes()) {
         for (const prim of mesh.listPrimitives()) {
           for (const semantic of prim.listSemantics()) {
