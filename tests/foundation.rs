@@ -268,6 +268,81 @@ fn cli_eval_json_has_the_documented_shape() {
 }
 
 #[test]
+fn cli_eval_external_rows_score_like_the_method_that_wrote_them() {
+    // the "other tool" is dreamuv unwrap itself: its file, read back as an external row, scores as the
+    // in-process lscm+align row
+    let dir = std::env::temp_dir().join(format!("dreamuv-external-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = fixtures().join("tool_axe.glb");
+    let out = dreamuv(&[
+        "unwrap",
+        input.to_str().unwrap(),
+        "-o",
+        dir.join("tool_axe.glb").to_str().unwrap(),
+        "--method",
+        "lscm+align",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(dir.join("timings.json"), r#"{"tool_axe.glb": 5.5}"#).unwrap();
+    let external = format!("again={}", dir.display());
+    let b = dreamuv(&[
+        "eval",
+        input.to_str().unwrap(),
+        "--protocol",
+        "b",
+        "--method",
+        "gt,lscm+align",
+        "--external",
+        &external,
+        "--json",
+    ]);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    let (ours, again) = (&j["methods"]["lscm+align"], &j["methods"]["again"]);
+    assert_eq!(again["samples"], 1);
+    assert_eq!(again["ms"], 5.5);
+    assert_eq!(j["methods"]["gt"]["seam_f1"], 1.0);
+    for k in [
+        "islands",
+        "seam_p",
+        "seam_r",
+        "seam_f1",
+        "islands_ratio",
+        "flipped",
+    ] {
+        assert_eq!(again[k], ours[k], "{k}");
+    }
+    for k in ["pack", "e_conf", "e_iso"] {
+        let (x, y) = (again[k].as_f64().unwrap(), ours[k].as_f64().unwrap());
+        assert!((x - y).abs() < 1e-5, "{k}: {x} vs {y}");
+    }
+    assert!(again["buckets"]["<200"]["samples"] == 1.0);
+    // protocol A has no external rows; a folder without the file fails that file
+    let a = dreamuv(&["eval", input.to_str().unwrap(), "--external", &external]);
+    assert!(!a.status.success());
+    assert!(String::from_utf8_lossy(&a.stderr).contains("--protocol b"));
+    let missing = format!("again={}", fixtures().join("bench").display());
+    let m = dreamuv(&[
+        "eval",
+        input.to_str().unwrap(),
+        "--protocol",
+        "b",
+        "--external",
+        &missing,
+    ]);
+    assert!(
+        String::from_utf8_lossy(&m.stderr).contains("--external again: no "),
+        "{}",
+        String::from_utf8_lossy(&m.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn cli_unwrap_and_render_write_files_and_bad_input_is_a_clear_error() {
     let dir = std::env::temp_dir().join(format!("dreamuv-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
