@@ -8,16 +8,17 @@
 //! 2. **Prune** cuts that end inside a chart (a slit to nowhere does not help the flattening): repeatedly
 //!    uncut an edge whose endpoint touches no other cut. What is left inside a chart runs from boundary to
 //!    boundary: the one cut that opens a cylinder into a strip.
-//! 3. **Check** each chart: a disk (or a disk with holes) whose LSCM flattening has no flip and no boundary
+//! 3. **Check** each chart: a disk whose LSCM flattening has no flip and no boundary
 //!    crossing and whose area-weighted E_conf and E_iso stay within [`SeamOptions::max_distortion`]. A chart
 //!    that is not:
 //!    - with holes (a ring around a cylinder): cut the cheapest path (length × (1 − p)) from its outer loop to
 //!      each hole, then check again;
-//!    - otherwise cut its edges down to a lower threshold and check the pieces again;
-//!    - where that does not do it either, the model is unsure there: the heuristic [`super::segment`] cuts
-//!      that chart's faces.
-//! 4. **Confetti**: a chart of one or two triangles joins the neighbour it is least likely to be cut from,
-//!    when the union passes the same check.
+//!    - otherwise the model is unsure there: the heuristic [`super::segment`] cuts that chart's faces.
+//!      (Cutting the chart's edges down to a lower threshold instead was tried: on val it shatters closed
+//!      statues into confetti and scores lower.)
+//!
+//! Tiny charts are kept: the artists' layouts are full of one- and two-triangle islands, and merging them
+//! away (tried) costs more recall than it saves islands.
 //!
 //! | item | what |
 //! |---|---|
@@ -60,8 +61,6 @@ pub fn cut(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Result<Cut> {
     }
 }
 
-/// Lowest threshold the refinement of a chart that fails its check goes down to, as a share of the threshold.
-const REFINE: f32 = 0.5;
 /// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.
 const MAX_CHECKED_FACES: usize = 20_000;
 
@@ -94,16 +93,14 @@ pub fn execute(
             x.cut[e] = true;
         }
     }
-    if std::env::var("DREAMUV_PRUNE").is_ok() {
-        x.prune();
-    }
+    x.prune();
     let all: Vec<u32> = (0..graph.faces.len() as u32).collect();
     let mut charts: Vec<Vec<u32>> = Vec::new();
     let mut heuristic: Vec<Vec<u32>> = Vec::new();
     for piece in x.components(&all) {
-        x.settle(piece, threshold, 0, &mut charts, &mut heuristic);
+        x.settle(piece, &mut charts, &mut heuristic);
     }
-    x.confetti(&mut charts);
+
     // the output: mesh face ids, and the cuts left inside charts
     let mut chart_of = vec![u32::MAX; graph.faces.len()];
     for (c, m) in charts.iter().enumerate() {
@@ -114,7 +111,11 @@ pub fn execute(
     let slits = (0..graph.len())
         .filter(|&e| {
             let [f, g] = graph.edge_faces[e];
-            graph.interior[e] && x.cut[e] && chart_of[f as usize] == chart_of[g as usize]
+            // (faces left to the heuristic are in no chart yet: its charts bring their own seams)
+            graph.interior[e]
+                && x.cut[e]
+                && chart_of[f as usize] != u32::MAX
+                && chart_of[f as usize] == chart_of[g as usize]
         })
         .map(|e| graph.edges[e])
         .collect();
@@ -290,7 +291,7 @@ impl<'a> Exec<'a> {
             return Flat::BAD;
         }
         let (p, t, _) = self.patch(faces);
-        flat_of(&p, &t, true)
+        flat_of(&p, &t, false)
     }
 
     fn passes(&self, f: &Flat) -> bool {
@@ -302,43 +303,17 @@ impl<'a> Exec<'a> {
         f.valid && f.conf <= bound && f.iso <= bound
     }
 
-    /// Check a chart (local faces); cut it further where it fails (see the module docs). Charts that pass
-    /// go to `out`, charts left to the heuristic to `heuristic`.
-    fn settle(
-        &mut self,
-        faces: Vec<u32>,
-        threshold: f32,
-        depth: usize,
-        out: &mut Vec<Vec<u32>>,
-        heuristic: &mut Vec<Vec<u32>>,
-    ) {
+    /// Check a chart (local faces); where it fails, open its holes, else leave it to the heuristic (see the
+    /// module docs). Charts that pass go to `out`, charts left to the heuristic to `heuristic`.
+    fn settle(&mut self, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, heuristic: &mut Vec<Vec<u32>>) {
         if faces.len() <= 1 || self.passes(&self.check(&faces)) {
             out.push(faces);
             return;
         }
         // holes: open each with its cheapest cut to the outer loop
-        if depth == 0 && self.bridge(&faces) && self.passes(&self.check(&faces)) {
+        if self.bridge(&faces) && self.passes(&self.check(&faces)) {
             out.push(faces);
             return;
-        }
-        if depth < 2 {
-            let lower = threshold * (1.0 - (1.0 - REFINE) * (depth + 1) as f32 / 2.0);
-            let mut more = false;
-            for &f in &faces {
-                for &e in &self.g.face_edges[f as usize] {
-                    if e != u32::MAX && !self.cut[e as usize] && self.prob[e as usize] >= lower {
-                        self.cut[e as usize] = true;
-                        more = true;
-                    }
-                }
-            }
-            if more {
-                self.prune();
-                for piece in self.components(&faces) {
-                    self.settle(piece, lower, depth + 1, out, heuristic);
-                }
-                return;
-            }
         }
         // the model is unsure here: the heuristic cuts these faces (its charts' seams replace any cut inside)
         for &f in &faces {
@@ -422,63 +397,6 @@ impl<'a> Exec<'a> {
             reached.extend(target.iter().copied());
         }
         any
-    }
-
-    /// Charts of one or two faces join the neighbour they are least likely to be cut from, when the union
-    /// passes the check.
-    fn confetti(&mut self, charts: &mut [Vec<u32>]) {
-        let mut chart_of: HashMap<u32, usize> = HashMap::new();
-        for (c, m) in charts.iter().enumerate() {
-            for &f in m {
-                chart_of.insert(f, c);
-            }
-        }
-        for c in 0..charts.len() {
-            if charts[c].is_empty() || charts[c].len() > 2 {
-                continue;
-            }
-            // neighbours across cut, non-hard edges, by mean probability of the shared edges
-            let mut shared: HashMap<usize, (f32, u32, Vec<u32>)> = HashMap::new();
-            for &f in &charts[c] {
-                for &e in &self.g.face_edges[f as usize] {
-                    if e == u32::MAX || self.hard[e as usize] {
-                        continue;
-                    }
-                    let [a, b] = self.g.edge_faces[e as usize];
-                    let o = if a == f { b } else { a };
-                    if let Some(&oc) = chart_of.get(&o) {
-                        if oc != c {
-                            let s = shared.entry(oc).or_insert((0.0, 0, Vec::new()));
-                            s.0 += self.prob[e as usize];
-                            s.1 += 1;
-                            s.2.push(e);
-                        }
-                    }
-                }
-            }
-            let mut options: Vec<(f32, usize, Vec<u32>)> = shared
-                .into_iter()
-                .map(|(o, (sum, n, es))| (sum / n as f32, o, es))
-                .collect();
-            options.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            for (_, o, es) in options.into_iter().take(3) {
-                for &e in &es {
-                    self.cut[e as usize] = false;
-                }
-                let union: Vec<u32> = charts[c].iter().chain(&charts[o]).copied().collect();
-                if self.passes(&self.check(&union)) {
-                    let moved = std::mem::take(&mut charts[c]);
-                    for &f in &moved {
-                        chart_of.insert(f, o);
-                    }
-                    charts[o].extend(moved);
-                    break;
-                }
-                for &e in &es {
-                    self.cut[e as usize] = true;
-                }
-            }
-        }
     }
 }
 

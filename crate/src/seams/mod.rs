@@ -107,7 +107,7 @@ pub struct SeamOptions {
     /// chosen on val; valid (0, 1).
     pub threshold: f32,
     /// Learned seams: a chart is kept when its LSCM flattening is valid and its area-weighted mean E_conf and
-    /// E_iso stay at or below this; otherwise it is cut further. Default 1.3; valid > 1.
+    /// E_iso stay at or below this; otherwise it is cut further. Default 2 (chosen on val); valid > 1.
     pub max_distortion: f64,
 }
 
@@ -122,7 +122,7 @@ impl Default for SeamOptions {
             merge_distortion: 1.15,
             max_chart_area: 0.0,
             threshold: 0.0,
-            max_distortion: 1.3,
+            max_distortion: 2.0,
         }
     }
 }

@@ -514,14 +514,15 @@ pub struct Trained {
     pub log: Vec<String>,
 }
 
-/// Train on `train`, select on `val`; `log` receives each epoch's line; `meta` goes into the weight file
-/// (with the config).
+/// Train on `train`, select on `val`; `log` receives each epoch's line, `best` the weights of each new best
+/// epoch (to keep on disk as a checkpoint); `meta` goes into the weight file (with the config).
 pub fn train(
     train: &[SeamSample],
     val: &[SeamSample],
     opts: &TrainOptions,
     meta: &HashMap<String, String>,
     log: &mut dyn FnMut(&str),
+    on_best: &mut dyn FnMut(&[u8]),
 ) -> Result<Trained> {
     if train.is_empty() || val.is_empty() {
         return Err(Error::InvalidOption {
@@ -631,7 +632,9 @@ pub fn train(
             m.insert("seam_config".into(), serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?);
             m.insert("val_f1_median".into(), format!("{f1:.4}"));
             m.insert("epoch".into(), epoch.to_string());
-            best = Some((epoch, f1, export(&varmap, &mean, &std, &m, true)?));
+            let bytes = export(&varmap, &mean, &std, &m, true)?;
+            on_best(&bytes);
+            best = Some((epoch, f1, bytes));
         }
     }
     let (epoch, f1, weights) = best.ok_or_else(|| Error::Internal("no epoch ran".into()))?;

@@ -51,6 +51,13 @@ pub struct SeamArgs {
     /// E_iso) stays at or below this; 1 turns merging off.
     #[arg(long, default_value_t = SeamOptions::default().merge_distortion)]
     pub merge_distortion: f64,
+    /// Learned seams: cut edges whose seam probability reaches this (0: the model's own, chosen on val).
+    #[arg(long, default_value_t = SeamOptions::default().threshold)]
+    pub seam_threshold: f32,
+    /// Learned seams: a chart is kept while its LSCM flattening is valid and its mean E_conf and E_iso stay
+    /// at or below this; otherwise it is cut further.
+    #[arg(long, default_value_t = SeamOptions::default().max_distortion)]
+    pub max_distortion: f64,
     /// Largest chart as a fraction of the mesh's 3D area (0: no cap).
     #[arg(long, default_value_t = SeamOptions::default().max_chart_area)]
     pub max_chart_area: f64,
@@ -64,6 +71,8 @@ impl SeamArgs {
             max_angle: self.max_angle,
             merge_distortion: self.merge_distortion,
             max_chart_area: self.max_chart_area,
+            threshold: self.seam_threshold,
+            max_distortion: self.max_distortion,
             ..Default::default()
         }
     }

@@ -73,6 +73,10 @@ pub struct EvalArgs {
     /// layout is missing or lacks faces fails as a whole, so every row scores the same meshes.
     #[arg(long = "external", value_name = "NAME=DIR")]
     externals: Vec<String>,
+    /// Protocol B with --reseam: also score every method of --method on the seams of this mode (learned |
+    /// heuristic), as rows `method@MODE-seams` (repeatable), beside the rows on --seams.
+    #[arg(long = "also-seams", value_name = "MODE")]
+    also_seams: Vec<dreamuv::seams::SeamMode>,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -157,6 +161,15 @@ impl External {
         let asset = read_asset(file, &LoadOptions::default()).map_err(context)?;
         eval::evaluate_external(mesh, &asset.mesh, &self.name, ms).map_err(context)
     }
+}
+
+/// The row tag of `--also-seams MODE`.
+fn seam_tag(mode: dreamuv::seams::SeamMode) -> String {
+    let name = serde_json::to_value(mode)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    format!("{name}-seams")
 }
 
 /// `file`'s path relative to the eval's `root` with `/` separators (its file name when `root` is the file).
@@ -275,6 +288,19 @@ impl EvalArgs {
                                 .for_each(|s| s.variant = v.name.clone());
                             e.samples.extend(s.samples);
                         }
+                        for &mode in &self.also_seams {
+                            let mut mopts = opts.clone();
+                            mopts.seams.mode = mode;
+                            let mut s = eval::evaluate_mesh_with(
+                                &a.mesh,
+                                &mopts,
+                                net.as_ref().map(|(n, s)| (n, s)),
+                            )?;
+                            s.samples.retain(|s| !s.method.is_source());
+                            let tag = seam_tag(mode);
+                            s.samples.iter_mut().for_each(|s| s.variant = tag.clone());
+                            e.samples.extend(s.samples);
+                        }
                         for x in &externals {
                             e.samples.push(x.sample(&a.mesh, &name)?);
                         }
@@ -289,6 +315,14 @@ impl EvalArgs {
         let mut rows: Vec<(Method, String)> = methods.iter().map(|&m| (m, String::new())).collect();
         for v in &variants {
             rows.extend(learned.iter().map(|&m| (m, v.name.clone())));
+        }
+        for &mode in &self.also_seams {
+            rows.extend(
+                methods
+                    .iter()
+                    .filter(|m| !m.is_source())
+                    .map(|&m| (m, seam_tag(mode))),
+            );
         }
         let names: Vec<String> = externals.iter().map(|x| x.name.clone()).collect();
         let table = eval::summarize_rows(protocol, &rows, &names, &results);

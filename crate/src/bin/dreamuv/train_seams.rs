@@ -48,6 +48,9 @@ pub struct TrainSeamsArgs {
     /// --evaluate: the cut threshold (0: the weights' own).
     #[arg(long, default_value_t = 0.0)]
     threshold: f32,
+    /// --evaluate: print one line per mesh too.
+    #[arg(long)]
+    per_mesh: bool,
     /// --evaluate: the executor's distortion bound.
     #[arg(long, default_value_t = dreamuv::seams::SeamOptions::default().max_distortion)]
     max_distortion: f64,
@@ -88,7 +91,50 @@ impl TrainSeamsArgs {
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
             rows[2].1.push([a, b, c, d, ms]);
+            if self.per_mesh {
+                let r = |k: usize| rows[k].1.last().copied().unwrap_or_default();
+                println!(
+                    "{}: {} faces; edges F1 {:.2} x{:.2}; learned F1 {:.2} x{:.2}; heuristic F1 {:.2} x{:.2}",
+                    s.name,
+                    mesh.faces.len(),
+                    r(0)[2],
+                    r(0)[3],
+                    r(1)[2],
+                    r(1)[3],
+                    r(2)[2],
+                    r(2)[3]
+                );
+            }
         }
+        // what the labels hold that geometry alone does not decide: cuts on the mirror plane, and the seams of
+        // islands laid out mirrored (copies overlaid on their twin)
+        let (mut all_seams, mut on_plane, mut mirrored) = (0usize, 0usize, 0usize);
+        for (s, mesh) in set.iter().zip(&meshes) {
+            let layout = mesh.uv_layout(0)?;
+            let mut flipped = vec![false; mesh.faces.len()];
+            for c in dreamuv::charts::from_layout(mesh, &layout, dreamuv::charts::Connectivity::Edge) {
+                if c.mirrored() {
+                    c.faces.iter().for_each(|&f| flipped[f as usize] = true);
+                }
+            }
+            let x = &s.features;
+            let f = dreamuv::seams::graph::FEATURES;
+            for e in 0..s.graph.len() {
+                if s.labels[e] != Some(true) {
+                    continue;
+                }
+                all_seams += 1;
+                on_plane += (x[e * f + 22] >= 0.9 && x[e * f + 24] == 1.0) as usize;
+                let [a, b] = s.graph.edge_faces[e];
+                mirrored += (flipped[s.graph.faces[a as usize] as usize]
+                    || flipped[s.graph.faces[b as usize] as usize]) as usize;
+            }
+        }
+        println!(
+            "labels: {all_seams} artist seam edges; {:.1}% on the mirror plane of a symmetric mesh, {:.1}% beside an island laid out mirrored",
+            100.0 * on_plane as f64 / all_seams.max(1) as f64,
+            100.0 * mirrored as f64 / all_seams.max(1) as f64
+        );
         println!(
             "{} {} meshes ({failed} failed), threshold {t}, max distortion {}",
             self.split,
@@ -166,10 +212,21 @@ impl TrainSeamsArgs {
             std::fs::create_dir_all(dir)?;
         }
         let mut log_file = std::fs::File::create(&log_path)?;
-        let trained = train::train(&train_set, &val_set, &opts, &meta, &mut |line| {
-            eprintln!("{line}");
-            let _ = writeln!(log_file, "{line}");
-        })?;
+        let out = self.out.clone();
+        let trained = train::train(
+            &train_set,
+            &val_set,
+            &opts,
+            &meta,
+            &mut |line| {
+                eprintln!("{line}");
+                let _ = writeln!(log_file, "{line}");
+            },
+            // the best weights so far, on disk as they come
+            &mut |bytes| {
+                let _ = std::fs::write(&out, bytes);
+            },
+        )?;
         std::fs::write(&self.out, &trained.weights)?;
         let net = dreamuv::seams::SeamNet::from_safetensors(&trained.weights)?;
         let sidecar = serde_json::json!({
