@@ -7,7 +7,7 @@
 //! tube, icosphere, torus, non-manifold edges, degenerate faces, disconnected pieces, two materials): every
 //! face in one chart, every chart of the cut's layout a disk (or a validly flattening disk with holes), the
 //! whole unwrap flip- and overlap-free and deterministic; the seam weights' loader on broken files; property
-//! tests on random soups and grids. Known executor problems are `#[ignore]`d tests, to un-ignore once fixed.
+//! tests on random soups and grids.
 
 use std::f32::consts::TAU;
 use std::path::Path;
@@ -915,13 +915,9 @@ fn learned_cuts_are_deterministic() {
     }
 }
 
-/// Known problem, kept out of the default run: where the executor hands a chart to the heuristic, it marks
-/// all its edges cut, and the slits it reports are the cut interior edges whose two faces have the same entry
-/// in its chart table, which for two faces the heuristic took is "none" for both: every edge inside the
-/// heuristic's charts becomes a slit and `cut_layout` splits those charts into single triangles (a closed
-/// icosphere: 3 charts in the cut, 320 in its layout). `cargo test --test seams -- --ignored layouts`.
+/// The layout of a learned cut has exactly the cut's charts, also where the executor left a chart to the
+/// heuristic (whose charts bring their own seams: no edge inside them may become a cut).
 #[test]
-#[ignore]
 fn learned_cut_layouts_have_the_cuts_charts() {
     let all = |m: &Mesh| (0..m.faces.len() as u32).collect::<Vec<_>>();
     for (name, mesh) in shapes()
@@ -934,11 +930,8 @@ fn learned_cut_layouts_have_the_cuts_charts() {
     }
 }
 
-/// Known problem, kept out of the default run: the executor's confetti step (`Exec::confetti`) moves a tiny
-/// chart into its neighbour with `mem::take` and leaves the emptied list in `Cut::charts` (most meshes get
-/// some). `cargo test --test seams -- --ignored empty`.
+/// A learned cut lists no empty chart.
 #[test]
-#[ignore]
 fn learned_cuts_have_no_empty_charts() {
     let all = |m: &Mesh| (0..m.faces.len() as u32).collect::<Vec<_>>();
     for (name, mesh) in shapes()
@@ -990,12 +983,9 @@ fn an_empty_face_list_gives_an_empty_cut() {
     }
 }
 
-/// Known problem, kept out of the default run: on a Möbius strip the executor cuts along the edge whose faces
-/// meet the same way round (it is not interior), but `Cut::slits` only lists interior edges, so
-/// `cut_layout` joins that edge again and the layout's chart is the strip itself (non-orientable), not the
-/// disk the executor checked. `cargo test --test seams -- --ignored moebius`.
+/// A Möbius strip: the edge whose two faces meet the same way round stays cut in the layout too, so every
+/// chart is the disk the executor checked, not the non-orientable strip.
 #[test]
-#[ignore]
 fn a_moebius_strip_is_cut_into_disks() {
     let (_, rings) = check_learned_cut("moebius", &moebius());
     assert!(rings.is_empty());
@@ -1236,11 +1226,8 @@ fn seam_weights_that_are_not_valid_are_refused_with_a_clear_error() {
     }
 }
 
-/// Known problem, kept out of the default run: a config of width 1 passes `from_safetensors` (it refuses only
-/// hidden 0), but the head's first layer is then `hidden / 2` = 0 wide and `SeamNet::probabilities` panics
-/// (`chunks_exact(0)`). `cargo test --test seams -- --ignored width_one`.
+/// A seam net too narrow for its head (width 1) is refused when it loads, not a panic when it infers.
 #[test]
-#[ignore]
 fn a_seam_net_of_width_one_is_refused_or_infers() {
     let (tensors, mut meta) = shipped_tensors();
     let c = SeamNet::builtin().unwrap().config().clone();

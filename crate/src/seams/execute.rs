@@ -414,32 +414,34 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
     let slits: HashSet<[u32; 2]> = cut.slits.iter().copied().collect();
     let mut next = out.uv.len() as u32;
     for members in &cut.charts {
-        // corners of the chart's faces, joined across the chart's uncut edges
-        let mut uf = UnionFind::new(members.len() * 3);
-        let mut first: HashMap<[u32; 2], usize> = HashMap::new();
+        // corners of the chart's faces, joined across the chart's uncut edges: those exactly two of its faces
+        // use, once each way (never across a non-manifold or inconsistently oriented edge)
+        let mut uses: HashMap<[u32; 2], Vec<(usize, bool)>> = HashMap::new();
         for (i, &f) in members.iter().enumerate() {
             let t = mesh.faces[f as usize];
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
-                if a == b {
-                    continue;
+                if a != b {
+                    uses.entry([a.min(b), a.max(b)]).or_default().push((i, a < b));
                 }
-                let key = [a.min(b), a.max(b)];
-                if slits.contains(&key) {
-                    continue;
-                }
-                match first.get(&key) {
-                    // the other face of the edge: corners at a and at b join theirs
-                    Some(&j) => {
-                        let tj = mesh.faces[members[j] as usize];
-                        let at = |v: u32| tj.iter().position(|&x| x == v).unwrap_or(0);
-                        uf.union((i * 3 + k) as u32, (j * 3 + at(a)) as u32);
-                        uf.union((i * 3 + (k + 1) % 3) as u32, (j * 3 + at(b)) as u32);
-                    }
-                    None => {
-                        first.insert(key, i);
-                    }
-                }
+            }
+        }
+        let mut uf = UnionFind::new(members.len() * 3);
+        let mut keys: Vec<&[u32; 2]> = uses.keys().collect();
+        keys.sort_unstable();
+        for key in keys {
+            let (&[(i, fi), (j, fj)], false) = (uses[key].as_slice(), slits.contains(key)) else {
+                continue;
+            };
+            if fi == fj || i == j {
+                continue;
+            }
+            let corner = |x: usize, v: u32| {
+                let t = mesh.faces[members[x] as usize];
+                (x * 3 + t.iter().position(|&w| w == v).unwrap_or(0)) as u32
+            };
+            for v in *key {
+                uf.union(corner(i, v), corner(j, v));
             }
         }
         let mut id: HashMap<u32, u32> = HashMap::new();

@@ -156,7 +156,7 @@ impl SeamNet {
             ))
         };
         let h = config.hidden;
-        if h == 0 || h > 1024 || config.rounds > 16 {
+        if h < 2 || h > 1024 || config.rounds > 16 {
             return Err(bad(format!("implausible config {config:?}")));
         }
         let std = tensor("input.std", &[FEATURES])?;
