@@ -416,15 +416,16 @@ cmd_bench() {
 }
 
 # ./build.sh seams-table [split] [every]: protocol B with new seams (--reseam) on every EVERY-th mesh of a
-# dataset split (default val, every 1), this crate's classical methods and xatlas side by side: the Node
+# dataset split (default val, every 1), this crate's classical methods on the learned seams (rows `method`)
+# and on the heuristic ones (rows `method@heuristic-seams`), and xatlas, side by side: the Node
 # bench (tests/node/xatlas.mjs: watlas via glTF-Transform, the same padding and resolution) writes xatlas's
 # layouts and timings to $TARGET_DIR/xatlas/<split>-every<N>/, then `dreamuv eval --external xatlas=...` scores
 # them with the same metrics (seams against the artist's included) into docs/results-seams-<split>.md.
 # Dataset: $DREAMUV_DATA (default ../shared/datasets/oad, a folder with manifest.jsonl); methods:
-# $DREAMUV_SEAMS_METHODS (default gt,lscm+align,abf,lscm+rectify).
+# $DREAMUV_SEAMS_METHODS (default gt,lscm+align,lscm+rectify).
 cmd_seams_table() {
     local split="${1:-val}" every="${2:-1}" data="${DREAMUV_DATA:-../shared/datasets/oad}" dir rel out tmp
-    local methods="${DREAMUV_SEAMS_METHODS:-gt,lscm+align,abf,lscm+rectify}"
+    local methods="${DREAMUV_SEAMS_METHODS:-gt,lscm+align,lscm+rectify}"
     [[ "$every" =~ ^[1-9][0-9]*$ ]] || die "every must be a positive number: $every"
     [ -f "$data/manifest.jsonl" ] || die "$data/manifest.jsonl not found (set DREAMUV_DATA to the dataset folder)"
     ensure_cargo
@@ -440,7 +441,7 @@ cmd_seams_table() {
     run node tests/node/xatlas.mjs --data "$data" --split "$split" --every "$every" --out "$rel" || warn "xatlas failed on some files"
     say "protocol B table into $out"
     run "$TARGET_DIR/release/dreamuv" eval "$data" --split "$split" --every "$every" --protocol b --reseam \
-        --method "$methods" --external "xatlas=$rel" --out "$out"
+        --seams learned --also-seams heuristic --method "$methods" --external "xatlas=$rel" --out "$out"
     tmp="$(mktemp)"
     {
         printf '<!-- made by `./build.sh seams-table %s %s`; do not edit by hand -->\n' "$split" "$every"

@@ -23,9 +23,9 @@ function assertValid(out, label) {
   assert.ok(out.charts.every((c) => c.fallback === undefined || c.fallback === null), `${label}: a chart fell back`);
 }
 
-test("the seam options take a mode, heuristic by default", () => {
+test("the seam options take a mode, learned by default", () => {
   const seams = dreamuv.defaultOptions().seams;
-  assert.equal(seams.mode, "heuristic");
+  assert.equal(seams.mode, "learned");
   assert.throws(() => new dreamuv.Unwrapper().unwrap(read(fixtures[0]), options("guessed")), /unknown variant|guessed/);
 });
 

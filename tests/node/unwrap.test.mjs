@@ -38,7 +38,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     pack: { padding: 4, resolution: 1024, rotate: true, stack: false },
     reseam: false,
     seams: {
-      mode: "heuristic",
+      mode: "learned",
       max_angle: 50,
       sharp_angle: 70,
       materials: true,
@@ -46,7 +46,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
       merge_distortion: 1.15,
       max_chart_area: 0,
       threshold: 0,
-      max_distortion: 1.3,
+      max_distortion: 2,
     },
     validate: true,
     sample: { steps: 4, seed: 0, temperature: null },

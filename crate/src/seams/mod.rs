@@ -61,10 +61,11 @@ pub use net::{SeamConfig, SeamNet};
 #[serde(rename_all = "lowercase")]
 pub enum SeamMode {
     /// Hand-set rules: normal cones, sharp edges, distortion-bounded merging ([`segment`]).
-    #[default]
     Heuristic,
     /// The seam model trained on the artists' layouts scores every edge; an executor cuts along the likely
-    /// seams and keeps every chart a disk that flattens validly.
+    /// seams and keeps every chart a disk that flattens validly ([`execute`]). The default: closer to the
+    /// artists' seams than the heuristic on val, with fewer islands that pack better.
+    #[default]
     Learned,
 }
 
@@ -83,7 +84,7 @@ impl std::str::FromStr for SeamMode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SeamOptions {
-    /// Who decides: the learned seam model or the heuristic rules. Default heuristic.
+    /// Who decides: the learned seam model or the heuristic rules. Default learned.
     pub mode: SeamMode,
     /// Largest angle (degrees) between a face's normal and its chart's mean normal. Default 50; valid (0, 90].
     /// Smaller: flatter charts with less distortion, more of them.

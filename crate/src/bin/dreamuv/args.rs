@@ -42,7 +42,7 @@ impl LimitArgs {
 #[derive(clap::Args, Clone)]
 pub struct SeamArgs {
     /// Who places the seams: `learned` (the seam model, crate/weights/seams.safetensors) or `heuristic`.
-    #[arg(long = "seams", default_value = "heuristic")]
+    #[arg(long = "seams", default_value = "learned")]
     pub mode: dreamuv::seams::SeamMode,
     /// Largest angle (degrees) between a face's normal and its chart's mean normal.
     #[arg(long, default_value_t = SeamOptions::default().max_angle)]
