@@ -194,6 +194,26 @@ impl EdgeGraph {
             .collect()
     }
 
+    /// The angle (radians) between the file's own vertex normals across edge `e` (the larger of its two
+    /// endpoints; 0 for an edge that is not interior): a hard edge of the file's smoothing. Not a feature: on
+    /// the dataset the exporter split normals at UV seams too, so it would leak the labels into the input.
+    pub fn normal_crease(&self, mesh: &Mesh, e: usize) -> f64 {
+        let [f, g] = self.edge_faces[e];
+        if !self.interior[e] || mesh.normals.len() != mesh.source.len() {
+            return 0.0;
+        }
+        let normal_at = |l: u32, v: u32| -> Option<DVec3> {
+            let mf = self.faces[l as usize] as usize;
+            let k = mesh.faces[mf].iter().position(|&x| x == v)?;
+            let n = mesh.normals[mesh.corners[mf][k] as usize].as_dvec3();
+            (n.length_squared() > 0.0 && n.is_finite()).then(|| n.normalize())
+        };
+        self.edges[e]
+            .iter()
+            .filter_map(|&v| Some(normal_at(f, v)?.dot(normal_at(g, v)?).clamp(-1.0, 1.0).acos()))
+            .fold(0.0, f64::max)
+    }
+
     /// The features of every edge, row-major `[edges, FEATURES]` (see [`FEATURE_NAMES`]); non-finite input
     /// gives zeros, never NaN.
     pub fn features(&self, mesh: &Mesh) -> Vec<f32> {
@@ -320,6 +340,7 @@ impl EdgeGraph {
             .map(|(e, &[a, b])| ((a, b), e as u32))
             .collect();
         let prim = |l: u32| mesh.face_primitive(self.faces[l as usize] as usize);
+
         let log_faces = (nf as f64).ln() / 10.0;
         for e in 0..n {
             let [a, b] = self.edges[e];

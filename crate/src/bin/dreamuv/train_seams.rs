@@ -59,13 +59,58 @@ pub struct TrainSeamsArgs {
 impl TrainSeamsArgs {
     fn evaluate(&self, weights: &std::path::Path) -> Result<()> {
         use dreamuv::seams::{self, SeamOptions};
-        let net = seams::SeamNet::from_safetensors(&std::fs::read(weights)?)?;
         let (set, failed) = train::load_split(&self.data, &self.split, self.threads)?;
         let mut meshes = Vec::new();
         for s in &set {
             let bytes = std::fs::read(self.data.join(&s.name))?;
             meshes.push(dreamuv::io::load(&bytes, &Default::default())?.mesh);
         }
+        // what the labels hold that geometry alone does not decide: cuts on the mirror plane, and the seams of
+        // islands laid out mirrored (copies overlaid on their twin)
+        let (mut all_seams, mut on_plane, mut mirrored) = (0usize, 0usize, 0usize);
+        // the file's normals: how often a hard edge (crease > 2 degrees) lies on a nearly flat edge (dihedral
+        // < 5 degrees), for seams and for the other edges: a hard edge on a flat edge would be the exporter
+        // splitting normals at UV seams, a leak of the labels into the input
+        let mut flat = [[0usize; 2]; 2];
+        for (s, mesh) in set.iter().zip(&meshes) {
+            let layout = mesh.uv_layout(0)?;
+            let mut flipped = vec![false; mesh.faces.len()];
+            for c in dreamuv::charts::from_layout(mesh, &layout, dreamuv::charts::Connectivity::Edge) {
+                if c.mirrored() {
+                    c.faces.iter().for_each(|&f| flipped[f as usize] = true);
+                }
+            }
+            let x = &s.features;
+            let f = dreamuv::seams::graph::FEATURES;
+            for e in 0..s.graph.len() {
+                if let Some(l) = s.labels[e] {
+                    if x[e * f + 4] < 5.0 / 180.0 {
+                        flat[l as usize][0] += 1;
+                        flat[l as usize][1] +=
+                            (s.graph.normal_crease(mesh, e) > 2f64.to_radians()) as usize;
+                    }
+                }
+                if s.labels[e] != Some(true) {
+                    continue;
+                }
+                all_seams += 1;
+                on_plane += (x[e * f + 22] >= 0.9 && x[e * f + 24] == 1.0) as usize;
+                let [a, b] = s.graph.edge_faces[e];
+                mirrored += (flipped[s.graph.faces[a as usize] as usize]
+                    || flipped[s.graph.faces[b as usize] as usize]) as usize;
+            }
+        }
+        println!(
+            "labels: {all_seams} artist seam edges; {:.1}% on the mirror plane of a symmetric mesh, {:.1}% beside an island laid out mirrored",
+            100.0 * on_plane as f64 / all_seams.max(1) as f64,
+            100.0 * mirrored as f64 / all_seams.max(1) as f64
+        );
+        println!(
+            "file normals: a hard edge on {:.2}% of the flat seam edges and {:.2}% of the flat other edges",
+            100.0 * flat[1][1] as f64 / flat[1][0].max(1) as f64,
+            100.0 * flat[0][1] as f64 / flat[0][0].max(1) as f64
+        );
+        let net = seams::SeamNet::from_safetensors(&std::fs::read(weights)?)?;
         let opts = SeamOptions {
             threshold: self.threshold,
             max_distortion: self.max_distortion,
@@ -87,7 +132,11 @@ impl TrainSeamsArgs {
             let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
             rows[1].1.push([a, b, c, d, ms]);
             let t0 = std::time::Instant::now();
-            let cut = seams::cut(mesh, &all, &SeamOptions::default())?;
+            let heuristic = SeamOptions {
+                mode: seams::SeamMode::Heuristic,
+                ..Default::default()
+            };
+            let cut = seams::cut(mesh, &all, &heuristic)?;
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
             rows[2].1.push([a, b, c, d, ms]);
@@ -106,35 +155,6 @@ impl TrainSeamsArgs {
                 );
             }
         }
-        // what the labels hold that geometry alone does not decide: cuts on the mirror plane, and the seams of
-        // islands laid out mirrored (copies overlaid on their twin)
-        let (mut all_seams, mut on_plane, mut mirrored) = (0usize, 0usize, 0usize);
-        for (s, mesh) in set.iter().zip(&meshes) {
-            let layout = mesh.uv_layout(0)?;
-            let mut flipped = vec![false; mesh.faces.len()];
-            for c in dreamuv::charts::from_layout(mesh, &layout, dreamuv::charts::Connectivity::Edge) {
-                if c.mirrored() {
-                    c.faces.iter().for_each(|&f| flipped[f as usize] = true);
-                }
-            }
-            let x = &s.features;
-            let f = dreamuv::seams::graph::FEATURES;
-            for e in 0..s.graph.len() {
-                if s.labels[e] != Some(true) {
-                    continue;
-                }
-                all_seams += 1;
-                on_plane += (x[e * f + 22] >= 0.9 && x[e * f + 24] == 1.0) as usize;
-                let [a, b] = s.graph.edge_faces[e];
-                mirrored += (flipped[s.graph.faces[a as usize] as usize]
-                    || flipped[s.graph.faces[b as usize] as usize]) as usize;
-            }
-        }
-        println!(
-            "labels: {all_seams} artist seam edges; {:.1}% on the mirror plane of a symmetric mesh, {:.1}% beside an island laid out mirrored",
-            100.0 * on_plane as f64 / all_seams.max(1) as f64,
-            100.0 * mirrored as f64 / all_seams.max(1) as f64
-        );
         println!(
             "{} {} meshes ({failed} failed), threshold {t}, max distortion {}",
             self.split,
