@@ -48,6 +48,7 @@
 
 pub mod charts;
 pub mod classic;
+mod dense;
 mod error;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod eval;

@@ -18,67 +18,22 @@ use candle_nn::Linear;
 
 use super::model::{ce, BatchData, Config, FlowNet};
 use super::VelocityField;
+use crate::dense::Dense;
 use crate::Result;
 
-/// One linear layer, `y = x Wᵀ + b`, with `W` as candle stores it (`[out, in]`, row-major).
-struct Lin {
-    w: Vec<f32>,
-    b: Option<Vec<f32>>,
-    inp: usize,
-    out: usize,
-}
+/// One linear layer of the network ([`Dense`]), copied out of a candle [`Linear`].
+type Lin = Dense;
 
-impl Lin {
-    fn new(l: &Linear) -> candle_core::Result<Lin> {
-        let (out, inp) = l.weight().dims2()?;
-        Ok(Lin {
-            w: l.weight().flatten_all()?.to_vec1::<f32>()?,
-            b: l.bias()
-                .map(|b| b.flatten_all()?.to_vec1::<f32>())
-                .transpose()?,
-            inp,
-            out,
-        })
-    }
-
-    /// `x`: `[rows, inp]` → `[rows, out]`.
-    fn apply(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        debug_assert_eq!(x.len(), rows * self.inp);
-        let mut y = vec![0f32; rows * self.out];
-        if rows > 0 && self.inp > 0 {
-            // SAFETY: the pointers cover `rows × inp` (x), `out × inp` (w) and `rows × out` (y) elements, and
-            // the strides below index inside them: x and y row-major, w read as its transpose.
-            unsafe {
-                gemm::gemm(
-                    rows,
-                    self.out,
-                    self.inp,
-                    y.as_mut_ptr(),
-                    1,
-                    self.out as isize,
-                    false,
-                    x.as_ptr(),
-                    1,
-                    self.inp as isize,
-                    self.w.as_ptr(),
-                    self.inp as isize,
-                    1,
-                    0.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    gemm::Parallelism::None,
-                );
-            }
-        }
-        if let Some(b) = &self.b {
-            for row in y.chunks_exact_mut(self.out) {
-                row.iter_mut().zip(b).for_each(|(v, b)| *v += b);
-            }
-        }
-        y
-    }
+fn lin(l: &Linear) -> candle_core::Result<Lin> {
+    let (out, inp) = l.weight().dims2()?;
+    Ok(Dense::new(
+        l.weight().flatten_all()?.to_vec1::<f32>()?,
+        l.bias()
+            .map(|b| b.flatten_all()?.to_vec1::<f32>())
+            .transpose()?,
+        inp,
+        out,
+    ))
 }
 
 struct Block {
@@ -132,30 +87,30 @@ impl Fused {
         let build = || -> candle_core::Result<Fused> {
             Ok(Fused {
                 cfg: net.cfg.clone(),
-                embed_static: Lin::new(&net.embed_static)?,
-                embed_x: Lin::new(&net.embed_x)?,
-                time_in: Lin::new(&net.time_in)?,
-                time_out: Lin::new(&net.time_out)?,
+                embed_static: lin(&net.embed_static)?,
+                embed_x: lin(&net.embed_x)?,
+                time_in: lin(&net.time_in)?,
+                time_out: lin(&net.time_out)?,
                 blocks: net
                     .blocks
                     .iter()
                     .map(|b| {
                         Ok(Block {
-                            modulation: Lin::new(&b.modulation)?,
-                            edge_a: Lin::new(&b.edge.a)?,
-                            edge_b: Lin::new(&b.edge.b)?,
-                            edge_out: Lin::new(&b.edge.out)?,
-                            qkv: Lin::new(&b.attn.qkv)?,
-                            attn_out: Lin::new(&b.attn.out)?,
-                            mlp_in: Lin::new(&b.mlp_in)?,
-                            mlp_out: Lin::new(&b.mlp_out)?,
+                            modulation: lin(&b.modulation)?,
+                            edge_a: lin(&b.edge.a)?,
+                            edge_b: lin(&b.edge.b)?,
+                            edge_out: lin(&b.edge.out)?,
+                            qkv: lin(&b.attn.qkv)?,
+                            attn_out: lin(&b.attn.out)?,
+                            mlp_in: lin(&b.mlp_in)?,
+                            mlp_out: lin(&b.mlp_out)?,
                         })
                     })
                     .collect::<candle_core::Result<_>>()?,
-                pool_score: Lin::new(&net.pool_score)?,
-                pool_fuse: Lin::new(&net.pool_fuse)?,
-                head: Lin::new(&net.head)?,
-                skip: Lin::new(&net.skip)?,
+                pool_score: lin(&net.pool_score)?,
+                pool_fuse: lin(&net.pool_fuse)?,
+                head: lin(&net.head)?,
+                skip: lin(&net.skip)?,
             })
         };
         build().map_err(ce)

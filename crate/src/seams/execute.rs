@@ -28,7 +28,9 @@
 //! | [`cut_layout`] | a [`Cut`] as a [`UvLayout`] split along every cut (UVs zero) |
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::BinaryHeap;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use glam::Vec3;
 
@@ -155,7 +157,7 @@ impl<'a> Exec<'a> {
                             != mesh.face_primitive(g.faces[h as usize] as usize))
             })
             .collect();
-        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::new();
+        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::default();
         for (e, &[a, b]) in g.edges.iter().enumerate() {
             vertex_edges.entry(a).or_default().push(e as u32);
             vertex_edges.entry(b).or_default().push(e as u32);
@@ -173,7 +175,7 @@ impl<'a> Exec<'a> {
 
     /// Uncut edges that end at a vertex touching no other cut, until there are none.
     fn prune(&mut self) {
-        let mut degree: HashMap<u32, u32> = HashMap::new();
+        let mut degree: HashMap<u32, u32> = HashMap::default();
         for e in 0..self.g.len() {
             if self.cut[e] {
                 for v in self.g.edges[e] {
@@ -211,7 +213,7 @@ impl<'a> Exec<'a> {
     /// Faces of `faces` (local ids) connected across uncut edges.
     fn components(&self, faces: &[u32]) -> Vec<Vec<u32>> {
         let inside: HashSet<u32> = faces.iter().copied().collect();
-        let mut seen: HashSet<u32> = HashSet::new();
+        let mut seen: HashSet<u32> = HashSet::default();
         let mut out = Vec::new();
         for &s in faces {
             if !seen.insert(s) {
@@ -263,7 +265,7 @@ impl<'a> Exec<'a> {
                 }
             }
         }
-        let mut id: HashMap<u32, u32> = HashMap::new();
+        let mut id: HashMap<u32, u32> = HashMap::default();
         let mut welded = Vec::new();
         let mut tris = Vec::with_capacity(faces.len());
         for (i, &f) in faces.iter().enumerate() {
@@ -335,7 +337,7 @@ impl<'a> Exec<'a> {
             return false;
         }
         // chart-local vertex graph over uncut, non-boundary edges
-        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
         for &f in faces {
             for &e in &self.g.face_edges[f as usize] {
                 if e != u32::MAX && !self.cut[e as usize] {
@@ -416,7 +418,7 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
     for members in &cut.charts {
         // corners of the chart's faces, joined across the chart's uncut edges: those exactly two of its faces
         // use, once each way (never across a non-manifold or inconsistently oriented edge)
-        let mut uses: HashMap<[u32; 2], Vec<(usize, bool)>> = HashMap::new();
+        let mut uses: HashMap<[u32; 2], Vec<(usize, bool)>> = HashMap::default();
         for (i, &f) in members.iter().enumerate() {
             let t = mesh.faces[f as usize];
             for k in 0..3 {
@@ -444,7 +446,7 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
                 uf.union(corner(i, v), corner(j, v));
             }
         }
-        let mut id: HashMap<u32, u32> = HashMap::new();
+        let mut id: HashMap<u32, u32> = HashMap::default();
         for (i, &f) in members.iter().enumerate() {
             let mut face = [0u32; 3];
             for (k, slot) in face.iter_mut().enumerate() {

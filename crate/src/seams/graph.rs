@@ -17,7 +17,7 @@
 //! chains), the mesh's mirror plane (artists cut symmetric meshes into halves to mirror them) and mesh-level
 //! signals of how much the mesh is cut (its size, its share of sharp edges, where this edge's angle ranks).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
 
@@ -93,7 +93,7 @@ impl EdgeGraph {
     /// The edges of `faces` (mesh face ids). Faces with a repeated corner still join the graph; their
     /// collapsed edge does not.
     pub fn new(mesh: &Mesh, faces: &[u32]) -> EdgeGraph {
-        let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity(faces.len() * 2);
+        let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(faces.len() * 2, Default::default());
         let mut edges = Vec::new();
         // per edge: faces seen (up to 2), and how many faces use it each way
         let mut users: Vec<Vec<(u32, bool)>> = Vec::new();
@@ -263,7 +263,7 @@ impl EdgeGraph {
         let mut angle_sum = vec![0f64; nv];
         let mut valence = vec![0u32; nv];
         let mut on_boundary = vec![false; nv];
-        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::new();
+        let mut vertex_edges: Vec<Vec<u32>> = vec![Vec::new(); nv];
         for (l, &f) in self.faces.iter().enumerate() {
             let t = mesh.faces[f as usize];
             if area[l] == 0.0 {
@@ -281,8 +281,8 @@ impl EdgeGraph {
                 on_boundary[a as usize] = true;
                 on_boundary[b as usize] = true;
             }
-            vertex_edges.entry(a).or_default().push(e as u32);
-            vertex_edges.entry(b).or_default().push(e as u32);
+            vertex_edges[a as usize].push(e as u32);
+            vertex_edges[b as usize].push(e as u32);
         }
         let curvature = |v: u32| -> f64 {
             let full = if on_boundary[v as usize] {
@@ -389,7 +389,7 @@ impl EdgeGraph {
             // the crease line through each endpoint: the other edge there most nearly continuing this one
             let chain = |v: u32, away: DVec3| -> (f64, f64) {
                 let mut best = (f64::NEG_INFINITY, 0.0);
-                for &o in vertex_edges.get(&v).map(Vec::as_slice).unwrap_or(&[]) {
+                for &o in &vertex_edges[v as usize] {
                     if o as usize == e {
                         continue;
                     }
@@ -494,23 +494,26 @@ impl Symmetry {
         verts.dedup();
         let diag = (hi - lo).length().max(1e-12);
         let tol = 1e-3 * diag;
-        let cell = |p: DVec3| -> (i64, i64, i64) {
-            let q = (p - lo) / tol;
+        // cells twice the tolerance wide: everything within `tol` of a point is in the 2 × 2 × 2 cells around it
+        let size = 2.0 * tol;
+        let key = |q: DVec3| -> (i64, i64, i64) {
+            let q = (q - lo) / size;
             (q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64)
         };
-        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::default();
         for &v in &verts {
-            grid.entry(cell(mesh.positions[v as usize].as_dvec3()))
+            grid.entry(key(mesh.positions[v as usize].as_dvec3()))
                 .or_default()
                 .push(v);
         }
         let nearest = |p: DVec3| -> Option<u32> {
-            let (cx, cy, cz) = cell(p);
+            let (x0, y0, z0) = key(p - DVec3::splat(tol));
+            let (x1, y1, z1) = key(p + DVec3::splat(tol));
             let mut best: Option<(f64, u32)> = None;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        for &v in grid.get(&(cx + dx, cy + dy, cz + dz)).into_iter().flatten() {
+            for cx in x0..=x1 {
+                for cy in y0..=y1 {
+                    for cz in z0..=z1 {
+                        for &v in grid.get(&(cx, cy, cz)).into_iter().flatten() {
                             let d = (mesh.positions[v as usize].as_dvec3() - p).length();
                             if d <= tol && best.is_none_or(|b| d < b.0) {
                                 best = Some((d, v));
@@ -528,10 +531,10 @@ impl Symmetry {
             centre: centre.x,
             extent: (hi - lo).x.max(1e-12),
             tol,
-            partner: HashMap::new(),
+            partner: HashMap::default(),
         };
         for axis in 0..3 {
-            let mut partner = HashMap::new();
+            let mut partner = HashMap::default();
             for &v in &verts {
                 let mut p = mesh.positions[v as usize].as_dvec3();
                 p[axis] = 2.0 * centre[axis] - p[axis];

@@ -29,6 +29,7 @@ use std::sync::OnceLock;
 use serde::{Deserialize, Serialize};
 
 use super::graph::{EdgeGraph, FEATURES};
+use crate::dense::Dense;
 use crate::{Error, Result};
 
 /// The shape of a seam network and how its scores are read.
@@ -53,47 +54,13 @@ impl Default for SeamConfig {
     }
 }
 
-/// A dense layer, `y = W x + b`, with `W` kept transposed (`[in, out]`) so each input row is a sum of weight
-/// rows (a loop the compiler vectorises).
-#[derive(Debug, Clone)]
-struct Dense {
-    wt: Vec<f32>,
-    b: Vec<f32>,
-    inp: usize,
-    out: usize,
-}
-
-impl Dense {
-    /// From `W` row-major `[out, in]` as the training side stores it.
-    fn new(w: Vec<f32>, b: Vec<f32>, inp: usize, out: usize) -> Dense {
-        let mut wt = vec![0f32; inp * out];
-        for o in 0..out {
-            for i in 0..inp {
-                wt[i * out + o] = w[o * inp + i];
-            }
-        }
-        Dense { wt, b, inp, out }
+/// `x` through `d`, optionally ReLU'd.
+fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
+    let mut y = d.apply(x, rows);
+    if relu {
+        y.iter_mut().for_each(|v| *v = v.max(0.0));
     }
-
-    /// `x`: `[rows, inp]` → `[rows, out]`, optionally ReLU'd.
-    fn apply(&self, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
-        let mut y = vec![0f32; rows * self.out];
-        for (xr, yr) in x.chunks_exact(self.inp).zip(y.chunks_exact_mut(self.out)) {
-            yr.copy_from_slice(&self.b);
-            for (&xi, w) in xr.iter().zip(self.wt.chunks_exact(self.out)) {
-                if xi != 0.0 {
-                    for (y, w) in yr.iter_mut().zip(w) {
-                        *y += xi * w;
-                    }
-                }
-            }
-            if relu {
-                yr.iter_mut().for_each(|v| *v = v.max(0.0));
-            }
-        }
-        debug_assert_eq!(y.len(), rows * self.out);
-        y
-    }
+    y
 }
 
 /// Loaded seam-model weights.
@@ -150,7 +117,7 @@ impl SeamNet {
         let dense = |name: &str, inp: usize, out: usize| -> Result<Dense> {
             Ok(Dense::new(
                 tensor(&format!("{name}.weight"), &[out, inp])?,
-                tensor(&format!("{name}.bias"), &[out])?,
+                Some(tensor(&format!("{name}.bias"), &[out])?),
                 inp,
                 out,
             ))
@@ -215,7 +182,7 @@ impl SeamNet {
             })
             .collect();
         let h_w = self.config.hidden;
-        let mut h = self.enc[1].apply(&self.enc[0].apply(&x, n, true), n, false);
+        let mut h = apply(&self.enc[1], &apply(&self.enc[0], &x, n, true), n, false);
         let mut m = vec![0f32; n * 4 * h_w];
         for [a, b] in &self.rounds {
             let mut global = vec![0f32; h_w];
@@ -251,12 +218,12 @@ impl SeamNet {
                 }
                 glob.copy_from_slice(&global);
             }
-            let d = b.apply(&a.apply(&m, n, true), n, false);
+            let d = apply(b, &apply(a, &m, n, true), n, false);
             for (v, dv) in h.iter_mut().zip(d) {
                 *v += dv;
             }
         }
-        let logits = self.head[1].apply(&self.head[0].apply(&h, n, true), n, false);
+        let logits = apply(&self.head[1], &apply(&self.head[0], &h, n, true), n, false);
         logits
             .into_iter()
             .zip(&graph.interior)

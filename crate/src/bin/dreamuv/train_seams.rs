@@ -117,11 +117,16 @@ impl TrainSeamsArgs {
             ..Default::default()
         };
         let t = if self.threshold > 0.0 { self.threshold } else { net.config().threshold };
+        let mut feature_ms = 0.0;
         let mut rows: Vec<(&str, Vec<[f64; 5]>)> = vec![("edges", vec![]), ("learned", vec![]), ("heuristic", vec![])];
         for (s, mesh) in set.iter().zip(&meshes) {
             let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
             let t0 = std::time::Instant::now();
-            let p = net.probabilities(&s.graph, &s.features);
+            let g = seams::EdgeGraph::new(mesh, &all);
+            let x = g.features(mesh);
+            let ms_features = t0.elapsed().as_secs_f64() * 1e3;
+            feature_ms += ms_features;
+            let p = net.probabilities(&g, &x);
             let edge_seams: Vec<bool> = p.iter().zip(&s.graph.interior).map(|(p, &i)| i && *p >= t).collect();
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             let [a, b, c, d] = train::seam_scores(&s.graph, &edge_seams, &s.labels);
@@ -160,6 +165,10 @@ impl TrainSeamsArgs {
             self.split,
             set.len(),
             self.max_distortion
+        );
+        println!(
+            "edge graph and features: {:.1} ms per mesh (mean), included in the edges' ms",
+            feature_ms / set.len().max(1) as f64
         );
         println!("| seams | precision | recall | F1 | islands ratio | ms (mean) | F1, meshes with artist seams |");
         println!("|---|---|---|---|---|---|---|");
