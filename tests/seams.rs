@@ -257,10 +257,11 @@ fn procedural_meshes_without_uvs_unwrap_validly() {
             );
         }
     }
-    // few, large charts: a cube has one chart per side, a capped cylinder its two caps and a few wall strips
+    // few, large charts: a cube has one chart per side, a capped cylinder its two caps and its wall, one strip
+    // opened by one seam (the learned seams, the default) or a few strips (the heuristic)
     assert_eq!(check_unwrap("cube", &cube(), Method::LSCM), 6);
     let cyl = check_unwrap("capped cylinder", &capped_cylinder(), Method::LSCM);
-    assert!((4..=12).contains(&cyl), "capped cylinder: {cyl} charts");
+    assert!((3..=12).contains(&cyl), "capped cylinder: {cyl} charts");
     let torus_charts = check_unwrap("torus", &torus(), Method::LSCM);
     assert!(torus_charts <= 40, "torus: {torus_charts} charts");
 }
