@@ -46,8 +46,8 @@ use crate::{Mesh, Result, UvLayout};
 pub struct Cut {
     /// Lists of mesh face ids, every face of the set once.
     pub charts: Vec<Vec<u32>>,
-    /// Edges (welded vertex pairs, smaller first) cut although both their faces are in one chart: a cylinder's
-    /// strip seam.
+    /// Edges (welded vertex pairs, smaller first) cut although faces on both sides are in one chart: a
+    /// cylinder's strip seam, or a non-manifold edge inside a chart.
     pub slits: Vec<[u32; 2]>,
 }
 
@@ -110,17 +110,23 @@ pub fn execute(
             chart_of[l as usize] = c as u32;
         }
     }
-    let slits = (0..graph.len())
-        .filter(|&e| {
-            let [f, g] = graph.edge_faces[e];
-            // (faces left to the heuristic are in no chart yet: its charts bring their own seams)
-            graph.interior[e]
-                && x.cut[e]
-                && chart_of[f as usize] != u32::MAX
-                && chart_of[f as usize] == chart_of[g as usize]
-        })
-        .map(|e| graph.edges[e])
-        .collect();
+    // the cut edges with faces on both sides in one chart: interior ones, and non-manifold ones where two of
+    // their faces share a chart (a two-sided face pair stays apart); faces left to the heuristic are in no
+    // chart yet: its charts bring their own seams
+    let mut seen: HashSet<(u32, u32)> = HashSet::default();
+    let mut inside: HashSet<u32> = HashSet::default();
+    for (l, &c) in chart_of.iter().enumerate() {
+        if c == u32::MAX {
+            continue;
+        }
+        for &e in &graph.face_edges[l] {
+            if e != u32::MAX && x.cut[e as usize] && !seen.insert((e, c)) {
+                inside.insert(e);
+            }
+        }
+    }
+    let mut slits: Vec<[u32; 2]> = inside.into_iter().map(|e| graph.edges[e as usize]).collect();
+    slits.sort_unstable();
     let mut out: Vec<Vec<u32>> = charts
         .into_iter()
         .map(|m| m.into_iter().map(|l| graph.faces[l as usize]).collect())
@@ -417,7 +423,7 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
     let mut next = out.uv.len() as u32;
     for members in &cut.charts {
         // corners of the chart's faces, joined across the chart's uncut edges: those exactly two of its faces
-        // use, once each way (never across a non-manifold or inconsistently oriented edge)
+        // use, once each way (never across an edge the chart's faces use otherwise)
         let mut uses: HashMap<[u32; 2], Vec<(usize, bool)>> = HashMap::default();
         for (i, &f) in members.iter().enumerate() {
             let t = mesh.faces[f as usize];
@@ -560,5 +566,34 @@ mod tests {
         let layout = cut_layout(&mesh, None, &cut);
         let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
         assert!(c.iter().all(|c| c.topology == Topology::Disk), "{:?}", c.iter().map(|c| &c.topology).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn two_sided_faces_on_a_non_manifold_edge_stay_apart_in_the_layout() {
+        // A and B are the same triangle both ways round (a two-sided card); C shares their edge 0-1, so that
+        // edge has three faces; A and B share 1-2 and 2-0 alone (interior edges)
+        // (D, touching vertex 2 alone, keeps the cut 2-0 from being pruned)
+        let p = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(0.5, -1.0, 0.3),
+            Vec3::new(-1.0, 2.0, 0.0),
+            Vec3::new(0.0, 3.0, 0.5),
+        ];
+        let tris = [[0, 1, 2], [0, 2, 1], [1, 0, 3], [2, 4, 5]];
+        let mesh = Mesh::from_triangles(&p, &tris, None).unwrap();
+        let g = EdgeGraph::new(&mesh, &[0, 1, 2, 3]);
+        // 2-0 is cut, 1-2 not: A and B form one chart across 1-2, a disk of two triangles (0-1 is cut, as
+        // every non-manifold edge)
+        let prob: Vec<f32> = (0..g.len())
+            .map(|e| if g.edges[e] == [1, 2] { 0.0 } else { 1.0 })
+            .collect();
+        let cut = execute(&mesh, &g, &prob, 0.5, &SeamOptions::default());
+        assert!(cut.charts.iter().any(|c| c.len() == 2), "{:?}", cut.charts);
+        let layout = cut_layout(&mesh, None, &cut);
+        for c in charts::from_layout(&mesh, &layout, Connectivity::Edge) {
+            assert_eq!(c.topology, Topology::Disk, "chart of faces {:?}", c.faces);
+        }
     }
 }
