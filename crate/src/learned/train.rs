@@ -117,6 +117,36 @@ pub struct ChartSet {
     pub meshes: usize,
 }
 
+/// The `path` of every row of `split` in `dataset`'s manifest.jsonl (relative to `dataset`), sorted.
+pub fn split_files(dataset: &Path, split: &str) -> Result<Vec<String>> {
+    let manifest = dataset.join("manifest.jsonl");
+    let text = std::fs::read_to_string(&manifest)
+        .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
+    let mut files = Vec::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let row: serde_json::Value = serde_json::from_str(line)
+            .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
+        if row.get("split").and_then(|s| s.as_str()) == Some(split) {
+            if let Some(p) = row.get("path").and_then(|p| p.as_str()) {
+                files.push(p.to_string());
+            }
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// The checkout's commit (`git rev-parse HEAD`), empty where there is none.
+pub fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
 /// Read the manifest rows of `split` and turn every usable chart of their UV set 0 into a sample: at least
 /// `min_triangles`, a disk (or with holes), no face flipped within the chart, non-zero area, at most
 /// `max_chart_vertices`. Runs on `threads` threads.
@@ -126,20 +156,10 @@ pub fn load_charts(
     cfg: &TrainConfig,
     threads: usize,
 ) -> Result<ChartSet> {
-    let manifest = dataset.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&manifest)
-        .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
-    let mut files: Vec<PathBuf> = Vec::new();
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let row: serde_json::Value = serde_json::from_str(line)
-            .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
-        if row.get("split").and_then(|s| s.as_str()) == Some(split) {
-            if let Some(p) = row.get("path").and_then(|p| p.as_str()) {
-                files.push(dataset.join(p));
-            }
-        }
-    }
-    files.sort();
+    let files: Vec<PathBuf> = split_files(dataset, split)?
+        .iter()
+        .map(|p| dataset.join(p))
+        .collect();
     let next = std::sync::atomic::AtomicUsize::new(0);
     let parts = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -781,13 +801,7 @@ pub fn run_metadata(
     command: &str,
     dataset: &Path,
 ) -> Result<HashMap<String, String>> {
-    let commit = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_default();
+    let commit = git_commit();
     let last_val = std::fs::read_to_string(trainer.dir.join("log.jsonl"))?
         .lines()
         .rev()

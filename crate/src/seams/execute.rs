@@ -125,7 +125,10 @@ pub fn execute(
             }
         }
     }
-    let mut slits: Vec<[u32; 2]> = inside.into_iter().map(|e| graph.edges[e as usize]).collect();
+    let mut slits: Vec<[u32; 2]> = inside
+        .into_iter()
+        .map(|e| graph.edges[e as usize])
+        .collect();
     slits.sort_unstable();
     let mut out: Vec<Vec<u32>> = charts
         .into_iter()
@@ -199,7 +202,10 @@ impl<'a> Exec<'a> {
             if degree.get(&v) != Some(&1) {
                 continue;
             }
-            let Some(&e) = self.vertex_edges[&v].iter().find(|&&e| self.cut[e as usize]) else {
+            let Some(&e) = self.vertex_edges[&v]
+                .iter()
+                .find(|&&e| self.cut[e as usize])
+            else {
                 continue;
             };
             if self.hard[e as usize] {
@@ -430,7 +436,9 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
                 if a != b {
-                    uses.entry([a.min(b), a.max(b)]).or_default().push((i, a < b));
+                    uses.entry([a.min(b), a.max(b)])
+                        .or_default()
+                        .push((i, a < b));
                 }
             }
         }
@@ -565,7 +573,11 @@ mod tests {
         assert_eq!(cut.charts.len(), 2);
         let layout = cut_layout(&mesh, None, &cut);
         let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
-        assert!(c.iter().all(|c| c.topology == Topology::Disk), "{:?}", c.iter().map(|c| &c.topology).collect::<Vec<_>>());
+        assert!(
+            c.iter().all(|c| c.topology == Topology::Disk),
+            "{:?}",
+            c.iter().map(|c| &c.topology).collect::<Vec<_>>()
+        );
     }
 
     #[test]

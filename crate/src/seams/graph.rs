@@ -93,7 +93,8 @@ impl EdgeGraph {
     /// The edges of `faces` (mesh face ids). Faces with a repeated corner still join the graph; their
     /// collapsed edge does not.
     pub fn new(mesh: &Mesh, faces: &[u32]) -> EdgeGraph {
-        let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(faces.len() * 2, Default::default());
+        let mut ids: HashMap<(u32, u32), u32> =
+            HashMap::with_capacity_and_hasher(faces.len() * 2, Default::default());
         let mut edges = Vec::new();
         // per edge: faces seen (up to 2), and how many faces use it each way
         let mut users: Vec<Vec<(u32, bool)>> = Vec::new();
@@ -210,7 +211,14 @@ impl EdgeGraph {
         };
         self.edges[e]
             .iter()
-            .filter_map(|&v| Some(normal_at(f, v)?.dot(normal_at(g, v)?).clamp(-1.0, 1.0).acos()))
+            .filter_map(|&v| {
+                Some(
+                    normal_at(f, v)?
+                        .dot(normal_at(g, v)?)
+                        .clamp(-1.0, 1.0)
+                        .acos(),
+                )
+            })
             .fold(0.0, f64::max)
     }
 
@@ -374,7 +382,11 @@ impl EdgeGraph {
                     -6.0
                 }
             };
-            let (af, ag) = if has(g) { (la(f), la(g)) } else { (la(f), la(f)) };
+            let (af, ag) = if has(g) {
+                (la(f), la(g))
+            } else {
+                (la(f), la(f))
+            };
             let wings: Vec<f64> = self.nbrs[e]
                 .iter()
                 .filter(|&&o| o as usize != e)
@@ -615,7 +627,10 @@ mod tests {
         assert!(g.interior.iter().all(|&i| i));
         let x = g.features(&m);
         let signed: Vec<f32> = (0..18).map(|e| x[e * FEATURES + 3]).collect();
-        assert_eq!(signed.iter().filter(|&&d| (d - 0.5).abs() < 1e-5).count(), 12);
+        assert_eq!(
+            signed.iter().filter(|&&d| (d - 0.5).abs() < 1e-5).count(),
+            12
+        );
         assert_eq!(signed.iter().filter(|&&d| d.abs() < 1e-5).count(), 6);
         // the cube is mirror-symmetric: every cube edge has its mirror image (the diagonals need not)
         assert!(x.chunks(FEATURES).all(|r| r[22] == 1.0));
@@ -645,6 +660,9 @@ mod tests {
         let count = |l: &UvLayout| g.labels(&m, l).iter().filter(|x| **x == Some(true)).count();
         assert_eq!((count(&joined), count(&split)), (0, 1));
         // boundary edges are never labelled
-        assert_eq!(g.labels(&m, &split).iter().filter(|x| x.is_none()).count(), 4);
+        assert_eq!(
+            g.labels(&m, &split).iter().filter(|x| x.is_none()).count(),
+            4
+        );
     }
 }

@@ -95,7 +95,10 @@ impl SeamNet {
         let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>> {
             let t = st.tensor(name).map_err(|e| bad(format!("{name}: {e}")))?;
             if t.shape() != shape {
-                return Err(bad(format!("{name} has shape {:?}, not {shape:?}", t.shape())));
+                return Err(bad(format!(
+                    "{name} has shape {:?}, not {shape:?}",
+                    t.shape()
+                )));
             }
             let d = t.data();
             let v: Vec<f32> = match t.dtype() {

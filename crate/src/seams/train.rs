@@ -60,20 +60,7 @@ impl SeamSample {
 /// The manifest rows of `split` as samples (meshes that fail to load or have no UVs are left out and
 /// counted in the second value).
 pub fn load_split(dataset: &Path, split: &str, threads: usize) -> Result<(Vec<SeamSample>, usize)> {
-    let manifest = dataset.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&manifest)
-        .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
-    let mut files: Vec<String> = Vec::new();
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let row: serde_json::Value = serde_json::from_str(line)
-            .map_err(|e| Error::Io(format!("{}: {e}", manifest.display())))?;
-        if row.get("split").and_then(|s| s.as_str()) == Some(split) {
-            if let Some(p) = row.get("path").and_then(|p| p.as_str()) {
-                files.push(p.to_string());
-            }
-        }
-    }
-    files.sort();
+    let files = crate::learned::train::split_files(dataset, split)?;
     let next = std::sync::atomic::AtomicUsize::new(0);
     let parts = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -173,10 +160,7 @@ impl Net {
         let mut h = self.enc[1].forward(&self.enc[0].forward(&b.x)?.relu()?)?;
         for [a, bb] in &self.rounds {
             let hn = h.index_select(&b.nbr, 0)?.reshape((e, 4, hw))?;
-            let mean = hn
-                .broadcast_mul(&b.mask)?
-                .sum(1)?
-                .broadcast_div(&b.count)?;
+            let mean = hn.broadcast_mul(&b.mask)?.sum(1)?.broadcast_div(&b.count)?;
             let max = hn.max(1)?.maximum(&h)?;
             let g = Tensor::zeros((b.graphs, hw), DType::F32, h.device())?
                 .index_add(&b.gid, &h, 0)?
@@ -225,7 +209,11 @@ fn batch(
     for (g, s) in samples.iter().enumerate() {
         let n = s.graph.len();
         for r in s.features.chunks_exact(FEATURES) {
-            x.extend(r.iter().zip(mean.iter().zip(std)).map(|(v, (m, d))| (v - m) / d));
+            x.extend(
+                r.iter()
+                    .zip(mean.iter().zip(std))
+                    .map(|(v, (m, d))| (v - m) / d),
+            );
         }
         let labelled = s.labels.iter().filter(|l| l.is_some()).count().max(1) as f32;
         for i in 0..n {
@@ -294,9 +282,21 @@ pub fn edge_f1(prob: &[f32], labels: &[Option<bool>], threshold: f32) -> (f64, f
 
 /// Precision, recall and F1 from counts (an empty set counts 1 for its ratio).
 pub fn prf(tp: usize, pred: usize, art: usize) -> (f64, f64, f64) {
-    let p = if pred == 0 { 1.0 } else { tp as f64 / pred as f64 };
-    let r = if art == 0 { 1.0 } else { tp as f64 / art as f64 };
-    let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
+    let p = if pred == 0 {
+        1.0
+    } else {
+        tp as f64 / pred as f64
+    };
+    let r = if art == 0 {
+        1.0
+    } else {
+        tp as f64 / art as f64
+    };
+    let f = if p + r > 0.0 {
+        2.0 * p * r / (p + r)
+    } else {
+        0.0
+    };
     (p, r, f)
 }
 
@@ -328,7 +328,9 @@ pub fn islands(graph: &EdgeGraph, seam: &[bool]) -> usize {
             uf.union(f, g);
         }
     }
-    (0..graph.faces.len() as u32).filter(|&f| uf.find(f) == f).count()
+    (0..graph.faces.len() as u32)
+        .filter(|&f| uf.find(f) == f)
+        .count()
 }
 
 /// One mesh's scores of a seam set against the artist's: (precision, recall, F1, islands / artist islands).
@@ -351,22 +353,15 @@ pub fn seam_scores(graph: &EdgeGraph, seam: &[bool], labels: &[Option<bool>]) ->
     ]
 }
 
-/// Median of a list (NaN when empty).
-pub fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+/// Median of a list (NaN when empty; [`crate::metrics::median`]).
+pub fn median(v: Vec<f64>) -> f64 {
+    crate::metrics::median(&v)
 }
 
 /// Thresholds tried on val.
-pub const THRESHOLDS: [f32; 13] = [0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95];
+pub const THRESHOLDS: [f32; 13] = [
+    0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95,
+];
 
 /// The median per-mesh F1 of `net` on `samples` at each of [`THRESHOLDS`].
 pub fn validate(net: &SeamNet, samples: &[SeamSample]) -> Vec<(f32, f64)> {
@@ -419,8 +414,11 @@ fn export(
         .iter()
         .map(|(k, t)| Ok((k.clone(), SafeView::new(t)?)))
         .collect::<Result<_>>()?;
-    safetensors::serialize(owned.iter().map(|(k, v)| (k.as_str(), v)), Some(meta.clone()))
-        .map_err(|e| Error::Internal(format!("seam weights: {e}")))
+    safetensors::serialize(
+        owned.iter().map(|(k, v)| (k.as_str(), v)),
+        Some(meta.clone()),
+    )
+    .map_err(|e| Error::Internal(format!("seam weights: {e}")))
 }
 
 /// A tensor's bytes for `safetensors::serialize`.
@@ -492,11 +490,14 @@ fn init(varmap: &VarMap, rng: &mut crate::learned::Rng) -> Result<()> {
             dims[1]
         } else {
             let w = name.trim_end_matches("bias").to_string() + "weight";
-            data.get(&w).map_or(1, |w| w.dims().get(1).copied().unwrap_or(1))
+            data.get(&w)
+                .map_or(1, |w| w.dims().get(1).copied().unwrap_or(1))
         };
         let bound = 1.0 / (fan_in.max(1) as f32).sqrt();
         let n: usize = dims.iter().product();
-        let v: Vec<f32> = (0..n).map(|_| (2.0 * rng.uniform() - 1.0) * bound).collect();
+        let v: Vec<f32> = (0..n)
+            .map(|_| (2.0 * rng.uniform() - 1.0) * bound)
+            .collect();
         var.set(&Tensor::from_vec(v, dims, &Device::Cpu).map_err(ce)?)
             .map_err(ce)?;
     }
@@ -570,7 +571,8 @@ pub fn train(
     .map_err(ce)?;
     // batches of whole meshes, shuffled each epoch
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let steps_per_epoch = train.iter().map(|s| s.graph.len()).sum::<usize>() / opts.batch_edges.max(1) + 1;
+    let steps_per_epoch =
+        train.iter().map(|s| s.graph.len()).sum::<usize>() / opts.batch_edges.max(1) + 1;
     let total = (steps_per_epoch * opts.epochs.max(1)) as f64;
     let mut step = 0usize;
     let mut best: Option<(usize, f64, Vec<u8>)> = None;
@@ -590,7 +592,8 @@ pub fn train(
             if size < opts.batch_edges && k + 1 < order.len() {
                 continue;
             }
-            let lr = opts.lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total).cos()));
+            let lr = opts.lr
+                * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total).cos()));
             adam.set_learning_rate(lr);
             let b = batch(&group, &mean, &std, pos_weight, &dev).map_err(ce)?;
             let l = loss(&net.forward(&b).map_err(ce)?, &b).map_err(ce)?;
@@ -608,14 +611,18 @@ pub fn train(
             rounds: opts.rounds,
             threshold: 0.5,
         };
-        m.insert("seam_config".into(), serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?);
+        m.insert(
+            "seam_config".into(),
+            serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?,
+        );
         let bytes = export(&varmap, &mean, &std, &m, true)?;
         let fused = SeamNet::from_safetensors(&bytes)?;
         let scores = validate(&fused, val);
-        let (t, f1) = scores
-            .iter()
-            .copied()
-            .fold((0.5, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        let (t, f1) =
+            scores.iter().copied().fold(
+                (0.5, f64::NEG_INFINITY),
+                |a, b| if b.1 > a.1 { b } else { a },
+            );
         let line = serde_json::json!({
             "epoch": epoch,
             "loss": sum / batches.max(1) as f64,
@@ -628,8 +635,14 @@ pub fn train(
         log(&line);
         lines.push(line);
         if best.as_ref().is_none_or(|b| f1 > b.1) {
-            let cfg = SeamConfig { threshold: t, ..cfg };
-            m.insert("seam_config".into(), serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?);
+            let cfg = SeamConfig {
+                threshold: t,
+                ..cfg
+            };
+            m.insert(
+                "seam_config".into(),
+                serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?,
+            );
             m.insert("val_f1_median".into(), format!("{f1:.4}"));
             m.insert("epoch".into(), epoch.to_string());
             let bytes = export(&varmap, &mean, &std, &m, true)?;
@@ -661,7 +674,11 @@ mod tests {
         for j in 0..6 {
             for i in 0..6 {
                 let x = i as f32;
-                p.push(glam::Vec3::new(x, j as f32, if i > 2 { (x - 2.0) * 0.8 } else { 0.0 }));
+                p.push(glam::Vec3::new(
+                    x,
+                    j as f32,
+                    if i > 2 { (x - 2.0) * 0.8 } else { 0.0 },
+                ));
             }
         }
         let mut t = Vec::new();
@@ -687,8 +704,12 @@ mod tests {
             rounds: 2,
             threshold: 0.5,
         };
-        let meta = HashMap::from([("seam_config".to_string(), serde_json::to_string(&cfg).unwrap())]);
-        let fused = SeamNet::from_safetensors(&export(&varmap, &mean, &std, &meta, false).unwrap()).unwrap();
+        let meta = HashMap::from([(
+            "seam_config".to_string(),
+            serde_json::to_string(&cfg).unwrap(),
+        )]);
+        let fused = SeamNet::from_safetensors(&export(&varmap, &mean, &std, &meta, false).unwrap())
+            .unwrap();
         let p = fused.probabilities(&s.graph, &s.features);
         let mut checked = 0;
         for e in 0..s.graph.len() {
@@ -700,7 +721,8 @@ mod tests {
         }
         assert!(checked > 50);
         // and f16 weights stay within f16 rounding
-        let f16 = SeamNet::from_safetensors(&export(&varmap, &mean, &std, &meta, true).unwrap()).unwrap();
+        let f16 =
+            SeamNet::from_safetensors(&export(&varmap, &mean, &std, &meta, true).unwrap()).unwrap();
         let q = f16.probabilities(&s.graph, &s.features);
         assert!(p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 2e-2));
     }
@@ -708,7 +730,10 @@ mod tests {
     #[test]
     fn f1_counts_an_empty_set_as_one() {
         let labels = [Some(true), Some(false), None, Some(false)];
-        assert_eq!(edge_f1(&[0.9, 0.1, 0.9, 0.2], &labels, 0.5), (1.0, 1.0, 1.0));
+        assert_eq!(
+            edge_f1(&[0.9, 0.1, 0.9, 0.2], &labels, 0.5),
+            (1.0, 1.0, 1.0)
+        );
         let (p, r, f) = edge_f1(&[0.9, 0.9, 0.0, 0.9], &labels, 0.5);
         assert_eq!((p, r), (1.0 / 3.0, 1.0));
         assert!((f - 0.5).abs() < 1e-12);

@@ -75,7 +75,9 @@ impl TrainSeamsArgs {
         for (s, mesh) in set.iter().zip(&meshes) {
             let layout = mesh.uv_layout(0)?;
             let mut flipped = vec![false; mesh.faces.len()];
-            for c in dreamuv::charts::from_layout(mesh, &layout, dreamuv::charts::Connectivity::Edge) {
+            for c in
+                dreamuv::charts::from_layout(mesh, &layout, dreamuv::charts::Connectivity::Edge)
+            {
                 if c.mirrored() {
                     c.faces.iter().for_each(|&f| flipped[f as usize] = true);
                 }
@@ -97,7 +99,8 @@ impl TrainSeamsArgs {
                 on_plane += (x[e * f + 22] >= 0.9 && x[e * f + 24] == 1.0) as usize;
                 let [a, b] = s.graph.edge_faces[e];
                 mirrored += (flipped[s.graph.faces[a as usize] as usize]
-                    || flipped[s.graph.faces[b as usize] as usize]) as usize;
+                    || flipped[s.graph.faces[b as usize] as usize])
+                    as usize;
             }
         }
         println!(
@@ -116,9 +119,17 @@ impl TrainSeamsArgs {
             max_distortion: self.max_distortion,
             ..Default::default()
         };
-        let t = if self.threshold > 0.0 { self.threshold } else { net.config().threshold };
+        let t = if self.threshold > 0.0 {
+            self.threshold
+        } else {
+            net.config().threshold
+        };
         let mut feature_ms = 0.0;
-        let mut rows: Vec<(&str, Vec<[f64; 5]>)> = vec![("edges", vec![]), ("learned", vec![]), ("heuristic", vec![])];
+        let mut rows: Vec<(&str, Vec<[f64; 5]>)> = vec![
+            ("edges", vec![]),
+            ("learned", vec![]),
+            ("heuristic", vec![]),
+        ];
         for (s, mesh) in set.iter().zip(&meshes) {
             let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
             let t0 = std::time::Instant::now();
@@ -127,14 +138,19 @@ impl TrainSeamsArgs {
             let ms_features = t0.elapsed().as_secs_f64() * 1e3;
             feature_ms += ms_features;
             let p = net.probabilities(&g, &x);
-            let edge_seams: Vec<bool> = p.iter().zip(&s.graph.interior).map(|(p, &i)| i && *p >= t).collect();
+            let edge_seams: Vec<bool> = p
+                .iter()
+                .zip(&s.graph.interior)
+                .map(|(p, &i)| i && *p >= t)
+                .collect();
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             let [a, b, c, d] = train::seam_scores(&s.graph, &edge_seams, &s.labels);
             rows[0].1.push([a, b, c, d, ms]);
             let t0 = std::time::Instant::now();
             let cut = seams::execute::learned(mesh, &all, &opts, &net);
             let ms = t0.elapsed().as_secs_f64() * 1e3;
-            let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
+            let [a, b, c, d] =
+                train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
             rows[1].1.push([a, b, c, d, ms]);
             let t0 = std::time::Instant::now();
             let heuristic = SeamOptions {
@@ -143,7 +159,8 @@ impl TrainSeamsArgs {
             };
             let cut = seams::cut(mesh, &all, &heuristic)?;
             let ms = t0.elapsed().as_secs_f64() * 1e3;
-            let [a, b, c, d] = train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
+            let [a, b, c, d] =
+                train::seam_scores(&s.graph, &train::cut_seams(&s.graph, &cut), &s.labels);
             rows[2].1.push([a, b, c, d, ms]);
             if self.per_mesh {
                 let r = |k: usize| rows[k].1.last().copied().unwrap_or_default();
@@ -172,10 +189,19 @@ impl TrainSeamsArgs {
         );
         println!("| seams | precision | recall | F1 | islands ratio | ms (mean) | F1, meshes with artist seams |");
         println!("|---|---|---|---|---|---|---|");
-        let has: Vec<bool> = set.iter().map(|s| s.labels.iter().any(|l| *l == Some(true))).collect();
+        let has: Vec<bool> = set
+            .iter()
+            .map(|s| s.labels.iter().any(|l| *l == Some(true)))
+            .collect();
         for (name, r) in &rows {
             let med = |k: usize| train::median(r.iter().map(|x| x[k]).collect());
-            let f_seamed = train::median(r.iter().zip(&has).filter(|x| *x.1).map(|x| x.0[2]).collect());
+            let f_seamed = train::median(
+                r.iter()
+                    .zip(&has)
+                    .filter(|x| *x.1)
+                    .map(|x| x.0[2])
+                    .collect(),
+            );
             println!(
                 "| {name} | {:.3} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} |",
                 med(0),
@@ -218,13 +244,7 @@ impl TrainSeamsArgs {
             t0.elapsed().as_secs_f64()
         );
         let command = crate::command_line();
-        let commit = std::process::Command::new("git")
-            .args(["rev-parse", "HEAD"])
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-            .unwrap_or_default();
+        let commit = dreamuv::learned::train::git_commit();
         let meta = HashMap::from([
             ("train_command".to_string(), command.clone()),
             ("git_commit".to_string(), commit),
