@@ -460,6 +460,34 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
                 uf.union(corner(i, v), corner(j, v));
             }
         }
+        // a face without area (a sliver, a repeated corner) shares the UV vertices of the chart's other faces at
+        // its corners, as its edges may join nothing: it stays in its chart instead of becoming an island
+        let flat =
+            |f: u32| crate::mesh::tri_area_3d(&mesh.positions, &mesh.faces[f as usize]) == 0.0;
+        let mut first: HashMap<u32, u32> = HashMap::default();
+        for (i, &f) in members.iter().enumerate() {
+            if !flat(f) {
+                for (k, &v) in mesh.faces[f as usize].iter().enumerate() {
+                    first.entry(v).or_insert((i * 3 + k) as u32);
+                }
+            }
+        }
+        for (i, &f) in members.iter().enumerate() {
+            let t = mesh.faces[f as usize];
+            if flat(f) {
+                for (k, &v) in t.iter().enumerate() {
+                    if let Some(&c) = first.get(&v) {
+                        uf.union((i * 3 + k) as u32, c);
+                    }
+                }
+            }
+            // a face repeating a vertex repeats its UV vertex too (charts leave such faces out)
+            for (k, l) in [(0, 1), (1, 2), (0, 2)] {
+                if t[k] == t[l] {
+                    uf.union((i * 3 + k) as u32, (i * 3 + l) as u32);
+                }
+            }
+        }
         let mut id: HashMap<u32, u32> = HashMap::default();
         for (i, &f) in members.iter().enumerate() {
             let mut face = [0u32; 3];
@@ -607,5 +635,32 @@ mod tests {
         for c in charts::from_layout(&mesh, &layout, Connectivity::Edge) {
             assert_eq!(c.topology, Topology::Disk, "chart of faces {:?}", c.faces);
         }
+    }
+
+    #[test]
+    fn faces_without_area_share_their_charts_uv_vertices() {
+        // a quad, a face repeating vertex 1, and a collinear sliver on the quad's corner vertices
+        let p = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::Y,
+            Vec3::new(0.5, 0.0, 0.0),
+        ];
+        let tris = [[0, 1, 2], [0, 2, 3], [1, 1, 2], [0, 4, 1]];
+        let mesh = Mesh::from_triangles(&p, &tris, None).unwrap();
+        let cut = Cut {
+            charts: vec![vec![0, 1, 2, 3]],
+            slits: Vec::new(),
+        };
+        let l = cut_layout(&mesh, None, &cut);
+        // the repeated corner stays one UV vertex, and both zero-area faces use the quad's UV vertices
+        assert_eq!(l.faces[2][0], l.faces[2][1]);
+        assert_eq!(l.faces[2][0], l.faces[0][1]);
+        assert_eq!(l.faces[2][2], l.faces[0][2]);
+        assert_eq!(
+            [l.faces[3][0], l.faces[3][2]],
+            [l.faces[0][0], l.faces[0][1]]
+        );
     }
 }
