@@ -8,7 +8,7 @@
 //! | a glTF's external files (main file, URIs, embedded images) | [`io`] (`files.rs`) | [`io::main_file`], [`io::external_uris`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
-//! | no UVs (or unflattenable charts) → new seams | [`seams`] | [`seams::segment`], [`seams::seam_layout`] |
+//! | no UVs (or unflattenable charts) → new seams: learned (default) or heuristic | [`seams`] | [`seams::cut`], [`seams::SeamNet`], [`seams::cut_layout`], [`seams::segment`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
 //! | the learned flattener (feature `learned`; its options and `features` always) | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
 //! | training (native only) | [`learned`] | `learned::train::Trainer`, `learned::loss` |

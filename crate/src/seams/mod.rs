@@ -1,7 +1,18 @@
 //! Automatic seams: charts for a mesh without UVs, or for the pieces of a layout that cannot be flattened
-//! (closed, with handles, non-manifold).
+//! (closed, with handles, non-manifold). [`cut`] places them as [`SeamOptions::mode`] says: **learned** (the
+//! default) — the seam model ([`net`]) scores every edge of the [`graph`] and the [`execute`]or cuts along the
+//! likely seams, keeping every chart a disk that flattens validly, and hands the charts it cannot settle to the
+//! heuristic — or **heuristic**, the rules below. [`train`] (native, `learned` feature) trains the model.
 //!
-//! [`segment`] grows charts over the mesh's faces in the spirit of xatlas's chart growing: seeds in order of
+//! | module | what |
+//! |---|---|
+//! | here | [`SeamOptions`], [`SeamMode`], the heuristic [`segment`], [`seam_layout`] |
+//! | [`graph`] | [`EdgeGraph`]: edges, wing neighbours, per-edge features, the artists' seams as labels |
+//! | [`net`] | [`SeamNet`]: the weights (f16 safetensors, built in) and the forward pass |
+//! | [`execute`] | probabilities → [`Cut`] (charts and the cuts inside them), [`cut`], [`cut_layout`] |
+//! | `train` | the candle trainer behind `dreamuv train-seams`, per-mesh seam scores |
+//!
+//! The heuristic: [`segment`] grows charts over the mesh's faces in the spirit of xatlas's chart growing: seeds in order of
 //! decreasing face area, each chart grown best-first by how far a neighbour's normal deviates from the chart's
 //! area-weighted mean normal, with a bonus for faces that share more than one edge with the chart (rounder,
 //! straighter boundaries). A face joins only while its normal stays within [`SeamOptions::max_angle`] of the
@@ -21,7 +32,7 @@
 //!
 //! | item | what |
 //! |---|---|
-//! | [`SeamOptions`] | the angles and the chart cap |
+//! | [`SeamOptions`] | the mode, the angles, the chart cap, the learned executor's threshold and bound |
 //! | [`segment`] | faces → charts (lists of face ids), each a disk |
 //! | [`seam_layout`] | the charts as a [`UvLayout`] whose UV vertices are split along the seams (UVs zero) |
 //!
