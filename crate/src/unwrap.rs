@@ -62,7 +62,7 @@
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use crate::charts::{self, Chart, Connectivity};
+use crate::charts::{self, Chart, Connectivity, Patch};
 use crate::classic;
 #[cfg(feature = "learned")]
 use crate::learned;
@@ -419,7 +419,8 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut
             continue;
         }
         let fixed = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
-            .is_ok_and(|r| r.after.flipped == 0);
+            .is_ok_and(|r| r.after.flipped == 0)
+            || snap_slivers(&patch, uv);
         if !fixed {
             warnings.push(format!(
                 "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
@@ -427,6 +428,68 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut
             ));
         }
     }
+}
+
+/// The last resort for triangles that flip when a packed chart is rounded to f32 (slivers, often on the
+/// boundary, where re-solving the interior cannot move them): reflect one corner of a flipped triangle across
+/// the line through its other two (a move of the order of the sliver's height, far below the padding), kept
+/// only where the chart's flips go down and nothing else gets worse. Whether the chart ends with no flip.
+fn snap_slivers(patch: &Patch, uv: &mut [Vec2]) -> bool {
+    let tris = patch.triangles();
+    let area = |uv: &[Vec2], t: &[u32; 3]| -> f64 {
+        let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
+        (b - a).perp_dot(c - a)
+    };
+    for _ in 0..16 {
+        let Ok(before) = post::check(patch, uv) else {
+            return false;
+        };
+        if before.flipped == 0 {
+            return true;
+        }
+        let sign = tris.iter().map(|t| area(uv, t)).sum::<f64>().signum();
+        let mut improved = false;
+        'faces: for t in tris {
+            if area(uv, t) * sign >= 0.0 {
+                continue;
+            }
+            // each corner reflected across the line through the other two, the smallest move (the apex) first
+            let mut moves: Vec<(f64, usize, Vec2)> = (0..3)
+                .filter_map(|k| {
+                    let v = t[k] as usize;
+                    let a = uv[t[(k + 1) % 3] as usize].as_dvec2();
+                    let b = uv[t[(k + 2) % 3] as usize].as_dvec2();
+                    let (p, d) = (uv[v].as_dvec2(), b - a);
+                    if d.length_squared() == 0.0 {
+                        return None;
+                    }
+                    let foot = a + d * ((p - a).dot(d) / d.length_squared());
+                    Some(((p - foot).length(), v, (2.0 * foot - p).as_vec2()))
+                })
+                .collect();
+            moves.sort_by(|x, y| x.0.total_cmp(&y.0));
+            for (_, v, to) in moves {
+                let old = uv[v];
+                uv[v] = to;
+                match post::check(patch, uv) {
+                    Ok(after)
+                        if after.flipped < before.flipped
+                            && after.crossings <= before.crossings
+                            && after.non_finite == 0
+                            && after.extra_positive_loops <= before.extra_positive_loops =>
+                    {
+                        improved = true;
+                        break 'faces;
+                    }
+                    _ => uv[v] = old,
+                }
+            }
+        }
+        if !improved {
+            return false;
+        }
+    }
+    post::check(patch, uv).is_ok_and(|v| v.flipped == 0)
 }
 
 /// Run [`post::finalize`] on one flattened chart; a repair or a failure becomes a warning naming the chart.
@@ -739,6 +802,29 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_flipped_boundary_sliver_is_snapped_back() {
+        // a unit square and a sliver hanging below its bottom edge, every vertex on the boundary (so re-solving
+        // the interior cannot move it); in UV the sliver's apex sits just above the edge: flipped
+        let p = [
+            glam::Vec3::ZERO,
+            glam::Vec3::X,
+            glam::Vec3::new(1.0, 1.0, 0.0),
+            glam::Vec3::Y,
+            glam::Vec3::new(0.5, -1e-3, 0.0),
+        ];
+        let t = [[0, 1, 2], [0, 2, 3], [0, 4, 1]];
+        let patch = Patch::new(0, &p, &t).unwrap();
+        let mut uv: Vec<Vec2> = p.iter().map(|q| Vec2::new(q.x, q.y)).collect();
+        uv[4] = Vec2::new(0.5, 1e-6);
+        assert_eq!(post::check(&patch, &uv).unwrap().flipped, 1);
+        let interior = post::finalize(&patch, &mut uv.clone(), &FinalizeOptions::INTERIOR_ONLY);
+        assert!(!interior.is_ok_and(|r| r.after.flipped == 0));
+        assert!(snap_slivers(&patch, &mut uv));
+        assert!(post::check(&patch, &uv).unwrap().is_valid());
+        assert!((uv[4] - Vec2::new(0.5, -1e-6)).length() < 1e-9);
+    }
 
     /// A 6x6 grid on a quarter cylinder, with UVs: one chart.
     fn bent_grid() -> Mesh {
