@@ -356,9 +356,7 @@ fn real_meshes_with_their_uvs_stripped_unwrap_validly_and_export() {
 /// Every mesh of the dataset's test split with its UVs stripped (`--reseam`) unwraps without error, with no
 /// flipped triangle and no overlap, and its GLB passes the Khronos validator. Needs the dataset (set
 /// `DREAMUV_DATASET`, default `../shared/datasets/oad` beside the repository) and a few minutes:
-/// `cargo test --release --test seams -- --ignored`. It runs the default, learned seams; on them two test meshes
-/// (`helmet__hele_boeotian_c`, `gaul_stable`) still get one sliver triangle that flips when its chart is rounded
-/// to the packed coordinates, which the re-check after packing cannot repair inside the chart's boundary.
+/// `cargo test --release --test seams -- --ignored`. It runs the default, learned seams.
 #[test]
 #[ignore]
 fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
