@@ -161,6 +161,26 @@ pub fn quarter_cylinder(na: usize, nz: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     (p, grid_tris(na, nz))
 }
 
+/// The closed unit cube [0,1]³, two triangles per side, outward winding.
+pub fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let p = (0..8)
+        .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (p, t)
+}
+
 /// A regular-ish closed tetrahedron, outward winding.
 pub fn tetrahedron() -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let p = vec![

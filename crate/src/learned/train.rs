@@ -136,6 +136,33 @@ pub fn split_files(dataset: &Path, split: &str) -> Result<Vec<String>> {
     Ok(files)
 }
 
+/// `f` of every item, on `threads` threads (each takes the next item as it finishes one), in input order.
+pub fn par_map<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(&T) -> R + Sync,
+) -> Result<Vec<R>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let parts = std::sync::Mutex::new(Vec::with_capacity(items.len()));
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(item) = items.get(i) else { break };
+                let r = f(item);
+                if let Ok(mut p) = parts.lock() {
+                    p.push((i, r));
+                }
+            });
+        }
+    });
+    let mut parts = parts
+        .into_inner()
+        .map_err(|_| Error::Internal("loader thread panicked".into()))?;
+    parts.sort_by_key(|p| p.0);
+    Ok(parts.into_iter().map(|p| p.1).collect())
+}
+
 /// The checkout's commit (`git rev-parse HEAD`), empty where there is none.
 pub fn git_commit() -> String {
     std::process::Command::new("git")
@@ -160,29 +187,12 @@ pub fn load_charts(
         .iter()
         .map(|p| dataset.join(p))
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let parts = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(f) = files.get(i) else { break };
-                let r = charts_of_file(f, cfg);
-                if let Ok(mut p) = parts.lock() {
-                    p.push((i, r));
-                }
-            });
-        }
-    });
-    let mut parts = parts
-        .into_inner()
-        .map_err(|_| Error::Internal("loader thread panicked".into()))?;
-    parts.sort_by_key(|p| p.0);
+    let parts = par_map(&files, threads, |f| charts_of_file(f, cfg))?;
     let mut set = ChartSet {
         meshes: files.len(),
         ..Default::default()
     };
-    for (_, (charts, dropped)) in parts {
+    for (charts, dropped) in parts {
         set.charts.extend(charts);
         for (k, v) in dropped {
             *set.dropped.entry(k).or_default() += v;

@@ -150,8 +150,6 @@ struct Exec<'a> {
     cut: Vec<bool>,
     /// Per edge: must stay cut.
     hard: Vec<bool>,
-    /// Per welded vertex, its edges.
-    vertex_edges: HashMap<u32, Vec<u32>>,
 }
 
 impl<'a> Exec<'a> {
@@ -166,11 +164,6 @@ impl<'a> Exec<'a> {
                             != mesh.face_primitive(g.faces[h as usize] as usize))
             })
             .collect();
-        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::default();
-        for (e, &[a, b]) in g.edges.iter().enumerate() {
-            vertex_edges.entry(a).or_default().push(e as u32);
-            vertex_edges.entry(b).or_default().push(e as u32);
-        }
         Exec {
             mesh,
             g,
@@ -178,7 +171,6 @@ impl<'a> Exec<'a> {
             opts,
             cut: hard.clone(),
             hard,
-            vertex_edges,
         }
     }
 
@@ -202,7 +194,7 @@ impl<'a> Exec<'a> {
             if degree.get(&v) != Some(&1) {
                 continue;
             }
-            let Some(&e) = self.vertex_edges[&v]
+            let Some(&e) = self.g.vertex_edges[&v]
                 .iter()
                 .find(|&&e| self.cut[e as usize])
             else {
@@ -329,14 +321,7 @@ impl<'a> Exec<'a> {
             out.push(faces);
             return;
         }
-        // the model is unsure here: the heuristic cuts these faces (its charts' seams replace any cut inside)
-        for &f in &faces {
-            for &e in &self.g.face_edges[f as usize] {
-                if e != u32::MAX {
-                    self.cut[e as usize] = true;
-                }
-            }
-        }
+        // the model is unsure here: the heuristic cuts these faces (its charts bring their own seams)
         heuristic.push(faces);
     }
 

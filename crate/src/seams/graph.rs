@@ -87,6 +87,8 @@ pub struct EdgeGraph {
     pub face_edges: Vec<[u32; 3]>,
     /// Per edge, more than two faces or two faces the same way round.
     pub non_manifold: Vec<bool>,
+    /// Per welded vertex of the graph, its edges.
+    pub vertex_edges: HashMap<u32, Vec<u32>>,
 }
 
 impl EdgeGraph {
@@ -154,7 +156,13 @@ impl EdgeGraph {
                 *s = e as u32;
             }
         }
+        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::default();
+        for (e, &[a, b]) in edges.iter().enumerate() {
+            vertex_edges.entry(a).or_default().push(e as u32);
+            vertex_edges.entry(b).or_default().push(e as u32);
+        }
         EdgeGraph {
+            vertex_edges,
             faces: faces.to_vec(),
             edges,
             edge_faces,
@@ -266,12 +274,8 @@ impl EdgeGraph {
             / n as f64;
         let mean_len = mean_len.max(1e-12);
         let mean_area = (area.iter().sum::<f64>() / nf.max(1) as f64).max(1e-24);
-        // vertices: angle sums, valence, boundary
-        let nv = mesh.positions.len();
-        let mut angle_sum = vec![0f64; nv];
-        let mut valence = vec![0u32; nv];
-        let mut on_boundary = vec![false; nv];
-        let mut vertex_edges: Vec<Vec<u32>> = vec![Vec::new(); nv];
+        // vertices: angle sums; valence and boundary from their edges
+        let mut angle_sum: HashMap<u32, f64> = HashMap::default();
         for (l, &f) in self.faces.iter().enumerate() {
             let t = mesh.faces[f as usize];
             if area[l] == 0.0 {
@@ -279,26 +283,19 @@ impl EdgeGraph {
             }
             for k in 0..3 {
                 let (a, b, c) = (pos(t[k]), pos(t[(k + 1) % 3]), pos(t[(k + 2) % 3]));
-                angle_sum[t[k] as usize] += (b - a).angle_between(c - a);
+                *angle_sum.entry(t[k]).or_default() += (b - a).angle_between(c - a);
             }
         }
-        for (e, &[a, b]) in self.edges.iter().enumerate() {
-            valence[a as usize] += 1;
-            valence[b as usize] += 1;
-            if !self.interior[e] {
-                on_boundary[a as usize] = true;
-                on_boundary[b as usize] = true;
-            }
-            vertex_edges[a as usize].push(e as u32);
-            vertex_edges[b as usize].push(e as u32);
-        }
+        let edges_at = |v: u32| self.vertex_edges.get(&v).map_or(&[][..], Vec::as_slice);
+        let valence = |v: u32| edges_at(v).len();
+        let on_boundary = |v: u32| edges_at(v).iter().any(|&e| !self.interior[e as usize]);
         let curvature = |v: u32| -> f64 {
-            let full = if on_boundary[v as usize] {
+            let full = if on_boundary(v) {
                 std::f64::consts::PI
             } else {
                 std::f64::consts::TAU
             };
-            (full - angle_sum[v as usize]) / std::f64::consts::PI
+            (full - angle_sum.get(&v).copied().unwrap_or(0.0)) / std::f64::consts::PI
         };
         // dihedral angles (radians, signed: + convex, - concave)
         let dihedral: Vec<f64> = (0..n)
@@ -401,7 +398,7 @@ impl EdgeGraph {
             // the crease line through each endpoint: the other edge there most nearly continuing this one
             let chain = |v: u32, away: DVec3| -> (f64, f64) {
                 let mut best = (f64::NEG_INFINITY, 0.0);
-                for &o in &vertex_edges[v as usize] {
+                for &o in edges_at(v) {
                     if o as usize == e {
                         continue;
                     }
@@ -464,9 +461,9 @@ impl EdgeGraph {
                 plane_dist,
                 on_plane as u8 as f64,
                 mirror as u8 as f64,
-                (valence[a as usize].min(valence[b as usize]) as f64 / 8.0).min(2.0),
-                (valence[a as usize].max(valence[b as usize]) as f64 / 8.0).min(2.0),
-                (on_boundary[a as usize] as u8 + on_boundary[b as usize] as u8) as f64 / 2.0,
+                (valence(a).min(valence(b)) as f64 / 8.0).min(2.0),
+                (valence(a).max(valence(b)) as f64 / 8.0).min(2.0),
+                (on_boundary(a) as u8 + on_boundary(b) as u8) as f64 / 2.0,
                 curvature(a).abs().max(curvature(b).abs()).min(2.0),
                 (curvature(a) + curvature(b)).clamp(-2.0, 2.0),
                 wing_max / pi,
@@ -600,22 +597,8 @@ mod tests {
     use glam::{Vec2, Vec3};
 
     fn cube() -> Mesh {
-        let p: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let tris: Vec<[u32; 3]> = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
-        Mesh::from_triangles(&p, &tris, None).unwrap()
+        let (p, t) = crate::classic::testmesh::cube();
+        Mesh::from_triangles(&p, &t, None).unwrap()
     }
 
     #[test]

@@ -14,10 +14,11 @@
 //! | [`load_split`] | manifest split → samples (on threads) |
 //! | [`TrainOptions`] | width, rounds, epochs, learning rate, batch size, seed |
 //! | [`train`] | the training run, with a log line per epoch |
-//! | [`edge_f1`] | per-mesh precision, recall and F1 of thresholded probabilities against the labels |
+//! | [`edge_f1`], [`seam_scores`] | per-mesh precision, recall and F1 (and islands ratio) against the labels |
+//! | [`load_split_meshes`] | [`load_split`] with the meshes kept (for scoring an executor) |
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{linear, Linear, Module, Optimizer, VarBuilder, VarMap};
@@ -60,30 +61,37 @@ impl SeamSample {
 /// The manifest rows of `split` as samples (meshes that fail to load or have no UVs are left out and
 /// counted in the second value).
 pub fn load_split(dataset: &Path, split: &str, threads: usize) -> Result<(Vec<SeamSample>, usize)> {
+    let (kept, failed) = load(dataset, split, threads, |f, m| SeamSample::of_mesh(f, &m))?;
+    Ok((kept, failed))
+}
+
+/// [`load_split`] keeping each sample's mesh too (what scoring an executor needs).
+pub fn load_split_meshes(
+    dataset: &Path,
+    split: &str,
+    threads: usize,
+) -> Result<(Vec<(SeamSample, crate::Mesh)>, usize)> {
+    load(dataset, split, threads, |f, m| {
+        Ok((SeamSample::of_mesh(f, &m)?, m))
+    })
+}
+
+/// Every file of `split`, read and turned into `make(name, mesh)` on threads; the failures counted.
+fn load<R: Send>(
+    dataset: &Path,
+    split: &str,
+    threads: usize,
+    make: impl Fn(String, crate::Mesh) -> Result<R> + Sync,
+) -> Result<(Vec<R>, usize)> {
     let files = crate::learned::train::split_files(dataset, split)?;
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let parts = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(f) = files.get(i) else { break };
-                let r = std::fs::read(dataset.join(f))
-                    .map_err(Error::from)
-                    .and_then(|b| crate::io::load(&b, &Default::default()))
-                    .and_then(|a| SeamSample::of_mesh(f.clone(), &a.mesh));
-                if let Ok(mut p) = parts.lock() {
-                    p.push((i, r));
-                }
-            });
-        }
-    });
-    let mut parts = parts
-        .into_inner()
-        .map_err(|_| Error::Internal("loader thread panicked".into()))?;
-    parts.sort_by_key(|p| p.0);
-    let failed = parts.iter().filter(|p| p.1.is_err()).count();
-    Ok((parts.into_iter().filter_map(|p| p.1.ok()).collect(), failed))
+    let parts = crate::learned::train::par_map(&files, threads, |f| {
+        std::fs::read(dataset.join(f))
+            .map_err(Error::from)
+            .and_then(|b| crate::io::load(&b, &Default::default()))
+            .and_then(|a| make(f.clone(), a.mesh))
+    })?;
+    let failed = parts.iter().filter(|p| p.is_err()).count();
+    Ok((parts.into_iter().filter_map(|p| p.ok()).collect(), failed))
 }
 
 /// Options of [`train`].
@@ -353,11 +361,6 @@ pub fn seam_scores(graph: &EdgeGraph, seam: &[bool], labels: &[Option<bool>]) ->
     ]
 }
 
-/// Median of a list (NaN when empty; [`crate::metrics::median`]).
-pub fn median(v: Vec<f64>) -> f64 {
-    crate::metrics::median(&v)
-}
-
 /// Thresholds tried on val.
 pub const THRESHOLDS: [f32; 13] = [
     0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95,
@@ -377,7 +380,7 @@ pub fn validate(net: &SeamNet, samples: &[SeamSample]) -> Vec<(f32, f64)> {
                 .zip(&probs)
                 .map(|(s, p)| edge_f1(p, &s.labels, t).2)
                 .collect();
-            (t, median(f))
+            (t, crate::metrics::median(&f))
         })
         .collect()
 }
@@ -395,83 +398,20 @@ fn export(
         .data()
         .lock()
         .map_err(|_| Error::Internal("var map lock".into()))?;
-    let mut tensors: Vec<(String, Tensor)> = data
+    let mut tensors: HashMap<String, Tensor> = data
         .iter()
         .map(|(k, v)| Ok((k.clone(), v.as_tensor().to_dtype(dt).map_err(ce)?)))
         .collect::<Result<_>>()?;
     drop(data);
-    let dev = Device::Cpu;
     for (name, v) in [("input.mean", mean), ("input.std", std)] {
-        tensors.push((
-            name.to_string(),
-            Tensor::from_slice(v, FEATURES, &dev)
-                .and_then(|t| t.to_dtype(dt))
-                .map_err(ce)?,
-        ));
+        let t = Tensor::from_slice(v, FEATURES, &Device::Cpu)
+            .and_then(|t| t.to_dtype(dt))
+            .map_err(ce)?;
+        tensors.insert(name.to_string(), t);
     }
-    tensors.sort_by(|a, b| a.0.cmp(&b.0));
-    let owned: Vec<(String, SafeView)> = tensors
-        .iter()
-        .map(|(k, t)| Ok((k.clone(), SafeView::new(t)?)))
-        .collect::<Result<_>>()?;
-    safetensors::serialize(
-        owned.iter().map(|(k, v)| (k.as_str(), v)),
-        Some(meta.clone()),
-    )
-    .map_err(|e| Error::Internal(format!("seam weights: {e}")))
-}
-
-/// A tensor's bytes for `safetensors::serialize`.
-struct SafeView {
-    dtype: safetensors::Dtype,
-    shape: Vec<usize>,
-    bytes: Vec<u8>,
-}
-
-impl SafeView {
-    fn new(t: &Tensor) -> Result<SafeView> {
-        let shape = t.dims().to_vec();
-        let flat = t.flatten_all().map_err(ce)?;
-        let (dtype, bytes) = match t.dtype() {
-            DType::F16 => (
-                safetensors::Dtype::F16,
-                flat.to_vec1::<half::f16>()
-                    .map_err(ce)?
-                    .iter()
-                    .flat_map(|x| x.to_le_bytes())
-                    .collect(),
-            ),
-            _ => (
-                safetensors::Dtype::F32,
-                flat.to_dtype(DType::F32)
-                    .and_then(|f| f.to_vec1::<f32>())
-                    .map_err(ce)?
-                    .iter()
-                    .flat_map(|x| x.to_le_bytes())
-                    .collect(),
-            ),
-        };
-        Ok(SafeView {
-            dtype,
-            shape,
-            bytes,
-        })
-    }
-}
-
-impl safetensors::View for &SafeView {
-    fn dtype(&self) -> safetensors::Dtype {
-        self.dtype
-    }
-    fn shape(&self) -> &[usize] {
-        &self.shape
-    }
-    fn data(&self) -> std::borrow::Cow<'_, [u8]> {
-        std::borrow::Cow::Borrowed(&self.bytes)
-    }
-    fn data_len(&self) -> usize {
-        self.bytes.len()
-    }
+    // candle's tensors are safetensors views: the file is written in name order
+    safetensors::serialize(&tensors, Some(meta.clone()))
+        .map_err(|e| Error::Internal(format!("seam weights: {e}")))
 }
 
 /// Deterministic initial weights from `rng` (uniform in ±1/√fan-in, as the usual linear init), in name order.
@@ -656,11 +596,6 @@ pub fn train(
         best: (epoch, f1),
         log: lines,
     })
-}
-
-/// Where the dataset file of a sample is.
-pub fn sample_path(dataset: &Path, s: &SeamSample) -> PathBuf {
-    dataset.join(&s.name)
 }
 
 #[cfg(test)]

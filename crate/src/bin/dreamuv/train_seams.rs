@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::PathBuf;
 
+use dreamuv::metrics::median;
 use dreamuv::seams::train::{self, TrainOptions};
 use dreamuv::Result;
 
@@ -59,12 +60,8 @@ pub struct TrainSeamsArgs {
 impl TrainSeamsArgs {
     fn evaluate(&self, weights: &std::path::Path) -> Result<()> {
         use dreamuv::seams::{self, SeamOptions};
-        let (set, failed) = train::load_split(&self.data, &self.split, self.threads)?;
-        let mut meshes = Vec::new();
-        for s in &set {
-            let bytes = std::fs::read(self.data.join(&s.name))?;
-            meshes.push(dreamuv::io::load(&bytes, &Default::default())?.mesh);
-        }
+        let (loaded, failed) = train::load_split_meshes(&self.data, &self.split, self.threads)?;
+        let (set, meshes): (Vec<_>, Vec<_>) = loaded.into_iter().unzip();
         // what the labels hold that geometry alone does not decide: cuts on the mirror plane, and the seams of
         // islands laid out mirrored (copies overlaid on their twin)
         let (mut all_seams, mut on_plane, mut mirrored) = (0usize, 0usize, 0usize);
@@ -194,13 +191,13 @@ impl TrainSeamsArgs {
             .map(|s| s.labels.iter().any(|l| *l == Some(true)))
             .collect();
         for (name, r) in &rows {
-            let med = |k: usize| train::median(r.iter().map(|x| x[k]).collect());
-            let f_seamed = train::median(
-                r.iter()
+            let med = |k: usize| median(&r.iter().map(|x| x[k]).collect::<Vec<_>>());
+            let f_seamed = median(
+                &r.iter()
                     .zip(&has)
                     .filter(|x| *x.1)
                     .map(|x| x.0[2])
-                    .collect(),
+                    .collect::<Vec<_>>(),
             );
             println!(
                 "| {name} | {:.3} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} |",
