@@ -62,7 +62,9 @@ mod seams;
 mod stats;
 
 pub use artist::artist_rmse;
-pub use seams::{interior_edges, position_key, seam_edges, seam_scores, EdgeKey, SeamScores};
+pub use seams::{
+    interior_edges, position_key, precision_recall_f1, seam_edges, seam_scores, EdgeKey, SeamScores,
+};
 pub use stats::{mean_weighted, median, median_weighted, share};
 
 use glam::{DVec2, DVec3, Vec2, Vec3};

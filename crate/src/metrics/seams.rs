@@ -99,6 +99,19 @@ fn seams_of(
     (uses.into_keys().collect(), seams)
 }
 
+/// Precision, recall and F1 of `method` predicted seams of which `both` are the artist's, against `artist`
+/// artist seams: an empty set counts 1 for its ratio (METRICS.md); F1 is 0 when both ratios are.
+pub fn precision_recall_f1(both: usize, method: usize, artist: usize) -> (f64, f64, f64) {
+    let ratio = |n: usize| if n == 0 { 1.0 } else { both as f64 / n as f64 };
+    let (p, r) = (ratio(method), ratio(artist));
+    let f1 = if p + r > 0.0 {
+        2.0 * p * r / (p + r)
+    } else {
+        0.0
+    };
+    (p, r, f1)
+}
+
 /// How a method's seams and islands compare with the artist's (METRICS.md, protocol B).
 ///
 /// Only edges interior in both meshes count. `precision` is 1 when the method cuts no seam, `recall` 1 when
@@ -149,14 +162,8 @@ pub fn seam_scores(
     let (ai, as_) = seams_of(&artist_mesh.positions, &artist_mesh.faces, artist_layout);
     let ms: HashSet<&EdgeKey> = ms.iter().filter(|e| ai.contains(*e)).collect();
     let as_: HashSet<&EdgeKey> = as_.iter().filter(|e| mi.contains(*e)).collect();
-    let both = ms.intersection(&as_).count() as f64;
-    let ratio = |n: usize| if n == 0 { 1.0 } else { both / n as f64 };
-    let (precision, recall) = (ratio(ms.len()), ratio(as_.len()));
-    let f1 = if precision + recall > 0.0 {
-        2.0 * precision * recall / (precision + recall)
-    } else {
-        0.0
-    };
+    let (precision, recall, f1) =
+        precision_recall_f1(ms.intersection(&as_).count(), ms.len(), as_.len());
     let islands = super::island_ids(&method_layout.uv, &method_layout.faces).1;
     let artist_islands = super::island_ids(&artist_layout.uv, &artist_layout.faces).1;
     SeamScores {

@@ -285,27 +285,7 @@ pub fn edge_f1(prob: &[f32], labels: &[Option<bool>], threshold: f32) -> (f64, f
         pred += cut as usize;
         art += *l as usize;
     }
-    prf(tp, pred, art)
-}
-
-/// Precision, recall and F1 from counts (an empty set counts 1 for its ratio).
-pub fn prf(tp: usize, pred: usize, art: usize) -> (f64, f64, f64) {
-    let p = if pred == 0 {
-        1.0
-    } else {
-        tp as f64 / pred as f64
-    };
-    let r = if art == 0 {
-        1.0
-    } else {
-        tp as f64 / art as f64
-    };
-    let f = if p + r > 0.0 {
-        2.0 * p * r / (p + r)
-    } else {
-        0.0
-    };
-    (p, r, f)
+    crate::metrics::precision_recall_f1(tp, pred, art)
 }
 
 /// Per edge of `graph`, whether `cut` makes it a seam (its faces in different charts, or a cut inside one).
@@ -352,7 +332,7 @@ pub fn seam_scores(graph: &EdgeGraph, seam: &[bool], labels: &[Option<bool>]) ->
             art += artist[e] as usize;
         }
     }
-    let (p, r, f) = prf(tp, pred, art);
+    let (p, r, f) = crate::metrics::precision_recall_f1(tp, pred, art);
     [
         p,
         r,
