@@ -379,7 +379,8 @@ pub const MESH_BUCKETS: [(&str, usize, usize); 3] = [
 /// the mesh), where seam recall is not 1 by default.
 pub const ARTIST_SEAMS_GROUP: &str = "artist has seams";
 
-/// Groups by the artist's chart (protocol A): flip-free, or with mirror folds ([`Sample::artist_folded`]).
+/// Groups by the artist's chart (protocol A): flip-free, or with mirror folds ([`Sample::artist_folded`]); the
+/// tables also split each group by [`BUCKETS`] (bucket names `"<group> <size>"`, e.g. `"artist flip-free >=40"`).
 pub const ARTIST_GROUPS: [(&str, bool); 2] = [("artist flip-free", false), ("artist folded", true)];
 
 /// Aggregates of one method over samples.
@@ -546,11 +547,19 @@ fn row(samples: &[&Sample], protocol: Protocol) -> Row {
             .map(|&(name, lo, hi)| {
                 let f: Box<dyn Fn(&Sample) -> bool> =
                     Box::new(move |s| s.triangles >= lo && s.triangles < hi);
-                (name, f)
+                (name.to_string(), f)
             })
             .chain(ARTIST_GROUPS.iter().map(|&(name, folded)| {
                 let f: Box<dyn Fn(&Sample) -> bool> = Box::new(move |s| s.artist_folded == folded);
-                (name, f)
+                (name.to_string(), f)
+            }))
+            .chain(ARTIST_GROUPS.iter().flat_map(|&(group, folded)| {
+                BUCKETS.iter().map(move |&(size, lo, hi)| {
+                    let f: Box<dyn Fn(&Sample) -> bool> = Box::new(move |s| {
+                        s.artist_folded == folded && s.triangles >= lo && s.triangles < hi
+                    });
+                    (format!("{group} {size}"), f)
+                })
             }));
         for (name, keep) in groups {
             let b: Vec<&Sample> = samples.iter().copied().filter(|s| keep(s)).collect();
@@ -749,11 +758,19 @@ impl Table {
                     ARTIST_GROUPS.map(|g| g.0).to_vec(),
                 ),
             ];
-            for (title, names) in tables {
+            let tables = tables.map(|(t, n)| (t, n.iter().map(|x| x.to_string()).collect::<Vec<_>>()));
+            let by_both = (
+                "By the artist's chart and size** (medians; judge large charts on the flip-free ones)",
+                ARTIST_GROUPS
+                    .iter()
+                    .flat_map(|g| BUCKETS.iter().map(move |b| format!("{} {}", g.0, b.0)))
+                    .collect::<Vec<_>>(),
+            );
+            for (title, names) in tables.into_iter().chain([by_both]) {
                 s += &format!("**{title}\n\n| method | group | charts | pack | artist_rmse | e_conf | s_rect | share with a flip |\n|---|---|---|---|---|---|---|---|\n");
                 for (m, r) in &self.rows {
                     for b in &names {
-                        if let Some(e) = r.buckets.get(*b) {
+                        if let Some(e) = r.buckets.get(b) {
                             let g = |k: &str| e.get(k).copied().unwrap_or(f64::NAN);
                             s += &format!(
                                 "| {m} | {b} | {} | {} | {} | {} | {} | {} |\n",

@@ -52,6 +52,7 @@ mod dense;
 mod error;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod eval;
+pub mod gnn;
 pub mod io;
 pub mod learned;
 mod mesh;
@@ -63,6 +64,7 @@ pub mod rectify;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod seams;
+pub mod straighten;
 pub mod unwrap;
 
 /// The vector types of the API (`Vec2`, `Vec3`), re-exported so callers use the same version.

@@ -1,8 +1,9 @@
 //! What a method is: a value that says how one chart is flattened.
 //!
 //! A [`Method`] is data, not code: the [`Flattener`] that solves the chart, then whether the island is
-//! rotated to its minimum-area box (`align`) and whether its boundary is straightened ([`crate::rectify`],
-//! `rectify`). The named methods of the tables (`lscm+align`, `model+rectify`, ...) are constants of this
+//! rotated to its minimum-area box (`align`) and whether its boundary is straightened, by fixed rules
+//! ([`crate::rectify`], `rectify`) or where the boundary model says the artist would ([`crate::straighten`],
+//! `straighten`). The named methods of the tables (`lscm+align`, `model+rectify`, ...) are constants of this
 //! type ([`Method::ALL`]); any other combination parses from its name too (`abf+rectify`, `harmonic+align`).
 //! Everything else that describes a whole unwrap (where the seams come from, sampler settings, packing)
 //! sits beside it in [`crate::UnwrapOptions`], and [`crate::unwrap`] runs the stages.
@@ -10,14 +11,15 @@
 //! | item | what |
 //! |---|---|
 //! | [`Method`], [`Flattener`] | the value and its parts |
-//! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify |
-//! | [`Method::shape`] | the stages after solving (align, rectify), shared with the learned flattener |
-//! | [`rectify_or_keep`] | the rectifying methods' step, which keeps the input where rectification is refused |
+//! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify or straighten |
+//! | [`Method::shape`] | the stages after solving (align, rectify or straighten), shared with the learned flattener |
+//! | [`rectify_or_keep`], [`straighten_or_keep`] | those steps, keeping the input where they are refused |
 //!
 //! ```
 //! use dreamuv::{Flattener, Method};
 //! let m: Method = "abf+rectify".parse().unwrap();
-//! assert_eq!((m.flattener, m.align, m.rectify), (Flattener::Abf, true, true));
+//! assert_eq!((m.flattener, m.align, m.rectify, m.straighten), (Flattener::Abf, true, true, false));
+//! assert_eq!("lscm+straighten".parse::<Method>().unwrap(), Method::LSCM_STRAIGHTEN);
 //! assert_eq!(Method::LSCM_RECTIFY.name(), "lscm+rectify");
 //! assert_eq!("lscm+align".parse::<Method>().unwrap(), Method::LSCM_ALIGN);
 //! ```
@@ -31,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::charts::{Chart, Patch};
 use crate::classic;
 use crate::rectify::{self, RectifyOptions};
+use crate::straighten;
 use crate::{Error, Result};
 
 /// What solves a chart's layout.
@@ -84,6 +87,9 @@ pub struct Method {
     /// Straighten the boundary into axis-aligned runs ([`crate::rectify`]) where that keeps the chart valid and
     /// packs it better; implies `align`.
     pub rectify: bool,
+    /// Straighten the boundary runs the boundary model picks, exactly ([`crate::straighten`]), where that keeps
+    /// the chart valid; implies `align`, excludes `rectify`.
+    pub straighten: bool,
 }
 
 impl Default for Method {
@@ -97,6 +103,7 @@ const fn method(flattener: Flattener, align: bool, rectify: bool) -> Method {
         flattener,
         align,
         rectify,
+        straighten: false,
     }
 }
 
@@ -120,40 +127,50 @@ impl Method {
     /// The model's layout, then straightened as for `lscm+rectify` (kept only where that stays valid and packs
     /// better); needs weights.
     pub const MODEL_RECTIFY: Method = method(Flattener::Model, true, true);
+    /// LSCM, aligned, then the boundary runs the boundary model picks made straight by LSCM with those runs
+    /// as exact constraints ([`crate::straighten`]), kept where the result is valid.
+    pub const LSCM_STRAIGHTEN: Method = Method {
+        straighten: true,
+        ..method(Flattener::Lscm, true, false)
+    };
 
     /// The named methods, in table order.
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
         Method::HARMONIC,
         Method::ABF,
         Method::LSCM_RECTIFY,
+        Method::LSCM_STRAIGHTEN,
         Method::MODEL,
         Method::MODEL_RECTIFY,
     ];
 
-    /// The named methods that need no weights.
-    pub const CLASSICAL: [Method; 6] = [
+    /// The named methods that need no flow-model weights (the boundary model of `lscm+straighten` is built in).
+    pub const CLASSICAL: [Method; 7] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
         Method::HARMONIC,
         Method::ABF,
         Method::LSCM_RECTIFY,
+        Method::LSCM_STRAIGHTEN,
     ];
 
     /// The named learned methods.
     pub const LEARNED: [Method; 2] = [Method::MODEL, Method::MODEL_RECTIFY];
 
     /// The name used on the command line, in JSON and in tables: the named method's name, else
-    /// `flattener[+align][+rectify]`.
+    /// `flattener[+align|+rectify|+straighten]`.
     pub fn name(self) -> String {
         if let Some(n) = self.preset_name() {
             return n.to_string();
         }
         let mut s = self.flattener.name().to_string();
-        if self.rectify {
+        if self.straighten {
+            s += "+straighten";
+        } else if self.rectify {
             s += "+rectify";
         } else if self.align {
             s += "+align";
@@ -169,6 +186,7 @@ impl Method {
             Method::HARMONIC => "harmonic",
             Method::ABF => "abf",
             Method::LSCM_RECTIFY => "lscm+rectify",
+            Method::LSCM_STRAIGHTEN => "lscm+straighten",
             Method::MODEL => "model",
             Method::MODEL_RECTIFY => "model+rectify",
             _ => return None,
@@ -205,13 +223,15 @@ impl Method {
         }
     }
 
-    /// The stages after solving, on a layout at 3D scale: align to the axes, then rectify (keeping the input
-    /// where rectification is refused).
+    /// The stages after solving, on a layout at 3D scale: align to the axes, then rectify or straighten
+    /// (keeping the input where that is refused).
     pub fn shape(self, chart: &Chart, uv: &mut Vec<Vec2>) {
-        if self.align || self.rectify {
+        if self.align || self.rectify || self.straighten {
             classic::align_to_axes(uv);
         }
-        if self.rectify {
+        if self.straighten {
+            straighten_or_keep(chart, uv);
+        } else if self.rectify {
             rectify_or_keep(chart, uv);
         }
     }
@@ -264,6 +284,20 @@ pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
     }
 }
 
+/// Straighten `uv` (aligned, at 3D scale) in place where [`straighten::straighten`] with the built-in boundary
+/// model accepts it; a rejection, an error or missing weights keep the input, the straightening methods'
+/// fallback by design.
+pub fn straighten_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
+    let (Ok(patch), Ok(net)) = (chart.surface(), straighten::BoundaryNet::builtin()) else {
+        return;
+    };
+    if let Ok(r) = straighten::straighten(&patch, uv, net, &Default::default()) {
+        if r.applied {
+            *uv = r.uv;
+        }
+    }
+}
+
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.name())
@@ -285,8 +319,8 @@ impl TryFrom<String> for Method {
 
 impl FromStr for Method {
     type Err = Error;
-    /// A named method (case-insensitive), or `flattener[+align][+rectify]` for any other combination
-    /// (`rectify` implies `align`).
+    /// A named method (case-insensitive), or `flattener[+align][+rectify|+straighten]` for any other
+    /// combination (`rectify` and `straighten` imply `align`; they exclude each other).
     fn from_str(s: &str) -> Result<Method> {
         let s = s.trim().to_ascii_lowercase();
         if let Some(m) = Method::ALL.into_iter().find(|m| m.name() == s) {
@@ -297,7 +331,7 @@ impl FromStr for Method {
             Error::InvalidOption {
                 name: "method",
                 reason: format!(
-                    "unknown method {s:?}; use one of {} (or flattener+align / flattener+rectify)",
+                    "unknown method {s:?}; use one of {} (or flattener+align / +rectify / +straighten)",
                     names.join(", ")
                 ),
             }
@@ -308,18 +342,25 @@ impl FromStr for Method {
             .into_iter()
             .find(|f| f.name() == head && *f != Flattener::Source)
             .ok_or_else(unknown)?;
-        let (mut align, mut rectify) = (false, false);
+        let (mut align, mut rectify, mut straighten) = (false, false, false);
         for p in parts {
             let seen = match p {
                 "align" => &mut align,
                 "rectify" => &mut rectify,
+                "straighten" => &mut straighten,
                 _ => return Err(unknown()),
             };
             if std::mem::replace(seen, true) {
                 return Err(unknown());
             }
         }
-        Ok(method(flattener, align || rectify, rectify))
+        if rectify && straighten {
+            return Err(unknown());
+        }
+        Ok(Method {
+            straighten,
+            ..method(flattener, align || rectify || straighten, rectify)
+        })
     }
 }
 
@@ -339,6 +380,10 @@ mod tests {
         assert!(err.contains("lscm+align"), "{err}");
         assert!("lscm+align+align".parse::<Method>().is_err());
         assert!("gt+align".parse::<Method>().is_err());
+        assert!("lscm+rectify+straighten".parse::<Method>().is_err());
+        let s: Method = "abf+straighten".parse().unwrap();
+        assert!(s.straighten && s.align && !s.rectify);
+        assert_eq!(s.name(), "abf+straighten");
     }
 
     #[test]

@@ -9,6 +9,8 @@
 //! vertex, by faer's sparse Cholesky. (This is the real 2n x 2n normal system written with complex numbers;
 //! it has a quarter of the entries and factors about twice as fast.)
 
+use std::collections::HashMap;
+
 use faer::c64;
 use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
@@ -139,6 +141,153 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
     fill_unused(&mut uv, chart.used());
     if uv.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solver("lscm: non-finite UV".into()));
+    }
+    Ok(uv)
+}
+
+/// One straight run of a boundary for [`lscm_straight`]: its vertices lie on one line parallel to an axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StraightRun {
+    /// The run's vertices (chart-local ids), in boundary order.
+    pub vertices: Vec<u32>,
+    /// 0: the run is horizontal (its vertices share v); 1: vertical (they share u).
+    pub axis: usize,
+}
+
+/// LSCM with straight axis-parallel runs as exact linear constraints.
+///
+/// Each run ties one coordinate of its vertices into one unknown (v for a horizontal run, u for a vertical
+/// one); the conformal energy of [`lscm`] is then minimised in real form (two residual rows per triangle) over
+/// the remaining unknowns, by the normal equations and faer's sparse Cholesky. `init` (a layout of the chart
+/// in the frame the runs are meant in, e.g. LSCM aligned to its minimum-area box, at 3D scale) fixes the
+/// similarity the energy leaves free: one boundary vertex keeps its position, and the boundary vertex
+/// farthest from it keeps the coordinate along which they lie farther apart (taken on a coordinate that is
+/// not tied to the first vertex's). The runs fix the rotation. The result is in that frame at about that
+/// scale; it can fold or cross itself where the runs ask for the impossible, so check it
+/// ([`crate::post::check`]).
+///
+/// Errors: as [`lscm`]; [`Error::Internal`] when `init` does not have one UV per vertex or a run names a
+/// vertex out of range or an axis other than 0 and 1.
+pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Result<Vec<Vec2>> {
+    chart.require_flattenable()?;
+    let positions = chart.positions();
+    let n = positions.len();
+    if init.len() != n {
+        return Err(Error::Internal("lscm_straight: one initial UV per vertex".into()));
+    }
+    if runs
+        .iter()
+        .any(|r| r.axis > 1 || r.vertices.iter().any(|&v| v as usize >= n))
+    {
+        return Err(Error::Internal("lscm_straight: a run out of range".into()));
+    }
+    // coordinate 2v is u of v, 2v + 1 its v; runs tie coordinates into classes
+    let mut uf = crate::mesh::UnionFind::new(2 * n);
+    for r in runs {
+        let off = 1 - r.axis as u32;
+        for w in r.vertices.windows(2) {
+            uf.union(2 * w[0] + off, 2 * w[1] + off);
+        }
+    }
+    let class: Vec<u32> = (0..2 * n as u32).map(|c| uf.find(c)).collect();
+    // pins: a boundary vertex, and the boundary vertex farthest from it in the initial layout
+    let mut boundary: Vec<u32> = chart.loops().iter().flatten().copied().collect();
+    boundary.sort_unstable();
+    boundary.dedup();
+    let Some(&pa) = boundary.first() else {
+        return Err(Error::Internal("lscm_straight: no boundary".into()));
+    };
+    let at = |v: u32| init[v as usize].as_dvec2();
+    let pb = boundary
+        .iter()
+        .copied()
+        .max_by(|&x, &y| at(pa).distance_squared(at(x)).total_cmp(&at(pa).distance_squared(at(y))))
+        .unwrap_or(pa);
+    let mut pinned: HashMap<u32, f64> = HashMap::new();
+    pinned.insert(class[2 * pa as usize], at(pa).x);
+    pinned.insert(class[2 * pa as usize + 1], at(pa).y);
+    let d = at(pb) - at(pa);
+    let order = if d.x.abs() >= d.y.abs() { [0usize, 1] } else { [1, 0] };
+    for k in order {
+        let c = class[2 * pb as usize + k];
+        if !pinned.contains_key(&c) && d[k].abs() > 0.0 {
+            pinned.insert(c, at(pb)[k]);
+            break;
+        }
+    }
+    if pinned.len() < 3 {
+        return Err(Error::Solver(
+            "lscm_straight: the runs leave no second coordinate to fix the scale".into(),
+        ));
+    }
+    // unknowns: the free classes of used vertices
+    let mut var: HashMap<u32, u32> = HashMap::new();
+    for v in 0..n {
+        if chart.used()[v] {
+            for k in 0..2 {
+                let c = class[2 * v + k];
+                if !pinned.contains_key(&c) {
+                    let next = var.len() as u32;
+                    var.entry(c).or_insert(next);
+                }
+            }
+        }
+    }
+    let m = var.len();
+    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(chart.proper().len() * 36);
+    let mut rhs = vec![0f64; m];
+    // one least-squares row: sum over (coordinate, coefficient)
+    let mut add_row = |row: &[(u32, f64)]| {
+        for &(ci, a) in row {
+            let Some(&i) = var.get(&class[ci as usize]) else { continue };
+            for &(cj, b) in row {
+                match var.get(&class[cj as usize]) {
+                    Some(&j) if i >= j => trip.push(Triplet::new(i, j, a * b)),
+                    Some(_) => {}
+                    None => rhs[i as usize] -= a * b * pinned[&class[cj as usize]],
+                }
+            }
+        }
+    };
+    for t in chart.proper() {
+        let g = tri_geom(positions, t);
+        if g.degenerate {
+            let w = DEGENERATE_EDGE_WEIGHT.sqrt();
+            for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
+                for k in 0..2 {
+                    add_row(&[(2 * t[a] + k, w), (2 * t[b] + k, -w)]);
+                }
+            }
+            continue;
+        }
+        let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
+        let p = [DVec2::ZERO, b, c];
+        let s = 1.0 / g.area2.sqrt();
+        let w: [DVec2; 3] = std::array::from_fn(|j| (p[(j + 2) % 3] - p[(j + 1) % 3]) * s);
+        // residual sum_j w_j (u_j + i v_j): real part sum a u - b v, imaginary part sum b u + a v
+        let re: Vec<(u32, f64)> = (0..3)
+            .flat_map(|j| [(2 * t[j], w[j].x), (2 * t[j] + 1, -w[j].y)])
+            .collect();
+        let im: Vec<(u32, f64)> = (0..3)
+            .flat_map(|j| [(2 * t[j], w[j].y), (2 * t[j] + 1, w[j].x)])
+            .collect();
+        add_row(&re);
+        add_row(&im);
+    }
+    let x = super::sparse::solve(m, &trip, &[rhs], super::sparse::Factor::Cholesky)?;
+    let value = |c: u32| match var.get(&c) {
+        Some(&i) => x[0][i as usize],
+        None => pinned.get(&c).copied().unwrap_or(0.0),
+    };
+    let mut uv = vec![Vec2::ZERO; n];
+    for v in 0..n {
+        if chart.used()[v] {
+            uv[v] = DVec2::new(value(class[2 * v]), value(class[2 * v + 1])).as_vec2();
+        }
+    }
+    fill_unused(&mut uv, chart.used());
+    if uv.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Solver("lscm_straight: non-finite UV".into()));
     }
     Ok(uv)
 }

@@ -10,6 +10,7 @@
 //! | what | item | how |
 //! |---|---|---|
 //! | free-boundary conformal map | [`lscm`] | Lévy et al. 2002, two pins, normal equations + sparse Cholesky (`lscm.rs`) |
+//! | conformal map with straight runs | [`lscm_straight`] | LSCM in real form, axis-parallel boundary runs tied as exact linear constraints ([`StraightRun`]) |
 //! | angle-based flattening | [`abf`] | ABF++ (Sheffer et al. 2005): Newton on the angles, reduced system, LSCM reconstruction (`abf.rs`) |
 //! | fixed-boundary harmonic map | [`harmonic`], [`harmonic_with`] | cotangent weights, mean-value fallback (Floater 2003) |
 //! | disk baseline | [`harmonic_disk`] | longest loop on a circle by arc length, interior harmonic |
@@ -50,7 +51,7 @@ pub use abf::abf;
 pub use align::{align_to_axes, min_area_rect_angle};
 pub(crate) use harmonic::harmonic_for;
 pub use harmonic::{harmonic, harmonic_disk, harmonic_with, HarmonicMap, HarmonicWeights};
-pub use lscm::lscm;
+pub use lscm::{lscm, lscm_straight, StraightRun};
 
 /// A triangle is degenerate when twice its area is at most `DEGENERATE_REL` times its longest edge squared
 /// (all angles below ~1e-8 rad or within it of 180 degrees, beneath f32 position noise). Degenerate triangles

@@ -10,7 +10,7 @@
 //! | module | what |
 //! |---|---|
 //! | `main.rs` | the command enum and its dispatch |
-//! | [`eval`], [`unwrap`], [`render`], [`train`], [`train_seams`], [`bench`] | one subcommand each: its arguments and `run()` |
+//! | [`eval`], [`unwrap`], [`render`], [`train`], [`train_seams`], [`train_straighten`], [`bench`] | one subcommand each: its arguments and `run()` |
 //! | [`args`] | argument groups several commands share: limits, seams, model weights and sampler |
 //! | [`files`] | reading an asset from disk, listing the inputs of `eval` and `bench` |
 //! | [`progress`] | progress bars on standard error (drawn only on a terminal) |
@@ -23,6 +23,7 @@ mod progress;
 mod render;
 mod train;
 mod train_seams;
+mod train_straighten;
 mod unwrap;
 
 use clap::{Parser, Subcommand};
@@ -50,6 +51,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Train the seam model on a dataset's train split (selecting on val), writing f16 weights.
     TrainSeams(train_seams::TrainSeamsArgs),
+    /// Train the boundary model (which runs to straighten) on a dataset's train split, writing f16 weights.
+    TrainStraighten(train_straighten::TrainStraightenArgs),
     /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
     Bench(bench::BenchArgs),
 }
@@ -61,6 +64,7 @@ fn main() {
         Command::Render(a) => a.run(),
         Command::Train(a) => a.run(),
         Command::TrainSeams(a) => a.run(),
+        Command::TrainStraighten(a) => a.run(),
         Command::Bench(a) => a.run(),
     };
     if let Err(e) = r {

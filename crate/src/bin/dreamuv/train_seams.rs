@@ -253,39 +253,20 @@ impl TrainSeamsArgs {
                 serde_json::to_string(&opts).unwrap_or_default(),
             ),
         ]);
-        let log_path = self.out.with_extension("log.jsonl");
-        if let Some(dir) = self.out.parent() {
-            std::fs::create_dir_all(dir)?;
-        }
-        let mut log_file = std::fs::File::create(&log_path)?;
-        let out = self.out.clone();
-        let trained = train::train(
-            &train_set,
-            &val_set,
-            &opts,
-            &meta,
-            &mut |line| {
-                eprintln!("{line}");
-                let _ = writeln!(log_file, "{line}");
-            },
-            // the best weights so far, on disk as they come
-            &mut |bytes| {
-                let _ = std::fs::write(&out, bytes);
-            },
-        )?;
-        std::fs::write(&self.out, &trained.weights)?;
+        let trained = record(&self.out, |log, on_best| {
+            train::train(&train_set, &val_set, &opts, &meta, log, on_best)
+        })?;
         let net = dreamuv::seams::SeamNet::from_safetensors(&trained.weights)?;
-        let sidecar = serde_json::json!({
-            "command": command,
-            "config": net.config(),
-            "metadata": net.metadata(),
-            "best_epoch": trained.best.0,
-            "val_f1_median": trained.best.1,
-            "seconds": t0.elapsed().as_secs_f64(),
-        });
-        std::fs::write(
-            self.out.with_extension("json"),
-            serde_json::to_string_pretty(&sidecar).unwrap_or_default(),
+        sidecar(
+            &self.out,
+            serde_json::json!({
+                "command": command,
+                "config": net.config(),
+                "metadata": net.metadata(),
+                "best_epoch": trained.best.0,
+                "val_f1_median": trained.best.1,
+                "seconds": t0.elapsed().as_secs_f64(),
+            }),
         )?;
         eprintln!(
             "wrote {} ({} bytes): epoch {}, val median edge F1 {:.4} at threshold {}",
@@ -297,4 +278,36 @@ impl TrainSeamsArgs {
         );
         Ok(())
     }
+}
+
+/// A training run's files: its log (`<stem>.log.jsonl`, one line per epoch, also on standard error) and each
+/// new best epoch's weights written to `out` as they come; `run` gets the log and checkpoint callbacks.
+pub fn record(
+    out: &std::path::Path,
+    run: impl FnOnce(&mut dyn FnMut(&str), &mut dyn FnMut(&[u8])) -> Result<train::Trained>,
+) -> Result<train::Trained> {
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut log_file = std::fs::File::create(out.with_extension("log.jsonl"))?;
+    let trained = run(
+        &mut |line| {
+            eprintln!("{line}");
+            let _ = writeln!(log_file, "{line}");
+        },
+        &mut |bytes| {
+            let _ = std::fs::write(out, bytes);
+        },
+    )?;
+    std::fs::write(out, &trained.weights)?;
+    Ok(trained)
+}
+
+/// The provenance file beside the weights (`<stem>.json`).
+pub fn sidecar(out: &std::path::Path, value: serde_json::Value) -> Result<()> {
+    std::fs::write(
+        out.with_extension("json"),
+        serde_json::to_string_pretty(&value).unwrap_or_default(),
+    )?;
+    Ok(())
 }

@@ -1,0 +1,260 @@
+//! The small edge-graph network both learned decisions run on: the seam model ([`crate::seams`], one node per
+//! mesh edge) and the boundary model ([`crate::straighten`], one node per chart boundary edge). Forward-only
+//! inference on plain `f32` slices (native and wasm alike, no candle); the candle twin that trains it is
+//! [`train`] (native, `learned` feature).
+//!
+//! Per node `e` with features `x_e` (standardised with the training set's mean and deviation), neighbours
+//! `N(e)` (up to four; a node listed as its own neighbour is padding) and group `g(e)`:
+//!
+//! ```text
+//! h_e   = W₂ relu(W₁ x_e + b₁) + b₂                                   (encoder, width H)
+//! for each round r:
+//!   m_e = [h_e, mean_{n ∈ N(e)} h_n, max_{n ∈ N(e) ∪ e} h_n, mean_{g(n) = g(e)} h_n]
+//!   h_e = h_e + B_r relu(A_r m_e + a_r) + b_r                         (residual message passing)
+//! p_e   = σ(w_o · relu(O h_e + o) + c)                                 (head)
+//! ```
+//!
+//! The group mean is what tells a node about its whole mesh (seams) or chart (boundary). Weights are f16 (or
+//! f32) safetensors with the [`NetConfig`] as JSON under a model-specific metadata key.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`NetConfig`] | width, rounds, the decision threshold chosen on val |
+//! | [`EdgeNet::from_safetensors`] | read weights, checking every shape |
+//! | [`EdgeNet::probabilities`] | features, neighbours, groups → per-node probability |
+//! | [`train`] | the candle twin, batching, loss, export and the epoch loop with selection on val |
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::dense::Dense;
+use crate::{Error, Result};
+
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+pub mod train;
+
+/// The shape of a network and how its scores are read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NetConfig {
+    /// Hidden width H.
+    pub hidden: usize,
+    /// Message-passing rounds.
+    pub rounds: usize,
+    /// Probability at and above which a node is a positive (chosen on val).
+    pub threshold: f32,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        NetConfig {
+            hidden: 32,
+            rounds: 3,
+            threshold: 0.5,
+        }
+    }
+}
+
+/// `x` through `d`, optionally ReLU'd.
+fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
+    let mut y = d.apply(x, rows);
+    if relu {
+        y.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    y
+}
+
+/// Loaded weights of an edge-graph network.
+#[derive(Debug, Clone)]
+pub struct EdgeNet {
+    config: NetConfig,
+    features: usize,
+    mean: Vec<f32>,
+    std: Vec<f32>,
+    enc: [Dense; 2],
+    rounds: Vec<[Dense; 2]>,
+    head: [Dense; 2],
+    metadata: HashMap<String, String>,
+}
+
+impl EdgeNet {
+    /// Read weights (tensors in f16 or f32) for `features` inputs; the [`NetConfig`] is the JSON under
+    /// `config_key` in the metadata. `what` names the model in errors ("seam weights").
+    pub fn from_safetensors(
+        bytes: &[u8],
+        config_key: &str,
+        features: usize,
+        what: &str,
+    ) -> Result<EdgeNet> {
+        let bad = |e: &dyn std::fmt::Display| Error::Solver(format!("{what}: {e}"));
+        let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| bad(&e))?;
+        let metadata: HashMap<String, String> = meta.metadata().clone().unwrap_or_default();
+        let config: NetConfig = match metadata.get(config_key) {
+            Some(s) => serde_json::from_str(s).map_err(|e| bad(&e))?,
+            None => return Err(bad(&format!("no {config_key} in the metadata"))),
+        };
+        let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(&e))?;
+        let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>> {
+            let t = st.tensor(name).map_err(|e| bad(&format!("{name}: {e}")))?;
+            if t.shape() != shape {
+                return Err(bad(&format!(
+                    "{name} has shape {:?}, not {shape:?}",
+                    t.shape()
+                )));
+            }
+            let d = t.data();
+            let v: Vec<f32> = match t.dtype() {
+                safetensors::Dtype::F16 => d
+                    .chunks_exact(2)
+                    .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+                    .collect(),
+                safetensors::Dtype::F32 => d
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect(),
+                other => return Err(bad(&format!("{name} is {other:?}"))),
+            };
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(bad(&format!("{name} holds a non-finite value")));
+            }
+            Ok(v)
+        };
+        let dense = |name: &str, inp: usize, out: usize| -> Result<Dense> {
+            Ok(Dense::new(
+                tensor(&format!("{name}.weight"), &[out, inp])?,
+                Some(tensor(&format!("{name}.bias"), &[out])?),
+                inp,
+                out,
+            ))
+        };
+        let h = config.hidden;
+        if h < 2 || h > 1024 || config.rounds > 16 {
+            return Err(bad(&format!("implausible config {config:?}")));
+        }
+        let std = tensor("input.std", &[features])?;
+        if std.iter().any(|&s| s <= 0.0) {
+            return Err(bad(&"input.std must be positive"));
+        }
+        Ok(EdgeNet {
+            mean: tensor("input.mean", &[features])?,
+            std,
+            enc: [dense("enc.0", features, h)?, dense("enc.1", h, h)?],
+            rounds: (0..config.rounds)
+                .map(|r| {
+                    Ok([
+                        dense(&format!("round.{r}.a"), 4 * h, h)?,
+                        dense(&format!("round.{r}.b"), h, h)?,
+                    ])
+                })
+                .collect::<Result<_>>()?,
+            head: [dense("head.0", h, h / 2)?, dense("head.1", h / 2, 1)?],
+            features,
+            config,
+            metadata,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NetConfig {
+        &self.config
+    }
+
+    /// Input features per node.
+    pub fn features(&self) -> usize {
+        self.features
+    }
+
+    /// What the training run recorded (command, data, commit, validation scores).
+    pub fn metadata(&self) -> &HashMap<String, String> {
+        &self.metadata
+    }
+
+    /// Per node, the probability of the positive class. `x` is `[nodes, features]`, `nbrs` the neighbours of
+    /// each node (itself as padding), `groups` the group of each node (`None`: one group); a malformed input
+    /// (lengths, a neighbour or group out of range) gives `None`.
+    pub fn probabilities(
+        &self,
+        x: &[f32],
+        nbrs: &[[u32; 4]],
+        groups: Option<&[u32]>,
+    ) -> Option<Vec<f32>> {
+        let n = nbrs.len();
+        let f = self.features;
+        if x.len() != n * f || nbrs.iter().flatten().any(|&o| o as usize >= n) {
+            return None;
+        }
+        if n == 0 {
+            return Some(Vec::new());
+        }
+        let zeros = vec![0u32; n];
+        let group = groups.unwrap_or(&zeros);
+        if group.len() != n {
+            return None;
+        }
+        let n_groups = group.iter().max().map_or(0, |&g| g as usize + 1);
+        if n_groups > n {
+            return None;
+        }
+        let x: Vec<f32> = x
+            .chunks_exact(f)
+            .flat_map(|r| {
+                r.iter()
+                    .zip(self.mean.iter().zip(&self.std))
+                    .map(|(v, (m, s))| (v - m) / s)
+            })
+            .collect();
+        let h_w = self.config.hidden;
+        let mut h = apply(&self.enc[1], &apply(&self.enc[0], &x, n, true), n, false);
+        let mut m = vec![0f32; n * 4 * h_w];
+        let mut size = vec![0f32; n_groups];
+        for &g in group {
+            size[g as usize] += 1.0;
+        }
+        for [a, b] in &self.rounds {
+            let mut global = vec![0f32; n_groups * h_w];
+            for (r, &g) in h.chunks_exact(h_w).zip(group) {
+                let gl = &mut global[g as usize * h_w..(g as usize + 1) * h_w];
+                for (s, v) in gl.iter_mut().zip(r) {
+                    *s += v;
+                }
+            }
+            for (gl, s) in global.chunks_exact_mut(h_w).zip(&size) {
+                gl.iter_mut().for_each(|v| *v /= s.max(1.0));
+            }
+            for e in 0..n {
+                let row = &mut m[e * 4 * h_w..(e + 1) * 4 * h_w];
+                let (own, rest) = row.split_at_mut(h_w);
+                let (mean, rest) = rest.split_at_mut(h_w);
+                let (max, glob) = rest.split_at_mut(h_w);
+                own.copy_from_slice(&h[e * h_w..(e + 1) * h_w]);
+                max.copy_from_slice(own);
+                mean.iter_mut().for_each(|v| *v = 0.0);
+                let mut k = 0;
+                for &o in &nbrs[e] {
+                    let hn = &h[o as usize * h_w..(o as usize + 1) * h_w];
+                    for j in 0..h_w {
+                        max[j] = max[j].max(hn[j]);
+                    }
+                    if o as usize != e {
+                        for j in 0..h_w {
+                            mean[j] += hn[j];
+                        }
+                        k += 1;
+                    }
+                }
+                if k > 0 {
+                    mean.iter_mut().for_each(|v| *v /= k as f32);
+                }
+                let g = group[e] as usize;
+                glob.copy_from_slice(&global[g * h_w..(g + 1) * h_w]);
+            }
+            let d = apply(b, &apply(a, &m, n, true), n, false);
+            for (v, dv) in h.iter_mut().zip(d) {
+                *v += dv;
+            }
+        }
+        let logits = apply(&self.head[1], &apply(&self.head[0], &h, n, true), n, false);
+        Some(logits.into_iter().map(|z| 1.0 / (1.0 + (-z).exp())).collect())
+    }
+}

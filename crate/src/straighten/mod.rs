@@ -1,0 +1,321 @@
+//! Learned straightening: which boundary runs of a chart an artist would lay straight along an axis, decided
+//! by a small model and executed exactly.
+//!
+//! Where it sits: after a flattener and alignment (`lscm+straighten` = LSCM → 3D scale → align →
+//! [`straighten`], per chart), in place of [`crate::rectify`]'s fixed thresholds. The pipeline, per chart:
+//! 1. **Score**: the [`BoundaryGraph`] of the chart (one node per boundary edge, neighbours along the loop, the
+//!    chart as the group) with its [`boundary::FEATURES`] measured on the aligned layout and on the surface; the
+//!    boundary model ([`BoundaryNet`], the network of [`crate::gnn`]) gives each edge the probability that
+//!    the artist has it on an axis.
+//! 2. **Runs**: the edges at or above the threshold, split where their direction (a chord over up to two edges
+//!    either side, within the stretch of likely edges) changes axis, are runs; a run whose chord is more than
+//!    [`MAX_RUN_DEVIATION`] degrees off its axis is dropped, and a run is broken at an *ear* (a vertex whose two
+//!    boundary edges belong to one triangle, which a straight line would flatten).
+//! 3. **Execute**: [`crate::classic::lscm_straight`], LSCM with each run's vertices tied to one line parallel
+//!    to its axis: an exact linear constraint, so a right decision straightens the run whole.
+//! 4. **Guard**: the result is kept only if it is valid ([`crate::post::Validity::is_valid`]: no flipped
+//!    triangle, boundary loops simple and disjoint, exact tests), has no more zero-area triangles than the
+//!    input and its area-weighted mean conformal distortion is at most [`StraightenOptions::max_distortion`];
+//!    otherwise the least confident quarter of the runs is dropped and it is solved again, up to
+//!    [`StraightenOptions::attempts`] times. When nothing passes, the input comes back with the reason.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`boundary`] | [`BoundaryGraph`], features, the artists' labels ([`boundary::artist_labels`]) |
+//! | [`BoundaryNet`] | the weights (f16 safetensors, built in) and the per-edge probabilities |
+//! | [`StraightenOptions`], [`straighten`] → [`StraightenOutcome`] | the executor |
+//! | `train` | the trainer behind `dreamuv train-straighten` and the label scores (native, `learned`) |
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::charts::Patch;
+use crate::classic::{self, StraightRun};
+use crate::gnn::{EdgeNet, NetConfig};
+use crate::{post, Error, Result};
+
+pub mod boundary;
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+pub mod train;
+
+pub use boundary::BoundaryGraph;
+
+/// A run whose chord is farther than this from its axis (degrees) is not straightened.
+pub const MAX_RUN_DEVIATION: f64 = 30.0;
+
+/// The metadata key of the boundary model's [`NetConfig`].
+pub const CONFIG_KEY: &str = "boundary_config";
+
+/// The shipped weights (`dreamuv train-straighten`; command and log in `crate/weights/`).
+static BUILTIN: &[u8] = include_bytes!("../../weights/boundary.safetensors");
+
+/// Loaded boundary-model weights.
+#[derive(Debug, Clone)]
+pub struct BoundaryNet(EdgeNet);
+
+impl BoundaryNet {
+    /// Read weights written by `dreamuv train-straighten` (f16 or f32; the config in the metadata).
+    pub fn from_safetensors(bytes: &[u8]) -> Result<BoundaryNet> {
+        EdgeNet::from_safetensors(bytes, CONFIG_KEY, boundary::FEATURES, "boundary weights")
+            .map(BoundaryNet)
+    }
+
+    /// The shipped weights, read once.
+    pub fn builtin() -> Result<&'static BoundaryNet> {
+        static NET: OnceLock<std::result::Result<BoundaryNet, String>> = OnceLock::new();
+        NET.get_or_init(|| BoundaryNet::from_safetensors(BUILTIN).map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(|e| Error::Solver(e.clone()))
+    }
+
+    /// The configuration (the threshold is the one chosen on val).
+    pub fn config(&self) -> &NetConfig {
+        self.0.config()
+    }
+
+    /// What the training run recorded.
+    pub fn metadata(&self) -> &HashMap<String, String> {
+        self.0.metadata()
+    }
+
+    /// Per node of `graph`, the probability that the artist has the edge on an axis (`features` from
+    /// [`BoundaryGraph::features`]; `groups`: the chart of each node when several charts go at once).
+    pub fn probabilities(
+        &self,
+        graph: &BoundaryGraph,
+        features: &[f32],
+        groups: Option<&[u32]>,
+    ) -> Vec<f32> {
+        self.0
+            .probabilities(features, &graph.nbrs, groups)
+            .unwrap_or_else(|| vec![0.0; graph.len()])
+    }
+}
+
+/// Options of [`straighten`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StraightenOptions {
+    /// Probability at and above which an edge is straightened; 0 takes the model's own (chosen on val).
+    /// Valid: [0, 1].
+    pub threshold: f32,
+    /// Largest accepted area-weighted mean conformal distortion (E_conf) of the result. Default 1.5.
+    /// Valid: >= 1.
+    pub max_distortion: f64,
+    /// Solves before giving up, each with the least confident quarter of the runs dropped. Default 4.
+    /// Valid: >= 1.
+    pub attempts: usize,
+}
+
+impl Default for StraightenOptions {
+    fn default() -> Self {
+        StraightenOptions {
+            threshold: 0.0,
+            max_distortion: 1.5,
+            attempts: 4,
+        }
+    }
+}
+
+/// What [`straighten`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StraightenOutcome {
+    /// The straightened UVs at 3D scale, or the input unchanged when not applied.
+    pub uv: Vec<Vec2>,
+    /// Whether a straightened layout was accepted.
+    pub applied: bool,
+    /// The runs of the accepted layout (empty when not applied).
+    pub runs: Vec<StraightRun>,
+    /// Why nothing was accepted (`None` when applied).
+    pub reason: Option<String>,
+}
+
+/// One candidate run with its confidence.
+struct Scored {
+    run: StraightRun,
+    confidence: f32,
+}
+
+/// The runs of step 2 (module docs) from per-node probabilities.
+fn runs(chart: &Patch, graph: &BoundaryGraph, uv: &[Vec2], prob: &[f32], threshold: f32) -> Vec<Scored> {
+    let q = |v: u32| uv[v as usize].as_dvec2();
+    // the triangle of each boundary edge, to find ears
+    let mut face_of: HashMap<[u32; 2], usize> = HashMap::new();
+    for (f, t) in chart.proper().iter().enumerate() {
+        for j in 0..3 {
+            face_of.insert([t[j], t[(j + 1) % 3]], f);
+        }
+    }
+    let face = |e: [u32; 2]| face_of.get(&e).or_else(|| face_of.get(&[e[1], e[0]])).copied();
+    let mut out = Vec::new();
+    let mut node = 0usize;
+    for lp in &graph.loops {
+        let m = lp.len();
+        let on: Vec<bool> = (0..m).map(|i| prob[node + i] >= threshold).collect();
+        // start after an edge that is off (or anywhere when all are on: a run all round has a zero chord,
+        // which the deviation rule drops)
+        let start = (0..m).find(|&i| !on[i]).map_or(0, |i| (i + 1) % m);
+        // per on-edge, its axis by the chord over up to two edges either side within its stretch
+        let mut axis = vec![usize::MAX; m];
+        let mut k = 0;
+        while k < m {
+            let i = (start + k) % m;
+            if !on[i] {
+                k += 1;
+                continue;
+            }
+            let mut len = 0;
+            while len < m && on[(i + len) % m] && k + len < m {
+                len += 1;
+            }
+            for s in 0..len {
+                let a = s.saturating_sub(2);
+                let b = (s + 2).min(len - 1);
+                let d = q(lp[(i + b + 1) % m]) - q(lp[(i + a) % m]);
+                axis[(i + s) % m] = if d.x.abs() >= d.y.abs() { 0 } else { 1 };
+            }
+            k += len;
+        }
+        // maximal same-axis stretches, broken at ears
+        let mut k = 0;
+        while k < m {
+            let i = (start + k) % m;
+            if axis[i] == usize::MAX {
+                k += 1;
+                continue;
+            }
+            let mut verts = vec![lp[i], lp[(i + 1) % m]];
+            let mut conf = prob[node + i];
+            let mut len = 1;
+            while k + len < m {
+                let j = (i + len) % m;
+                if axis[j] != axis[i] {
+                    break;
+                }
+                let prev = [lp[(j + m - 1) % m], lp[j]];
+                let here = [lp[j], lp[(j + 1) % m]];
+                if face(prev).is_some() && face(prev) == face(here) {
+                    break; // an ear
+                }
+                verts.push(lp[(j + 1) % m]);
+                conf += prob[node + j];
+                len += 1;
+            }
+            let chord = q(*verts.last().unwrap_or(&lp[i])) - q(verts[0]);
+            if boundary::axis_deviation(chord) <= MAX_RUN_DEVIATION
+                && (if axis[i] == 0 { chord.x.abs() >= chord.y.abs() } else { chord.y.abs() > chord.x.abs() })
+            {
+                out.push(Scored {
+                    run: StraightRun {
+                        vertices: verts,
+                        axis: axis[i],
+                    },
+                    confidence: conf / len as f32,
+                });
+            }
+            // an ear ends a run and its second edge stays free
+            k += len + usize::from(k + len < m && axis[(i + len) % m] == axis[i]);
+        }
+        node += m;
+    }
+    out
+}
+
+/// Straighten one chart's boundary where the boundary model says the artist would (module docs).
+///
+/// `chart` is the chart (a [`Patch::surface`] is enough), `uv` its layout at 3D scale aligned to the axes
+/// ([`classic::align_to_axes`]). Errors: [`Error::InvalidOption`] for options out of range; [`Error::Chart`]
+/// when `uv` does not fit the chart, a used UV is not finite, or the chart is closed. A chart the model
+/// leaves free, or whose every attempt fails the guard, is `Ok` with `applied: false` and the reason.
+pub fn straighten(
+    chart: &Patch,
+    uv: &[Vec2],
+    net: &BoundaryNet,
+    opts: &StraightenOptions,
+) -> Result<StraightenOutcome> {
+    let bad = |name: &'static str, reason: &str| {
+        Err(Error::InvalidOption {
+            name,
+            reason: reason.into(),
+        })
+    };
+    if !(0.0..=1.0).contains(&opts.threshold) {
+        return bad("threshold", "must be in [0, 1]");
+    }
+    if !(opts.max_distortion >= 1.0) {
+        return bad("max_distortion", "must be at least 1");
+    }
+    if opts.attempts == 0 {
+        return bad("attempts", "must be at least 1");
+    }
+    let n = chart.positions().len();
+    if uv.len() != n {
+        return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
+    }
+    if let Some(&v) = chart.proper().iter().flatten().find(|&&v| !uv[v as usize].is_finite()) {
+        return Err(chart.err(format!("UV of vertex {v} is not finite")));
+    }
+    chart.require_boundary()?;
+    let reject = |reason: String| {
+        Ok(StraightenOutcome {
+            uv: uv.to_vec(),
+            applied: false,
+            runs: Vec::new(),
+            reason: Some(reason),
+        })
+    };
+    let graph = BoundaryGraph::new(chart);
+    let features = graph.features(chart, uv);
+    let prob = net.probabilities(&graph, &features, None);
+    let threshold = if opts.threshold > 0.0 {
+        opts.threshold
+    } else {
+        net.config().threshold
+    };
+    let mut cands = runs(chart, &graph, uv, &prob, threshold);
+    if cands.is_empty() {
+        return reject("no boundary run is likely straight".into());
+    }
+    cands.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
+    let (tris, loops) = (chart.proper(), chart.loops());
+    let before = post::check_with_loops(uv, tris, loops);
+    let mut keep = cands.len();
+    let mut last = String::new();
+    for _ in 0..opts.attempts {
+        let active: Vec<StraightRun> = cands[..keep].iter().map(|c| c.run.clone()).collect();
+        match classic::lscm_straight(chart, uv, &active) {
+            Ok(mut out) => {
+                classic::scale_to_area(&mut out, chart.positions(), tris);
+                let v = post::check_with_loops(&out, tris, loops);
+                let e = crate::metrics::mean_distortion(chart.positions(), tris, &out, tris)[0];
+                if !v.is_valid() {
+                    last = format!(
+                        "the straightened layout is not valid ({} flipped, {} boundary crossings)",
+                        v.flipped,
+                        v.crossings + v.extra_positive_loops
+                    );
+                } else if v.degenerate > before.degenerate {
+                    last = format!("{} triangles lose their area", v.degenerate - before.degenerate);
+                } else if !(e <= opts.max_distortion) {
+                    last = format!("conformal distortion {e:.3} above {}", opts.max_distortion);
+                } else {
+                    return Ok(StraightenOutcome {
+                        uv: out,
+                        applied: true,
+                        runs: active,
+                        reason: None,
+                    });
+                }
+            }
+            Err(e) => last = format!("the constrained solve failed: {e}"),
+        }
+        if keep <= 1 {
+            break;
+        }
+        keep -= keep.div_ceil(4);
+    }
+    reject(last)
+}
