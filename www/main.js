@@ -9,7 +9,7 @@ const SAMPLES = [
   ["helmet__hele_corinthian_b.glb", "helmet (296)"],
   ["han_bixie.glb", "bixie (1050)"],
 ];
-const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", abf: "ABF++", "lscm+rectify": "LSCM + rectify", model: "learned model", "model+rectify": "learned model + rectify" };
+const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", abf: "ABF++", "lscm+rectify": "LSCM + rectify", "lscm+straighten": "LSCM + learned straightening", model: "learned model", "model+rectify": "learned model + rectify" };
 const LEARNED = new Set(["model", "model+rectify"]);
 const CANDIDATES = 4; // layouts in the strip
 const STAGE_LABELS = {

@@ -200,8 +200,12 @@ pub fn evaluate_mesh_with(
                             Some(Err(e)) => (Err(e), false),
                             None => (method.flatten_chart(c), false),
                         };
-                        if let (true, Ok(uv)) = (method.rectify, flat.as_mut()) {
-                            unwrap::rectify_or_keep(c, uv);
+                        if let Ok(uv) = flat.as_mut() {
+                            if method.straighten {
+                                crate::method::straighten_or_keep(c, uv);
+                            } else if method.rectify {
+                                unwrap::rectify_or_keep(c, uv);
+                            }
                         }
                         (flat, prior)
                     } else {
@@ -758,7 +762,8 @@ impl Table {
                     ARTIST_GROUPS.map(|g| g.0).to_vec(),
                 ),
             ];
-            let tables = tables.map(|(t, n)| (t, n.iter().map(|x| x.to_string()).collect::<Vec<_>>()));
+            let tables =
+                tables.map(|(t, n)| (t, n.iter().map(|x| x.to_string()).collect::<Vec<_>>()));
             let by_both = (
                 "By the artist's chart and size** (medians; judge large charts on the flip-free ones)",
                 ARTIST_GROUPS

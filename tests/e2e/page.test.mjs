@@ -188,7 +188,7 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   const rows = await metricsTable(page);
   // the classical methods, then the shipped model (./build.sh wasm puts its weights beside the wasm)
-  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "model", "model+rectify"]);
+  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+straighten", "model", "model+rectify"]);
   for (const r of rows) {
     assert.equal(r.cells.length, 8, `${r.method}: ${r.cells}`);
     for (const cell of r.cells.slice(0, 7)) assert.ok(Number.isFinite(Number(cell)), `${r.method}: "${cell}" in ${r.cells}`);

@@ -56,7 +56,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     load: { max_triangles: 500000, max_vertices: 1500000, max_bytes: 256 * 2 ** 20 },
     uv_target: "replace",
   });
-  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify"]);
+  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+straighten"]);
   const r = dreamuv.defaultRenderOptions();
   assert.equal(r.size, 1024);
   assert.equal(r.seams, true);

@@ -9,8 +9,6 @@
 //! vertex, by faer's sparse Cholesky. (This is the real 2n x 2n normal system written with complex numbers;
 //! it has a quarter of the entries and factors about twice as fast.)
 
-use std::collections::HashMap;
-
 use faer::c64;
 use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
@@ -173,7 +171,9 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
     let positions = chart.positions();
     let n = positions.len();
     if init.len() != n {
-        return Err(Error::Internal("lscm_straight: one initial UV per vertex".into()));
+        return Err(Error::Internal(
+            "lscm_straight: one initial UV per vertex".into(),
+        ));
     }
     if runs
         .iter()
@@ -201,50 +201,65 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
     let pb = boundary
         .iter()
         .copied()
-        .max_by(|&x, &y| at(pa).distance_squared(at(x)).total_cmp(&at(pa).distance_squared(at(y))))
+        .max_by(|&x, &y| {
+            at(pa)
+                .distance_squared(at(x))
+                .total_cmp(&at(pa).distance_squared(at(y)))
+        })
         .unwrap_or(pa);
-    let mut pinned: HashMap<u32, f64> = HashMap::new();
-    pinned.insert(class[2 * pa as usize], at(pa).x);
-    pinned.insert(class[2 * pa as usize + 1], at(pa).y);
+    // per class: its pinned value (NaN: free)
+    let mut pinned = vec![f64::NAN; 2 * n];
+    pinned[class[2 * pa as usize] as usize] = at(pa).x;
+    pinned[class[2 * pa as usize + 1] as usize] = at(pa).y;
     let d = at(pb) - at(pa);
-    let order = if d.x.abs() >= d.y.abs() { [0usize, 1] } else { [1, 0] };
+    let order = if d.x.abs() >= d.y.abs() {
+        [0usize, 1]
+    } else {
+        [1, 0]
+    };
+    let mut pins = 2;
     for k in order {
-        let c = class[2 * pb as usize + k];
-        if !pinned.contains_key(&c) && d[k].abs() > 0.0 {
-            pinned.insert(c, at(pb)[k]);
+        let c = class[2 * pb as usize + k] as usize;
+        if pinned[c].is_nan() && d[k].abs() > 0.0 {
+            pinned[c] = at(pb)[k];
+            pins += 1;
             break;
         }
     }
-    if pinned.len() < 3 {
+    if pins < 3 {
         return Err(Error::Solver(
             "lscm_straight: the runs leave no second coordinate to fix the scale".into(),
         ));
     }
-    // unknowns: the free classes of used vertices
-    let mut var: HashMap<u32, u32> = HashMap::new();
+    // unknowns: the free classes of used vertices (per class its unknown, u32::MAX: none)
+    let mut var = vec![u32::MAX; 2 * n];
+    let mut m = 0usize;
     for v in 0..n {
         if chart.used()[v] {
             for k in 0..2 {
-                let c = class[2 * v + k];
-                if !pinned.contains_key(&c) {
-                    let next = var.len() as u32;
-                    var.entry(c).or_insert(next);
+                let c = class[2 * v + k] as usize;
+                if pinned[c].is_nan() && var[c] == u32::MAX {
+                    var[c] = m as u32;
+                    m += 1;
                 }
             }
         }
     }
-    let m = var.len();
     let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(chart.proper().len() * 36);
     let mut rhs = vec![0f64; m];
     // one least-squares row: sum over (coordinate, coefficient)
     let mut add_row = |row: &[(u32, f64)]| {
         for &(ci, a) in row {
-            let Some(&i) = var.get(&class[ci as usize]) else { continue };
+            let i = var[class[ci as usize] as usize];
+            if i == u32::MAX {
+                continue;
+            }
             for &(cj, b) in row {
-                match var.get(&class[cj as usize]) {
-                    Some(&j) if i >= j => trip.push(Triplet::new(i, j, a * b)),
-                    Some(_) => {}
-                    None => rhs[i as usize] -= a * b * pinned[&class[cj as usize]],
+                let c = class[cj as usize] as usize;
+                match var[c] {
+                    u32::MAX => rhs[i as usize] -= a * b * pinned[c],
+                    j if i >= j => trip.push(Triplet::new(i, j, a * b)),
+                    _ => {}
                 }
             }
         }
@@ -275,9 +290,10 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
         add_row(&im);
     }
     let x = super::sparse::solve(m, &trip, &[rhs], super::sparse::Factor::Cholesky)?;
-    let value = |c: u32| match var.get(&c) {
-        Some(&i) => x[0][i as usize],
-        None => pinned.get(&c).copied().unwrap_or(0.0),
+    let value = |c: u32| match var[c as usize] {
+        u32::MAX if pinned[c as usize].is_finite() => pinned[c as usize],
+        u32::MAX => 0.0,
+        i => x[0][i as usize],
     };
     let mut uv = vec![Vec2::ZERO; n];
     for v in 0..n {
@@ -355,6 +371,111 @@ fn farthest_pair(positions: &[Vec3], verts: &[u32]) -> Option<(u32, u32)> {
 
 #[cfg(test)]
 mod tests {
+    /// A saddle over an `n x n` grid (LSCM bends its sides) and its four sides as runs.
+    fn saddle(n: usize) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<StraightRun>) {
+        let (mut p, t) = super::super::testmesh::grid(n, n, 0.0);
+        for q in &mut p {
+            q.z = 0.6 * ((q.x - 0.5).powi(2) - (q.y - 0.5).powi(2));
+        }
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        let runs = vec![
+            StraightRun {
+                vertices: (0..=n).map(|i| id(i, 0)).collect(),
+                axis: 0,
+            },
+            StraightRun {
+                vertices: (0..=n).map(|j| id(n, j)).collect(),
+                axis: 1,
+            },
+            StraightRun {
+                vertices: (0..=n).rev().map(|i| id(i, n)).collect(),
+                axis: 0,
+            },
+            StraightRun {
+                vertices: (0..=n).rev().map(|j| id(0, j)).collect(),
+                axis: 1,
+            },
+        ];
+        (p, t, runs)
+    }
+
+    #[test]
+    fn straight_runs_come_out_exactly_straight_and_the_rest_stays_conformal() {
+        let (p, t, runs) = saddle(8);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let mut init = lscm(&chart).unwrap();
+        crate::classic::align_to_axes(&mut init);
+        // LSCM alone bends the sides of the saddle
+        let bent = runs[0]
+            .vertices
+            .iter()
+            .any(|&v| init[v as usize].y != init[runs[0].vertices[0] as usize].y);
+        assert!(bent);
+        let uv = lscm_straight(&chart, &init, &runs).unwrap();
+        for r in &runs {
+            let c = |v: u32| uv[v as usize][1 - r.axis];
+            assert!(
+                r.vertices.iter().all(|&v| c(v) == c(r.vertices[0])),
+                "run {r:?}"
+            );
+        }
+        let v = crate::post::check(&chart, &uv).unwrap();
+        assert!(v.is_valid(), "{v:?}");
+        // a rectangle, and still close to conformal inside
+        let m = crate::metrics::evaluate(&p, &t, &uv, &t);
+        assert!(m.pack > 0.999, "pack {}", m.pack);
+        assert!(m.e_conf < 1.2, "E_conf {}", m.e_conf);
+        // two opposite sides only: those two straight, the others free
+        let two = [runs[0].clone(), runs[2].clone()];
+        let uv2 = lscm_straight(&chart, &init, &two).unwrap();
+        assert!(crate::post::check(&chart, &uv2).unwrap().is_valid());
+        let side = |uv: &[Vec2], r: &StraightRun| {
+            r.vertices
+                .iter()
+                .map(|&v| uv[v as usize].x)
+                .fold(f32::NAN, f32::max)
+        };
+        let xs: Vec<f32> = runs[1]
+            .vertices
+            .iter()
+            .map(|&v| uv2[v as usize].x)
+            .collect();
+        assert!(xs.iter().any(|&x| x != xs[0]), "the free side stays free");
+        assert!(side(&uv2, &runs[0]).is_finite());
+        // no runs: LSCM's own layout, up to the pins
+        let free = lscm_straight(&chart, &init, &[]).unwrap();
+        assert!(super::super::testmesh::procrustes_rms(&free, &init) < 1e-3);
+    }
+
+    #[test]
+    fn straight_runs_reject_bad_input() {
+        let (p, t, runs) = saddle(3);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let init = lscm(&chart).unwrap();
+        assert!(lscm_straight(&chart, &init[1..], &runs).is_err());
+        let far = StraightRun {
+            vertices: vec![0, 99],
+            axis: 0,
+        };
+        assert!(lscm_straight(&chart, &init, &[far]).is_err());
+        let diagonal = StraightRun {
+            vertices: vec![0, 1],
+            axis: 2,
+        };
+        assert!(lscm_straight(&chart, &init, &[diagonal]).is_err());
+        // every boundary vertex on one horizontal line: no second coordinate to fix the scale
+        let all: Vec<u32> = chart.loops()[0].clone();
+        let flat = StraightRun {
+            vertices: all.clone(),
+            axis: 0,
+        };
+        let tall = StraightRun {
+            vertices: all,
+            axis: 1,
+        };
+        assert!(lscm_straight(&chart, &init, &[flat, tall]).is_err());
+    }
+
     use super::super::testmesh::*;
     use super::*;
     use crate::mesh::signed_area_2d;

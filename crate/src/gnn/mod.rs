@@ -255,6 +255,11 @@ impl EdgeNet {
             }
         }
         let logits = apply(&self.head[1], &apply(&self.head[0], &h, n, true), n, false);
-        Some(logits.into_iter().map(|z| 1.0 / (1.0 + (-z).exp())).collect())
+        Some(
+            logits
+                .into_iter()
+                .map(|z| 1.0 / (1.0 + (-z).exp()))
+                .collect(),
+        )
     }
 }

@@ -344,7 +344,9 @@ pub fn train<S: GraphSample>(
     for s in train {
         let g = s.graph();
         if g.x.len() != g.nbrs.len() * features || g.labels.len() != g.nbrs.len() {
-            return Err(Error::Internal("training sample of inconsistent size".into()));
+            return Err(Error::Internal(
+                "training sample of inconsistent size".into(),
+            ));
         }
         for r in g.x.chunks_exact(features) {
             for j in 0..features {
@@ -380,9 +382,8 @@ pub fn train<S: GraphSample>(
         },
     )
     .map_err(ce)?;
-    let config_json = |c: &NetConfig| {
-        serde_json::to_string(c).map_err(|e| Error::Internal(e.to_string()))
-    };
+    let config_json =
+        |c: &NetConfig| serde_json::to_string(c).map_err(|e| Error::Internal(e.to_string()));
     // batches of whole samples, shuffled each epoch
     let mut order: Vec<usize> = (0..train.len()).collect();
     let steps_per_epoch =
@@ -473,7 +474,9 @@ mod tests {
         // a ring of 40 nodes in two groups, neighbours at distance 1 and 2, one missing (padding)
         let n = 40usize;
         let f = 5usize;
-        let x: Vec<f32> = (0..n * f).map(|i| ((i * 37 % 11) as f32) / 7.0 - 0.5).collect();
+        let x: Vec<f32> = (0..n * f)
+            .map(|i| ((i * 37 % 11) as f32) / 7.0 - 0.5)
+            .collect();
         let nbrs: Vec<[u32; 4]> = (0..n)
             .map(|i| {
                 let r = |d: isize| ((i as isize + d).rem_euclid(n as isize)) as u32;
@@ -502,10 +505,17 @@ mod tests {
         };
         let meta = HashMap::from([("cfg".to_string(), serde_json::to_string(&cfg).unwrap())]);
         let shipped = |half| {
-            EdgeNet::from_safetensors(&export(&varmap, &mean, &std, &meta, half).unwrap(), "cfg", f, "test")
-                .unwrap()
+            EdgeNet::from_safetensors(
+                &export(&varmap, &mean, &std, &meta, half).unwrap(),
+                "cfg",
+                f,
+                "test",
+            )
+            .unwrap()
         };
-        let p = shipped(false).probabilities(&x, &nbrs, Some(&groups)).unwrap();
+        let p = shipped(false)
+            .probabilities(&x, &nbrs, Some(&groups))
+            .unwrap();
         for e in 0..n {
             let q = 1.0 / (1.0 + (-logits[e]).exp());
             assert!((p[e] - q).abs() < 1e-4, "node {e}: {} vs {q}", p[e]);
@@ -514,7 +524,9 @@ mod tests {
         let one = shipped(false).probabilities(&x, &nbrs, None).unwrap();
         assert!(p.iter().zip(&one).any(|(a, b)| (a - b).abs() > 1e-4));
         // f16 weights stay within f16 rounding
-        let q = shipped(true).probabilities(&x, &nbrs, Some(&groups)).unwrap();
+        let q = shipped(true)
+            .probabilities(&x, &nbrs, Some(&groups))
+            .unwrap();
         assert!(p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 2e-2));
         // malformed input is refused, not a panic
         assert!(shipped(true).probabilities(&x[1..], &nbrs, None).is_none());

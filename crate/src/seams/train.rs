@@ -215,10 +215,11 @@ pub fn train(
     }
     let score = |bytes: &[u8]| {
         let scores = validate(&SeamNet::from_safetensors(bytes)?, val);
-        let (t, f1) = scores
-            .iter()
-            .copied()
-            .fold((0.5, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        let (t, f1) =
+            scores.iter().copied().fold(
+                (0.5, f64::NEG_INFINITY),
+                |a, b| if b.1 > a.1 { b } else { a },
+            );
         let by: Vec<Vec<f64>> = scores.iter().map(|(t, f)| vec![*t as f64, *f]).collect();
         Ok((t, f1, serde_json::json!({ "val_f1_by_threshold": by })))
     };
@@ -232,9 +233,9 @@ pub fn train(
 
 #[cfg(test)]
 mod tests {
+    use super::super::net::SeamConfig;
     use super::*;
     use crate::gnn::train::{batch, export, Net};
-    use super::super::net::SeamConfig;
     use candle_core::{DType, Device};
     use candle_nn::{VarBuilder, VarMap};
 
@@ -265,7 +266,13 @@ mod tests {
         let s = SeamSample::of_mesh("grid".into(), &mesh).unwrap();
         let dev = Device::Cpu;
         let varmap = VarMap::new();
-        let net = Net::new(VarBuilder::from_varmap(&varmap, DType::F32, &dev), FEATURES, 8, 2).unwrap();
+        let net = Net::new(
+            VarBuilder::from_varmap(&varmap, DType::F32, &dev),
+            FEATURES,
+            8,
+            2,
+        )
+        .unwrap();
         let mean = vec![0.1f32; FEATURES];
         let std = vec![0.9f32; FEATURES];
         let b = batch(&[s.graph()], &mean, &std, 1.0, &dev).unwrap();

@@ -177,8 +177,16 @@ impl BoundaryGraph {
         let pack = (area_uv / (size.x * size.y)).min(1.0);
         let aspect = size.min_element() / size.max_element();
         let long_axis = if size.x >= size.y { 0 } else { 1 };
-        let uv_len: Vec<f64> = self.edges.iter().map(|e| q(e[0]).distance(q(e[1]))).collect();
-        let len3: Vec<f64> = self.edges.iter().map(|e| pos(e[0]).distance(pos(e[1]))).collect();
+        let uv_len: Vec<f64> = self
+            .edges
+            .iter()
+            .map(|e| q(e[0]).distance(q(e[1])))
+            .collect();
+        let len3: Vec<f64> = self
+            .edges
+            .iter()
+            .map(|e| pos(e[0]).distance(pos(e[1])))
+            .collect();
         let total_uv: f64 = uv_len.iter().sum::<f64>().max(1e-30);
         let mean_uv = total_uv / n as f64;
         let mean_3d = (len3.iter().sum::<f64>() / n as f64).max(1e-30);
@@ -227,7 +235,8 @@ impl BoundaryGraph {
                     })
                     .unwrap_or(DVec3::ZERO);
                 let stretch = if len3[e] > 0.0 && uv_len[e] > 0.0 {
-                    (uv_len[e] / len3[e]).ln() - 0.5 * (area_uv.max(1e-300) / area3.max(1e-300)).ln()
+                    (uv_len[e] / len3[e]).ln()
+                        - 0.5 * (area_uv.max(1e-300) / area3.max(1e-300)).ln()
                 } else {
                     0.0
                 };
@@ -265,7 +274,10 @@ impl BoundaryGraph {
                     stretch.clamp(-5.0, 5.0),
                     chain_edges,
                 ];
-                out.extend(f.iter().map(|&v| if v.is_finite() { v as f32 } else { 0.0 }));
+                out.extend(
+                    f.iter()
+                        .map(|&v| if v.is_finite() { v as f32 } else { 0.0 }),
+                );
             }
             node += m;
         }
@@ -288,7 +300,9 @@ impl BoundaryGraph {
                     d1.perp_dot(d2).atan2(d1.dot(d2)).abs() > 30f64.to_radians()
                 })
                 .collect();
-            let perim: f64 = (0..m).map(|i| q(lp[i]).distance(q(lp[(i + 1) % m]))).sum::<f64>();
+            let perim: f64 = (0..m)
+                .map(|i| q(lp[i]).distance(q(lp[(i + 1) % m])))
+                .sum::<f64>();
             let Some(start) = (0..m).find(|&i| corner[i]) else {
                 // no corner: the whole loop is one chain that closes on itself
                 for i in 0..m {
@@ -394,7 +408,9 @@ mod tests {
         let r = Vec2::from_angle(0.3);
         let uv: Vec<Vec2> = p.iter().map(|q| r.rotate(q.truncate())).collect();
         assert!((best_axis_frame(&g, &uv) - 0.3).abs() < 1e-4);
-        assert!(artist_labels(&g, &uv, AXIS_TOLERANCE).iter().all(|l| *l == Some(true)));
+        assert!(artist_labels(&g, &uv, AXIS_TOLERANCE)
+            .iter()
+            .all(|l| *l == Some(true)));
         let f = g.features(&chart, &uv);
         assert_eq!(f.len(), g.len() * FEATURES);
         assert!(f.iter().all(|v| v.is_finite()));

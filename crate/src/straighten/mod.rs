@@ -140,7 +140,13 @@ struct Scored {
 }
 
 /// The runs of step 2 (module docs) from per-node probabilities.
-fn runs(chart: &Patch, graph: &BoundaryGraph, uv: &[Vec2], prob: &[f32], threshold: f32) -> Vec<Scored> {
+fn runs(
+    chart: &Patch,
+    graph: &BoundaryGraph,
+    uv: &[Vec2],
+    prob: &[f32],
+    threshold: f32,
+) -> Vec<Scored> {
     let q = |v: u32| uv[v as usize].as_dvec2();
     // the triangle of each boundary edge, to find ears
     let mut face_of: HashMap<[u32; 2], usize> = HashMap::new();
@@ -149,7 +155,12 @@ fn runs(chart: &Patch, graph: &BoundaryGraph, uv: &[Vec2], prob: &[f32], thresho
             face_of.insert([t[j], t[(j + 1) % 3]], f);
         }
     }
-    let face = |e: [u32; 2]| face_of.get(&e).or_else(|| face_of.get(&[e[1], e[0]])).copied();
+    let face = |e: [u32; 2]| {
+        face_of
+            .get(&e)
+            .or_else(|| face_of.get(&[e[1], e[0]]))
+            .copied()
+    };
     let mut out = Vec::new();
     let mut node = 0usize;
     for lp in &graph.loops {
@@ -206,7 +217,11 @@ fn runs(chart: &Patch, graph: &BoundaryGraph, uv: &[Vec2], prob: &[f32], thresho
             }
             let chord = q(*verts.last().unwrap_or(&lp[i])) - q(verts[0]);
             if boundary::axis_deviation(chord) <= MAX_RUN_DEVIATION
-                && (if axis[i] == 0 { chord.x.abs() >= chord.y.abs() } else { chord.y.abs() > chord.x.abs() })
+                && (if axis[i] == 0 {
+                    chord.x.abs() >= chord.y.abs()
+                } else {
+                    chord.y.abs() > chord.x.abs()
+                })
             {
                 out.push(Scored {
                     run: StraightRun {
@@ -255,7 +270,12 @@ pub fn straighten(
     if uv.len() != n {
         return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
     }
-    if let Some(&v) = chart.proper().iter().flatten().find(|&&v| !uv[v as usize].is_finite()) {
+    if let Some(&v) = chart
+        .proper()
+        .iter()
+        .flatten()
+        .find(|&&v| !uv[v as usize].is_finite())
+    {
         return Err(chart.err(format!("UV of vertex {v} is not finite")));
     }
     chart.require_boundary()?;
@@ -298,7 +318,10 @@ pub fn straighten(
                         v.crossings + v.extra_positive_loops
                     );
                 } else if v.degenerate > before.degenerate {
-                    last = format!("{} triangles lose their area", v.degenerate - before.degenerate);
+                    last = format!(
+                        "{} triangles lose their area",
+                        v.degenerate - before.degenerate
+                    );
                 } else if !(e <= opts.max_distortion) {
                     last = format!("conformal distortion {e:.3} above {}", opts.max_distortion);
                 } else {
@@ -318,4 +341,116 @@ pub fn straighten(
         keep -= keep.div_ceil(4);
     }
     reject(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classic::testmesh;
+    use glam::Vec3;
+
+    /// A grid bent into a saddle: LSCM bends its four sides.
+    fn saddle(n: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let (mut p, t) = testmesh::grid(n, n / 2, 0.0);
+        for q in &mut p {
+            q.y *= 0.5;
+            q.z = 0.5 * ((q.x - 0.5).powi(2) - (q.y - 0.25).powi(2));
+        }
+        (p, t)
+    }
+
+    fn aligned_lscm(chart: &Patch, p: &[Vec3], t: &[[u32; 3]]) -> Vec<Vec2> {
+        let mut uv = classic::lscm(chart).unwrap();
+        classic::scale_to_area(&mut uv, p, t);
+        classic::align_to_axes(&mut uv);
+        uv
+    }
+
+    #[test]
+    fn the_shipped_model_straightens_a_bent_panel_into_a_valid_rectangle() {
+        let (p, t) = saddle(10);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let uv = aligned_lscm(&chart, &p, &t);
+        let net = BoundaryNet::builtin().unwrap();
+        let g = BoundaryGraph::new(&chart);
+        let prob = net.probabilities(&g, &g.features(&chart, &uv), None);
+        assert!(prob.iter().all(|p| (0.0..=1.0).contains(p)));
+        let out = straighten(&chart, &uv, net, &StraightenOptions::default()).unwrap();
+        assert!(out.applied, "{:?}", out.reason);
+        assert!(!out.runs.is_empty());
+        for r in &out.runs {
+            let c = |v: u32| out.uv[v as usize][1 - r.axis];
+            assert!(
+                r.vertices.iter().all(|&v| c(v) == c(r.vertices[0])),
+                "{r:?}"
+            );
+        }
+        let m = crate::metrics::evaluate(&p, &t, &out.uv, &t);
+        let m0 = crate::metrics::evaluate(&p, &t, &uv, &t);
+        assert_eq!((m.flipped_faces, m.overlap), (0, 0.0));
+        assert!(m.pack > m0.pack, "pack {} vs LSCM {}", m.pack, m0.pack);
+        assert!(m.e_conf <= StraightenOptions::default().max_distortion);
+        // at 3D scale
+        assert!(
+            (m.area_uv / m.area_3d - 1.0).abs() < 1e-3,
+            "{} vs {}",
+            m.area_uv,
+            m.area_3d
+        );
+    }
+
+    #[test]
+    fn a_round_disk_is_left_alone_or_kept_valid() {
+        let (p, t) = testmesh::disk(4, 32);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let uv = aligned_lscm(&chart, &p, &t);
+        let out = straighten(
+            &chart,
+            &uv,
+            BoundaryNet::builtin().unwrap(),
+            &Default::default(),
+        )
+        .unwrap();
+        if out.applied {
+            assert!(crate::post::check(&chart, &out.uv).unwrap().is_valid());
+        } else {
+            assert_eq!(out.uv, uv, "the input comes back unchanged");
+            assert!(out.reason.is_some());
+        }
+    }
+
+    #[test]
+    fn bad_input_is_an_error_and_bad_weights_are_refused() {
+        let (p, t) = saddle(4);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let uv = aligned_lscm(&chart, &p, &t);
+        let net = BoundaryNet::builtin().unwrap();
+        assert!(straighten(&chart, &uv[1..], net, &Default::default()).is_err());
+        let mut nan = uv.clone();
+        nan[3] = Vec2::NAN;
+        assert!(straighten(&chart, &nan, net, &Default::default()).is_err());
+        for o in [
+            StraightenOptions {
+                threshold: 1.5,
+                ..Default::default()
+            },
+            StraightenOptions {
+                max_distortion: 0.5,
+                ..Default::default()
+            },
+            StraightenOptions {
+                attempts: 0,
+                ..Default::default()
+            },
+        ] {
+            assert!(matches!(
+                straighten(&chart, &uv, net, &o),
+                Err(Error::InvalidOption { .. })
+            ));
+        }
+        assert!(BoundaryNet::from_safetensors(b"not weights").is_err());
+        // the seam model's weights have another config key and other shapes
+        let seams = include_bytes!("../../weights/seams.safetensors");
+        assert!(BoundaryNet::from_safetensors(seams).is_err());
+    }
 }

@@ -85,7 +85,9 @@ impl BoundarySample {
             if c.flipped_faces() > 0 {
                 continue;
             }
-            let Some((g, _, f, l)) = chart_graph(&c) else { continue };
+            let Some((g, _, f, l)) = chart_graph(&c) else {
+                continue;
+            };
             let base = s.nbrs.len() as u32;
             let group = s.triangles.len() as u32;
             s.features.extend(f);
@@ -100,7 +102,11 @@ impl BoundarySample {
 
 /// The manifest rows of `split` as samples (meshes that fail to load or have no UVs are left out and
 /// counted in the second value).
-pub fn load_split(dataset: &Path, split: &str, threads: usize) -> Result<(Vec<BoundarySample>, usize)> {
+pub fn load_split(
+    dataset: &Path,
+    split: &str,
+    threads: usize,
+) -> Result<(Vec<BoundarySample>, usize)> {
     let files = crate::learned::train::split_files(dataset, split)?;
     let parts = crate::learned::train::par_map(&files, threads, |f| {
         std::fs::read(dataset.join(f))
@@ -187,10 +193,11 @@ pub fn train(
     }
     let score = |bytes: &[u8]| {
         let scores = validate(&BoundaryNet::from_safetensors(bytes)?, val);
-        let (t, f1) = scores
-            .iter()
-            .copied()
-            .fold((0.5, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        let (t, f1) =
+            scores.iter().copied().fold(
+                (0.5, f64::NEG_INFINITY),
+                |a, b| if b.1 > a.1 { b } else { a },
+            );
         let by: Vec<Vec<f64>> = scores.iter().map(|(t, f)| vec![*t as f64, *f]).collect();
         Ok((t, f1, serde_json::json!({ "val_f1_by_threshold": by })))
     };
@@ -258,7 +265,9 @@ pub fn evaluate(
             if c.flipped_faces() > 0 {
                 continue;
             }
-            let Some((g, lscm, feats, labels)) = chart_graph(&c) else { continue };
+            let Some((g, lscm, feats, labels)) = chart_graph(&c) else {
+                continue;
+            };
             let Ok(patch) = c.patch() else { continue };
             let big = usize::from(c.len() >= 40);
             let prob = net.probabilities(&g, &feats, None);
@@ -285,7 +294,8 @@ pub fn evaluate(
                 let Some(l) = labels[e] else { continue };
                 part.stable[1] += 1;
                 part.stable[0] += (fine[e] == Some(l) && coarse[e] == Some(l)) as usize;
-                let len = (c.uv[g.edges[e][1] as usize] - c.uv[g.edges[e][0] as usize]).length() as f64;
+                let len =
+                    (c.uv[g.edges[e][1] as usize] - c.uv[g.edges[e][0] as usize]).length() as f64;
                 part.length[1] += len;
                 if l {
                     part.length[0] += len;
@@ -301,7 +311,10 @@ pub fn evaluate(
         Ok(part)
     })?;
     let mut r = LabelReport {
-        counts: MAKERS.iter().map(|m| (m.to_string(), [Counts::default(); 2])).collect(),
+        counts: MAKERS
+            .iter()
+            .map(|m| (m.to_string(), [Counts::default(); 2]))
+            .collect(),
         ..Default::default()
     };
     let (mut stable, mut coherent, mut length) = ([0usize; 2], [0usize; 2], [0f64; 2]);

@@ -38,6 +38,7 @@ impl BenchArgs {
             Method::LSCM_ALIGN,
             Method::HARMONIC,
             Method::LSCM_RECTIFY,
+            Method::LSCM_STRAIGHTEN,
         ];
         if net.is_some() {
             methods.extend(Method::LEARNED);

@@ -34,7 +34,7 @@ pub struct EvalArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "gt,lscm,lscm+align,harmonic,lscm+rectify"
+        default_value = "gt,lscm,lscm+align,harmonic,lscm+rectify,lscm+straighten"
     )]
     method: Vec<String>,
     /// Protocol A (per chart) or B (whole mesh).
