@@ -9,12 +9,14 @@
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
 //! | no UVs (or unflattenable charts) → new seams: learned (default) or heuristic | [`seams`] | [`seams::cut`], [`seams::SeamNet`], [`seams::cut_layout`], [`seams::segment`] |
-//! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::harmonic`], [`classic::align_to_axes`] |
+//! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::lscm_straight`], [`classic::harmonic`], [`classic::align_to_axes`] |
 //! | the learned flattener (feature `learned`; its options and `features` always) | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
 //! | training (native only) | [`learned`] | `learned::train::Trainer`, `learned::loss` |
-//! | straighten a chart's boundary | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
+//! | straighten a chart's boundary by fixed rules | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
+//! | straighten the runs an artist would (learned boundary decisions, exact execution) | [`straighten`] | [`straighten::straighten`], [`straighten::BoundaryNet`], [`straighten::BoundaryGraph`] |
+//! | the small edge-graph network of the seam and boundary models (training: native, `learned`) | [`gnn`] | [`gnn::EdgeNet`], `gnn::train::train` |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
-//! | what a method is: flattener, align, rectify | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
+//! | what a method is: flattener, align, rectify or straighten | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | a layout's seams against the artist's (protocol B) | [`metrics`] (`seams.rs`) | [`metrics::seam_scores`], [`metrics::SeamScores`], [`metrics::seam_edges`] |
@@ -30,8 +32,8 @@
 //!
 //! Cargo features: `learned` (the flow model: candle, fused inference, training), `render` (layout images:
 //! tiny-skia) and `cli` (the `dreamuv` binary: clap, indicatif, rayon, walkdir), all on by default;
-//! `default-features = false` leaves the classical pipeline alone (import, seams, flatteners, rectify,
-//! validity, packing, metrics, export).
+//! `default-features = false` leaves the classical pipeline alone (import, seams, flatteners, rectify, straighten,
+//! validity, packing, metrics, export; the seam and boundary models run without candle).
 //!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
 //! converted on import and export. The `dreamuv` binary (`src/bin/dreamuv/`, one module per subcommand) and the browser shell (package

@@ -1,10 +1,10 @@
-//! Training an [`EdgeNet`] (native, `learned` feature): samples of nodes, features, neighbours, groups and
+//! Training an [`EdgeNet`](super::EdgeNet) (native, `learned` feature): samples of nodes, features, neighbours, groups and
 //! binary labels → the candle twin of the network trained with a weighted binary cross-entropy and AdamW
-//! (cosine decay to a tenth) → f16 safetensors that [`EdgeNet::from_safetensors`] reads.
+//! (cosine decay to a tenth) → f16 safetensors that [`EdgeNet::from_safetensors`](super::EdgeNet::from_safetensors) reads.
 //!
 //! Every sample (a mesh) weighs the same in the loss whatever its size (its labelled nodes share a weight of
 //! 1), and positives are weighted up by the ratio of negatives to positives over the training set. After each
-//! epoch the weights are exported in f16, read back as an [`EdgeNet`] (the inference path that ships) and
+//! epoch the weights are exported in f16, read back as an [`EdgeNet`](super::EdgeNet) (the inference path that ships) and
 //! scored on the validation samples by the caller's rule; the best epoch is kept.
 //!
 //! | item | what |
