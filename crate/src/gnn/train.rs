@@ -307,6 +307,18 @@ pub struct Selection<'a> {
     pub score: &'a dyn Fn(&[u8]) -> Result<(f32, f64, serde_json::Value)>,
 }
 
+/// The best of `scores` ((threshold, score) pairs; 0.5 and -inf when empty) and the list for the log
+/// (`val_f1_by_threshold`): what a [`Selection::score`] that tries several thresholds returns.
+pub fn best_threshold(scores: &[(f32, f64)]) -> (f32, f64, serde_json::Value) {
+    let (t, f) =
+        scores.iter().copied().fold(
+            (0.5, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        );
+    let by: Vec<Vec<f64>> = scores.iter().map(|(t, f)| vec![*t as f64, *f]).collect();
+    (t, f, serde_json::json!({ "val_f1_by_threshold": by }))
+}
+
 /// What [`train`] returns: the best weights and what was measured.
 #[derive(Debug, Clone)]
 pub struct Trained {

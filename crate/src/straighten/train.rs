@@ -192,14 +192,10 @@ pub fn train(
         });
     }
     let score = |bytes: &[u8]| {
-        let scores = validate(&BoundaryNet::from_safetensors(bytes)?, val);
-        let (t, f1) =
-            scores.iter().copied().fold(
-                (0.5, f64::NEG_INFINITY),
-                |a, b| if b.1 > a.1 { b } else { a },
-            );
-        let by: Vec<Vec<f64>> = scores.iter().map(|(t, f)| vec![*t as f64, *f]).collect();
-        Ok((t, f1, serde_json::json!({ "val_f1_by_threshold": by })))
+        Ok(crate::gnn::train::best_threshold(&validate(
+            &BoundaryNet::from_safetensors(bytes)?,
+            val,
+        )))
     };
     let select = Selection {
         config_key: CONFIG_KEY,

@@ -18,27 +18,11 @@ pub struct TrainSeamsArgs {
     /// The weights to write; `<stem>.log.jsonl` and `<stem>.json` (command, data, commit, scores) go beside.
     #[arg(long, default_value = "crate/weights/seams.safetensors")]
     out: PathBuf,
-    /// Hidden width.
-    #[arg(long, default_value_t = TrainOptions::default().hidden)]
-    hidden: usize,
-    /// Message-passing rounds (0: a per-edge network without context).
-    #[arg(long, default_value_t = TrainOptions::default().rounds)]
-    rounds: usize,
     /// Passes over the training meshes.
     #[arg(long, default_value_t = TrainOptions::default().epochs)]
     epochs: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = TrainOptions::default().lr)]
-    lr: f64,
-    /// Edges per batch.
-    #[arg(long, default_value_t = TrainOptions::default().batch_edges)]
-    batch_edges: usize,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Worker threads for loading the dataset.
-    #[arg(long, default_value_t = 2)]
-    threads: usize,
+    #[command(flatten)]
+    net: NetArgs,
     /// Do not train: score these weights' seams on --split (the executor's charts and the heuristic's,
     /// against the artist's: median precision, recall, F1, islands ratio, ms per mesh).
     #[arg(long)]
@@ -57,10 +41,47 @@ pub struct TrainSeamsArgs {
     max_distortion: f64,
 }
 
+/// The network and optimiser arguments the edge-graph trainers share (`train-seams`, `train-straighten`).
+#[derive(clap::Args)]
+pub struct NetArgs {
+    /// Hidden width.
+    #[arg(long, default_value_t = TrainOptions::default().hidden)]
+    hidden: usize,
+    /// Message-passing rounds (0: a per-edge network without context).
+    #[arg(long, default_value_t = TrainOptions::default().rounds)]
+    rounds: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = TrainOptions::default().lr)]
+    lr: f64,
+    /// Edges per batch.
+    #[arg(long, default_value_t = TrainOptions::default().batch_edges)]
+    batch_edges: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads for loading and scoring the dataset.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
+impl NetArgs {
+    /// The training options, with `epochs`.
+    pub fn options(&self, epochs: usize) -> TrainOptions {
+        TrainOptions {
+            hidden: self.hidden,
+            rounds: self.rounds,
+            epochs,
+            lr: self.lr,
+            batch_edges: self.batch_edges,
+            seed: self.seed,
+        }
+    }
+}
+
 impl TrainSeamsArgs {
     fn evaluate(&self, weights: &std::path::Path) -> Result<()> {
         use dreamuv::seams::{self, SeamOptions};
-        let (loaded, failed) = train::load_split_meshes(&self.data, &self.split, self.threads)?;
+        let (loaded, failed) = train::load_split_meshes(&self.data, &self.split, self.net.threads)?;
         let (set, meshes): (Vec<_>, Vec<_>) = loaded.into_iter().unzip();
         // what the labels hold that geometry alone does not decide: cuts on the mirror plane, and the seams of
         // islands laid out mirrored (copies overlaid on their twin)
@@ -216,17 +237,10 @@ impl TrainSeamsArgs {
         if let Some(w) = &self.evaluate {
             return self.evaluate(w);
         }
-        let opts = TrainOptions {
-            hidden: self.hidden,
-            rounds: self.rounds,
-            epochs: self.epochs,
-            lr: self.lr,
-            batch_edges: self.batch_edges,
-            seed: self.seed,
-        };
+        let opts = self.net.options(self.epochs);
         let t0 = std::time::Instant::now();
-        let (train_set, train_failed) = train::load_split(&self.data, "train", self.threads)?;
-        let (val_set, val_failed) = train::load_split(&self.data, "val", self.threads)?;
+        let (train_set, train_failed) = train::load_split(&self.data, "train", self.net.threads)?;
+        let (val_set, val_failed) = train::load_split(&self.data, "val", self.net.threads)?;
         let edges: usize = train_set.iter().map(|s| s.graph.len()).sum();
         let seams: usize = train_set
             .iter()

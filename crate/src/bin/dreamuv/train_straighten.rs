@@ -5,11 +5,11 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use dreamuv::straighten::train::{self, TrainOptions};
+use dreamuv::straighten::train;
 use dreamuv::straighten::{BoundaryNet, StraightenOptions};
 use dreamuv::Result;
 
-use crate::train_seams::{record, sidecar};
+use crate::train_seams::{record, sidecar, NetArgs};
 
 /// Arguments of `dreamuv train-straighten`.
 #[derive(clap::Args)]
@@ -20,27 +20,11 @@ pub struct TrainStraightenArgs {
     /// The weights to write; `<stem>.log.jsonl` and `<stem>.json` (command, data, commit, scores) go beside.
     #[arg(long, default_value = "crate/weights/boundary.safetensors")]
     out: PathBuf,
-    /// Hidden width.
-    #[arg(long, default_value_t = TrainOptions::default().hidden)]
-    hidden: usize,
-    /// Message-passing rounds (0: a per-edge network without context).
-    #[arg(long, default_value_t = TrainOptions::default().rounds)]
-    rounds: usize,
     /// Passes over the training meshes.
     #[arg(long, default_value_t = 8)]
     epochs: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = TrainOptions::default().lr)]
-    lr: f64,
-    /// Boundary edges per batch.
-    #[arg(long, default_value_t = TrainOptions::default().batch_edges)]
-    batch_edges: usize,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Worker threads for loading and scoring.
-    #[arg(long, default_value_t = 2)]
-    threads: usize,
+    #[command(flatten)]
+    net: NetArgs,
     /// Do not train: print the label scores of these weights on --split (markdown; `--json` for JSON).
     #[arg(long)]
     evaluate: Option<PathBuf>,
@@ -70,7 +54,7 @@ impl TrainStraightenArgs {
                 max_distortion: self.max_distortion,
                 ..Default::default()
             };
-            let r = train::evaluate(&self.data, &self.split, &net, &opts, self.threads)?;
+            let r = train::evaluate(&self.data, &self.split, &net, &opts, self.net.threads)?;
             let md = format!(
                 "{} split, threshold {}, max distortion {}\n\n{}",
                 self.split,
@@ -97,17 +81,10 @@ impl TrainStraightenArgs {
             }
             return Ok(());
         }
-        let opts = TrainOptions {
-            hidden: self.hidden,
-            rounds: self.rounds,
-            epochs: self.epochs,
-            lr: self.lr,
-            batch_edges: self.batch_edges,
-            seed: self.seed,
-        };
+        let opts = self.net.options(self.epochs);
         let t0 = std::time::Instant::now();
-        let (train_set, train_failed) = train::load_split(&self.data, "train", self.threads)?;
-        let (val_set, val_failed) = train::load_split(&self.data, "val", self.threads)?;
+        let (train_set, train_failed) = train::load_split(&self.data, "train", self.net.threads)?;
+        let (val_set, val_failed) = train::load_split(&self.data, "val", self.net.threads)?;
         let count = |s: &[train::BoundarySample], want: Option<bool>| -> usize {
             s.iter()
                 .map(|x| {
