@@ -8,6 +8,9 @@
 //! face in one chart, every chart of the cut's layout a disk (or a validly flattening disk with holes), the
 //! whole unwrap flip- and overlap-free and deterministic; the seam weights' loader on broken files; property
 //! tests on random soups and grids.
+//!
+//! Learned straightening (`lscm+straighten`) on the fixtures' artist charts: every chart it straightens is
+//! valid, its runs exactly straight, and the whole unwrap with it on new seams flip- and overlap-free.
 
 use std::f32::consts::TAU;
 use std::path::Path;
@@ -351,6 +354,68 @@ fn real_meshes_with_their_uvs_stripped_unwrap_validly_and_export() {
         let back = dreamuv::io::load(&glb, &Default::default()).unwrap();
         assert_eq!(back.mesh.faces.len(), asset.mesh.faces.len(), "{name}");
     }
+}
+
+#[test]
+fn learned_straightening_keeps_real_charts_valid_and_straightens_some_exactly() {
+    use dreamuv::straighten::{straighten, BoundaryNet};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures");
+    let net = BoundaryNet::builtin().unwrap();
+    let (mut charts_seen, mut applied) = (0, 0);
+    for name in [
+        "tool_axe.glb",
+        "helmet__hele_corinthian_b.glb",
+        "han_bixie.glb",
+        "acacia_bush_small_1.glb",
+    ] {
+        let bytes = std::fs::read(dir.join(name)).unwrap();
+        let mesh = dreamuv::io::load(&bytes, &Default::default()).unwrap().mesh;
+        let layout = mesh.uv_layout(0).unwrap();
+        for c in charts::from_layout(&mesh, &layout, Connectivity::Edge) {
+            if !c.is_flattenable() || c.len() < 4 {
+                continue;
+            }
+            let Ok(lscm) = Method::LSCM_ALIGN.flatten_chart(&c) else {
+                continue;
+            };
+            let patch = c.patch().unwrap();
+            let out = straighten(&patch, &lscm, net, &Default::default()).unwrap();
+            charts_seen += 1;
+            if !out.applied {
+                assert_eq!(out.uv, lscm, "{name} chart {}: the input comes back", c.id);
+                continue;
+            }
+            applied += 1;
+            let v = dreamuv::post::check(&patch, &out.uv).unwrap();
+            assert!(v.is_valid(), "{name} chart {}: {v:?}", c.id);
+            for r in &out.runs {
+                let k = 1 - r.axis;
+                let first = out.uv[r.vertices[0] as usize][k];
+                assert!(
+                    r.vertices.iter().all(|&x| out.uv[x as usize][k] == first),
+                    "{name}: {r:?}"
+                );
+            }
+        }
+        // the whole pipeline on new seams with the learned straightening
+        let opts = UnwrapOptions {
+            method: Method::LSCM_STRAIGHTEN,
+            reseam: true,
+            ..Default::default()
+        };
+        let out = dreamuv::unwrap::unwrap_mesh(&mesh, &opts).unwrap();
+        let m = dreamuv::metrics::evaluate(
+            &mesh.positions,
+            &mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        assert_eq!((m.flipped, m.overlap), (0.0, 0.0), "{name}: {m:?}");
+    }
+    assert!(
+        charts_seen >= 10 && applied * 4 >= charts_seen,
+        "{applied} of {charts_seen} straightened"
+    );
 }
 
 /// Every mesh of the dataset's test split with its UVs stripped (`--reseam`) unwraps without error, with no
