@@ -201,11 +201,7 @@ pub fn evaluate_mesh_with(
                             None => (method.flatten_chart(c), false),
                         };
                         if let Ok(uv) = flat.as_mut() {
-                            if method.straighten {
-                                crate::method::straighten_or_keep(c, uv);
-                            } else if method.rectify {
-                                unwrap::rectify_or_keep(c, uv);
-                            }
+                            method.straighten_boundary(c, uv);
                         }
                         (flat, prior)
                     } else {

@@ -12,7 +12,7 @@
 //! |---|---|
 //! | [`Method`], [`Flattener`] | the value and its parts |
 //! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify or straighten |
-//! | [`Method::shape`] | the stages after solving (align, rectify or straighten), shared with the learned flattener |
+//! | [`Method::shape`], [`Method::straighten_boundary`] | the stages after solving (align, rectify or straighten; the boundary stage alone), shared with the learned flattener and protocol A |
 //! | [`rectify_or_keep`], [`straighten_or_keep`] | those steps, keeping the input where they are refused |
 //!
 //! ```
@@ -229,6 +229,12 @@ impl Method {
         if self.align || self.rectify || self.straighten {
             classic::align_to_axes(uv);
         }
+        self.straighten_boundary(chart, uv);
+    }
+
+    /// The boundary stage of [`Method::shape`] alone, on an aligned layout at 3D scale: straighten or rectify
+    /// (keeping the input where that is refused); nothing for the other methods.
+    pub fn straighten_boundary(self, chart: &Chart, uv: &mut Vec<Vec2>) {
         if self.straighten {
             straighten_or_keep(chart, uv);
         } else if self.rectify {

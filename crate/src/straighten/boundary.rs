@@ -71,6 +71,8 @@ pub struct BoundaryGraph {
     pub edges: Vec<[u32; 2]>,
     /// Per node: neighbours one and three steps back and ahead along the loop (itself as padding).
     pub nbrs: Vec<[u32; 4]>,
+    /// Per node: the proper triangle ([`Patch::proper`]) the edge belongs to (`None` when none has it).
+    pub faces: Vec<Option<u32>>,
     /// The loops (chart-local vertices), as the chart has them.
     pub loops: Vec<Vec<u32>>,
 }
@@ -79,6 +81,18 @@ impl BoundaryGraph {
     /// The boundary of `chart` (every loop, outer and holes).
     pub fn new(chart: &Patch) -> BoundaryGraph {
         let loops: Vec<Vec<u32>> = chart.loops().to_vec();
+        let mut face_of: std::collections::HashMap<[u32; 2], u32> = Default::default();
+        for (f, t) in chart.proper().iter().enumerate() {
+            for j in 0..3 {
+                face_of.insert([t[j], t[(j + 1) % 3]], f as u32);
+            }
+        }
+        let face = |e: [u32; 2]| {
+            face_of
+                .get(&e)
+                .or_else(|| face_of.get(&[e[1], e[0]]))
+                .copied()
+        };
         let mut at = Vec::new();
         let mut edges = Vec::new();
         let mut nbrs = Vec::new();
@@ -100,6 +114,7 @@ impl BoundaryGraph {
         }
         BoundaryGraph {
             at,
+            faces: edges.iter().map(|&e| face(e)).collect(),
             edges,
             nbrs,
             loops,
@@ -147,9 +162,8 @@ impl BoundaryGraph {
         let nv = chart.positions().len();
         let mut angle = vec![0f64; nv];
         let mut normal_sum = DVec3::ZERO;
-        let mut edge_face: std::collections::HashMap<[u32; 2], usize> = Default::default();
         let (mut area3, mut area_uv) = (0f64, 0f64);
-        for (f, t) in chart.proper().iter().enumerate() {
+        for t in chart.proper() {
             let p = t.map(pos);
             for j in 0..3 {
                 let (a, b, c) = (p[j], p[(j + 1) % 3], p[(j + 2) % 3]);
@@ -158,7 +172,6 @@ impl BoundaryGraph {
                 if ang.is_finite() {
                     angle[t[j] as usize] += ang;
                 }
-                edge_face.insert([t[j], t[(j + 1) % 3]], f);
             }
             let nrm = (p[1] - p[0]).cross(p[2] - p[0]);
             normal_sum += nrm;
@@ -225,11 +238,9 @@ impl BoundaryGraph {
                     .fold(0f64, f64::max);
                 let (chain_snapped, chain_share, chain_dev, chain_edges) = chains[e];
                 let d3 = (pos(b) - pos(a)).normalize_or_zero();
-                let nrm = edge_face
-                    .get(&[a, b])
-                    .or_else(|| edge_face.get(&[b, a]))
-                    .map(|&f| {
-                        let t = chart.proper()[f];
+                let nrm = self.faces[e]
+                    .map(|f| {
+                        let t = chart.proper()[f as usize];
                         let p = t.map(pos);
                         (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
                     })

@@ -140,27 +140,8 @@ struct Scored {
 }
 
 /// The runs of step 2 (module docs) from per-node probabilities.
-fn runs(
-    chart: &Patch,
-    graph: &BoundaryGraph,
-    uv: &[Vec2],
-    prob: &[f32],
-    threshold: f32,
-) -> Vec<Scored> {
+fn runs(graph: &BoundaryGraph, uv: &[Vec2], prob: &[f32], threshold: f32) -> Vec<Scored> {
     let q = |v: u32| uv[v as usize].as_dvec2();
-    // the triangle of each boundary edge, to find ears
-    let mut face_of: HashMap<[u32; 2], usize> = HashMap::new();
-    for (f, t) in chart.proper().iter().enumerate() {
-        for j in 0..3 {
-            face_of.insert([t[j], t[(j + 1) % 3]], f);
-        }
-    }
-    let face = |e: [u32; 2]| {
-        face_of
-            .get(&e)
-            .or_else(|| face_of.get(&[e[1], e[0]]))
-            .copied()
-    };
     let mut out = Vec::new();
     let mut node = 0usize;
     for lp in &graph.loops {
@@ -206,9 +187,8 @@ fn runs(
                 if axis[j] != axis[i] {
                     break;
                 }
-                let prev = [lp[(j + m - 1) % m], lp[j]];
-                let here = [lp[j], lp[(j + 1) % m]];
-                if face(prev).is_some() && face(prev) == face(here) {
+                let (prev, here) = (graph.faces[node + (j + m - 1) % m], graph.faces[node + j]);
+                if prev.is_some() && prev == here {
                     break; // an ear
                 }
                 verts.push(lp[(j + 1) % m]);
@@ -295,7 +275,7 @@ pub fn straighten(
     } else {
         net.config().threshold
     };
-    let mut cands = runs(chart, &graph, uv, &prob, threshold);
+    let mut cands = runs(&graph, uv, &prob, threshold);
     if cands.is_empty() {
         return reject("no boundary run is likely straight".into());
     }

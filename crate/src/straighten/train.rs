@@ -276,7 +276,7 @@ pub fn evaluate(
                 on_axis(&g, &rect),
                 on_axis(&g, &lscm),
             ];
-            for b in [0, big].into_iter().take(1 + big) {
+            for b in 0..=big {
                 part.charts[b] += 1;
                 part.applied[b] += st.applied as usize;
                 for (k, p) in preds.iter().enumerate() {
