@@ -483,11 +483,11 @@ mod tests {
 
     #[test]
     fn the_candle_twin_and_the_shipped_inference_agree() {
-        // a ring of 40 nodes in two groups, neighbours at distance 1 and 2, one missing (padding)
+        // a ring of 40 nodes in two groups (the second one's features shifted), neighbours at distance 1 and 2, one missing (padding)
         let n = 40usize;
         let f = 5usize;
         let x: Vec<f32> = (0..n * f)
-            .map(|i| ((i * 37 % 11) as f32) / 7.0 - 0.5)
+            .map(|i| ((i * 37 % 11) as f32) / 7.0 - 0.5 + if i / f >= 25 { 2.0 } else { 0.0 })
             .collect();
         let nbrs: Vec<[u32; 4]> = (0..n)
             .map(|i| {
@@ -506,6 +506,8 @@ mod tests {
         let dev = Device::Cpu;
         let varmap = VarMap::new();
         let net = Net::new(VarBuilder::from_varmap(&varmap, DType::F32, &dev), f, 8, 2).unwrap();
+        // seeded weights: the checks below hold for this net, not for whatever candle's own init draws
+        init(&varmap, &mut crate::learned::Rng::new(7)).unwrap();
         let mean = vec![0.1f32; f];
         let std = vec![0.9f32; f];
         let b = batch(&[g], &mean, &std, 1.0, &dev).unwrap();
@@ -534,7 +536,7 @@ mod tests {
         }
         // the groups matter: one group gives other numbers
         let one = shipped(false).probabilities(&x, &nbrs, None).unwrap();
-        assert!(p.iter().zip(&one).any(|(a, b)| (a - b).abs() > 1e-4));
+        assert!(p.iter().zip(&one).any(|(a, b)| (a - b).abs() > 1e-3));
         // f16 weights stay within f16 rounding
         let q = shipped(true)
             .probabilities(&x, &nbrs, Some(&groups))
