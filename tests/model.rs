@@ -28,7 +28,7 @@ fn fixture_charts(name: &str, cfg: &Config) -> Vec<TrainChart> {
         .into_iter()
         .filter(|c| c.len() >= 4 && c.is_flattenable() && c.flipped_faces() == 0)
         .filter_map(|c| {
-            let g = features::encode(&c.patch().ok()?, cfg.k).ok()?;
+            let g = cfg.encode(&c.patch().ok()?).ok()?;
             let target = features::target_uv(&g, &c.uv, &c.triangles, cfg.frame)?;
             Some(TrainChart {
                 graph: g,
@@ -119,7 +119,7 @@ fn rms(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
 
 #[test]
 fn overfits_one_real_chart_and_samples_land_on_it() {
-    for prior in [Prior::Lscm, Prior::Noise] {
+    for prior in [Prior::Lscm, Prior::Straight, Prior::Noise] {
         let model = Config {
             prior,
             frame: Frame::Prior,
@@ -432,6 +432,98 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
         .unwrap();
         assert_eq!(out.layout, again.layout, "deterministic for a seed");
     }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_its_runs() {
+    let cfg = TrainConfig {
+        model: Config {
+            prior: Prior::Straight,
+            ..tiny()
+        },
+        steps: 10,
+        mitl_steps: 0,
+        warmup: 5,
+        ..Default::default()
+    };
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/han_bixie.glb");
+    let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+    let layout = asset.mesh.uv_layout(0).unwrap();
+    let all: Vec<charts::Chart> = charts::from_layout(&asset.mesh, &layout, Connectivity::Edge)
+        .into_iter()
+        .filter(|c| c.len() >= 4 && c.is_flattenable())
+        .collect();
+    let graphs: Vec<ChartGraph> = all
+        .iter()
+        .map(|c| cfg.model.encode(&c.patch().unwrap()).unwrap())
+        .collect();
+    // the prior is the straightened layout: each run's vertices share one coordinate exactly
+    let shared = |uv: &[[f32; 2]], g: &ChartGraph| {
+        g.runs.iter().all(|r| {
+            let c = 1 - r.axis;
+            r.vertices
+                .iter()
+                .all(|&v| uv[v as usize][c] == uv[r.vertices[0] as usize][c])
+        })
+    };
+    let with_runs: Vec<usize> = (0..graphs.len())
+        .filter(|&i| !graphs[i].runs.is_empty())
+        .collect();
+    assert!(
+        with_runs.len() >= 3,
+        "{} charts straightened",
+        with_runs.len()
+    );
+    for &i in &with_runs {
+        assert!(shared(&graphs[i].prior, &graphs[i]), "chart {}", all[i].id);
+        assert!(graphs[i].runs.iter().all(|r| r.vertices.len() >= 2));
+    }
+    // the LSCM prior of the same chart has no runs
+    let lscm = features::encode(&all[with_runs[0]].patch().unwrap(), cfg.model.k).unwrap();
+    assert!(lscm.runs.is_empty() && lscm.prior != graphs[with_runs[0]].prior);
+    // noisy samples of a briefly trained model: the runs are put back on their lines
+    let train: Vec<TrainChart> = fixture_charts("han_bixie.glb", &cfg.model);
+    let (mut tr, dir) = trainer(cfg, "straight");
+    let mut rng = Rng::new(2);
+    let refs: Vec<&TrainChart> = train.iter().collect();
+    for _ in 0..10 {
+        tr.train_step(&refs, &mut rng).unwrap();
+    }
+    let net = Model::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
+    assert_eq!(net.config().prior, Prior::Straight);
+    let chosen: Vec<&charts::Chart> = with_runs.iter().map(|&i| &all[i]).collect();
+    let out = dreamuv::unwrap::flatten_charts_model(
+        &net,
+        &chosen,
+        dreamuv::Method::MODEL,
+        &SampleOptions {
+            temperature: Some(0.02),
+            ..Default::default()
+        },
+        1,
+        &mut |_, _| dreamuv::unwrap::Control::Continue,
+    )
+    .unwrap();
+    let mut moved = 0;
+    for (&i, r) in with_runs.iter().zip(out) {
+        let (uv, _) = r.unwrap();
+        let uv: Vec<[f32; 2]> = uv.iter().map(|p| p.to_array()).collect();
+        assert!(
+            shared(&uv, &graphs[i]),
+            "chart {}: a run left its line",
+            all[i].id
+        );
+        let prior = graphs[i].to_chart_uv(&graphs[i].prior);
+        moved += uv
+            .iter()
+            .zip(&prior)
+            .any(|(a, b)| (a[0] - b.x).abs() + (a[1] - b.y).abs() > 1e-3) as usize;
+    }
+    assert!(
+        moved > 0,
+        "every chart kept its prior: the runs were not tested"
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -125,6 +125,10 @@ pub struct MeshEval {
     pub skipped: BTreeMap<String, usize>,
     /// The samples, every method.
     pub samples: Vec<Sample>,
+    /// Protocol B: the methods that failed on this mesh, with the error (their rows leave the mesh out; the
+    /// other methods' rows keep it, so a row does not depend on which methods ran beside it).
+    #[serde(default)]
+    pub failed: Vec<(Method, String)>,
 }
 
 fn skip_reason(c: &charts::Chart, min_triangles: usize) -> Option<&'static str> {
@@ -251,7 +255,13 @@ pub fn evaluate_mesh_with(
                 &mut |_, _, _| Control::Continue,
             )?;
             for r in rows {
-                let scored = r.outcome?;
+                let scored = match r.outcome {
+                    Ok(s) => s,
+                    Err(e) => {
+                        out.failed.push((r.method, e.to_string()));
+                        continue;
+                    }
+                };
                 let seams = metrics::seam_scores(mesh, &scored.layout, mesh, &layout);
                 out.samples.push(Sample {
                     method: r.method,
@@ -416,7 +426,8 @@ pub struct Table {
     pub charts: usize,
     /// Skipped charts by reason.
     pub skipped: BTreeMap<String, usize>,
-    /// Files that failed to load or score, with the error.
+    /// Files that failed to load or score, with the error, and `file (method)` for a method that failed on a
+    /// file (left out of that method's row only).
     pub failed: Vec<(String, String)>,
     /// Rows in method order, labelled by method name (`name@variant` for other weights).
     pub rows: Vec<(String, Row)>,
@@ -632,6 +643,9 @@ pub fn summarize_rows(
                     *t.skipped.entry(k.clone()).or_default() += v;
                 }
                 all.extend(e.samples.iter());
+                for (m, err) in &e.failed {
+                    t.failed.push((format!("{name} ({m})"), err.clone()));
+                }
             }
             Err(err) => t.failed.push((name.clone(), err.to_string())),
         }
@@ -704,7 +718,7 @@ impl Table {
             s += &format!(" (skipped: {})", sk.join(", "));
         }
         if !self.failed.is_empty() {
-            s += &format!(", {} files failed", self.failed.len());
+            s += &format!(", {} failures", self.failed.len());
         }
         s += "\n\n";
         s += match self.protocol {
@@ -1010,6 +1024,44 @@ mod tests {
         v["ms"] = Value::from(1.0);
         let back: Sample = serde_json::from_value(v).unwrap();
         assert_eq!((back.seams, back.external.as_str()), (None, ""));
+    }
+
+    #[test]
+    fn a_protocol_b_row_does_not_depend_on_the_methods_beside_it() {
+        let mesh = grid_mesh();
+        let run = |methods: Vec<Method>| {
+            let opts = EvalOptions {
+                protocol: Protocol::B,
+                methods: methods.clone(),
+                ..Default::default()
+            };
+            // the model method has no weights here: it fails on the mesh, the others keep it
+            let e = evaluate_mesh(&mesh, &opts).unwrap();
+            summarize(Protocol::B, &methods, &[("grid".into(), Ok(e))])
+        };
+        let alone = run(vec![Method::LSCM_ALIGN]);
+        let beside = run(vec![Method::MODEL, Method::GT, Method::LSCM_ALIGN]);
+        let stats = |t: &Table, i: usize| {
+            let mut s = t.rows[i].1.stats.clone();
+            s.remove("ms");
+            format!("{s:?}") // NaN (artist_rmse) equals itself as text
+        };
+        assert_eq!(beside.rows[2].1.samples, 1);
+        assert_eq!(stats(&alone, 0), stats(&beside, 2));
+        assert_eq!(beside.rows[0].1.samples, 0);
+        assert_eq!(beside.failed.len(), 1, "{:?}", beside.failed);
+        assert!(beside.failed[0].0.contains("grid (model)"));
+        // the means are compensated sums: the order of the meshes does not change them
+        let v: Vec<f64> = (0..1000)
+            .map(|i| ((i * 7919) % 1000) as f64 / 1e3 * 10f64.powi(i % 13 - 3))
+            .collect();
+        let w = vec![1.0; v.len()];
+        let mut r = v.clone();
+        r.reverse();
+        assert_eq!(
+            metrics::mean_weighted(&v, &w).to_bits(),
+            metrics::mean_weighted(&r, &w).to_bits()
+        );
     }
 
     #[test]

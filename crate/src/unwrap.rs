@@ -67,7 +67,7 @@ use crate::classic;
 #[cfg(feature = "learned")]
 use crate::learned;
 #[cfg(feature = "learned")]
-use crate::learned::features::{self, ChartGraph};
+use crate::learned::features::ChartGraph;
 use crate::learned::{Model, SampleOptions};
 pub use crate::method::{rectify_or_keep, Flattener, Method};
 use crate::metrics::Metrics;
@@ -201,7 +201,8 @@ pub struct Unwrapped {
 #[cfg(feature = "learned")]
 const MODEL_BATCH_VERTICES: usize = 4000;
 
-/// Flatten charts with the learned model: encode each (LSCM prior), sample `samples` layouts per chart in
+/// Flatten charts with the learned model: encode each ([`crate::learned::Config::encode`]: the LSCM prior, or
+/// the straightened one whose runs every sample keeps), sample `samples` layouts per chart in
 /// batches, bring them to 3D scale and [`Method::shape`] them with `method` (align, and rectify for
 /// `model+rectify`); flipped triangles are repaired inside the sample's boundary ([`post::finalize`], interior
 /// re-solve only). Per chart the valid layout that packs best is kept; a chart with no valid sample gets its
@@ -228,8 +229,7 @@ pub fn flatten_charts_model(
                     reason: format!("cannot be flattened: {:?}", c.topology),
                 });
             }
-            c.patch()
-                .and_then(|p| features::encode(&p, model.config().k))
+            c.patch().and_then(|p| model.config().encode(&p))
         })
         .collect();
     let mut best: Vec<Option<(f64, Vec<Vec2>)>> = vec![None; charts.len()];
@@ -244,11 +244,18 @@ pub fn flatten_charts_model(
     // Aligned (and rectified) 3D-scale layout of a normalised one, with flips repaired inside a kept
     // boundary; scored flip-free first, then by pack.
     let finish = |c: &Chart, g: &ChartGraph, uv: &[[f32; 2]]| -> Option<(f64, Vec<Vec2>)> {
-        let mut uv = g.to_chart_uv(uv);
+        let mut uv = uv.to_vec();
+        g.keep_runs(&mut uv);
+        let mut uv = g.to_chart_uv(&uv);
         if uv.iter().any(|p| !p.is_finite()) {
             return None;
         }
-        method.shape(c, &mut uv);
+        if g.runs.is_empty() {
+            method.shape(c, &mut uv);
+        } else {
+            // the prior's runs are axis-parallel already: no rotation, only the method's boundary stage
+            method.straighten_boundary(c, &mut uv);
+        }
         let valid = c
             .surface()
             .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
@@ -295,7 +302,7 @@ pub fn flatten_charts_model(
             }
         }
     }
-    // A chart none of whose samples is valid gets its prior (LSCM, aligned and rectified as the samples
+    // A chart none of whose samples is valid gets its prior (LSCM or straightened, processed as the samples
     // were) when that one is valid: the model never makes a chart worse than its classical start.
     let mut prior_used = vec![false; charts.len()];
     for &i in &ok {

@@ -144,7 +144,7 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
 }
 
 /// One straight run of a boundary for [`lscm_straight`]: its vertices lie on one line parallel to an axis.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StraightRun {
     /// The run's vertices (chart-local ids), in boundary order.
     pub vertices: Vec<u32>,

@@ -16,7 +16,8 @@ use glam::{DVec2, DVec3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::charts::Patch;
-use crate::{classic, Error, Result};
+use crate::classic::StraightRun;
+use crate::{classic, straighten, Error, Result};
 
 /// The encoded chart the model reads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +42,10 @@ pub struct ChartGraph {
     pub scale: f32,
     /// The vertex mean that was subtracted.
     pub center: [f32; 3],
+    /// The straight runs of the prior ([`encode_straight`]; empty for the LSCM prior): each run's vertices share
+    /// one coordinate of the prior, and [`ChartGraph::keep_runs`] makes them share it on a sampled layout.
+    #[serde(default)]
+    pub runs: Vec<StraightRun>,
 }
 
 /// Real spherical harmonics of a unit vector up to `degree` (0..=3): `(degree + 1)²` values.
@@ -97,20 +102,52 @@ pub fn normalize_uv(uv: &mut [Vec2], tris: &[[u32; 3]]) -> bool {
 /// Largest normalised coordinate [`encode`] accepts (positions and prior, in units of the chart's size).
 pub const MAX_NORMALISED: f32 = 1e4;
 
-/// Encode one chart (a disk or a disk with holes) with `k` neighbour slots. Computes the LSCM prior. Errors
-/// about the chart ([`Error::Chart`]) name it.
+/// Encode one chart (a disk or a disk with holes) with `k` neighbour slots. Computes the LSCM prior (at 3D
+/// scale, aligned to the axes). Errors about the chart ([`Error::Chart`]) name it.
 pub fn encode(chart: &Patch, k: usize) -> Result<ChartGraph> {
+    check_k(k)?;
+    encode_on(chart, k, aligned_lscm(chart)?, Vec::new())
+}
+
+/// [`encode`] with the `lscm+straighten` layout as the prior: the built-in boundary model's runs on the aligned
+/// LSCM layout, solved exactly ([`straighten::straighten`] with its default options), and those runs in
+/// [`ChartGraph::runs`]. Where straightening is refused the prior is the aligned LSCM layout, with no runs.
+pub fn encode_straight(chart: &Patch, k: usize) -> Result<ChartGraph> {
+    check_k(k)?;
+    let lscm = aligned_lscm(chart)?;
+    let net = straighten::BoundaryNet::builtin()?;
+    match straighten::straighten(chart, &lscm, net, &Default::default()) {
+        Ok(s) if s.applied => encode_on(chart, k, s.uv, s.runs),
+        _ => encode_on(chart, k, lscm, Vec::new()),
+    }
+}
+
+fn check_k(k: usize) -> Result<()> {
     if k < 2 {
         return Err(Error::InvalidOption {
             name: "k",
             reason: "at least 2 neighbour slots (self + one)".into(),
         });
     }
+    Ok(())
+}
+
+fn aligned_lscm(chart: &Patch) -> Result<Vec<Vec2>> {
+    let mut uv = classic::lscm(chart)?;
+    classic::scale_to_area(&mut uv, chart.positions(), chart.triangles());
+    classic::align_to_axes(&mut uv);
+    Ok(uv)
+}
+
+/// The encoding around a prior layout at 3D scale.
+fn encode_on(
+    chart: &Patch,
+    k: usize,
+    mut prior: Vec<Vec2>,
+    runs: Vec<StraightRun>,
+) -> Result<ChartGraph> {
     let (positions, tris) = (chart.positions(), chart.triangles());
     let n = positions.len();
-    let mut prior = classic::lscm(chart)?;
-    classic::scale_to_area(&mut prior, positions, tris);
-    classic::align_to_axes(&mut prior);
     if !normalize_uv(&mut prior, tris) {
         return Err(Error::Chart {
             chart: chart.id(),
@@ -189,6 +226,7 @@ pub fn encode(chart: &Patch, k: usize) -> Result<ChartGraph> {
         prior: prior.iter().map(|p| p.to_array()).collect(),
         scale,
         center: center.to_array(),
+        runs,
     })
 }
 
@@ -209,6 +247,25 @@ impl ChartGraph {
             }
         }
         out
+    }
+
+    /// Put each of [`ChartGraph::runs`]' vertices of a layout (normalised units, like the prior) on its run's
+    /// line: the shared coordinate becomes the run's mean. Nothing for a graph without runs.
+    pub fn keep_runs(&self, uv: &mut [[f32; 2]]) {
+        for run in &self.runs {
+            let c = 1 - run.axis.min(1);
+            let vs: Vec<usize> = run
+                .vertices
+                .iter()
+                .map(|&v| v as usize)
+                .filter(|&v| v < uv.len())
+                .collect();
+            if vs.is_empty() {
+                continue;
+            }
+            let mean = vs.iter().map(|&v| uv[v][c] as f64).sum::<f64>() / vs.len() as f64;
+            vs.iter().for_each(|&v| uv[v][c] = mean as f32);
+        }
     }
 
     /// Normalised UV (model units) back to the chart's 3D scale (UV area = 3D area).

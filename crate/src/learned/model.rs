@@ -30,6 +30,17 @@ pub enum Prior {
     /// The LSCM layout is an input feature and the flow starts at LSCM plus noise of `noise_std`.
     #[default]
     Lscm,
+    /// The `lscm+straighten` layout (the boundary model's straight runs, solved exactly:
+    /// [`crate::straighten`]) is the input feature and the start, so the flow learns the artist's remaining
+    /// stretch; the runs are kept straight on the sampled layout ([`ChartGraph::keep_runs`]).
+    Straight,
+}
+
+impl Prior {
+    /// Whether the flow is conditioned on (and starts at) a classical layout.
+    pub fn conditioned(self) -> bool {
+        self != Prior::Noise
+    }
 }
 
 /// Model hyper-parameters, saved beside the weights.
@@ -76,8 +87,9 @@ impl Config {
         noise_std: 0.3,
     };
 
-    /// Named presets: `tiny` (32×2), `small` (64×4, the default), `base` (128×6), and `paper` (64×4, pure
-    /// noise prior in the artist's frame, the paper's formulation at small scale).
+    /// Named presets: `tiny` (32×2), `small` (64×4, the default), `base` (128×6), `straight` (64×4 on the
+    /// straightened layout, [`Prior::Straight`]) and `paper` (64×4, pure noise prior in the artist's frame, the
+    /// paper's formulation at small scale).
     pub fn preset(name: &str) -> Result<Config> {
         let small = Config::SMALL;
         match name {
@@ -94,6 +106,10 @@ impl Config {
                 heads: 8,
                 ..small
             }),
+            "straight" => Ok(Config {
+                prior: Prior::Straight,
+                ..small
+            }),
             "paper" => Ok(Config {
                 prior: Prior::Noise,
                 frame: Frame::Artist,
@@ -102,7 +118,9 @@ impl Config {
             }),
             _ => Err(Error::InvalidOption {
                 name: "config",
-                reason: format!("unknown preset {name:?}; use tiny, small, base or paper"),
+                reason: format!(
+                    "unknown preset {name:?}; use tiny, small, base, straight or paper"
+                ),
             }),
         }
     }
@@ -130,9 +148,17 @@ impl Config {
         Ok(())
     }
 
+    /// Encode a chart for this model: with its LSCM prior, or its straightened one for [`Prior::Straight`].
+    pub fn encode(&self, chart: &crate::charts::Patch) -> Result<ChartGraph> {
+        match self.prior {
+            Prior::Straight => super::features::encode_straight(chart, self.k),
+            Prior::Lscm | Prior::Noise => super::features::encode(chart, self.k),
+        }
+    }
+
     /// Width of the static input features.
     pub fn input_dim(&self) -> usize {
-        feature_dim(self.sh_degree, self.prior == Prior::Lscm)
+        feature_dim(self.sh_degree, self.prior.conditioned())
     }
 }
 
@@ -205,7 +231,7 @@ impl BatchData {
                 });
             }
             d.features
-                .extend(g.static_features(cfg.sh_degree, cfg.prior == Prior::Lscm));
+                .extend(g.static_features(cfg.sh_degree, cfg.prior.conditioned()));
             d.nbr.extend(g.nbr.iter().map(|&j| j + base));
             d.mask.extend_from_slice(&g.mask);
             for i in 0..g.n {

@@ -80,7 +80,7 @@ impl SampleOptions {
         match self.temperature {
             Some(t) if t.is_finite() => t.clamp(0.0, 4.0),
             _ => match prior {
-                Prior::Lscm => 0.0,
+                Prior::Lscm | Prior::Straight => 0.0,
                 Prior::Noise => 1.0,
             },
         }
@@ -98,7 +98,7 @@ impl Default for SampleOptions {
 }
 
 #[cfg(feature = "learned")]
-/// The start `x_0` for each chart: `noise_std · ε` (zero-mean per chart), plus the LSCM prior when the model
+/// The start `x_0` for each chart: `noise_std · ε` (zero-mean per chart), plus the classical prior when the model
 /// is prior-conditioned. Flat `[n_total, 2]` over the charts in order.
 pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng) -> Vec<[f32; 2]> {
     let mut out = Vec::with_capacity(graphs.iter().map(|g| g.n).sum());
@@ -111,7 +111,7 @@ pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng
             .fold([0.0f32; 2], |a, e| [a[0] + e[0], a[1] + e[1]]);
         let m = [mean[0] / g.n.max(1) as f32, mean[1] / g.n.max(1) as f32];
         for (i, e) in eps.iter().enumerate() {
-            let base = if prior == Prior::Lscm {
+            let base = if prior.conditioned() {
                 g.prior[i]
             } else {
                 [0.0, 0.0]

@@ -240,7 +240,7 @@ fn charts_of_file(path: &Path, cfg: &TrainConfig) -> (Vec<TrainChart>, BTreeMap<
         } else if c.flipped_faces() > 0 {
             drop("flipped_inside");
         } else {
-            match c.patch().and_then(|p| features::encode(&p, cfg.model.k)) {
+            match c.patch().and_then(|p| cfg.model.encode(&p)) {
                 Err(_) => drop("lscm_failed"),
                 Ok(g) => match features::target_uv(&g, &c.uv, &c.triangles, cfg.model.frame) {
                     None => drop("no_area"),

@@ -4,7 +4,8 @@
 //! All of them skip non-finite values and non-finite or non-positive weights, and return `NaN` when nothing is
 //! left, so a caller can tell "no data" from a real zero.
 
-/// Weighted mean `sum(w v) / sum(w)`.
+/// Weighted mean `sum(w v) / sum(w)`, both sums compensated (Neumaier), so the order of the pairs does not
+/// change the result beyond the last bit.
 ///
 /// Pairs whose value is not finite, or whose weight is not finite or not positive, are skipped; `values` and
 /// `weights` are zipped (the longer one is cut). `NaN` when no pair is left.
@@ -15,17 +16,41 @@
 /// assert!(mean_weighted(&[], &[]).is_nan());
 /// ```
 pub fn mean_weighted(values: &[f64], weights: &[f64]) -> f64 {
-    let (mut sw, mut swv) = (0.0f64, 0.0f64);
+    let (mut sw, mut swv) = (Compensated::default(), Compensated::default());
     for (&v, &w) in values.iter().zip(weights) {
         if v.is_finite() && w.is_finite() && w > 0.0 {
-            sw += w;
-            swv += w * v;
+            sw.add(w);
+            swv.add(w * v);
         }
     }
+    let (sw, swv) = (sw.total(), swv.total());
     if sw > 0.0 {
         swv / sw
     } else {
         f64::NAN
+    }
+}
+
+/// A Neumaier-compensated sum.
+#[derive(Default)]
+struct Compensated {
+    sum: f64,
+    err: f64,
+}
+
+impl Compensated {
+    fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        self.err += if self.sum.abs() >= x.abs() {
+            (self.sum - t) + x
+        } else {
+            (x - t) + self.sum
+        };
+        self.sum = t;
+    }
+
+    fn total(&self) -> f64 {
+        self.sum + self.err
     }
 }
 

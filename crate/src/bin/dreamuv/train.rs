@@ -13,7 +13,7 @@ use crate::progress;
 /// Arguments of `dreamuv train`.
 #[derive(clap::Args)]
 pub struct TrainArgs {
-    /// A preset (tiny, small, base, paper) or a JSON file with a full training config.
+    /// A preset (tiny, small, base, straight, paper) or a JSON file with a full training config.
     #[arg(long, default_value = "small")]
     config: String,
     /// Run folder (checkpoints, log.jsonl, model.safetensors).
