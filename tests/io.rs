@@ -86,7 +86,7 @@ fn round_trip(name: &str, a: &Asset, layout: &UvLayout, target: UvTarget) -> Vec
     let sets = m.uv_sets.len();
     assert_eq!(m2.uv_sets.len(), sets + 1, "{name}");
     let new_set = match target {
-        UvTarget::ReplaceKeepOriginal => 0,
+        UvTarget::ReplaceKeepOriginal | UvTarget::Overwrite => 0,
         UvTarget::NextFree => sets,
     };
     for f in 0..m.faces.len() {
@@ -157,6 +157,99 @@ fn export_round_trips_and_passes_the_khronos_validator() {
             .zip(&r.mesh.uv_sets[1])
             .all(|(x, y)| (*x - *y).abs().max_element() <= 1e-6);
         assert!(close, "{name}");
+    }
+    validate(&written);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Accessor indices a document refers to (primitives, morph targets, skins, animation samplers).
+fn referenced_accessors(json: &serde_json::Value) -> std::collections::BTreeSet<u64> {
+    let mut out = std::collections::BTreeSet::new();
+    let arr = |v: &serde_json::Value| v.as_array().cloned().unwrap_or_default();
+    for mesh in arr(&json["meshes"]) {
+        for prim in arr(&mesh["primitives"]) {
+            let maps = std::iter::once(prim["attributes"].clone()).chain(arr(&prim["targets"]));
+            for m in maps {
+                out.extend(
+                    m.as_object()
+                        .into_iter()
+                        .flatten()
+                        .filter_map(|(_, a)| a.as_u64()),
+                );
+            }
+            out.extend(prim["indices"].as_u64());
+        }
+    }
+    for skin in arr(&json["skins"]) {
+        out.extend(skin["inverseBindMatrices"].as_u64());
+    }
+    for anim in arr(&json["animations"]) {
+        for s in arr(&anim["samplers"]) {
+            out.extend(s["input"].as_u64());
+            out.extend(s["output"].as_u64());
+        }
+    }
+    out
+}
+
+#[test]
+fn unwrapping_a_written_file_again_does_not_grow_it_and_leaves_no_accessor_unused() {
+    use dreamuv::unwrap::{unwrap_mesh, Method, UnwrapOptions};
+    let opts = UnwrapOptions {
+        method: Method::LSCM_ALIGN,
+        reseam: true,
+        ..Default::default()
+    };
+    let dir = std::env::temp_dir().join(format!("dreamuv-io-again-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut written = Vec::new();
+    for (name, _, _) in FIXTURES {
+        for target in [UvTarget::Overwrite, UvTarget::ReplaceKeepOriginal] {
+            let mut asset = load_fixture(name);
+            let unknown_extension = asset.json()["extensionsUsed"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .any(|e| e.as_str().is_some_and(|e| e.starts_with("VENDOR_")));
+            let mut sizes = Vec::new();
+            let mut set_bytes = 0;
+            for round in 0..3 {
+                let out = unwrap_mesh(&asset.mesh, &opts).unwrap();
+                let glb = export_glb(&asset, &out.layout, &ExportOptions { target }).unwrap();
+                asset = load(&glb, &LoadOptions::default()).unwrap();
+                let json = asset.json();
+                let accessors = json["accessors"].as_array().map_or(0, Vec::len) as u64;
+                let used = referenced_accessors(json);
+                if unknown_extension {
+                    // an extension that may refer to accessors this crate cannot follow: nothing is dropped
+                    assert!(used.len() < accessors as usize, "{name}");
+                    continue;
+                }
+                assert_eq!(
+                    used,
+                    (0..accessors).collect(),
+                    "{name} round {round}: accessors nothing refers to"
+                );
+                sizes.push(glb.len());
+                set_bytes = asset.mesh.source.len() * 8 + 256;
+                let path = dir.join(format!("{name}.{target:?}.{round}.glb"));
+                std::fs::write(&path, &glb).unwrap();
+                written.push(path);
+            }
+            // overwriting: the same size every round (the seams, hence the vertices, are the same); keeping the
+            // original: one more UV set per round and nothing else
+            if unknown_extension {
+                continue;
+            }
+            let limit = match target {
+                UvTarget::Overwrite => sizes[1],
+                _ => sizes[1] + set_bytes,
+            };
+            assert!(
+                sizes[2] <= limit,
+                "{name} {target:?}: {sizes:?} bytes over three rounds"
+            );
+        }
     }
     validate(&written);
     let _ = std::fs::remove_dir_all(&dir);

@@ -145,3 +145,117 @@ proptest! {
         }
     }
 }
+
+/// A GLB of one triangle primitive (positions and u32 indices, no other attribute).
+fn glb_of(p: &[Vec3], t: &[[u32; 3]]) -> Vec<u8> {
+    let mut bin: Vec<u8> = p
+        .iter()
+        .flat_map(|q| q.to_array())
+        .flat_map(f32::to_le_bytes)
+        .collect();
+    let pos_len = bin.len();
+    bin.extend(t.iter().flatten().flat_map(|i| i.to_le_bytes()));
+    let (lo, hi) = p
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), q| {
+            (a.min(*q), b.max(*q))
+        });
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": pos_len},
+            {"buffer": 0, "byteOffset": pos_len, "byteLength": bin.len() - pos_len}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": p.len(), "type": "VEC3",
+             "min": lo.to_array(), "max": hi.to_array()},
+            {"bufferView": 1, "componentType": 5125, "count": t.len() * 3, "type": "SCALAR"}
+        ]
+    });
+    let mut js = serde_json::to_vec(&json).unwrap();
+    while js.len() % 4 != 0 {
+        js.push(b' ');
+    }
+    let total = 12 + 8 + js.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    for w in [
+        0x4654_6C67u32,
+        2,
+        total as u32,
+        js.len() as u32,
+        0x4E4F_534A,
+    ] {
+        out.extend(w.to_le_bytes());
+    }
+    out.extend(js);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(0x004E_4942u32.to_le_bytes());
+    out.extend(bin);
+    out
+}
+
+/// [`chart`] made adversarial: some vertices pulled towards a neighbour (needles) or onto the midpoint of two
+/// opposite neighbours (caps), down to 1e-11 of the original distance, and a few faces repeated with the
+/// opposite winding (double-sided geometry).
+fn adversarial() -> impl Strategy<Value = (Vec<Vec3>, Vec<[u32; 3]>)> {
+    (
+        chart(),
+        proptest::collection::vec((any::<u16>(), 0usize..2, 2i32..12), 1..20),
+        proptest::collection::vec(any::<u16>(), 0..3),
+    )
+        .prop_map(|((mut p, mut t), moves, twins)| {
+            let n = p.len();
+            for (v, kind, e) in moves {
+                let v = v as usize % n;
+                let f = 10f32.powi(-e);
+                let (a, b) = (p[(v + 1) % n], p[(v + n - 1) % n]);
+                p[v] = match kind {
+                    0 => a + (p[v] - a) * f,
+                    _ => (a + b) * 0.5 + (p[v] - (a + b) * 0.5) * f,
+                };
+            }
+            // double-sided faces: a triangle again with the opposite winding, on the same vertices
+            for k in twins {
+                let [a, b, c] = t[k as usize % t.len()];
+                t.push([a, c, b]);
+            }
+            (p, t)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Needles and caps through the whole pipeline (new seams of both modes, two methods), the GLB export and
+    /// the import again: no flipped and no mirrored island in the layout or in the file, whose UVs are the
+    /// layout's bit for bit.
+    #[test]
+    fn slivers_never_flip_in_the_written_file((p, t) in adversarial()) {
+        use dreamuv::io::{export_glb, load, ExportOptions};
+        use dreamuv::seams::SeamMode;
+        use dreamuv::unwrap::{unwrap_mesh, Method, UnwrapOptions};
+        let asset = load(&glb_of(&p, &t), &Default::default()).unwrap();
+        for mode in [SeamMode::Learned, SeamMode::Heuristic] {
+            for method in [Method::LSCM_ALIGN, Method::LSCM_RECTIFY] {
+                let mut opts = UnwrapOptions { method, ..Default::default() };
+                opts.seams.mode = mode;
+                let out = unwrap_mesh(&asset.mesh, &opts).unwrap();
+                let m = evaluate(&asset.mesh.positions, &asset.mesh.faces, &out.layout.uv, &out.layout.faces);
+                prop_assert_eq!((m.flipped_faces, m.mirrored_islands), (0, 0), "{:?} {}: {:?}", mode, method, out.warnings);
+                let back = load(&export_glb(&asset, &out.layout, &ExportOptions::default()).unwrap(), &Default::default()).unwrap();
+                let l = back.mesh.uv_layout(0).unwrap();
+                prop_assert_eq!(back.mesh.faces.len(), asset.mesh.faces.len());
+                for (f, (a, b)) in l.faces.iter().zip(&out.layout.faces).enumerate() {
+                    for k in 0..3 {
+                        prop_assert_eq!(l.uv[a[k] as usize], out.layout.uv[b[k] as usize], "face {} corner {}", f, k);
+                    }
+                }
+                let w = evaluate(&back.mesh.positions, &back.mesh.faces, &l.uv, &l.faces);
+                prop_assert_eq!((w.flipped_faces, w.mirrored_islands), (0, 0));
+            }
+        }
+    }
+}

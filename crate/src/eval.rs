@@ -434,7 +434,7 @@ pub struct Table {
 }
 
 /// Names of the per-sample values a [`Row`] aggregates, in the order [`values`] returns them.
-const VALUE_NAMES: [&str; 14] = [
+const VALUE_NAMES: [&str; 15] = [
     "e_conf",
     "e_iso",
     "overlap",
@@ -449,10 +449,11 @@ const VALUE_NAMES: [&str; 14] = [
     "e_iso_fmedian",
     "degenerate_uv",
     "ms",
+    "mirrored",
 ];
 
 /// The per-sample values a row aggregates (see [`VALUE_NAMES`]).
-fn values(s: &Sample) -> [f64; 14] {
+fn values(s: &Sample) -> [f64; 15] {
     let m = &s.metrics;
     [
         m.e_conf,
@@ -469,6 +470,7 @@ fn values(s: &Sample) -> [f64; 14] {
         m.e_iso_median,
         m.degenerate_uv as f64,
         s.ms,
+        m.mirrored,
     ]
 }
 

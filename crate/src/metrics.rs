@@ -30,7 +30,7 @@
 //! - **S_rect.** Boundary edges (used by one triangle) chained into loops, split at turns above 45 degrees,
 //!   PCA line per chain, chain-length-weighted RMSE, layout scaled to a unit longest bounding-box side. The
 //!   chaining never fails on non-manifold boundaries: it walks every boundary edge once; see [`s_rect()`].
-//! - **islands, pack, flipped, mirrored_islands.** Components of faces sharing a UV vertex; UV area over the
+//! - **islands, pack, flipped, mirrored_islands, mirrored.** Components of faces sharing a UV vertex; UV area over the
 //!   bounding-box area; a face is flipped when the sign of its signed UV area differs from the sign of its
 //!   island's total signed UV area (the *area* majority, so an island is mirrored exactly when its reference
 //!   orientation is negative, and the two columns never disagree).
@@ -72,6 +72,11 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 /// Relative area threshold for a valid face (times the mean face area).
 pub const VALID_AREA_FACTOR: f64 = 1e-10;
+
+/// The value of a score missing from older JSON.
+pub(crate) fn nan() -> f64 {
+    f64::NAN
+}
 
 /// `null` (how JSON stores NaN) reads back as NaN.
 pub(crate) fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
@@ -134,6 +139,10 @@ pub struct Metrics {
     pub flipped_faces: usize,
     /// Islands whose total signed UV area is negative (laid out mirrored).
     pub mirrored_islands: usize,
+    /// Share of islands laid out mirrored: `mirrored_islands / islands` (0 = every island's UV winding agrees
+    /// with its faces' 3D winding; `NaN` without islands).
+    #[serde(default = "crate::metrics::nan", deserialize_with = "nan_if_null")]
+    pub mirrored: f64,
     /// Total 3D area of faces with usable 3D geometry (model units²).
     pub area_3d: f64,
     /// Total |UV area| of faces with usable UVs.
@@ -432,6 +441,11 @@ pub fn evaluate(
         }
     }
     out.mirrored_islands = signed.iter().filter(|&&s| s < 0.0).count();
+    out.mirrored = if count > 0 {
+        out.mirrored_islands as f64 / count as f64
+    } else {
+        f64::NAN
+    };
     let mut nondegenerate = 0usize;
     for f in 0..m {
         if ids[f] != u32::MAX && prep.ok_uv(f) {

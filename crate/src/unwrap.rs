@@ -411,27 +411,99 @@ pub fn flatten_charts_model(
     match *model {}
 }
 
-/// Packing scales and moves every island in f32, which can flip a sliver triangle (one of near-zero area) that
-/// was valid before. Re-check each packed chart exactly; repair one that flipped by re-solving its interior in
-/// place (its boundary, hence the packing, unchanged), else say so.
-fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>], warnings: &mut Vec<String>) {
+/// Reflect a mirrored layout (total signed UV area below zero) across the v axis, so the island's UV winding
+/// agrees with its faces' 3D winding; negating u is exact, so validity is kept.
+fn orient_positive(uv: &mut [Vec2], tris: &[[u32; 3]]) {
+    let signed: f64 = tris
+        .iter()
+        .filter(|t| t.iter().all(|&i| (i as usize) < uv.len()))
+        .map(|t| crate::signed_area_2d(uv, t))
+        .filter(|a| a.is_finite())
+        .sum();
+    if signed < 0.0 {
+        uv.iter_mut().for_each(|p| p.x = -p.x);
+    }
+}
+
+/// The grid the written file's coordinates lie on: multiples of 2⁻²⁴ in `[0,1]`. On it `1 - v` (the glTF
+/// file stores v downwards) is exact in f32, and so is every orientation determinant in f64, so what is
+/// checked is what is stored, bit for bit.
+const STORED_GRID: f64 = (1u32 << 24) as f64;
+
+/// Round packed UVs (in `[0,1]²`) to [`STORED_GRID`] (a move of at most 2⁻²⁵, far below any padding).
+fn to_stored_grid(uv: &mut [Vec2]) {
+    for p in uv.iter_mut() {
+        for x in [&mut p.x, &mut p.y] {
+            if x.is_finite() {
+                *x = (((*x as f64).clamp(0.0, 1.0) * STORED_GRID).round() / STORED_GRID) as f32;
+            }
+        }
+    }
+}
+
+/// Packing scales and moves every island in f32 and the file stores the coordinates on [`STORED_GRID`], which
+/// can flip a sliver triangle (one of near-zero area) that was valid before. Re-check each packed chart exactly
+/// on the stored grid; repair one that flipped by re-solving its interior in place (its boundary, hence the
+/// packing, unchanged) or snapping its slivers, and round again (at most three rounds). What still flips is
+/// left to [`detach_flipped`].
+fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>]) {
     for (chart, uv) in charts.iter().zip(uvs.iter_mut()) {
         let Ok(patch) = chart.surface() else {
             continue;
         };
-        let Ok(v) = post::check(&patch, uv) else {
-            continue;
-        };
-        if v.flipped == 0 {
-            continue;
+        for _ in 0..3 {
+            if post::check(&patch, uv).is_ok_and(|v| v.flipped == 0) {
+                break;
+            }
+            let _ = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
+                .is_ok_and(|r| r.after.flipped == 0)
+                || snap_slivers(&patch, uv);
+            to_stored_grid(uv);
         }
-        let fixed = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
-            .is_ok_and(|r| r.after.flipped == 0)
-            || snap_slivers(&patch, uv);
-        if !fixed {
+    }
+}
+
+/// The last guarantee on a packed layout: a face whose stored UV orientation is against its chart's (the sign
+/// of the chart's total signed area) gets three UVs of its own at one corner, so it has no UV area and cannot
+/// flip or overlap (its texture is one texel); each chart that needed it is named in `warnings`. Exact: the
+/// coordinates are on [`STORED_GRID`], where the f64 determinant is exact.
+fn detach_flipped(charts: &[Chart], layout: &mut UvLayout, warnings: &mut Vec<String>) {
+    let area = |uv: &[Vec2], t: [u32; 3]| {
+        let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
+        (b - a).perp_dot(c - a)
+    };
+    for chart in charts {
+        let faces: Vec<usize> = chart
+            .faces
+            .iter()
+            .map(|&f| f as usize)
+            .filter(|&f| f < layout.faces.len())
+            .filter(|&f| {
+                layout.faces[f]
+                    .iter()
+                    .all(|&i| (i as usize) < layout.uv.len())
+            })
+            .collect();
+        let total: f64 = faces
+            .iter()
+            .map(|&f| area(&layout.uv, layout.faces[f]))
+            .filter(|a| a.is_finite())
+            .sum();
+        let sign = if total < 0.0 { -1.0 } else { 1.0 };
+        let mut detached = 0;
+        for f in faces {
+            if area(&layout.uv, layout.faces[f]) * sign < 0.0 {
+                let at = layout.uv[layout.faces[f][0] as usize];
+                let base = layout.uv.len() as u32;
+                layout.uv.extend([at; 3]);
+                layout.faces[f] = [base, base + 1, base + 2];
+                detached += 1;
+            }
+        }
+        if detached > 0 {
             warnings.push(format!(
-                "chart {}: {} sliver triangle(s) flip when rounded to the packed coordinates",
-                chart.id, v.flipped
+                "chart {}: {detached} triangle(s) flipped at the stored precision and were given zero UV area",
+                chart.id
             ));
         }
     }
@@ -574,14 +646,22 @@ impl Flattened {
         reports: Vec<ChartReport>,
         mut warnings: Vec<String>,
     ) -> Unwrapped {
-        if !self.method.is_source() {
-            pack::pack(&mut uvs, opts);
-            if self.validate {
-                recheck_after_packing(&self.charts, &mut uvs, &mut warnings);
-            }
+        if self.method.is_source() {
+            return Unwrapped {
+                layout: charts::assemble(self.faces, &self.charts, &uvs),
+                charts: reports,
+                warnings,
+            };
         }
+        pack::pack(&mut uvs, opts);
+        uvs.iter_mut().for_each(|uv| to_stored_grid(uv));
+        if self.validate {
+            recheck_after_packing(&self.charts, &mut uvs);
+        }
+        let mut layout = charts::assemble(self.faces, &self.charts, &uvs);
+        detach_flipped(&self.charts, &mut layout, &mut warnings);
         Unwrapped {
-            layout: charts::assemble(self.faces, &self.charts, &uvs),
+            layout,
             charts: reports,
             warnings,
         }
@@ -716,6 +796,10 @@ pub fn flatten(
                 (uv, "planar".to_string(), Some(e.to_string()))
             }
         };
+        let mut uv = uv;
+        if !method.is_source() {
+            orient_positive(&mut uv, &chart.triangles);
+        }
         reports.push(ChartReport {
             id: chart.id,
             faces: chart.len(),
@@ -831,6 +915,43 @@ mod tests {
         assert!(snap_slivers(&patch, &mut uv));
         assert!(post::check(&patch, &uv).unwrap().is_valid());
         assert!((uv[4] - Vec2::new(0.5, -1e-6)).length() < 1e-9);
+    }
+
+    #[test]
+    fn a_mirrored_island_is_reflected_and_a_face_flipped_at_the_stored_precision_loses_its_area() {
+        let p = [
+            glam::Vec3::ZERO,
+            glam::Vec3::X,
+            glam::Vec3::new(1.0, 1.0, 0.0),
+            glam::Vec3::Y,
+        ];
+        let t = [[0u32, 1, 2], [0, 2, 3]];
+        let mut uv: Vec<Vec2> = p.iter().map(|q| Vec2::new(-q.x, q.y)).collect();
+        let signed = |uv: &[Vec2]| t.iter().map(|f| crate::signed_area_2d(uv, f)).sum::<f64>();
+        assert!(signed(&uv) < 0.0);
+        orient_positive(&mut uv, &t);
+        assert!(signed(&uv) > 0.0);
+        assert_eq!(uv[1], Vec2::new(1.0, 0.0), "a reflection, not a rotation");
+        // a packed layout whose second face is flipped: it gets three UVs of its own at one point
+        let mesh = Mesh::from_triangles(&p, &t, None).unwrap();
+        let mut layout = UvLayout {
+            uv: vec![
+                Vec2::new(0.1, 0.1),
+                Vec2::new(0.9, 0.1),
+                Vec2::new(0.9, 0.9),
+                Vec2::new(0.95, 0.5),
+            ],
+            faces: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        let chart = charts::build_chart(&mesh, &layout, 0, vec![0, 1]);
+        let before = metrics::evaluate(&mesh.positions, &mesh.faces, &layout.uv, &layout.faces);
+        assert_eq!(before.flipped_faces, 1);
+        let mut warnings = Vec::new();
+        detach_flipped(std::slice::from_ref(&chart), &mut layout, &mut warnings);
+        let after = metrics::evaluate(&mesh.positions, &mesh.faces, &layout.uv, &layout.faces);
+        assert_eq!((after.flipped_faces, after.degenerate_uv), (0, 1));
+        assert_eq!(layout.faces[0], [0, 1, 2], "the good face is untouched");
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
     }
 
     /// A 6x6 grid on a quarter cylinder, with UVs: one chart.

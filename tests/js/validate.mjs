@@ -4,8 +4,8 @@
 //
 // Prints one summary line per file (errors / warnings / infos / hints, and each issue at warning level or
 // above). Exits 1 when any file has an error or a warning, 2 on bad usage or a missing dependency, else 0.
-// Infos and hints (for example UNUSED_OBJECT: export keeps the accessors the original primitives used, so
-// that indices held by other objects stay valid) are printed as counts and do not fail.
+// Infos and hints (for example UNUSED_OBJECT for what a source file itself leaves unused) are printed as
+// counts and do not fail.
 import { readFile } from "node:fs/promises";
 
 let validator;

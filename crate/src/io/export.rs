@@ -4,7 +4,8 @@
 //! onto it; each loaded primitive is rewritten over new vertices (the unique (source vertex, UV vertex)
 //! pairs of its faces), its attributes and morph targets copied element by element, with new indices and
 //! the new UV set; with [`UvTarget::ReplaceKeepOriginal`] the materials those primitives use get every
-//! `texCoord` shifted by one (cloned first when a primitive that keeps its UVs shares them).
+//! `texCoord` shifted by one (cloned first when a primitive that keeps its UVs shares them); the accessors
+//! the old primitives used are dropped where nothing else refers to them (`compact.rs`).
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 
@@ -228,7 +229,8 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         accessor_base: super::access::array_len(&json, "accessors"),
     };
 
-    // 2. Rewrite each loaded primitive.
+    // 2. Rewrite each loaded primitive (the accessors it used are candidates to drop afterwards).
+    let mut replaced: BTreeSet<usize> = BTreeSet::new();
     let mut cache: HashMap<usize, Dense> = HashMap::new();
     let loaded: HashSet<(usize, usize)> = mesh
         .primitives
@@ -293,6 +295,20 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         else {
             return Err(perr("is missing from the JSON".into()));
         };
+        let attribute_maps = prim
+            .get("targets")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .chain(prim.get("attributes"));
+        replaced.extend(
+            attribute_maps
+                .filter_map(Value::as_object)
+                .flat_map(|a| a.values())
+                .chain(prim.get("indices"))
+                .filter_map(Value::as_u64)
+                .map(|a| a as usize),
+        );
         let mut dense = |a: &Value| -> Result<Dense> {
             let a = a
                 .as_u64()
@@ -314,8 +330,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             .and_then(Value::as_object)
             .cloned()
             .unwrap_or_default();
+        let overwritten = |name: &str| opts.target == UvTarget::Overwrite && name == "TEXCOORD_0";
         let mut new_attrs = Map::new();
-        for (name, a) in &attrs {
+        for (name, a) in attrs.iter().filter(|(n, _)| !overwritten(n)) {
             let d = dense(a)?;
             let acc = out
                 .attribute(&d, &verts, name == "POSITION")
@@ -323,7 +340,7 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             new_attrs.insert(rename(name), json!(acc));
         }
         let uv_name = match opts.target {
-            UvTarget::ReplaceKeepOriginal => "TEXCOORD_0".to_string(),
+            UvTarget::ReplaceKeepOriginal | UvTarget::Overwrite => "TEXCOORD_0".to_string(),
             UvTarget::NextFree => (0..)
                 .map(|k| format!("TEXCOORD_{k}"))
                 .find(|n| !attrs.contains_key(n))
@@ -347,6 +364,9 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
         {
             let mut nt = Map::new();
             for (name, a) in t.as_object().into_iter().flatten() {
+                if overwritten(name) {
+                    continue;
+                }
                 let d = dense(a)?;
                 let acc = out
                     .attribute(&d, &verts, name == "POSITION")
@@ -474,6 +494,7 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             None => json[key] = Value::Array(new),
         }
     }
+    let bin = super::compact::drop_unused(&mut json, bin, &replaced);
     json["buffers"] = json!([{ "byteLength": bin.len() }]);
     let text = serde_json::to_vec(&json).map_err(|e| Error::Internal(format!("JSON: {e}")))?;
     let size = text.len() + bin.len() + 32;

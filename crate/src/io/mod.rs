@@ -23,8 +23,9 @@
 //! materials, animations, skins, images, ...) is kept. All buffers and embedded images go into the single
 //! BIN chunk (external images found by [`load_files`] are embedded on import, `files.rs`); each loaded
 //! primitive gets new vertices split along the layout's seams, every attribute (and morph target) copied
-//! for them, new indices and the new UV set. Accessors the old primitives used stay in the file (unused),
-//! so indices that other objects or unknown extensions hold stay valid.
+//! for them, new indices and the new UV set. The accessors the old primitives used, the buffer views only they
+//! read and those bytes are dropped where nothing else refers to them (kept in a document with an extension
+//! that might hold references this crate does not know), so unwrapping a file again does not make it grow.
 //!
 //! ```no_run
 //! use dreamuv::io::{export_glb, load, ExportOptions, LoadOptions};
@@ -40,6 +41,7 @@
 //! ```
 
 mod access;
+mod compact;
 mod export;
 mod files;
 mod glb;
@@ -129,6 +131,9 @@ pub enum UvTarget {
     ReplaceKeepOriginal,
     /// New UVs go into the lowest free TEXCOORD_n of each primitive; existing sets stay where they are.
     NextFree,
+    /// New UVs replace TEXCOORD_0 (the old set is dropped); the other sets and the materials stay as they
+    /// are. Unwrapping a written file again gives a file of the same size.
+    Overwrite,
 }
 
 /// Options for [`export_glb`].

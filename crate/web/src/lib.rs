@@ -167,6 +167,8 @@ enum TargetName {
     Replace,
     /// New UVs in the lowest free TEXCOORD_n.
     NextFree,
+    /// New UVs in TEXCOORD_0, the old TEXCOORD_0 dropped.
+    Overwrite,
 }
 
 /// What `evaluate` and `renderLayout` read besides [`RenderOptions`] (from the same JS object).
@@ -254,7 +256,7 @@ impl Unwrapper {
     }
 
     /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, plus `main`
-    /// and `uv_target: "replace" | "next-free"`).
+    /// and `uv_target: "replace" | "next-free" | "overwrite"`).
     ///
     /// `onProgress({ stage, done, total })` is called as the work advances; stages in order: `parse`,
     /// `charts`, `flatten`, `pack`, `export`, `metrics`. An exception it throws aborts the unwrap and is
@@ -334,6 +336,7 @@ impl Unwrapper {
         let target = match shell.uv_target {
             TargetName::Replace => UvTarget::ReplaceKeepOriginal,
             TargetName::NextFree => UvTarget::NextFree,
+            TargetName::Overwrite => UvTarget::Overwrite,
         };
         progress.report("export", 0, 1)?;
         let glb =

@@ -20,6 +20,8 @@ enum TargetArg {
     Replace,
     /// New UVs in the next free TEXCOORD_n.
     NextFree,
+    /// New UVs in TEXCOORD_0, the old TEXCOORD_0 dropped (the other sets and the materials unchanged).
+    Overwrite,
 }
 
 /// Arguments of `dreamuv unwrap`.
@@ -120,6 +122,7 @@ impl UnwrapArgs {
         let target = match self.uv_target {
             TargetArg::Replace => UvTarget::ReplaceKeepOriginal,
             TargetArg::NextFree => UvTarget::NextFree,
+            TargetArg::Overwrite => UvTarget::Overwrite,
         };
         let output = &self.output;
         let glb = io::export_glb(&asset, &out.layout, &ExportOptions { target })?;
@@ -131,7 +134,7 @@ impl UnwrapArgs {
             &out.layout.faces,
         );
         eprintln!(
-            "{} faces, {} charts, {:.0} ms: pack {:.3}, E_conf {:.3}, overlap {:.4}%, flipped {:.4}% -> {}",
+            "{} faces, {} charts, {:.0} ms: pack {:.3}, E_conf {:.3}, overlap {:.4}%, flipped {:.4}%, mirrored islands {} -> {}",
             asset.mesh.faces.len(),
             out.charts.len(),
             t0.elapsed().as_secs_f64() * 1e3,
@@ -139,6 +142,7 @@ impl UnwrapArgs {
             m.e_conf,
             m.overlap * 100.0,
             m.flipped * 100.0,
+            m.mirrored_islands,
             output.display()
         );
         if let Some(png) = &self.png {
