@@ -367,6 +367,12 @@ cmd_golden() {
     say "recorded: $(find tests/golden -type f | wc -l) files, $(du -sh tests/golden | cut -f1); review git diff --stat tests/golden"
 }
 
+cmd_sweep() {
+    ensure_cargo
+    say "the dataset sweep (tests/seams.rs, ignored by default): ${DREAMUV_SWEEP_SPLIT:-every split}, both seam modes"
+    run cargo test --release --test seams every_dataset_mesh -- --ignored --nocapture "$@"
+}
+
 # ------------------------------------------------------------------------------------------ serve, bench
 
 SERVE_PY='
@@ -530,6 +536,9 @@ usage: ./build.sh [command] [args]
                    $TARGET_DIR/e2e); ends with a summary line and exits non-zero on any failure
   golden           record the golden files of tests/golden.rs again (DREAMUV_BLESS=1 cargo test --release
                    --test golden): per fixture and method the scores (JSON) and the layout (PNG) in tests/golden/
+  sweep            every dataset mesh with its UVs stripped, both seam modes: unwrap, write, read back; no flip,
+                   mirrored island or overlap in the written files, counts printed (tests/seams.rs, ignored by
+                   default; \$DREAMUV_DATASET, \$DREAMUV_SWEEP_SPLIT=test for one split; tens of minutes)
   serve [port]     build www/pkg if missing, then serve www/ at http://127.0.0.1:PORT/ (default 8080)
   bench [args]     target/release/dreamuv bench [args], then, when www/pkg is built, the wasm benchmark
                    (tests/node/bench.mjs) and the page in headless Chromium (tests/e2e/bench.mjs: wasm size,
@@ -561,6 +570,7 @@ native) cmd_native "$@" ;;
 wasm) cmd_wasm "$@" ;;
 test) cmd_test "$@" ;;
 golden) cmd_golden "$@" ;;
+sweep) cmd_sweep "$@" ;;
 serve) cmd_serve "$@" ;;
 bench) cmd_bench "$@" ;;
 fuzz) cmd_fuzz "$@" ;;

@@ -418,55 +418,142 @@ fn learned_straightening_keeps_real_charts_valid_and_straightens_some_exactly() 
     );
 }
 
-/// Every mesh of the dataset's test split with its UVs stripped (`--reseam`) unwraps without error, with no
-/// flipped triangle and no overlap, and its GLB passes the Khronos validator. Needs the dataset (set
-/// `DREAMUV_DATASET`, default `../shared/datasets/oad` beside the repository) and a few minutes:
-/// `cargo test --release --test seams -- --ignored`. It runs the default, learned seams.
+/// The dataset sweep: every mesh of the dataset (all 3,390 of every split; `DREAMUV_SWEEP_SPLIT=test` for one
+/// split) with its UVs stripped (`--reseam`) unwraps without error with both seam modes (learned and
+/// heuristic, `lscm+rectify`), and the file it writes, read back, has no flipped triangle, no mirrored island
+/// and no overlap; every 8th file passes the Khronos validator. Prints its counts. Needs the dataset (set
+/// `DREAMUV_DATASET`, default `../shared/datasets/oad` beside the repository) and tens of minutes:
+/// `./build.sh sweep` (`cargo test --release --test seams -- --ignored --nocapture`).
 #[test]
 #[ignore]
-fn every_test_split_mesh_with_its_uvs_stripped_unwraps_validly() {
+fn every_dataset_mesh_with_its_uvs_stripped_unwraps_validly_in_the_written_file() {
+    use dreamuv::seams::SeamMode;
     let data = std::env::var("DREAMUV_DATASET")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|_| common::root().join("../shared/datasets/oad"));
+    let split = std::env::var("DREAMUV_SWEEP_SPLIT").unwrap_or_default();
     let manifest = std::fs::read_to_string(data.join("manifest.jsonl"))
         .unwrap_or_else(|e| panic!("{}: {e} (set DREAMUV_DATASET)", data.display()));
-    let out_dir = std::env::temp_dir().join(format!("dreamuv-reseam-{}", std::process::id()));
+    let rows: Vec<String> = manifest
+        .lines()
+        .filter_map(|l| {
+            let row: serde_json::Value = serde_json::from_str(l).ok()?;
+            (split.is_empty() || row["split"] == split.as_str())
+                .then(|| row["path"].as_str().map(str::to_string))?
+        })
+        .collect();
+    let out_dir = std::env::temp_dir().join(format!("dreamuv-sweep-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
-    let mut written = Vec::new();
-    for line in manifest.lines() {
-        let row: serde_json::Value = serde_json::from_str(line).unwrap();
-        if row["split"] != "test" {
-            continue;
-        }
-        let rel = row["path"].as_str().unwrap();
-        let bytes = std::fs::read(data.join(rel)).unwrap();
-        let asset = dreamuv::io::load(&bytes, &Default::default()).unwrap();
-        for method in [Method::LSCM_RECTIFY, Method::LSCM_ALIGN] {
-            let opts = UnwrapOptions {
-                method,
-                reseam: true,
-                ..Default::default()
-            };
-            let out = dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts)
-                .unwrap_or_else(|e| panic!("{rel} {method}: {e}"));
-            let m = dreamuv::metrics::evaluate(
-                &asset.mesh.positions,
-                &asset.mesh.faces,
-                &out.layout.uv,
-                &out.layout.faces,
-            );
-            assert_eq!((m.flipped, m.overlap), (0.0, 0.0), "{rel} {method}: {m:?}");
-            if method == Method::LSCM_RECTIFY {
-                let glb =
-                    dreamuv::io::export_glb(&asset, &out.layout, &Default::default()).unwrap();
-                let file = out_dir.join(rel.replace('/', "_"));
-                std::fs::write(&file, glb).unwrap();
-                written.push(file);
-            }
-        }
+    #[derive(Default)]
+    struct Counts {
+        meshes: usize,
+        unwraps: usize,
+        faces: usize,
+        islands: usize,
+        flipped: usize,
+        mirrored: usize,
+        overlapping: usize,
+        zero_area: usize,
+        problems: Vec<String>,
+        written: Vec<std::path::PathBuf>,
     }
-    assert!(written.len() > 300, "{} test meshes", written.len());
-    for chunk in written.chunks(64) {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let counts: Vec<Counts> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let (rows, data, out_dir) = (&rows, &data, &out_dir);
+                s.spawn(move || {
+                    let mut c = Counts::default();
+                    for (i, rel) in rows.iter().enumerate().skip(t).step_by(threads) {
+                        let bytes = std::fs::read(data.join(rel)).unwrap();
+                        let asset = dreamuv::io::load(&bytes, &Default::default())
+                            .unwrap_or_else(|e| panic!("{rel}: {e}"));
+                        c.meshes += 1;
+                        for mode in [SeamMode::Learned, SeamMode::Heuristic] {
+                            let mut opts = UnwrapOptions {
+                                method: Method::LSCM_RECTIFY,
+                                reseam: true,
+                                ..Default::default()
+                            };
+                            opts.seams.mode = mode;
+                            let out = match dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts) {
+                                Ok(o) => o,
+                                Err(e) => {
+                                    c.problems.push(format!("{rel} {mode:?}: {e}"));
+                                    continue;
+                                }
+                            };
+                            c.unwraps += 1;
+                            c.zero_area += out
+                                .warnings
+                                .iter()
+                                .filter(|w| w.contains("given zero UV area"))
+                                .count();
+                            let glb =
+                                dreamuv::io::export_glb(&asset, &out.layout, &Default::default())
+                                    .unwrap();
+                            let back = dreamuv::io::load(&glb, &Default::default()).unwrap();
+                            let l = back.mesh.uv_layout(0).unwrap();
+                            let m = dreamuv::metrics::evaluate(
+                                &back.mesh.positions,
+                                &back.mesh.faces,
+                                &l.uv,
+                                &l.faces,
+                            );
+                            c.faces += m.faces;
+                            c.islands += m.islands;
+                            c.flipped += m.flipped_faces;
+                            c.mirrored += m.mirrored_islands;
+                            c.overlapping += (m.overlap > 0.0) as usize;
+                            if m.flipped_faces > 0 || m.mirrored_islands > 0 || m.overlap > 0.0 {
+                                c.problems.push(format!(
+                                    "{rel} {mode:?}: {} flipped, {} mirrored, overlap {}",
+                                    m.flipped_faces, m.mirrored_islands, m.overlap
+                                ));
+                            }
+                            if i % 8 == 0 && mode == SeamMode::Learned {
+                                let file = out_dir.join(rel.replace('/', "_"));
+                                std::fs::write(&file, glb).unwrap();
+                                c.written.push(file);
+                            }
+                        }
+                    }
+                    c
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let mut all = Counts::default();
+    for c in counts {
+        all.meshes += c.meshes;
+        all.unwraps += c.unwraps;
+        all.faces += c.faces;
+        all.islands += c.islands;
+        all.flipped += c.flipped;
+        all.mirrored += c.mirrored;
+        all.overlapping += c.overlapping;
+        all.zero_area += c.zero_area;
+        all.problems.extend(c.problems);
+        all.written.extend(c.written);
+    }
+    println!(
+        "sweep ({}): {} meshes, {} unwraps (learned and heuristic seams), {} faces, {} islands; in the written \
+         files: {} flipped faces, {} mirrored islands, {} layouts with overlap; {} charts with faces given zero \
+         UV area",
+        if split.is_empty() { "every split" } else { split.as_str() },
+        all.meshes,
+        all.unwraps,
+        all.faces,
+        all.islands,
+        all.flipped,
+        all.mirrored,
+        all.overlapping,
+        all.zero_area
+    );
+    assert!(all.problems.is_empty(), "{:#?}", all.problems);
+    assert!(all.meshes >= if split.is_empty() { 3000 } else { 100 });
+    for chunk in all.written.chunks(64) {
         common::validate(chunk);
     }
     let _ = std::fs::remove_dir_all(&out_dir);
