@@ -479,6 +479,39 @@ fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_i
         assert!(shared(&graphs[i].prior, &graphs[i]), "chart {}", all[i].id);
         assert!(graphs[i].runs.iter().all(|r| r.vertices.len() >= 2));
     }
+    // a noisy layout gets its runs back on their lines, and nothing else moves
+    for &i in &with_runs {
+        let g = &graphs[i];
+        let noisy: Vec<[f32; 2]> = g
+            .prior
+            .iter()
+            .enumerate()
+            .map(|(v, p)| {
+                [
+                    p[0] + 0.01 * ((v * 7 % 5) as f32 - 2.0),
+                    p[1] + 0.01 * ((v * 3 % 7) as f32 - 3.0),
+                ]
+            })
+            .collect();
+        assert!(
+            !shared(&noisy, g),
+            "chart {}: the noise left the runs straight",
+            all[i].id
+        );
+        let mut kept = noisy.clone();
+        g.keep_runs(&mut kept);
+        assert!(shared(&kept, g), "chart {}", all[i].id);
+        let on_runs: std::collections::HashSet<u32> = g
+            .runs
+            .iter()
+            .flat_map(|r| r.vertices.iter().copied())
+            .collect();
+        for v in 0..g.n {
+            if !on_runs.contains(&(v as u32)) {
+                assert_eq!(kept[v], noisy[v]);
+            }
+        }
+    }
     // the LSCM prior of the same chart has no runs
     let lscm = features::encode(&all[with_runs[0]].patch().unwrap(), cfg.model.k).unwrap();
     assert!(lscm.runs.is_empty() && lscm.prior != graphs[with_runs[0]].prior);
@@ -505,7 +538,7 @@ fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_i
         &mut |_, _| dreamuv::unwrap::Control::Continue,
     )
     .unwrap();
-    let mut moved = 0;
+    // whether a chart kept a sample or fell back to its prior, its runs are straight
     for (&i, r) in with_runs.iter().zip(out) {
         let (uv, _) = r.unwrap();
         let uv: Vec<[f32; 2]> = uv.iter().map(|p| p.to_array()).collect();
@@ -514,16 +547,7 @@ fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_i
             "chart {}: a run left its line",
             all[i].id
         );
-        let prior = graphs[i].to_chart_uv(&graphs[i].prior);
-        moved += uv
-            .iter()
-            .zip(&prior)
-            .any(|(a, b)| (a[0] - b.x).abs() + (a[1] - b.y).abs() > 1e-3) as usize;
     }
-    assert!(
-        moved > 0,
-        "every chart kept its prior: the runs were not tested"
-    );
     let _ = std::fs::remove_dir_all(dir);
 }
 
