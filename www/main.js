@@ -343,8 +343,10 @@ function onMessage(msg) {
       else setImage("own-layout", "own-empty", null, `No own UVs to draw: ${msg.error}`);
       break;
     case "table":
+      // it comes after the chosen method's result: that row keeps the numbers of its own unwrap
       state.rows = msg.rows;
-      showTable();
+      if (state.result) upsertRow(state.result);
+      else showTable();
       break;
     case "result":
       state.lastUnwrap = msg; // the layout the engine keeps (what "repack" packs again)

@@ -98,17 +98,18 @@ const ops = {
     if (mesh.uv) arrays.push(mesh.uv.buffer);
     send(id, "mesh", { mesh }, arrays);
     ownLayout(id, msg.render);
+    // the chosen method first, so its layout shows as soon as it is ready; the comparison table after it
+    unwrapChosen(id, msg.options, msg.render);
     const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
     send(id, "table", { rows });
-    unwrapChosen(id, msg.options, msg.render);
   },
   unwrap(id, msg) {
     if (!files) throw new Error("no file loaded");
+    unwrapChosen(id, msg.options, msg.render);
     if (msg.table) {
       const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
       send(id, "table", { rows });
     }
-    unwrapChosen(id, msg.options, msg.render);
   },
   // new packing options only (padding, stack copies): the last unwrap's islands are packed again
   repack(id, msg) {
