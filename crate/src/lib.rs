@@ -18,6 +18,7 @@
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | what a method is: flattener, align, rectify or straighten | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
+//! | unwrap plain arrays (positions, indices) into new UVs, indices and a vertex map | [`indexed`] | [`indexed::unwrap_arrays`], [`indexed::split`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | a layout's seams against the artist's (protocol B) | [`metrics`] (`seams.rs`) | [`metrics::seam_scores`], [`metrics::SeamScores`], [`metrics::seam_edges`] |
 //! | protocols A and B over files (native only) | [`eval`] | [`eval::evaluate_mesh`], [`eval::Table`] |
@@ -55,6 +56,7 @@ mod error;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod eval;
 pub mod gnn;
+pub mod indexed;
 pub mod io;
 pub mod learned;
 mod mesh;

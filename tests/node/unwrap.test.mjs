@@ -322,3 +322,43 @@ test("bad input throws an Error with the library's message, and the instance kee
   // still usable
   assert.equal(u.unwrap(good).faces > 0, true);
 });
+
+test("unwrapArrays(): positions and indices in, new UVs, indices and a vertex map out (as xatlas)", () => {
+  const u = new dreamuv.Unwrapper();
+  // the unit cube: 8 vertices, 12 triangles wound outwards
+  const positions = new Float32Array([0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 1, 0, 1, 0, 1, 1, 1, 1, 1]);
+  const quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+  const indices = new Uint32Array(quads.flatMap(([a, b, c, d]) => [a, b, c, a, c, d]));
+  const stages = [];
+  const out = u.unwrapArrays({ positions, indices }, { method: "lscm+rectify" }, (p) => stages.push(p.stage));
+  assert.ok(out.uvs instanceof Float32Array && out.indices instanceof Uint32Array && out.vertexMap instanceof Uint32Array);
+  assert.equal(out.indices.length, indices.length);
+  assert.equal(out.uvs.length, 2 * out.vertexMap.length);
+  assert.ok(out.vertexMap.length > 8 && out.vertexMap.length < 36, `${out.vertexMap.length} vertices`);
+  for (let c = 0; c < indices.length; c++) assert.equal(out.vertexMap[out.indices[c]], indices[c], `corner ${c}`);
+  assert.ok(out.uvs.every((x) => x >= 0 && x <= 1));
+  assert.equal(out.metrics.flipped, 0);
+  assert.equal(out.metrics.overlap, 0);
+  assert.equal(out.metrics.mirrored, 0);
+  assert.equal(out.method, "lscm+rectify");
+  assert.ok(stages.includes("flatten") && stages.includes("pack"), stages.join());
+  // plain arrays give the same layout
+  const again = u.unwrapArrays({ positions: Array.from(positions), indices: Array.from(indices) }, { method: "lscm+rectify" });
+  assert.deepEqual(Array.from(again.uvs), Array.from(out.uvs));
+  // bad arrays are named
+  assert.throws(() => u.unwrapArrays({ positions, indices: new Uint32Array([0, 1, 99]) }), /index 99 is past the 8 vertices/);
+  assert.throws(() => u.unwrapArrays({ positions: positions.subarray(0, 7), indices }), /positions/);
+  assert.throws(() => u.unwrapArrays({ indices }), /mesh\.positions is missing/);
+  assert.throws(() => u.unwrapArrays({ positions, indices: [0, 1, -2] }), /not a vertex index/);
+  assert.throws(() => u.unwrapArrays(null), /positions, indices/);
+});
+
+test("unwrapArrays() on a fixture's own triangles: every corner keeps its vertex", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const d = u.meshData(read(fixtures[0]));
+  const out = u.unwrapArrays({ positions: d.positions, indices: d.indices });
+  assert.equal(out.indices.length, d.indices.length);
+  for (let c = 0; c < d.indices.length; c++) assert.equal(out.vertexMap[out.indices[c]], d.indices[c]);
+  assertFiniteMetrics(out.metrics, "fixture arrays");
+  assert.equal(out.metrics.flipped, 0);
+});

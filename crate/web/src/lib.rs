@@ -12,6 +12,7 @@
 //! |---|---|
 //! | `new Unwrapper(weights?)` | an unwrapper; `weights` (model bytes) is optional and not used by the classical methods |
 //! | `u.unwrap(files, options?, onProgress?)` | new UVs: `{ glb, uv, charts, metrics, warnings, method, faces }` |
+//! | `u.unwrapArrays({ positions, indices }, options?, onProgress?)` | new UVs for plain arrays, as xatlas: `{ uvs, indices, vertexMap, charts, metrics, warnings, method }` ([`dreamuv::indexed`]) |
 //! | `u.repack(options?, onProgress?)` | the last unwrap packed again with `options.pack` (nothing flattened again) |
 //! | `u.compare(files, options?, onProgress?)` | metrics of the file's own UVs and of every classical method |
 //! | `u.evaluate(files, options?)` | metrics of the file's own UV set (`options.uv_set`, default 0) |
@@ -315,6 +316,120 @@ impl Unwrapper {
             .take()
             .ok_or_else(|| error_value("nothing to pack again: call unwrap() first"))?;
         self.finish(last.asset, last.flat, &opts.pack, shell, &progress)
+    }
+}
+
+impl Unwrapper {
+    /// Reads `key` of `obj` as a typed array's values (`Float32Array` / `Uint32Array`, or any array-like of
+    /// numbers).
+    fn numbers(obj: &JsValue, key: &str) -> JsResult<Option<JsValue>> {
+        let v = Reflect::get(obj, &JsValue::from_str(key))
+            .map_err(|_| error_value(&format!("mesh.{key} cannot be read")))?;
+        Ok((!v.is_undefined() && !v.is_null()).then_some(v))
+    }
+}
+
+#[wasm_bindgen]
+impl Unwrapper {
+    /// Unwrap a mesh given as arrays, as xatlas offers it: `mesh` is `{ positions, indices }`
+    /// (`Float32Array`, three per vertex; `Uint32Array` / `Uint16Array` or any array of integers, three per
+    /// triangle, counter-clockwise; other attributes stay with the caller and follow `vertexMap`), `options`
+    /// the `unwrap` options (new seams are always cut). `onProgress` as for `unwrap`, without `parse` and
+    /// `export`.
+    ///
+    /// Returns `{ uvs: Float32Array (2 per new vertex, v up), indices: Uint32Array (3 per triangle, in the
+    /// input's order), vertexMap: Uint32Array (new vertex -> input vertex), charts, metrics, warnings, method }`.
+    /// Throws naming `positions` or `indices` for arrays of the wrong length, an index past the vertices or a
+    /// non-finite coordinate.
+    #[wasm_bindgen(js_name = unwrapArrays)]
+    pub fn unwrap_arrays(
+        &mut self,
+        mesh: &JsValue,
+        options: &JsValue,
+        on_progress: Option<Function>,
+    ) -> JsResult<JsValue> {
+        let progress = Progress(on_progress.as_ref());
+        let opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        if opts.method == Method::GT {
+            return Err(error_value(
+                "method gt is a file's own layout; arrays have none: pick a method that unwraps",
+            ));
+        }
+        if !mesh.is_object() {
+            return Err(error_value("unwrapArrays needs { positions, indices }"));
+        }
+        let positions = Self::numbers(mesh, "positions")?
+            .ok_or_else(|| error_value("mesh.positions is missing"))?;
+        let indices = Self::numbers(mesh, "indices")?
+            .ok_or_else(|| error_value("mesh.indices is missing"))?;
+        let positions: Vec<f32> = Float32Array::new(&positions).to_vec();
+        let indices: Vec<u32> = match indices.dyn_ref::<Uint32Array>() {
+            Some(a) => a.to_vec(),
+            None => {
+                let all = Array::from(&indices);
+                let mut out = Vec::with_capacity(all.length() as usize);
+                for v in all.iter() {
+                    match v.as_f64() {
+                        Some(x) if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 => {
+                            out.push(x as u32)
+                        }
+                        _ => {
+                            return Err(error_value(
+                                "mesh.indices holds a value that is not a vertex index",
+                            ))
+                        }
+                    }
+                }
+                out
+            }
+        };
+        let mut thrown: Option<JsValue> = None;
+        let result = dreamuv::indexed::unwrap_arrays_with(
+            &positions,
+            &indices,
+            &opts,
+            self.model.as_ref(),
+            &mut |stage, done, total| {
+                keep_thrown(
+                    &mut thrown,
+                    progress.report(stage.name(), done as u32, total as u32),
+                )
+            },
+        );
+        let (arrays, out) = rethrow(result, thrown)?;
+        let m = dreamuv::metrics::evaluate(
+            &positions
+                .chunks_exact(3)
+                .map(Vec3::from_slice)
+                .collect::<Vec<_>>(),
+            &indices
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect::<Vec<_>>(),
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        let result = Object::new();
+        set(
+            &result,
+            "uvs",
+            &Float32Array::from(arrays.uvs.as_slice()).into(),
+        )?;
+        set(
+            &result,
+            "indices",
+            &Uint32Array::from(arrays.indices.as_slice()).into(),
+        )?;
+        set(
+            &result,
+            "vertexMap",
+            &Uint32Array::from(arrays.vertex_map.as_slice()).into(),
+        )?;
+        set(&result, "charts", &to_js(&out.charts)?)?;
+        set(&result, "metrics", &to_js(&m)?)?;
+        set(&result, "warnings", &to_js(&out.warnings)?)?;
+        set(&result, "method", &JsValue::from_str(&opts.method.name()))?;
+        Ok(result.into())
     }
 }
 

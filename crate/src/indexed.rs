@@ -1,0 +1,189 @@
+//! Unwrapping plain indexed arrays, as xatlas offers it: positions and triangle indices in; new UVs, new
+//! indices and a vertex map (new vertex → original vertex) out, vertices split along the seams.
+//!
+//! The entry point for embedders that hold geometry rather than files (a three.js `BufferGeometry`, a
+//! glTF-Transform primitive, a game engine's mesh): [`unwrap_arrays`] checks the arrays, unwraps them with the
+//! same pipeline as a file ([`crate::unwrap::unwrap_mesh_with`]) and [`split`]s the result. Every other
+//! attribute of the caller's mesh follows `vertex_map`.
+//!
+//! ```
+//! use dreamuv::indexed::unwrap_arrays;
+//! // a unit quad as two triangles
+//! let positions = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0];
+//! let indices = [0, 1, 2, 0, 2, 3];
+//! let (out, _) = unwrap_arrays(&positions, &indices, &Default::default(), None)?;
+//! assert_eq!(out.indices.len(), 6);
+//! assert_eq!(out.uvs.len(), 2 * out.vertex_map.len());
+//! # Ok::<(), dreamuv::Error>(())
+//! ```
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::learned::Model;
+use crate::unwrap::{self, UnwrapOptions, Unwrapped};
+use crate::{Error, Mesh, Result, UvLayout};
+
+/// A layout as indexed arrays: what [`split`] and [`unwrap_arrays`] return.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct IndexedLayout {
+    /// Two floats per new vertex, in `[0,1]`, v up (glTF stores `1 - v`).
+    pub uvs: Vec<f32>,
+    /// Three new vertex indices per triangle, triangles in the input's order.
+    pub indices: Vec<u32>,
+    /// For every new vertex, the input vertex it copies (positions, normals and any other attribute).
+    pub vertex_map: Vec<u32>,
+}
+
+/// Split `mesh`'s source vertices where `layout` gives one vertex several UVs: one new vertex per distinct
+/// (source vertex, UV vertex) pair, numbered in order of first use by the faces.
+///
+/// Errors when `layout` does not have one UV face per mesh face or names a missing or non-finite UV.
+pub fn split(mesh: &Mesh, layout: &UvLayout) -> Result<IndexedLayout> {
+    if layout.faces.len() != mesh.faces.len() {
+        return Err(Error::InvalidOption {
+            name: "layout",
+            reason: format!(
+                "{} UV faces for {} mesh faces",
+                layout.faces.len(),
+                mesh.faces.len()
+            ),
+        });
+    }
+    let mut out = IndexedLayout::default();
+    let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.source.len());
+    for (f, (corners, uvf)) in mesh.corners.iter().zip(&layout.faces).enumerate() {
+        for k in 0..3 {
+            let key = (mesh.source[corners[k] as usize].index, uvf[k]);
+            let next = out.vertex_map.len() as u32;
+            let id = *ids.entry(key).or_insert(next);
+            if id == next {
+                let uv = layout
+                    .uv
+                    .get(uvf[k] as usize)
+                    .copied()
+                    .filter(|p| p.is_finite())
+                    .ok_or_else(|| Error::InvalidOption {
+                        name: "layout",
+                        reason: format!(
+                            "face {f} uses UV vertex {}, missing or not finite",
+                            uvf[k]
+                        ),
+                    })?;
+                out.vertex_map.push(key.0);
+                out.uvs.extend([uv.x, uv.y]);
+            }
+            out.indices.push(id);
+        }
+    }
+    Ok(out)
+}
+
+/// Unwrap a triangle mesh given as arrays: `positions` (three floats per vertex) and `indices` (three per
+/// triangle, counter-clockwise seen from the front), with `opts` (new seams are always cut: the arrays carry
+/// none) and, for the learned methods, `model`. Returns the indexed layout and the whole result (chart
+/// reports, warnings).
+///
+/// Errors: [`Error::InvalidOption`] naming `positions` or `indices` for lengths that are not multiples of
+/// three, an index past the vertices, or a non-finite coordinate; [`Error::NoGeometry`] for no triangle;
+/// then whatever [`unwrap::unwrap_mesh_with`] refuses.
+pub fn unwrap_arrays(
+    positions: &[f32],
+    indices: &[u32],
+    opts: &UnwrapOptions,
+    model: Option<&Model>,
+) -> Result<(IndexedLayout, Unwrapped)> {
+    unwrap_arrays_with(positions, indices, opts, model, &mut unwrap::no_progress)
+}
+
+/// [`unwrap_arrays`] with a progress callback ([`unwrap::unwrap_mesh_with`]'s stages; its
+/// [`unwrap::Control::Stop`] cancels).
+pub fn unwrap_arrays_with(
+    positions: &[f32],
+    indices: &[u32],
+    opts: &UnwrapOptions,
+    model: Option<&Model>,
+    progress: &mut unwrap::Progress<'_>,
+) -> Result<(IndexedLayout, Unwrapped)> {
+    let bad = |name: &'static str, reason: String| Error::InvalidOption { name, reason };
+    if positions.len() % 3 != 0 {
+        return Err(bad(
+            "positions",
+            format!("{} floats: not three per vertex", positions.len()),
+        ));
+    }
+    if indices.len() % 3 != 0 {
+        return Err(bad(
+            "indices",
+            format!("{} indices: not three per triangle", indices.len()),
+        ));
+    }
+    if indices.is_empty() {
+        return Err(Error::NoGeometry("no triangles in the indices".into()));
+    }
+    let n = positions.len() / 3;
+    if let Some(i) = indices.iter().find(|&&i| i as usize >= n) {
+        return Err(bad(
+            "indices",
+            format!("index {i} is past the {n} vertices"),
+        ));
+    }
+    if let Some(i) = positions.iter().position(|x| !x.is_finite()) {
+        return Err(bad(
+            "positions",
+            format!("vertex {} has a non-finite coordinate", i / 3),
+        ));
+    }
+    let p: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
+    let t: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let mesh = Mesh::from_triangles(&p, &t, None)?;
+    let opts = UnwrapOptions {
+        reseam: true,
+        ..opts.clone()
+    };
+    let out = unwrap::unwrap_mesh_with(&mesh, &opts, model, progress)?;
+    Ok((split(&mesh, &out.layout)?, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cube_splits_along_its_seams_and_every_corner_keeps_its_position() {
+        let (p, t) = crate::classic::testmesh::cube();
+        let positions: Vec<f32> = p.iter().flat_map(|v| v.to_array()).collect();
+        let indices: Vec<u32> = t.iter().flatten().copied().collect();
+        let (out, full) = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
+        assert_eq!(out.indices.len(), indices.len());
+        assert_eq!(out.uvs.len(), 2 * out.vertex_map.len());
+        // a closed cube needs seams: more vertices than the input's 8, fewer than a vertex per corner
+        assert!(out.vertex_map.len() > p.len() && out.vertex_map.len() < indices.len());
+        for (c, &new) in out.indices.iter().enumerate() {
+            assert_eq!(out.vertex_map[new as usize], indices[c], "corner {c}");
+            let uv = [out.uvs[2 * new as usize], out.uvs[2 * new as usize + 1]];
+            let l = full.layout.uv[full.layout.faces[c / 3][c % 3] as usize];
+            assert_eq!(uv, [l.x, l.y]);
+            assert!(uv.iter().all(|x| (0.0..=1.0).contains(x)));
+        }
+    }
+
+    #[test]
+    fn bad_arrays_are_named() {
+        let opts = UnwrapOptions::default();
+        let quad = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0];
+        let err = |p: &[f32], i: &[u32]| unwrap_arrays(p, i, &opts, None).unwrap_err().to_string();
+        assert!(err(&quad[..8], &[0, 1, 2]).contains("positions"));
+        assert!(err(&quad, &[0, 1]).contains("indices"));
+        assert!(err(&quad, &[0, 1, 3]).contains("past the 3 vertices"));
+        assert!(err(&quad, &[]).contains("no triangles"));
+        let mut nan = quad;
+        nan[4] = f32::NAN;
+        assert!(err(&nan, &[0, 1, 2]).contains("vertex 1"));
+    }
+}
