@@ -330,6 +330,12 @@ cmd_test() {
         step "node tests" node_tests "${node_tests[@]}"
     fi
 
+    if step_failed "wasm build"; then
+        skip "npm package" "the wasm build failed"
+    else
+        step "npm package" cmd_package check
+    fi
+
     shopt -s nullglob
     e2e_tests=(tests/e2e/*.test.mjs)
     shopt -u nullglob
@@ -365,6 +371,66 @@ cmd_golden() {
     say "recording tests/golden/ (tests/golden.rs)"
     run env DREAMUV_BLESS=1 cargo test --release --test golden "$@"
     say "recorded: $(find tests/golden -type f | wc -l) files, $(du -sh tests/golden | cut -f1); review git diff --stat tests/golden"
+}
+
+# the npm package: www/pkg (the wasm engine, the viewer, the weights) and www/package (the entry points for
+# typed arrays, three.js and glTF-Transform, their .d.ts, examples) with a generated package.json, packed
+PACKAGE_FILES=(dreamuv.js dreamuv.d.ts dreamuv_bg.wasm dreamuv_bg.wasm.d.ts dreamuv_viewer.js dreamuv_viewer.d.ts
+    dreamuv_viewer_bg.wasm dreamuv_viewer_bg.wasm.d.ts default.safetensors)
+cmd_package() {
+    local dir="$TARGET_DIR/package/dreamuv" version f tarball
+    [ -f "$PKG_DIR/dreamuv.js" ] || cmd_wasm
+    version="$(sed -n 's/^version *= *"\(.*\)"/\1/p' "$ROOT/crate/Cargo.toml" | head -1)"
+    rm -rf "$dir" && mkdir -p "$dir"
+    for f in "${PACKAGE_FILES[@]}"; do
+        [ -f "$PKG_DIR/$f" ] || die "www/pkg/$f is missing: run ./build.sh wasm"
+        cp "$PKG_DIR/$f" "$dir/"
+    done
+    cp -r "$ROOT/www/package/." "$dir/"
+    cat >"$dir/package.json" <<JSON
+{
+  "name": "dreamuv",
+  "version": "$version",
+  "description": "Artist-like UV unwrapping in WebAssembly: typed arrays, three.js and glTF-Transform entry points",
+  "license": "MIT OR Apache-2.0",
+  "type": "module",
+  "main": "./index.js",
+  "types": "./index.d.ts",
+  "exports": {
+    ".": { "types": "./index.d.ts", "default": "./index.js" },
+    "./three": { "types": "./three.d.ts", "default": "./three.js" },
+    "./gltf-transform": { "types": "./gltf-transform.d.ts", "default": "./gltf-transform.js" },
+    "./engine": { "types": "./dreamuv.d.ts", "default": "./dreamuv.js" },
+    "./viewer": { "types": "./dreamuv_viewer.d.ts", "default": "./dreamuv_viewer.js" },
+    "./dreamuv_bg.wasm": "./dreamuv_bg.wasm",
+    "./default.safetensors": "./default.safetensors"
+  },
+  "peerDependencies": { "three": ">=0.150.0", "@gltf-transform/core": ">=4.0.0" },
+  "peerDependenciesMeta": { "three": { "optional": true }, "@gltf-transform/core": { "optional": true } },
+  "sideEffects": false
+}
+JSON
+    mkdir -p "$TARGET_DIR/package"
+    tarball="$(cd "$TARGET_DIR/package" && npm pack "$dir" --silent)"
+    say "packed $TARGET_DIR/package/$tarball ($(($(wc -c <"$TARGET_DIR/package/$tarball") / 1024)) KiB)"
+    [ "${1:-}" = check ] && package_check "$TARGET_DIR/package/$tarball"
+    return 0
+}
+
+# a real client: a temporary project installs the tarball beside three and @gltf-transform/core from the
+# registry, runs the package's examples (every entry point) and validates the GLB the glTF-Transform one writes
+package_check() {
+    local tarball="$1" tmp fixture
+    tmp="$(mktemp -d)"
+    fixture="$ROOT/tests/fixtures/tool_axe.glb"
+    say "real client in $tmp: npm install $(basename "$tarball") three @gltf-transform/core"
+    (cd "$tmp" && npm init -y >/dev/null && npm install --no-audit --no-fund --silent "$tarball" three @gltf-transform/core)
+    cp -r "$TARGET_DIR/package/dreamuv/examples" "$tmp/"
+    run node "$tmp/examples/arrays.mjs"
+    run node "$tmp/examples/three.mjs"
+    run node "$tmp/examples/gltf-transform.mjs" "$fixture" "$tmp/out.glb"
+    run node "$ROOT/tests/js/validate.mjs" "$tmp/out.glb"
+    rm -rf "$tmp"
 }
 
 cmd_sweep() {
@@ -536,6 +602,10 @@ usage: ./build.sh [command] [args]
                    $TARGET_DIR/e2e); ends with a summary line and exits non-zero on any failure
   golden           record the golden files of tests/golden.rs again (DREAMUV_BLESS=1 cargo test --release
                    --test golden): per fixture and method the scores (JSON) and the layout (PNG) in tests/golden/
+  package [check]  the npm package (target/package/dreamuv-<version>.tgz): the engine, viewer and weights of
+                   www/pkg with the entry points of www/package (unwrapArrays, dreamuv/three, dreamuv/gltf-transform);
+                   check: a temporary project installs it beside three and @gltf-transform/core from the registry
+                   and runs its examples (./build.sh test does)
   sweep            every dataset mesh with its UVs stripped, both seam modes: unwrap, write, read back; no flip,
                    mirrored island or overlap in the written files, counts printed (tests/seams.rs, ignored by
                    default; \$DREAMUV_DATASET, \$DREAMUV_SWEEP_SPLIT=test for one split; tens of minutes)
@@ -571,6 +641,7 @@ wasm) cmd_wasm "$@" ;;
 test) cmd_test "$@" ;;
 golden) cmd_golden "$@" ;;
 sweep) cmd_sweep "$@" ;;
+package) cmd_package "$@" ;;
 serve) cmd_serve "$@" ;;
 bench) cmd_bench "$@" ;;
 fuzz) cmd_fuzz "$@" ;;

@@ -1,0 +1,38 @@
+export { Unwrapper, defaultOptions, defaultRenderOptions, methods, metrics, version } from "./dreamuv.js";
+import type { Unwrapper } from "./dreamuv.js";
+
+/** Unwrap options as the engine takes them (any field may be left out); see the crate's `UnwrapOptions`. */
+export interface UnwrapOptions {
+  method?: string;
+  pack?: { padding?: number; resolution?: number; rotate?: boolean; stack?: boolean };
+  seams?: Record<string, unknown>;
+  sample?: { steps?: number; seed?: number; temperature?: number };
+  samples?: number;
+  max_charts?: number;
+  /** An unwrapper made with model weights (`new Unwrapper(await loadWeights())`) for the learned methods. */
+  unwrapper?: Unwrapper;
+  [key: string]: unknown;
+}
+
+export interface ArraysResult {
+  /** Two per new vertex, in [0,1], v up (glTF stores 1 - v). */
+  uvs: Float32Array;
+  /** Three new vertex indices per triangle, in the input's order. */
+  indices: Uint32Array;
+  /** New vertex -> input vertex. */
+  vertexMap: Uint32Array;
+  charts: Array<{ id: number; faces: number; method: string; fallback: string | null }>;
+  metrics: Record<string, number>;
+  warnings: string[];
+  method: string;
+}
+
+export function init(input?: URL | Response | BufferSource | WebAssembly.Module): Promise<void>;
+export function loadWeights(url?: URL | string): Promise<Uint8Array>;
+export function unwrapperFor(options?: { unwrapper?: Unwrapper }): Promise<Unwrapper>;
+export function unwrapArrays(
+  mesh: { positions: Float32Array | ArrayLike<number>; indices: Uint32Array | Uint16Array | ArrayLike<number> },
+  options?: UnwrapOptions,
+  onProgress?: (p: { stage: string; done: number; total: number }) => void,
+): Promise<ArraysResult>;
+export function remap<T extends ArrayLike<number>>(values: T, size: number, vertexMap: Uint32Array): T;
