@@ -1,6 +1,6 @@
 // Browser benchmark: the wasm modules' sizes, the time until the page's engine is ready, and the time from
-// picking each built-in sample to its first result (the new layout of the default method, after the metrics
-// of every method) in headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
+// picking each built-in sample to its first layout (the default method's, shown before the other methods are
+// scored) and to the filled comparison table, in headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
 import { spawn } from "node:child_process";
 import { readFileSync, statSync } from "node:fs";
 import net from "node:net";
@@ -52,15 +52,27 @@ for (let i = 0; ; i++) {
 const browser = await chromium.launch({ executablePath, headless: true, args: ARGS });
 console.log(`${browser.version()}, headless, ${runs} run(s) per sample, each in a fresh browser context (cold cache)`);
 
-/** ms from `action` to the status line reading "done in" (or "failed"), measured in the page. */
+/** ms from picking `sample` to its first layout (the new layout's caption is set) and to the status line
+ * reading "done in" (or "failed": the comparison table filled in), measured in the page. */
 function timeUntilDone(page, sample) {
   return page.evaluate((name) => new Promise((resolve) => {
     const status = document.getElementById("status");
+    const caption = document.getElementById("layout-caption");
     const t0 = performance.now();
+    let layout = NaN;
+    const first = new MutationObserver(() => {
+      if (/New layout/.test(caption.textContent)) {
+        layout = performance.now() - t0;
+        first.disconnect();
+      }
+    });
+    caption.textContent = "";
+    first.observe(caption, { childList: true, characterData: true, subtree: true });
     const obs = new MutationObserver(() => {
       if (/done in|failed/.test(status.textContent)) {
         obs.disconnect();
-        resolve({ ms: performance.now() - t0, status: status.textContent });
+        first.disconnect();
+        resolve({ layout, ms: performance.now() - t0, status: status.textContent });
       }
     });
     obs.observe(status, { childList: true, characterData: true, subtree: true });
@@ -85,6 +97,7 @@ let backend = "";
 for (const sample of samples) {
   const first = [];
   const again = [];
+  const layouts = [];
   let status = "";
   for (let r = 0; r < runs; r++) {
     const ctx = await browser.newContext();
@@ -100,12 +113,14 @@ for (const sample of samples) {
     const b = await timeUntilDone(page, sample);
     first.push(a.ms);
     again.push(b.ms);
+    layouts.push(a.layout);
     status = b.status;
     await ctx.close();
   }
   rows.push({
     sample,
-    "first result, ms (median)": median(first).toFixed(0),
+    "first layout, ms (median)": median(layouts).toFixed(0),
+    "with the table, ms (median)": median(first).toFixed(0),
     "again, ms (median)": median(again).toFixed(0),
     result: status.replace(/^.*?: done in \d+ ms, /, ""),
   });
