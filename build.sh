@@ -417,19 +417,22 @@ JSON
     return 0
 }
 
-# a real client: a temporary project installs the tarball beside three and @gltf-transform/core from the
-# registry, runs the package's examples (every entry point) and validates the GLB the glTF-Transform one writes
+# a real client: a temporary project installs the tarball beside three, glTF-Transform and the meshopt and
+# Draco codecs from the registry, runs the package's examples (every entry point, compressed inputs) and
+# validates the GLBs they write
 package_check() {
     local tarball="$1" tmp fixture
     tmp="$(mktemp -d)"
     fixture="$ROOT/tests/fixtures/tool_axe.glb"
     say "real client in $tmp: npm install $(basename "$tarball") three @gltf-transform/core"
-    (cd "$tmp" && npm init -y >/dev/null && npm install --no-audit --no-fund --silent "$tarball" three @gltf-transform/core)
+    (cd "$tmp" && npm init -y >/dev/null && npm install --no-audit --no-fund --silent "$tarball" three \
+        @gltf-transform/core @gltf-transform/extensions @gltf-transform/functions draco3dgltf meshoptimizer)
     cp -r "$TARGET_DIR/package/dreamuv/examples" "$tmp/"
     run node "$tmp/examples/arrays.mjs"
     run node "$tmp/examples/three.mjs"
     run node "$tmp/examples/gltf-transform.mjs" "$fixture" "$tmp/out.glb"
-    run node "$ROOT/tests/js/validate.mjs" "$tmp/out.glb"
+    run node "$tmp/examples/compressed.mjs" "$fixture" "$tmp"
+    run node "$ROOT/tests/js/validate.mjs" "$tmp/out.glb" "$tmp/meshopt.glb" "$tmp/draco.glb"
     rm -rf "$tmp"
 }
 

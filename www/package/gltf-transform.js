@@ -72,18 +72,28 @@ async function unwrapGroup(document, prims, options) {
       idx[i] = l;
     }
     const vertexMap = Uint32Array.from(map);
+    const replaced = new Set();
     for (const sem of p.prim.listSemantics()) {
-      if (sem !== semantic) p.prim.setAttribute(sem, remapped(document, p.prim.getAttribute(sem), vertexMap, buffer));
+      const old = p.prim.getAttribute(sem);
+      replaced.add(old);
+      if (sem !== semantic) p.prim.setAttribute(sem, remapped(document, old, vertexMap, buffer));
     }
     for (const target of p.prim.listTargets()) {
       for (const sem of target.listSemantics()) {
-        target.setAttribute(sem, remapped(document, target.getAttribute(sem), vertexMap, buffer));
+        const old = target.getAttribute(sem);
+        replaced.add(old);
+        target.setAttribute(sem, remapped(document, old, vertexMap, buffer));
       }
     }
     const uv = document.createAccessor().setType("VEC2").setArray(Float32Array.from(uvs)).setBuffer(buffer);
     p.prim.setAttribute(semantic, uv);
     const IndexArray = map.length <= 65535 ? Uint16Array : Uint32Array;
+    if (p.prim.getIndices()) replaced.add(p.prim.getIndices());
     p.prim.setIndices(document.createAccessor().setType("SCALAR").setArray(IndexArray.from(idx)).setBuffer(buffer));
+    // the old accessors go when nothing else uses them (another primitive, an animation, a skin)
+    for (const old of replaced) {
+      if (old.listParents().every((parent) => parent.propertyType === "Root")) old.dispose();
+    }
   }
 }
 
@@ -92,8 +102,7 @@ async function unwrapGroup(document, prims, options) {
  * `groupBy` `"primitive"` (one atlas each), `"mesh"` (default: a mesh's primitives share one) or `"scene"`
  * (all share one; positions are taken in each mesh's own space). Primitives that already have that set are
  * left alone unless `overwrite`. Any other option is an engine unwrap option (`method`, `pack`, `seams`, ...,
- * `unwrapper` for one made with weights). The old attribute accessors stay in the document: glTF-Transform's
- * `prune()` removes them.
+ * `unwrapper` for one made with weights). The replaced accessors are disposed of where nothing else uses them.
  */
 export function unwrap(options = {}) {
   const opts = { ...UNWRAP_DEFAULTS, ...options };
