@@ -1,6 +1,7 @@
 // Wasm benchmark (one thread, simd128): per file, metrics() of the file's own UVs, then a whole unwrap with
 // LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps, from which the cost
-// of one sampling step per 1k vertices follows; then the size of the wasm module. Files: tests/fixtures/*.glb
+// of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
+// tests/node's npm deps) in the same process; then the size of the wasm module. Files: tests/fixtures/*.glb
 // and tests/fixtures/bench/*.glb (or the .glb files given as arguments). Run by `./build.sh bench`, or
 // `node tests/node/bench.mjs [file.glb...]`.
 import { readFileSync, statSync } from "node:fs";
@@ -45,6 +46,7 @@ if (files.length === 0) {
   }
   console.table(rows);
   unwrapBench();
+  await xatlasBench();
 }
 
 /** Best-of-runs wall time (ms) of `f`, at least MIN_RUNS runs and MIN_MS. */
@@ -96,6 +98,86 @@ function unwrapBench() {
     });
   }
   console.log("Whole unwrap (parse, charts, flatten, finalize, pack, export), best of runs:");
+  console.table(rows);
+}
+
+/** Best-of-runs wall time (ms) of the async `f(prepared)`, `prepare()` outside the timing. */
+async function timeAsync(prepare, f) {
+  let best = Infinity;
+  let runs = 0;
+  const t0 = performance.now();
+  while (runs < MIN_RUNS || (runs < MAX_RUNS && performance.now() - t0 < MIN_MS)) {
+    const x = await prepare();
+    const t = performance.now();
+    await f(x);
+    best = Math.min(best, performance.now() - t);
+    runs += 1;
+  }
+  return best;
+}
+
+/**
+ * The peer users would pick instead, in this process: xatlas (watlas through glTF-Transform's unwrap, the
+ * document reduced to welded positions as tests/node/xatlas.mjs does, one atlas per file, xatlas's own pack
+ * options) beside this crate's unwrap on new seams (`reseam`, parse and export included) with lscm+rectify
+ * and with the default method; ms per 10k triangles.
+ */
+async function xatlasBench() {
+  let gt;
+  try {
+    gt = {
+      core: await import("@gltf-transform/core"),
+      functions: await import("@gltf-transform/functions"),
+      watlas: await import("watlas"),
+    };
+  } catch {
+    console.log("xatlas: npm deps of tests/node missing (npm ci --prefix tests/node): no comparison");
+    return;
+  }
+  await gt.watlas.Initialize();
+  const io = new gt.core.NodeIO();
+  const weights = shippedWeights();
+  const u = new dreamuv.Unwrapper(weights ?? undefined);
+  const defaultMethod = u.defaultOptions().method;
+  const rows = [];
+  for (const file of files) {
+    const bytes = readFileSync(file);
+    const name = path.relative(root, file);
+    let faces = 0;
+    try {
+      faces = u.meshData(bytes).faces;
+    } catch (e) {
+      rows.push({ file: name, result: `error: ${e.message}` });
+      continue;
+    }
+    const ours = (method) => time(() => u.unwrap(bytes, { method, reseam: true }));
+    const rectify = ours("lscm+rectify");
+    const chosen = ours(defaultMethod);
+    const prepare = async () => {
+      const doc = await io.readBinary(new Uint8Array(bytes));
+      doc.setLogger(new gt.core.Logger(gt.core.Logger.Verbosity.ERROR));
+      for (const mesh of doc.getRoot().listMeshes()) {
+        for (const prim of mesh.listPrimitives()) {
+          for (const s of prim.listSemantics()) if (s !== "POSITION") prim.setAttribute(s, null);
+        }
+      }
+      await doc.transform(gt.functions.weld());
+      return doc;
+    };
+    const xatlas = await timeAsync(prepare, (doc) =>
+      doc.transform(gt.functions.unwrap({ watlas: gt.watlas, overwrite: true, groupBy: "scene" })));
+    const per10k = (ms) => (ms / (faces / 1e4)).toFixed(0);
+    rows.push({
+      file: name,
+      triangles: faces,
+      "lscm+rectify ms": rectify.toFixed(1),
+      [`${defaultMethod} ms`]: chosen.toFixed(1),
+      "xatlas ms": xatlas.toFixed(1),
+      [`${defaultMethod} / xatlas`]: (chosen / xatlas).toFixed(2),
+      "ms per 10k triangles (default, xatlas)": `${per10k(chosen)}, ${per10k(xatlas)}`,
+    });
+  }
+  console.log("New seams, same process, best of runs: this crate (parse to GLB) beside xatlas (its unwrap transform):");
   console.table(rows);
 }
 
