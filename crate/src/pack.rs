@@ -131,10 +131,12 @@ fn skyline(
                 if x + w + gap > right && j > 0 {
                     break;
                 }
-                // the base: the highest segment under [x, x + w)
+                // the base: the highest segment under [x, x + w); a base that already ends above the best
+                // top cannot win (the base only rises further right), so the scan stops there
+                let bound = best.map_or(f32::INFINITY, |(t, _, _, _)| t + 1e-9 - h);
                 let mut y = 0.0f32;
                 for seg in &sky[j..] {
-                    if seg.0 >= x + w {
+                    if seg.0 >= x + w || y > bound {
                         break;
                     }
                     y = y.max(seg.1);
