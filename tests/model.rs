@@ -530,6 +530,7 @@ fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_i
         &net,
         &chosen,
         dreamuv::Method::MODEL,
+        &Default::default(),
         &SampleOptions {
             temperature: Some(0.02),
             ..Default::default()

@@ -188,6 +188,7 @@ pub fn evaluate_mesh_with(
                     net,
                     &kept,
                     Method::MODEL,
+                    &Default::default(),
                     sample,
                     1,
                     &mut |_, _| Control::Continue,

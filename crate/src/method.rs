@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::charts::{Chart, Patch};
 use crate::classic;
 use crate::rectify::{self, RectifyOptions};
-use crate::straighten;
+use crate::straighten::{self, StraightenOptions};
 use crate::{Error, Result};
 
 /// What solves a chart's layout.
@@ -226,17 +226,32 @@ impl Method {
     /// The stages after solving, on a layout at 3D scale: align to the axes, then rectify or straighten
     /// (keeping the input where that is refused).
     pub fn shape(self, chart: &Chart, uv: &mut Vec<Vec2>) {
+        self.shape_with(chart, uv, &StraightenOptions::default());
+    }
+
+    /// [`Method::shape`] with the straightening options `straighten`.
+    pub fn shape_with(self, chart: &Chart, uv: &mut Vec<Vec2>, straighten: &StraightenOptions) {
         if self.align || self.rectify || self.straighten {
             classic::align_to_axes(uv);
         }
-        self.straighten_boundary(chart, uv);
+        self.straighten_boundary_with(chart, uv, straighten);
     }
 
     /// The boundary stage of [`Method::shape`] alone, on an aligned layout at 3D scale: straighten or rectify
     /// (keeping the input where that is refused); nothing for the other methods.
     pub fn straighten_boundary(self, chart: &Chart, uv: &mut Vec<Vec2>) {
+        self.straighten_boundary_with(chart, uv, &StraightenOptions::default());
+    }
+
+    /// [`Method::straighten_boundary`] with the straightening options `straighten`.
+    pub fn straighten_boundary_with(
+        self,
+        chart: &Chart,
+        uv: &mut Vec<Vec2>,
+        straighten: &StraightenOptions,
+    ) {
         if self.straighten {
-            straighten_or_keep(chart, uv);
+            straighten_or_keep_with(chart, uv, straighten);
         } else if self.rectify {
             rectify_or_keep(chart, uv);
         }
@@ -248,6 +263,15 @@ impl Method {
     /// Errors when the chart is not a disk (with holes), the solver fails, or the method is learned (which
     /// flattens many charts at once: [`crate::unwrap::flatten_charts_model`]); [`crate::unwrap`] then falls back.
     pub fn flatten_chart(self, chart: &Chart) -> Result<Vec<Vec2>> {
+        self.flatten_chart_with(chart, &StraightenOptions::default())
+    }
+
+    /// [`Method::flatten_chart`] with the straightening options `straighten`.
+    pub fn flatten_chart_with(
+        self,
+        chart: &Chart,
+        straighten: &StraightenOptions,
+    ) -> Result<Vec<Vec2>> {
         if self.is_source() {
             return Ok(chart.uv.clone());
         }
@@ -274,7 +298,7 @@ impl Method {
             return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
         }
         classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-        self.shape(chart, &mut uv);
+        self.shape_with(chart, &mut uv, straighten);
         Ok(uv)
     }
 }
@@ -294,10 +318,15 @@ pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
 /// model accepts it; a rejection, an error or missing weights keep the input, the straightening methods'
 /// fallback by design.
 pub fn straighten_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
+    straighten_or_keep_with(chart, uv, &StraightenOptions::default());
+}
+
+/// [`straighten_or_keep`] with `opts`.
+pub fn straighten_or_keep_with(chart: &Chart, uv: &mut Vec<Vec2>, opts: &StraightenOptions) {
     let (Ok(patch), Ok(net)) = (chart.surface(), straighten::BoundaryNet::builtin()) else {
         return;
     };
-    if let Ok(r) = straighten::straighten(&patch, uv, net, &Default::default()) {
+    if let Ok(r) = straighten::straighten(&patch, uv, net, opts) {
         if r.applied {
             *uv = r.uv;
         }

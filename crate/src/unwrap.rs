@@ -74,6 +74,7 @@ use crate::metrics::Metrics;
 use crate::pack::{self, PackOptions};
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
 use crate::seams::{self, SeamOptions};
+use crate::straighten::StraightenOptions;
 use crate::{metrics, Error, Mesh, Result, UvLayout};
 
 /// A stage of the pipeline, as progress reports name it.
@@ -140,6 +141,9 @@ pub struct UnwrapOptions {
     pub reseam: bool,
     /// Options of the automatic seams.
     pub seams: SeamOptions,
+    /// Options of the straightening methods (`lscm+straighten`, `model+straighten`): the boundary model's
+    /// threshold, the executor's distortion bound and attempts.
+    pub straighten: StraightenOptions,
     /// Make every flattened chart valid (no flipped triangle, no self-overlap) with [`post::finalize`] before
     /// packing; repairs become warnings. Default true.
     pub validate: bool,
@@ -162,6 +166,7 @@ impl Default for UnwrapOptions {
             pack: PackOptions::default(),
             reseam: false,
             seams: SeamOptions::default(),
+            straighten: StraightenOptions::default(),
             validate: true,
             sample: SampleOptions::default(),
             samples: 1,
@@ -216,6 +221,7 @@ pub fn flatten_charts_model(
     model: &Model,
     charts: &[&Chart],
     method: Method,
+    straighten: &StraightenOptions,
     sample: &SampleOptions,
     samples: usize,
     progress: &mut dyn FnMut(usize, usize) -> Control,
@@ -251,10 +257,10 @@ pub fn flatten_charts_model(
             return None;
         }
         if g.runs.is_empty() {
-            method.shape(c, &mut uv);
+            method.shape_with(c, &mut uv, straighten);
         } else {
             // the prior's runs are axis-parallel already: no rotation, only the method's boundary stage
-            method.straighten_boundary(c, &mut uv);
+            method.straighten_boundary_with(c, &mut uv, straighten);
         }
         let valid = c
             .surface()
@@ -404,6 +410,7 @@ pub fn flatten_charts_model(
     model: &Model,
     _charts: &[&Chart],
     _method: Method,
+    _straighten: &StraightenOptions,
     _sample: &SampleOptions,
     _samples: usize,
     _progress: &mut dyn FnMut(usize, usize) -> Control,
@@ -699,6 +706,9 @@ pub fn flatten(
         return Err(Error::NoGeometry("the mesh has no faces".into()));
     }
     let method = opts.method;
+    if method.straighten {
+        opts.straighten.validate()?;
+    }
     let mut warnings = Vec::new();
     let charts = mesh_charts(mesh, opts, &mut warnings);
     if charts.len() > opts.max_charts {
@@ -713,9 +723,15 @@ pub fn flatten(
     let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match model {
         Some(m) if method.is_learned() => {
             let refs: Vec<&Chart> = charts.iter().collect();
-            flatten_charts_model(m, &refs, method, &opts.sample, opts.samples, &mut |d, t| {
-                progress(Stage::Flatten, d, t)
-            })?
+            flatten_charts_model(
+                m,
+                &refs,
+                method,
+                &opts.straighten,
+                &opts.sample,
+                opts.samples,
+                &mut |d, t| progress(Stage::Flatten, d, t),
+            )?
             .into_iter()
             .map(Some)
             .collect()
@@ -766,7 +782,7 @@ pub fn flatten(
                     Err(_) => (Err(e), false),
                 }
             }
-            None => (method.flatten_chart(chart), false),
+            None => (method.flatten_chart_with(chart, &opts.straighten), false),
         };
         if !method.is_learned() {
             go_on(progress(Stage::Flatten, ci + 1, charts.len()))?;

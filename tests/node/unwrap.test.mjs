@@ -48,6 +48,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
       threshold: 0,
       max_distortion: 2,
     },
+    straighten: { threshold: 0, max_distortion: 1.5, attempts: 4 },
     validate: true,
     sample: { steps: 4, seed: 0, temperature: null },
     samples: 1,
@@ -69,6 +70,16 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     assert.deepEqual(a.uv, b.uv);
     assert.deepEqual(a.uv, c.uv);
   }
+});
+
+test("the straightening options reach the executor: bad ones are refused by name", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  const bytes = read(fixtures[0]);
+  assert.throws(() => u.unwrap(bytes, { method: "lscm+straighten", straighten: { max_distortion: 0.5 } }), /max_distortion/);
+  assert.throws(() => u.unwrap(bytes, { method: "lscm+straighten", straighten: { threshold: 2 } }), /threshold/);
+  // the other methods do not straighten, so they do not check
+  assert.ok(u.unwrap(bytes, { method: "lscm+align", straighten: { threshold: 2 } }).uv.length > 0);
+  assert.ok(u.unwrap(bytes, { method: "lscm+straighten", straighten: { threshold: 0.9, attempts: 1 } }).uv.length > 0);
 });
 
 test("new Unwrapper() accepts no weights or empty weights, and rejects bytes that are not weights", () => {

@@ -110,6 +110,28 @@ pub struct StraightenOptions {
     pub attempts: usize,
 }
 
+impl StraightenOptions {
+    /// Refuse options outside their valid ranges ([`Error::InvalidOption`] naming the field).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &'static str, reason: &str| {
+            Err(Error::InvalidOption {
+                name,
+                reason: reason.into(),
+            })
+        };
+        if !(0.0..=1.0).contains(&self.threshold) {
+            return bad("threshold", "must be in [0, 1]");
+        }
+        if !(self.max_distortion >= 1.0) {
+            return bad("max_distortion", "must be at least 1");
+        }
+        if self.attempts == 0 {
+            return bad("attempts", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
 impl Default for StraightenOptions {
     fn default() -> Self {
         StraightenOptions {
@@ -231,21 +253,7 @@ pub fn straighten(
     net: &BoundaryNet,
     opts: &StraightenOptions,
 ) -> Result<StraightenOutcome> {
-    let bad = |name: &'static str, reason: &str| {
-        Err(Error::InvalidOption {
-            name,
-            reason: reason.into(),
-        })
-    };
-    if !(0.0..=1.0).contains(&opts.threshold) {
-        return bad("threshold", "must be in [0, 1]");
-    }
-    if !(opts.max_distortion >= 1.0) {
-        return bad("max_distortion", "must be at least 1");
-    }
-    if opts.attempts == 0 {
-        return bad("attempts", "must be at least 1");
-    }
+    opts.validate()?;
     let n = chart.positions().len();
     if uv.len() != n {
         return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));

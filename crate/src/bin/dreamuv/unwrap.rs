@@ -8,6 +8,7 @@ use clap::ValueEnum;
 use dreamuv::io::{self, ExportOptions, UvTarget};
 use dreamuv::pack::PackOptions;
 use dreamuv::render::{self, RenderOptions};
+use dreamuv::straighten::StraightenOptions;
 use dreamuv::unwrap::{self, Method, UnwrapOptions};
 use dreamuv::{Error, Result};
 
@@ -61,6 +62,17 @@ pub struct UnwrapArgs {
     reseam: bool,
     #[command(flatten)]
     seams: SeamArgs,
+    /// lscm+straighten / model+straighten: boundary probability at and above which an edge is laid straight
+    /// (0 = the model's own threshold).
+    #[arg(long, default_value_t = 0.0)]
+    straighten_threshold: f32,
+    /// lscm+straighten / model+straighten: largest mean E_conf a straightened chart may have.
+    #[arg(long, default_value_t = 1.5)]
+    straighten_max_distortion: f64,
+    /// lscm+straighten / model+straighten: solves before a chart keeps its LSCM layout (each drops the least
+    /// confident quarter of the runs).
+    #[arg(long, default_value_t = 4)]
+    straighten_attempts: usize,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -103,6 +115,11 @@ impl UnwrapArgs {
             },
             reseam: self.reseam,
             seams: self.seams.options(),
+            straighten: StraightenOptions {
+                threshold: self.straighten_threshold,
+                max_distortion: self.straighten_max_distortion,
+                attempts: self.straighten_attempts,
+            },
             sample: self.model.sample_options(),
             samples: self.samples,
             max_charts: self.limits.max_charts,
