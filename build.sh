@@ -424,7 +424,7 @@ package_check() {
     local tarball="$1" tmp fixture
     tmp="$(mktemp -d)"
     fixture="$ROOT/tests/fixtures/tool_axe.glb"
-    say "real client in $tmp: npm install $(basename "$tarball") three @gltf-transform/core"
+    say "real client in $tmp: npm install $(basename "$tarball") three, glTF-Transform, meshoptimizer, draco3dgltf"
     (cd "$tmp" && npm init -y >/dev/null && npm install --no-audit --no-fund --silent "$tarball" three \
         @gltf-transform/core @gltf-transform/extensions @gltf-transform/functions draco3dgltf meshoptimizer)
     cp -r "$TARGET_DIR/package/dreamuv/examples" "$tmp/"

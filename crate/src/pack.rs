@@ -239,9 +239,15 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
     for _ in 0..4 {
         let mut best: Option<(f32, Vec<Vec2>, Vec<bool>)> = None;
         for order in &orders {
+            let mut last_w = f32::NAN;
             for k in 0..ROW_WIDTHS {
                 let f = 0.8 + 1.6 * k as f32 / (ROW_WIDTHS - 1) as f32;
                 let strip_w = (total.sqrt() * f).max(max_w);
+                // widths clamped to the widest island repeat the same placement: once is enough
+                if strip_w == last_w {
+                    continue;
+                }
+                last_w = strip_w;
                 let (offs, turn, extent) = skyline(order, &sizes, gap, strip_w, opts.rotate);
                 if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
                     best = Some((extent, offs, turn));
