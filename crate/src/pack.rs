@@ -131,18 +131,26 @@ fn skyline(
                 if x + w + gap > right && j > 0 {
                     break;
                 }
-                // the base: the highest segment under [x, x + w); a base that already ends above the best
-                // top cannot win (the base only rises further right), so the scan stops there
-                let bound = best.map_or(f32::INFINITY, |(t, _, _, _)| t + 1e-9 - h);
+                // the base: the highest segment under [x, x + w). The top only rises as the scan goes
+                // right, so once the partial top already loses to the best one the candidate is dropped
+                // (the same comparison decides: the placements are those of the full scan)
+                let wins = |top: f32| {
+                    best.is_none_or(|(t, bx, _, _)| top < t - 1e-9 || (top <= t + 1e-9 && x < bx))
+                };
                 let mut y = 0.0f32;
+                let mut lost = false;
                 for seg in &sky[j..] {
-                    if seg.0 >= x + w || y > bound {
+                    if seg.0 >= x + w {
                         break;
                     }
                     y = y.max(seg.1);
+                    if !wins(y + h) {
+                        lost = true;
+                        break;
+                    }
                 }
                 let top = y + h;
-                if best.is_none_or(|(t, bx, _, _)| top < t - 1e-9 || (top <= t + 1e-9 && x < bx)) {
+                if !lost && wins(top) {
                     best = Some((top, x, j, turn));
                 }
             }
