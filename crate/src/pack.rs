@@ -389,6 +389,34 @@ mod tests {
     }
 
     #[test]
+    fn the_islands_of_a_dataset_mesh_never_overlap() {
+        // the flattened islands of glb/gaia/tree_oak_new_top_c.glb (lscm+rectify, heuristic seams) as packing
+        // receives them: 236 near-identical quads, whose ties once let a partly scanned base through
+        let json = include_str!("../../tests/fixtures/pack/tree_oak_new_top_c.islands.json");
+        let raw: Vec<Vec<[f32; 2]>> = serde_json::from_str(json).unwrap();
+        let mut isl: Vec<Vec<Vec2>> = raw
+            .iter()
+            .map(|i| i.iter().map(|p| Vec2::from_array(*p)).collect())
+            .collect();
+        assert_eq!(isl.len(), 236);
+        pack(&mut isl, &PackOptions::default());
+        let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
+        assert_apart(&boxes, 4.0 / 1024.0 * 0.99);
+    }
+
+    #[test]
+    fn many_identical_islands_never_overlap() {
+        // equal sizes make every placement a tie between candidates: the tie rules must hold exactly
+        for (n, w, h) in [(236usize, 1.0f32, 1.0f32), (108, 1.0, 0.5), (150, 0.3, 0.2)] {
+            let mut isl: Vec<Vec<Vec2>> = (0..n).map(|_| rect(w, h)).collect();
+            isl.extend((0..n / 4).map(|_| rect(2.0 * w, h)));
+            pack(&mut isl, &PackOptions::default());
+            let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
+            assert_apart(&boxes, 4.0 / 1024.0 * 0.99);
+        }
+    }
+
+    #[test]
     fn stacking_puts_identical_islands_on_one_place_and_packs_the_rest_tighter() {
         let tri = |dx: f32| {
             vec![
