@@ -254,44 +254,82 @@ impl TrainSeamsArgs {
             val_failed,
             t0.elapsed().as_secs_f64()
         );
-        let command = crate::command_line();
-        let commit = dreamuv::learned::train::git_commit();
-        let meta = HashMap::from([
-            ("train_command".to_string(), command.clone()),
-            ("git_commit".to_string(), commit),
-            ("dataset".to_string(), self.data.display().to_string()),
-            ("train_meshes".to_string(), train_set.len().to_string()),
-            ("train_edges".to_string(), edges.to_string()),
-            (
-                "train_options".to_string(),
-                serde_json::to_string(&opts).unwrap_or_default(),
-            ),
-        ]);
+        let meta = run_metadata(
+            &self.data,
+            &[("train_meshes", train_set.len()), ("train_edges", edges)],
+            &opts,
+        );
         let trained = record(&self.out, |log, on_best| {
             train::train(&train_set, &val_set, &opts, &meta, log, on_best)
         })?;
         let net = dreamuv::seams::SeamNet::from_safetensors(&trained.weights)?;
-        sidecar(
+        finish(
             &self.out,
-            serde_json::json!({
-                "command": command,
-                "config": net.config(),
-                "metadata": net.metadata(),
-                "best_epoch": trained.best.0,
-                "val_f1_median": trained.best.1,
-                "seconds": t0.elapsed().as_secs_f64(),
-            }),
-        )?;
-        eprintln!(
-            "wrote {} ({} bytes): epoch {}, val median edge F1 {:.4} at threshold {}",
-            self.out.display(),
-            trained.weights.len(),
-            trained.best.0,
-            trained.best.1,
-            net.config().threshold
-        );
-        Ok(())
+            &trained,
+            net.config(),
+            net.metadata(),
+            ("val_f1_median", "val median edge F1"),
+            t0,
+        )
     }
+}
+
+/// What a training run records in its weight file: the command line, the git commit, the dataset, `counts`
+/// of the training data, and `opts` as JSON.
+pub fn run_metadata(
+    data: &std::path::Path,
+    counts: &[(&str, usize)],
+    opts: &impl serde::Serialize,
+) -> HashMap<String, String> {
+    let mut meta = HashMap::from([
+        ("train_command".to_string(), crate::command_line()),
+        (
+            "git_commit".to_string(),
+            dreamuv::learned::train::git_commit(),
+        ),
+        ("dataset".to_string(), data.display().to_string()),
+        (
+            "train_options".to_string(),
+            serde_json::to_string(opts).unwrap_or_default(),
+        ),
+    ]);
+    meta.extend(counts.iter().map(|(k, n)| (k.to_string(), n.to_string())));
+    meta
+}
+
+/// The end of a training run: the provenance file beside the weights (`<stem>.json`: the command, the
+/// network's `config` and `metadata`, the selected epoch and its val score under `score.0`, the run's
+/// seconds since `t0`) and a closing line on standard error naming the score as `score.1`.
+pub fn finish(
+    out: &std::path::Path,
+    trained: &train::Trained,
+    config: &dreamuv::gnn::NetConfig,
+    metadata: &HashMap<String, String>,
+    score: (&str, &str),
+    t0: std::time::Instant,
+) -> Result<()> {
+    let mut provenance = serde_json::json!({
+        "command": metadata.get("train_command"),
+        "config": config,
+        "metadata": metadata,
+        "best_epoch": trained.best.0,
+        "seconds": t0.elapsed().as_secs_f64(),
+    });
+    provenance[score.0] = serde_json::json!(trained.best.1);
+    std::fs::write(
+        out.with_extension("json"),
+        serde_json::to_string_pretty(&provenance).unwrap_or_default(),
+    )?;
+    eprintln!(
+        "wrote {} ({} bytes): epoch {}, {} {:.4} at threshold {}",
+        out.display(),
+        trained.weights.len(),
+        trained.best.0,
+        score.1,
+        trained.best.1,
+        config.threshold
+    );
+    Ok(())
 }
 
 /// A training run's files: its log (`<stem>.log.jsonl`, one line per epoch, also on standard error) and each
@@ -315,13 +353,4 @@ pub fn record(
     )?;
     std::fs::write(out, &trained.weights)?;
     Ok(trained)
-}
-
-/// The provenance file beside the weights (`<stem>.json`).
-pub fn sidecar(out: &std::path::Path, value: serde_json::Value) -> Result<()> {
-    std::fs::write(
-        out.with_extension("json"),
-        serde_json::to_string_pretty(&value).unwrap_or_default(),
-    )?;
-    Ok(())
 }

@@ -2,14 +2,13 @@
 //! split, select on val, write the f16 weights with their command, log and provenance beside them; or, with
 //! `--evaluate`, print the label scores of given weights on a split.
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 use dreamuv::straighten::train;
 use dreamuv::straighten::{BoundaryNet, StraightenOptions};
 use dreamuv::Result;
 
-use crate::train_seams::{record, sidecar, NetArgs};
+use crate::train_seams::{finish, record, run_metadata, NetArgs};
 
 /// Arguments of `dreamuv train-straighten`.
 #[derive(clap::Args)]
@@ -103,45 +102,26 @@ impl TrainStraightenArgs {
             val_set.len(),
             t0.elapsed().as_secs_f64()
         );
-        let command = crate::command_line();
-        let meta = HashMap::from([
-            ("train_command".to_string(), command.clone()),
-            (
-                "git_commit".to_string(),
-                dreamuv::learned::train::git_commit(),
-            ),
-            ("dataset".to_string(), self.data.display().to_string()),
-            ("train_meshes".to_string(), train_set.len().to_string()),
-            ("train_charts".to_string(), charts.to_string()),
-            ("train_edges".to_string(), edges.to_string()),
-            (
-                "train_options".to_string(),
-                serde_json::to_string(&opts).unwrap_or_default(),
-            ),
-        ]);
+        let meta = run_metadata(
+            &self.data,
+            &[
+                ("train_meshes", train_set.len()),
+                ("train_charts", charts),
+                ("train_edges", edges),
+            ],
+            &opts,
+        );
         let trained = record(&self.out, |log, on_best| {
             train::train(&train_set, &val_set, &opts, &meta, log, on_best)
         })?;
         let net = BoundaryNet::from_safetensors(&trained.weights)?;
-        sidecar(
+        finish(
             &self.out,
-            serde_json::json!({
-                "command": command,
-                "config": net.config(),
-                "metadata": net.metadata(),
-                "best_epoch": trained.best.0,
-                "val_f1_pooled": trained.best.1,
-                "seconds": t0.elapsed().as_secs_f64(),
-            }),
-        )?;
-        eprintln!(
-            "wrote {} ({} bytes): epoch {}, val pooled F1 {:.4} at threshold {}",
-            self.out.display(),
-            trained.weights.len(),
-            trained.best.0,
-            trained.best.1,
-            net.config().threshold
-        );
-        Ok(())
+            &trained,
+            net.config(),
+            net.metadata(),
+            ("val_f1_pooled", "val pooled F1"),
+            t0,
+        )
     }
 }
