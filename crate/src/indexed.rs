@@ -11,7 +11,7 @@
 //! // a unit quad as two triangles
 //! let positions = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0];
 //! let indices = [0, 1, 2, 0, 2, 3];
-//! let (out, _) = unwrap_arrays(&positions, &indices, &Default::default(), None)?;
+//! let out = unwrap_arrays(&positions, &indices, &Default::default(), None)?.arrays;
 //! assert_eq!(out.indices.len(), 6);
 //! assert_eq!(out.uvs.len(), 2 * out.vertex_map.len());
 //! # Ok::<(), dreamuv::Error>(())
@@ -23,10 +23,23 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::learned::Model;
+use crate::metrics::{self, Metrics};
 use crate::unwrap::{self, UnwrapOptions, Unwrapped};
 use crate::{Error, Mesh, Result, UvLayout};
 
-/// A layout as indexed arrays: what [`split`] and [`unwrap_arrays`] return.
+/// What [`unwrap_arrays`] returns: the layout as indexed arrays, the whole unwrap (chart reports, warnings,
+/// the layout per face) and the layout's metrics ([`crate::metrics::evaluate`] on the input triangles).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArraysUnwrap {
+    /// New UVs, indices and vertex map.
+    pub arrays: IndexedLayout,
+    /// The unwrap itself.
+    pub unwrapped: Unwrapped,
+    /// Its scores.
+    pub metrics: Metrics,
+}
+
+/// A layout as indexed arrays: what [`split`] returns.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct IndexedLayout {
     /// Two floats per new vertex, in `[0,1]`, v up (glTF stores `1 - v`).
@@ -83,8 +96,7 @@ pub fn split(mesh: &Mesh, layout: &UvLayout) -> Result<IndexedLayout> {
 
 /// Unwrap a triangle mesh given as arrays: `positions` (three floats per vertex) and `indices` (three per
 /// triangle, counter-clockwise seen from the front), with `opts` (new seams are always cut: the arrays carry
-/// none) and, for the learned methods, `model`. Returns the indexed layout and the whole result (chart
-/// reports, warnings).
+/// none) and, for the learned methods, `model`.
 ///
 /// Errors: [`Error::InvalidOption`] naming `positions` or `indices` for lengths that are not multiples of
 /// three, an index past the vertices, or a non-finite coordinate; [`Error::NoGeometry`] for no triangle;
@@ -94,7 +106,7 @@ pub fn unwrap_arrays(
     indices: &[u32],
     opts: &UnwrapOptions,
     model: Option<&Model>,
-) -> Result<(IndexedLayout, Unwrapped)> {
+) -> Result<ArraysUnwrap> {
     unwrap_arrays_with(positions, indices, opts, model, &mut unwrap::no_progress)
 }
 
@@ -106,7 +118,7 @@ pub fn unwrap_arrays_with(
     opts: &UnwrapOptions,
     model: Option<&Model>,
     progress: &mut unwrap::Progress<'_>,
-) -> Result<(IndexedLayout, Unwrapped)> {
+) -> Result<ArraysUnwrap> {
     let bad = |name: &'static str, reason: String| Error::InvalidOption { name, reason };
     if positions.len() % 3 != 0 {
         return Err(bad(
@@ -146,8 +158,18 @@ pub fn unwrap_arrays_with(
         reseam: true,
         ..opts.clone()
     };
-    let out = unwrap::unwrap_mesh_with(&mesh, &opts, model, progress)?;
-    Ok((split(&mesh, &out.layout)?, out))
+    let unwrapped = unwrap::unwrap_mesh_with(&mesh, &opts, model, progress)?;
+    let metrics = metrics::evaluate(
+        &mesh.positions,
+        &mesh.faces,
+        &unwrapped.layout.uv,
+        &unwrapped.layout.faces,
+    );
+    Ok(ArraysUnwrap {
+        arrays: split(&mesh, &unwrapped.layout)?,
+        unwrapped,
+        metrics,
+    })
 }
 
 #[cfg(test)]
@@ -159,7 +181,12 @@ mod tests {
         let (p, t) = crate::classic::testmesh::cube();
         let positions: Vec<f32> = p.iter().flat_map(|v| v.to_array()).collect();
         let indices: Vec<u32> = t.iter().flatten().copied().collect();
-        let (out, full) = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
+        let ArraysUnwrap {
+            arrays: out,
+            unwrapped: full,
+            metrics,
+        } = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
+        assert_eq!(metrics.flipped_faces, 0);
         assert_eq!(out.indices.len(), indices.len());
         assert_eq!(out.uvs.len(), 2 * out.vertex_map.len());
         // a closed cube needs seams: more vertices than the input's 8, fewer than a vertex per corner

@@ -396,19 +396,11 @@ impl Unwrapper {
                 )
             },
         );
-        let (arrays, out) = rethrow(result, thrown)?;
-        let m = dreamuv::metrics::evaluate(
-            &positions
-                .chunks_exact(3)
-                .map(Vec3::from_slice)
-                .collect::<Vec<_>>(),
-            &indices
-                .chunks_exact(3)
-                .map(|c| [c[0], c[1], c[2]])
-                .collect::<Vec<_>>(),
-            &out.layout.uv,
-            &out.layout.faces,
-        );
+        let dreamuv::indexed::ArraysUnwrap {
+            arrays,
+            unwrapped: out,
+            metrics: m,
+        } = rethrow(result, thrown)?;
         let result = Object::new();
         set(
             &result,
