@@ -258,6 +258,24 @@ impl<'a> Patch<'a> {
         Ok(())
     }
 
+    /// The input of a boundary step (rectify, straighten): one UV per vertex, finite on the proper
+    /// triangles, and a boundary to work on.
+    pub(crate) fn require_boundary_uv(&self, uv: &[Vec2]) -> Result<()> {
+        let n = self.positions.len();
+        if uv.len() != n {
+            return Err(self.err(format!("{} UVs for {n} vertices", uv.len())));
+        }
+        if let Some(&v) = self
+            .proper()
+            .iter()
+            .flatten()
+            .find(|&&v| !uv[v as usize].is_finite())
+        {
+            return Err(self.err(format!("UV of vertex {v} is not finite")));
+        }
+        self.require_boundary()
+    }
+
     /// Checks 1 and 4 (made by [`Patch::new`]; a patch from [`Patch::surface`] makes them here).
     pub(crate) fn require_flattenable(&self) -> Result<()> {
         if self.flattenable {

@@ -150,19 +150,8 @@ pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<Rect
     if !(opts.max_closure >= 0.0 && opts.max_closure < 1.0) {
         return bad("max_closure", "must be in [0, 1)");
     }
+    chart.require_boundary_uv(uv)?;
     let (positions, good, loops) = (chart.positions(), chart.proper(), chart.loops());
-    let n = positions.len();
-    if uv.len() != n {
-        return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
-    }
-    if let Some(&v) = good
-        .iter()
-        .flatten()
-        .find(|&&v| !uv[v as usize].is_finite())
-    {
-        return Err(chart.err(format!("UV of vertex {v} is not finite")));
-    }
-    chart.require_boundary()?;
     let reject = |reason: String| {
         Ok(RectifyOutcome {
             uv: uv.to_vec(),

@@ -254,19 +254,7 @@ pub fn straighten(
     opts: &StraightenOptions,
 ) -> Result<StraightenOutcome> {
     opts.validate()?;
-    let n = chart.positions().len();
-    if uv.len() != n {
-        return Err(chart.err(format!("{} UVs for {n} vertices", uv.len())));
-    }
-    if let Some(&v) = chart
-        .proper()
-        .iter()
-        .flatten()
-        .find(|&&v| !uv[v as usize].is_finite())
-    {
-        return Err(chart.err(format!("UV of vertex {v} is not finite")));
-    }
-    chart.require_boundary()?;
+    chart.require_boundary_uv(uv)?;
     let reject = |reason: String| {
         Ok(StraightenOutcome {
             uv: uv.to_vec(),
