@@ -462,9 +462,11 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>]) {
             if post::check(&patch, uv).is_ok_and(|v| v.flipped == 0) {
                 break;
             }
-            let _ = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
-                .is_ok_and(|r| r.after.flipped == 0)
-                || snap_slivers(&patch, uv);
+            let resolved = post::finalize(&patch, uv, &FinalizeOptions::INTERIOR_ONLY)
+                .is_ok_and(|r| r.after.flipped == 0);
+            if !resolved {
+                snap_slivers(&patch, uv);
+            }
             to_stored_grid(uv);
         }
     }
