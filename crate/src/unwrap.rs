@@ -662,7 +662,8 @@ impl Flattened {
                 warnings,
             };
         }
-        pack::pack(&mut uvs, opts);
+        let triangles: Vec<&[[u32; 3]]> = self.charts.iter().map(|c| &c.triangles[..]).collect();
+        pack::pack_shapes(&mut uvs, &triangles, opts);
         uvs.iter_mut().for_each(|uv| to_stored_grid(uv));
         if self.validate {
             recheck_after_packing(&self.charts, &mut uvs);

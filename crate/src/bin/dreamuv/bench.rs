@@ -1,4 +1,5 @@
-//! `dreamuv bench`: time the unwrap methods on meshes and print a markdown table (best of several runs).
+//! `dreamuv bench`: time the unwrap methods on meshes and print a markdown table (best of several runs);
+//! `--pack`: time the packing stage alone, by boxes and by shapes, on the same flattened islands.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -21,11 +22,24 @@ pub struct BenchArgs {
     reps: usize,
     #[command(flatten)]
     model: ModelArgs,
+    /// Time packing alone: each mesh flattened once (lscm+rectify, new seams), then packed by boxes only and
+    /// by shapes (the default) with the default options; per mesh and in total, with the pack of each.
+    #[arg(long)]
+    pack: bool,
+    /// Dataset split when a folder has a manifest.jsonl (train, val, test).
+    #[arg(long)]
+    split: Option<String>,
+    /// Only every Nth file (the 1st, the N+1th, ...).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    every: usize,
 }
 
 impl BenchArgs {
     /// Time every classical method (and the learned ones when their weights are there) on every file.
     pub fn run(self) -> Result<()> {
+        if self.pack {
+            return self.run_pack();
+        }
         let (reps, model) = (self.reps, &self.model);
         // the model is timed when its weights are there (the shipped default, or --weights)
         let net = if model.weights.is_file() {
@@ -93,6 +107,87 @@ impl BenchArgs {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// `--pack`: packing by boxes and by shapes on the same flattened islands (best of `reps` runs each).
+    fn run_pack(&self) -> Result<()> {
+        let mut files = Vec::new();
+        for p in &self.paths {
+            files.extend(list_files(p, self.split.as_deref())?);
+        }
+        let files: Vec<PathBuf> = files.into_iter().step_by(self.every.max(1)).collect();
+        println!(
+            "Packing alone, best of {} runs, on islands flattened once (lscm+rectify, new seams); default pack options.",
+            self.reps
+        );
+        println!();
+        println!("| file | islands | boxes ms | shapes ms | ratio | pack, boxes | pack, shapes |");
+        println!("|---|---|---|---|---|---|---|");
+        let (mut total_box, mut total_shape) = (0.0, 0.0);
+        let (mut packs_box, mut packs_shape) = (Vec::new(), Vec::new());
+        for f in &files {
+            let asset = read_asset(f, &LoadOptions::default())?;
+            let opts = UnwrapOptions {
+                method: Method::LSCM_RECTIFY,
+                reseam: true,
+                ..Default::default()
+            };
+            let flat = unwrap::flatten(&asset.mesh, &opts, None, &mut unwrap::no_progress)?;
+            let mut row = Vec::new();
+            for shapes in [false, true] {
+                let pack = dreamuv::pack::PackOptions {
+                    shapes,
+                    ..Default::default()
+                };
+                let mut best = f64::INFINITY;
+                let mut out = None;
+                for _ in 0..self.reps.max(1) {
+                    let t0 = Instant::now();
+                    out = Some(flat.pack(&pack));
+                    best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+                }
+                let layout = out.expect("reps >= 1").layout;
+                let m = dreamuv::metrics::evaluate(
+                    &asset.mesh.positions,
+                    &asset.mesh.faces,
+                    &layout.uv,
+                    &layout.faces,
+                );
+                row.push((best, m.pack, m.islands));
+            }
+            total_box += row[0].0;
+            total_shape += row[1].0;
+            packs_box.push(row[0].1);
+            packs_shape.push(row[1].1);
+            println!(
+                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {:.4} |",
+                f.file_name()
+                    .map(|n| n.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+                row[1].2,
+                row[0].0,
+                row[1].0,
+                row[1].0 / row[0].0,
+                row[0].1,
+                row[1].1
+            );
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        println!();
+        println!(
+            "{} meshes: packing took {total_box:.0} ms by boxes, {total_shape:.0} ms by shapes ({:.2}x); pack mean {:.4} -> {:.4}, median {:.4} -> {:.4}",
+            files.len(),
+            total_shape / total_box,
+            mean(&packs_box),
+            mean(&packs_shape),
+            median(&mut packs_box.clone()),
+            median(&mut packs_shape.clone())
+        );
         Ok(())
     }
 }

@@ -49,6 +49,10 @@ pub struct UnwrapArgs {
     /// Stack identical islands (copies of one part, flattened alike) on one place, as game art does.
     #[arg(long)]
     stack: bool,
+    /// Pack islands by their boxes only (faster; by default they are also placed by their shapes, so small
+    /// islands go into the bays of large ones, where that fills the square better).
+    #[arg(long)]
+    pack_boxes: bool,
     /// Also write the layout as PNG here.
     #[arg(long)]
     png: Option<PathBuf>,
@@ -111,6 +115,7 @@ impl UnwrapArgs {
                 padding: self.padding,
                 resolution: self.resolution,
                 stack: self.stack,
+                shapes: !self.pack_boxes,
                 ..Default::default()
             },
             reseam: self.reseam,

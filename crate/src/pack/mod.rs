@@ -1,16 +1,23 @@
 //! Packing: place islands into the unit square `[0,1]²` without overlap, with padding, at one texel density.
 //!
 //! [`pack`] takes per-island UVs at their final *relative* scale (usually 3D-area preserving, so texel density
-//! is uniform), translates each island, and scales the whole set uniformly to fit the square with
-//! `padding` texels between islands and borders at `resolution`. The placement is a skyline (bottom-left)
-//! packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given
-//! width; four orders (tallest, widest, largest, longest side first) × 17 strip widths are tried and the
-//! placement that fills the square best is kept; deterministic.
+//! is uniform), translates (and turns by quarter turns) each island, and scales the whole set uniformly to fit
+//! the square with `padding` texels between islands and borders at `resolution`. Two placements, both
+//! deterministic:
+//!
+//! | placement | how | where |
+//! |---|---|---|
+//! | by boxes | a skyline (bottom-left) packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given width; four orders (tallest, widest, largest, longest side first) × 17 strip widths (9 with shapes) are tried and the placement that fills the square best is kept | here: [`pack`] |
+//! | by shapes | every island rasterised at the texel size (conservatively: a cell it touches is its), grown by the padding, and placed bottom-left over its four quarter turns into an occupancy grid, largest first, in the smallest square found; small islands go into the bays and corners of large ones | `raster`, via [`pack_shapes`], kept only when its square is smaller than the boxes' |
+//!
 //! A 90° rotation is applied to islands taller than wide when [`PackOptions::rotate`] is set, so shelves stay
-//! flat. Where islands overlap themselves (a bad flattening), packing does not hide it: each island keeps its shape.
+//! flat; turns are rotations, never reflections, so islands keep their orientation. Where islands overlap
+//! themselves (a bad flattening), packing does not hide it: each island keeps its shape.
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
+
+mod raster;
 
 /// How islands are packed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -26,6 +33,10 @@ pub struct PackOptions {
     /// flattened alike) on one place, as game art does to share texels. They then overlap by design, so
     /// `overlap` counts them. Default false.
     pub stack: bool,
+    /// Place islands by their shapes where the triangles are known ([`pack_shapes`]): rasterised at the
+    /// texel size, small islands go into the bays and corners of large ones; kept only when the square it
+    /// reaches is smaller than the boxes'. Default true.
+    pub shapes: bool,
 }
 
 impl Default for PackOptions {
@@ -35,6 +46,7 @@ impl Default for PackOptions {
             resolution: 1024,
             rotate: true,
             stack: false,
+            shapes: true,
         }
     }
 }
@@ -93,6 +105,10 @@ fn bounds(uv: &[Vec2]) -> (Vec2, Vec2) {
 
 /// Strip widths tried per packing (from 0.8 to 2.4 × the square root of the islands' total area).
 const ROW_WIDTHS: usize = 17;
+
+/// Strip widths tried when the islands are also placed by their shapes (the boxes then set the cell size
+/// and are the fallback).
+const ROW_WIDTHS_WITH_SHAPES: usize = 9;
 
 /// Placement orders tried per strip width.
 const ORDERS: usize = 4;
@@ -190,8 +206,19 @@ fn skyline(
     (offsets, turned, width.max(height))
 }
 
-/// Pack `islands` in place into `[0,1]²`. Non-finite coordinates are set to the island's minimum corner.
+/// Pack `islands` in place into `[0,1]²` by their boxes. Non-finite coordinates are set to the island's
+/// minimum corner.
 pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
+    pack_impl(islands, None, opts)
+}
+
+/// [`pack`] with each island's triangles (indices into its UVs), so that with [`PackOptions::shapes`] islands
+/// are also placed by their shapes, and that placement is kept where it fills the square better.
+pub fn pack_shapes(islands: &mut [Vec<Vec2>], triangles: &[&[[u32; 3]]], opts: &PackOptions) {
+    pack_impl(islands, Some(triangles), opts)
+}
+
+fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts: &PackOptions) {
     let res = opts.resolution.max(16) as f32;
     let pad_uv = opts.padding.max(0.0) / res;
     // Normalise each island: rotation, origin at its minimum corner.
@@ -244,12 +271,18 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
     let mut offsets = vec![Vec2::ZERO; islands.len()];
     let mut turned = vec![false; islands.len()];
     let mut scale = 1.0f32;
+    let shapes = triangles.filter(|t| opts.shapes && t.len() == islands.len());
+    let widths = if shapes.is_some() {
+        ROW_WIDTHS_WITH_SHAPES
+    } else {
+        ROW_WIDTHS
+    };
     for _ in 0..4 {
         let mut best: Option<(f32, Vec<Vec2>, Vec<bool>)> = None;
         for order in &orders {
             let mut last_w = f32::NAN;
-            for k in 0..ROW_WIDTHS {
-                let f = 0.8 + 1.6 * k as f32 / (ROW_WIDTHS - 1) as f32;
+            for k in 0..widths {
+                let f = 0.8 + 1.6 * k as f32 / (widths - 1) as f32;
                 let strip_w = (total.sqrt() * f).max(max_w);
                 // widths clamped to the widest island repeat the same placement: once is enough
                 if strip_w == last_w {
@@ -272,22 +305,35 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
         }
         gap = new_gap;
     }
+    let mut turns: Vec<u8> = turned.iter().map(|&t| t as u8).collect();
+    if let Some(tris) = shapes {
+        let order: Vec<usize> = (0..islands.len()).filter(placed).collect();
+        if let Some((offs, ks, extent)) = raster::place(
+            islands,
+            tris,
+            &sizes,
+            &order,
+            1.0 / scale,
+            opts.padding,
+            opts.resolution,
+            opts.rotate,
+        ) {
+            offsets = offs;
+            turns = ks;
+            scale = 1.0 / extent.max(1e-30);
+        }
+    }
     for i in 0..islands.len() {
         offsets[i] = offsets[rep[i]];
-        turned[i] = turned[rep[i]];
+        turns[i] = turns[rep[i]];
     }
-    for ((isl, off), (&turn, size)) in islands
+    for ((isl, off), (&k, &size)) in islands
         .iter_mut()
         .zip(&offsets)
-        .zip(turned.iter().zip(&sizes))
+        .zip(turns.iter().zip(&sizes))
     {
         for p in isl.iter_mut() {
-            let q = if turn {
-                Vec2::new(size.y - p.y, p.x)
-            } else {
-                *p
-            };
-            *p = ((q + *off) * scale).clamp(Vec2::ZERO, Vec2::ONE);
+            *p = ((raster::turn(*p, size, k) + *off) * scale).clamp(Vec2::ZERO, Vec2::ONE);
         }
     }
 }
@@ -334,6 +380,7 @@ mod tests {
             resolution: 256,
             rotate: true,
             stack: false,
+            shapes: false,
         };
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
@@ -371,6 +418,7 @@ mod tests {
             resolution: 4096,
             rotate: true,
             stack: false,
+            shapes: false,
         };
         pack(&mut isl, &opts);
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
@@ -392,7 +440,7 @@ mod tests {
     fn the_islands_of_a_dataset_mesh_never_overlap() {
         // the flattened islands of glb/gaia/tree_oak_new_top_c.glb (lscm+rectify, heuristic seams) as packing
         // receives them: 236 near-identical quads, whose ties once let a partly scanned base through
-        let json = include_str!("../../tests/fixtures/pack/tree_oak_new_top_c.islands.json");
+        let json = include_str!("../../../tests/fixtures/pack/tree_oak_new_top_c.islands.json");
         let raw: Vec<Vec<[f32; 2]>> = serde_json::from_str(json).unwrap();
         let mut isl: Vec<Vec<Vec2>> = raw
             .iter()
@@ -402,6 +450,159 @@ mod tests {
         pack(&mut isl, &PackOptions::default());
         let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
         assert_apart(&boxes, 4.0 / 1024.0 * 0.99);
+    }
+
+    /// The distance between two triangles (0 when they overlap or touch).
+    fn tri_distance(a: [Vec2; 3], b: [Vec2; 3]) -> f32 {
+        let inside = |p: Vec2, t: [Vec2; 3]| {
+            let d = [0, 1, 2].map(|e| (t[(e + 1) % 3] - t[e]).perp_dot(p - t[e]));
+            d.iter().all(|&v| v >= 0.0) || d.iter().all(|&v| v <= 0.0)
+        };
+        if a.iter().any(|&p| inside(p, b)) || b.iter().any(|&p| inside(p, a)) {
+            return 0.0;
+        }
+        let point_seg = |p: Vec2, s: Vec2, e: Vec2| {
+            let d = e - s;
+            let t = ((p - s).dot(d) / d.length_squared().max(1e-30)).clamp(0.0, 1.0);
+            (s + d * t - p).length()
+        };
+        let cross = |p: Vec2, q: Vec2, r: Vec2, s: Vec2| {
+            let o = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
+            o(p, q, r) * o(p, q, s) < 0.0 && o(r, s, p) * o(r, s, q) < 0.0
+        };
+        let mut best = f32::MAX;
+        for i in 0..3 {
+            let (p, q) = (a[i], a[(i + 1) % 3]);
+            for j in 0..3 {
+                let (r, s) = (b[j], b[(j + 1) % 3]);
+                if cross(p, q, r, s) {
+                    return 0.0;
+                }
+                best = best
+                    .min(point_seg(p, r, s))
+                    .min(point_seg(q, r, s))
+                    .min(point_seg(r, p, q))
+                    .min(point_seg(s, p, q));
+            }
+        }
+        best
+    }
+
+    /// Every two triangles of different islands are at least `pad` apart, and every UV is `pad` inside the
+    /// square.
+    fn assert_shapes_apart(isl: &[Vec<Vec2>], tris: &[Vec<[u32; 3]>], pad: f32) {
+        for (i, a) in isl.iter().enumerate() {
+            for p in a {
+                assert!(p.cmpge(Vec2::splat(pad)).all() && p.cmple(Vec2::splat(1.0 - pad)).all());
+            }
+            let (alo, ahi) = bounds(a);
+            for (j, b) in isl.iter().enumerate().skip(i + 1) {
+                let (blo, bhi) = bounds(b);
+                if (blo - ahi).max(alo - bhi).max_element() >= pad {
+                    continue;
+                }
+                for ta in &tris[i] {
+                    for tb in &tris[j] {
+                        let d = tri_distance(ta.map(|v| a[v as usize]), tb.map(|v| b[v as usize]));
+                        assert!(
+                            d >= pad,
+                            "islands {i} and {j} are {d} apart (padding {pad})"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn islands_placed_by_shape_keep_the_padding_and_fill_more_than_their_boxes() {
+        // L shapes, triangles and thin diagonal strips (their boxes are mostly empty) at mixed sizes
+        let mut state = 11u64;
+        let mut r = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as f32) / (1u64 << 31) as f32
+        };
+        let mut isl: Vec<Vec<Vec2>> = Vec::new();
+        let mut tris: Vec<Vec<[u32; 3]>> = Vec::new();
+        for k in 0..60 {
+            let s = 0.2 + 2.0 * r() * r();
+            let (pts, t): (Vec<Vec2>, Vec<[u32; 3]>) = match k % 3 {
+                0 => (
+                    [
+                        (0.0, 0.0),
+                        (1.0, 0.0),
+                        (1.0, 0.3),
+                        (0.3, 0.3),
+                        (0.3, 1.0),
+                        (0.0, 1.0),
+                    ]
+                    .iter()
+                    .map(|&(x, y)| Vec2::new(x, y) * s)
+                    .collect(),
+                    vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]],
+                ),
+                1 => (
+                    vec![Vec2::ZERO, Vec2::new(s, 0.0), Vec2::new(0.2 * s, 0.9 * s)],
+                    vec![[0, 1, 2]],
+                ),
+                _ => (
+                    vec![
+                        Vec2::ZERO,
+                        Vec2::new(0.15 * s, 0.0),
+                        Vec2::new(s, 0.85 * s),
+                        Vec2::new(0.85 * s, 0.85 * s),
+                    ],
+                    vec![[0, 1, 2], [0, 2, 3]],
+                ),
+            };
+            // placed anywhere, turned by any angle: packing starts from the island's own frame
+            let (c, sn) = (r() * 6.28).sin_cos();
+            let off = Vec2::new(r() * 50.0 - 25.0, r() * 50.0 - 25.0);
+            isl.push(
+                pts.iter()
+                    .map(|p| Vec2::new(p.x * c - p.y * sn, p.x * sn + p.y * c) + off)
+                    .collect(),
+            );
+            tris.push(t);
+        }
+        let opts = PackOptions {
+            padding: 3.0,
+            resolution: 512,
+            ..Default::default()
+        };
+        let refs: Vec<&[[u32; 3]]> = tris.iter().map(|t| &t[..]).collect();
+        let mut by_shape = isl.clone();
+        pack_shapes(&mut by_shape, &refs, &opts);
+        assert_shapes_apart(&by_shape, &tris, 3.0 / 512.0 * 0.999);
+        let mut by_box = isl.clone();
+        pack(&mut by_box, &opts);
+        // the same islands at a larger uniform scale: more of the square used
+        let area = |isl: &[Vec<Vec2>]| -> f32 {
+            isl.iter()
+                .zip(&tris)
+                .flat_map(|(u, t)| {
+                    t.iter().map(move |f| {
+                        (u[f[1] as usize] - u[f[0] as usize])
+                            .perp_dot(u[f[2] as usize] - u[f[0] as usize])
+                            .abs()
+                            / 2.0
+                    })
+                })
+                .sum()
+        };
+        assert!(
+            area(&by_shape) > 1.1 * area(&by_box),
+            "by shape {} vs by box {}",
+            area(&by_shape),
+            area(&by_box)
+        );
+        // orientation kept: every triangle keeps the sign of its area
+        for (a, b) in isl.iter().zip(&by_shape) {
+            let signed = |u: &Vec<Vec2>| (u[1] - u[0]).perp_dot(u[2] - u[0]);
+            assert_eq!(signed(a) > 0.0, signed(b) > 0.0);
+        }
     }
 
     #[test]
