@@ -16,6 +16,10 @@ const MAX_CELLS: usize = 1024;
 /// The margin by which a cell is grown before it is tested against a triangle, in cells.
 const MARGIN: f64 = 1e-3;
 
+/// The work one packing may spend searching (positions and rows tested): past it, the smallest square
+/// found so far is kept (or the boxes', when none was), so time stays bounded on meshes with many islands.
+const WORK: u64 = 12_000_000;
+
 /// Placements tried per packing, at most.
 const STEPS: usize = 3;
 
@@ -273,6 +277,8 @@ struct Grid {
     longest: Vec<i32>,
     /// The free runs `(start, len)` of each row.
     free: Vec<Row>,
+    /// The work left (see [`WORK`]).
+    work: std::cell::Cell<u64>,
 }
 
 impl Grid {
@@ -284,6 +290,7 @@ impl Grid {
             run: vec![0; n * n],
             longest: vec![0; n],
             free: vec![Row::new(); n],
+            work: std::cell::Cell::new(0),
         };
         for y in 0..side {
             g.update_row(y);
@@ -347,11 +354,17 @@ impl Grid {
 
     /// The lowest position (then leftmost) at which `f` fits with its top at most `top_max`.
     /// The first position from `from` on (rows up, then columns right) at which `f` fits with its top at
-    /// most `top_max`: `Ok((x, y))`, or `Err(y)`, the last row searched.
-    fn lowest(&self, f: &Footprint, top_max: i32, from: (i32, i32)) -> Result<(i32, i32), i32> {
+    /// most `top_max`: `Ok((x, y))`, or `Err(Some(y))`, the last row searched, or `Err(None)` when the work
+    /// ran out.
+    fn lowest(
+        &self,
+        f: &Footprint,
+        top_max: i32,
+        from: (i32, i32),
+    ) -> Result<(i32, i32), Option<i32>> {
         let y_last = top_max.min(self.side) - f.h;
         if f.w > self.side {
-            return Err(y_last);
+            return Err(Some(y_last));
         }
         let (wr, wa, wl) = f.widest;
         'rows: for y in from.1..=y_last {
@@ -364,6 +377,11 @@ impl Grid {
                     continue 'rows;
                 }
             }
+            let work = self.work.get();
+            if work == 0 {
+                return Err(None);
+            }
+            self.work.set(work - 1);
             // the candidates: the widest span inside one free run of its row
             for &(start, len) in &self.free[yu + wr] {
                 if len < wl {
@@ -372,6 +390,7 @@ impl Grid {
                 let mut x = (start - wa).max(if y == from.1 { from.0 } else { 0 });
                 let last = (start + len - wl - wa).min(self.side - f.w);
                 while x <= last {
+                    self.work.set(self.work.get().saturating_sub(1));
                     match self.fits(f, x, y) {
                         Ok(()) => return Ok((x, y)),
                         Err(next) => x = next.max(x + 1),
@@ -379,7 +398,7 @@ impl Grid {
                 }
             }
         }
-        Err(y_last)
+        Err(Some(y_last))
     }
 
     /// Occupy the cells `[s, e)` of row `y`, which are free (within one free run), and update the runs.
@@ -426,16 +445,41 @@ impl Grid {
     }
 }
 
-/// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square; the
-/// position and the chosen turn of each, and the extent used, or `None` when one does not fit.
+/// How one placement ended.
+enum Attempt {
+    /// Every island placed: the position and turn of each, and the side used.
+    Fit(Vec<(i32, i32, usize)>, i32),
+    /// An island did not fit.
+    Miss,
+    /// The work ran out.
+    OutOfWork,
+}
+
+/// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square with
+/// `*work` to spend (what is left is written back).
 fn attempt(
     feet: &[Vec<Footprint>],
     order: &[usize],
     side: i32,
     shapes: usize,
     pad: i32,
-) -> Option<(Vec<(i32, i32, usize)>, i32)> {
+    work: &mut u64,
+) -> Attempt {
     let mut grid = Grid::new(side);
+    grid.work.set(*work);
+    let out = attempt_in(&mut grid, feet, order, shapes, pad);
+    *work = grid.work.get();
+    out
+}
+
+fn attempt_in(
+    grid: &mut Grid,
+    feet: &[Vec<Footprint>],
+    order: &[usize],
+    shapes: usize,
+    pad: i32,
+) -> Attempt {
+    let side = grid.side;
     let mut at = vec![(0, 0, 0); feet.len()];
     let mut used = 0;
     // per shape, the first position not yet known not to fit: the grid only fills up, so a search for a
@@ -457,7 +501,8 @@ fn attempt(
     for &i in order {
         floor = match grid.lowest(&square, side, floor) {
             Ok(p) => p,
-            Err(_) => return None,
+            Err(Some(_)) => return Attempt::Miss,
+            Err(None) => return Attempt::OutOfWork,
         };
         let mut best: Option<(i32, i32, usize)> = None; // (top, x, turn index), then y follows
         let mut best_y = 0;
@@ -478,20 +523,23 @@ fn attempt(
                         best_y = y;
                     }
                 }
-                Err(y_last) => {
+                Err(Some(y_last)) => {
                     if y_last + 1 > from[f.shape].1 {
                         from[f.shape] = (0, y_last + 1);
                     }
                 }
+                Err(None) => return Attempt::OutOfWork,
             }
         }
-        let (top, x, k) = best?;
+        let Some((top, x, k)) = best else {
+            return Attempt::Miss;
+        };
         let f = &feet[i][k];
         grid.place(f, x, best_y);
         at[i] = (x, best_y, k);
         used = used.max(top).max(x + f.w);
     }
-    Some((at, used))
+    Attempt::Fit(at, used)
 }
 
 /// Pack the islands of `order` (each normalised: origin at its minimum corner, extent `sizes[i]`) by their
@@ -549,12 +597,13 @@ pub(super) fn place(
     let mut next = (side as f64 * FIRST) as i32;
     let mut step = STEP;
     let mut best: Option<(Vec<(i32, i32, usize)>, i32)> = None;
+    let mut work = WORK;
     for _ in 0..STEPS {
         if next <= lo || next >= hi || hi - lo <= (hi / 100).max(1) {
             break;
         }
-        match attempt(&feet, &by_area, next, shapes, pad_cells) {
-            Some((at, used)) => {
+        match attempt(&feet, &by_area, next, shapes, pad_cells, &mut work) {
+            Attempt::Fit(at, used) => {
                 hi = used.min(next);
                 best = Some((at, used));
                 next = hi - ((hi as f64 * step) as i32).max(1);
@@ -563,10 +612,11 @@ pub(super) fn place(
                     next = (lo + hi) / 2;
                 }
             }
-            None => {
+            Attempt::Miss => {
                 lo = next;
                 next = (lo + hi) / 2;
             }
+            Attempt::OutOfWork => break,
         }
     }
     let (at, used) = best?;

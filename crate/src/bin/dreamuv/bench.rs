@@ -23,7 +23,7 @@ pub struct BenchArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Time packing alone: each mesh flattened once (lscm+rectify, new seams), then packed by boxes only and
-    /// by shapes (the default) with the default options; per mesh and in total, with the pack of each.
+    /// by shapes (the default); per mesh and in total, with the pack of each.
     #[arg(long)]
     pack: bool,
     /// Dataset split when a folder has a manifest.jsonl (train, val, test).
@@ -32,6 +32,12 @@ pub struct BenchArgs {
     /// Only every Nth file (the 1st, the N+1th, ...).
     #[arg(long, value_name = "N", default_value_t = 1)]
     every: usize,
+    /// `--pack`: padding between islands in texels.
+    #[arg(long, default_value_t = 4.0)]
+    padding: f32,
+    /// `--pack`: texture resolution the padding refers to.
+    #[arg(long, default_value_t = 1024)]
+    resolution: u32,
 }
 
 impl BenchArgs {
@@ -118,8 +124,8 @@ impl BenchArgs {
         }
         let files: Vec<PathBuf> = files.into_iter().step_by(self.every.max(1)).collect();
         println!(
-            "Packing alone, best of {} runs, on islands flattened once (lscm+rectify, new seams); default pack options.",
-            self.reps
+            "Packing alone, best of {} runs, on islands flattened once (lscm+rectify, new seams); padding {} texels at {}.",
+            self.reps, self.padding, self.resolution
         );
         println!();
         println!("| file | islands | boxes ms | shapes ms | ratio | pack, boxes | pack, shapes |");
@@ -138,6 +144,8 @@ impl BenchArgs {
             for shapes in [false, true] {
                 let pack = dreamuv::pack::PackOptions {
                     shapes,
+                    padding: self.padding,
+                    resolution: self.resolution,
                     ..Default::default()
                 };
                 let mut best = f64::INFINITY;
