@@ -7,7 +7,7 @@
 //!
 //! | placement | how | where |
 //! |---|---|---|
-//! | by boxes | a skyline (bottom-left) packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given width; four orders (tallest, widest, largest, longest side first) × 17 strip widths (9 with shapes) are tried and the placement that fills the square best is kept | here: [`pack`] |
+//! | by boxes | a skyline (bottom-left) packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given width; four orders (tallest, widest, largest, longest side first) × 17 strip widths (9 for 300 islands or more placed by shape too) are tried and the placement that fills the square best is kept | here: [`pack`] |
 //! | by shapes | every island rasterised at the texel size (conservatively: a cell it touches is its), grown by the padding, and placed bottom-left over its four quarter turns into an occupancy grid, largest first, in the smallest square found; small islands go into the bays and corners of large ones | `raster`, via [`pack_shapes`], kept only when its square is smaller than the boxes' |
 //!
 //! A 90° rotation is applied to islands taller than wide when [`PackOptions::rotate`] is set, so shelves stay
@@ -106,9 +106,12 @@ fn bounds(uv: &[Vec2]) -> (Vec2, Vec2) {
 /// Strip widths tried per packing (from 0.8 to 2.4 × the square root of the islands' total area).
 const ROW_WIDTHS: usize = 17;
 
-/// Strip widths tried when the islands are also placed by their shapes (the boxes then set the cell size
-/// and are the fallback).
+/// Strip widths tried when [`MANY_ISLANDS`] or more are also placed by their shapes (the boxes then set the
+/// cell size and are the fallback; the skyline's time grows with the islands' count).
 const ROW_WIDTHS_WITH_SHAPES: usize = 9;
+
+/// See [`ROW_WIDTHS_WITH_SHAPES`].
+const MANY_ISLANDS: usize = 300;
 
 /// Placement orders tried per strip width.
 const ORDERS: usize = 4;
@@ -272,7 +275,7 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
     let mut turned = vec![false; islands.len()];
     let mut scale = 1.0f32;
     let shapes = triangles.filter(|t| opts.shapes && t.len() == islands.len());
-    let widths = if shapes.is_some() {
+    let widths = if shapes.is_some() && islands.len() >= MANY_ISLANDS {
         ROW_WIDTHS_WITH_SHAPES
     } else {
         ROW_WIDTHS

@@ -2,16 +2,32 @@
 //! into an occupancy grid, so that small islands fill the bays of concave ones and the corners that boxes
 //! waste (the skyline of the parent module packs boxes only).
 //!
-//! The cell is the texel of the square the skyline reached (its extent over the grid's cells): a placement
-//! that ends smaller than that square keeps at least the requested padding in texels. A cell is marked when
-//! the island touches it (closed cells, with a margin of 1e-3 cell), so islands whose cell sets are `d` empty
-//! cells apart are more than `d` cells apart. The grid's side is found by bisection: the smallest square in
-//! which the islands, largest first, each at its lowest position over its quarter turns, all fit.
+//! The cell is the square the skyline reached divided by the grid's side (up to [`MAX_CELLS`], fewer for
+//! few islands); the padding is `padding × side / resolution` cells, rounded up, so a placement that ends
+//! smaller than the skyline's square keeps at least the requested padding in texels. A cell is marked when
+//! the island touches it (closed cells, grown by 1e-3 cell; triangles are scanned row by row), so islands
+//! whose cell sets are `d` empty cells apart are more than `d` cells apart. Then the islands, largest first,
+//! each go to their lowest position (then leftmost) over their four quarter turns, in squares a little
+//! below the skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search
+//! steps); the smallest square that held them all is kept. Searches reuse what earlier ones learned: a
+//! shape goes on from where the last search for that shape stopped (the grid only fills up), and no search
+//! starts below the lowest row where one padded cell fits. Islands that fill their boxes are left to the
+//! skyline ([`RECTANGLES`]).
 
 use glam::{DVec2, Vec2};
 
 /// The grid's side in cells at most (a texel of `resolution` up to this size, coarser above).
 const MAX_CELLS: usize = 1024;
+
+/// The grid's side grows with the square root of the islands' count (few islands are large in cells even
+/// on a coarser grid): this many cells per square root of the count, and at least [`MIN_CELLS`].
+const CELLS_PER_ISLAND: f64 = 96.0;
+
+/// The grid's side in cells at least (or `resolution` when smaller).
+const MIN_CELLS: usize = 384;
+
+/// Islands whose triangles cover this share of their boxes' area are placed by their boxes alone.
+const RECTANGLES: f64 = 0.98;
 
 /// The margin by which a cell is grown before it is tested against a triangle, in cells.
 const MARGIN: f64 = 1e-3;
@@ -58,68 +74,62 @@ struct Footprint {
     /// The longest span of each row.
     longest: Vec<i32>,
     turn: u8,
-    /// Where the turned island lies in its cells: `turn(p) + shift`, in island units.
-    shift: DVec2,
 }
 
-/// Does the triangle `t` (in cells) touch the closed cell `(i, j)` grown by [`MARGIN`]? Separating axes: the
-/// cell's two and the triangle's three edge normals.
-fn touches(t: &[DVec2; 3], i: i32, j: i32) -> bool {
-    let lo = DVec2::new(i as f64 - MARGIN, j as f64 - MARGIN);
-    let hi = DVec2::new(i as f64 + 1.0 + MARGIN, j as f64 + 1.0 + MARGIN);
-    let corners = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
-    for e in 0..3 {
-        let (a, b, c) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
-        let n = DVec2::new(a.y - b.y, b.x - a.x);
-        if n == DVec2::ZERO {
-            continue;
-        }
-        let (ta, tc) = (n.dot(a), n.dot(c));
-        let (tmin, tmax) = (ta.min(tc), ta.max(tc));
-        let proj = corners.map(|q| n.dot(q));
-        let (bmin, bmax) = proj
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
-        if bmax < tmin || bmin > tmax {
-            return false;
-        }
-    }
-    true
-}
-
-/// Spans of the `true` cells of `row`, shifted by `shift`.
-fn spans(row: &[bool], shift: i32) -> Row {
-    let mut out = Row::new();
-    let mut x = 0;
-    while x < row.len() {
-        if row[x] {
-            let s = x;
-            while x < row.len() && row[x] {
-                x += 1;
-            }
-            out.push((s as i32 + shift, (x - s) as i32));
-        } else {
-            x += 1;
+/// Merge spans (any order, overlapping or adjacent) into sorted disjoint ones.
+fn merge(mut spans: Row) -> Row {
+    spans.sort_unstable();
+    let mut out = Row::with_capacity(spans.len());
+    for (a, len) in spans {
+        match out.last_mut() {
+            Some(last) if a <= last.0 + last.1 => last.1 = last.1.max(a + len - last.0),
+            _ => out.push((a, len)),
         }
     }
     out
 }
 
-/// The cells an island touches: `w × h`, row-major, origin at the island's minimum corner.
+/// The x-extent of the triangle `t` within the horizontal band `[y0, y1]`, if they meet.
+fn band_extent(t: &[DVec2; 3], y0: f64, y1: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for e in 0..3 {
+        let (p, q) = (t[e], t[(e + 1) % 3]);
+        if (y0..=y1).contains(&p.y) {
+            lo = lo.min(p.x);
+            hi = hi.max(p.x);
+        }
+        for y in [y0, y1] {
+            if (p.y - y) * (q.y - y) < 0.0 {
+                let x = p.x + (y - p.y) * (q.x - p.x) / (q.y - p.y);
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// The cells an island touches, as spans per row: `w × h` cells, origin at the island's minimum corner.
 struct Cells {
     w: i32,
     h: i32,
-    on: Vec<bool>,
+    rows: Vec<Row>,
 }
 
 impl Cells {
     /// Rasterise the island `uv` (origin at its minimum corner, extent `size`) with `triangles` at cell size
-    /// `cell`: every cell a triangle touches (an island without usable triangles: the cells of its points).
+    /// `cell`: every closed cell, grown by [`MARGIN`], that a triangle meets (row by row: the triangle's
+    /// extent within the cell row's band); an island without usable triangles: the cells of its points.
     fn new(uv: &[Vec2], triangles: &[[u32; 3]], size: Vec2, cell: f64) -> Cells {
         let cw = ((size.x as f64 / cell + MARGIN).floor() as i32 + 1).max(1);
         let ch = ((size.y as f64 / cell + MARGIN).floor() as i32 + 1).max(1);
-        let mut on = vec![false; (cw * ch) as usize];
+        let mut rows = vec![Row::new(); ch as usize];
         let at = |p: Vec2| p.as_dvec2() / cell;
+        let cells_of = |lo: f64, hi: f64| {
+            let i0 = ((lo - 1.0 - MARGIN).ceil() as i32).clamp(0, cw - 1);
+            let i1 = ((hi + MARGIN).floor() as i32).clamp(0, cw - 1);
+            (i0, i1 - i0 + 1)
+        };
         let mut any = false;
         for tri in triangles {
             let Some(t) = tri
@@ -130,104 +140,53 @@ impl Cells {
                 continue;
             };
             let t = [t[0], t[1], t[2]];
-            let lo = t[0].min(t[1]).min(t[2]);
-            let hi = t[0].max(t[1]).max(t[2]);
-            let i0 = ((lo.x - MARGIN).floor() as i32 - 1).clamp(0, cw - 1);
-            let i1 = ((hi.x + MARGIN).floor() as i32 + 1).clamp(0, cw - 1);
-            let j0 = ((lo.y - MARGIN).floor() as i32 - 1).clamp(0, ch - 1);
-            let j1 = ((hi.y + MARGIN).floor() as i32 + 1).clamp(0, ch - 1);
+            let ymin = t[0].y.min(t[1].y).min(t[2].y);
+            let ymax = t[0].y.max(t[1].y).max(t[2].y);
+            let j0 = ((ymin - 1.0 - MARGIN).ceil() as i32).clamp(0, ch - 1);
+            let j1 = ((ymax + MARGIN).floor() as i32).clamp(0, ch - 1);
             for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let c = &mut on[(j * cw + i) as usize];
-                    if !*c && touches(&t, i, j) {
-                        *c = true;
-                        any = true;
-                    }
+                if let Some((lo, hi)) = band_extent(&t, j as f64 - MARGIN, j as f64 + 1.0 + MARGIN)
+                {
+                    rows[j as usize].push(cells_of(lo, hi));
+                    any = true;
                 }
             }
         }
         if !any {
             for &p in uv {
                 let q = at(p);
-                let i = (q.x.floor() as i32).clamp(0, cw - 1);
                 let j = (q.y.floor() as i32).clamp(0, ch - 1);
-                on[(j * cw + i) as usize] = true;
+                rows[j as usize].push(cells_of(q.x, q.x));
             }
         }
-        Cells { w: cw, h: ch, on }
-    }
-
-    /// The cells turned by `k` quarter turns as [`turn`] turns the island, and the shift that puts the turned
-    /// island (minimum corner at the origin) into them: `turn(p) + shift` lies in the turned cells.
-    fn turned(&self, k: u8, size: Vec2, cell: f64) -> (Cells, DVec2) {
-        let (w, h) = (self.w, self.h);
-        let (tw, th) = if k & 1 == 1 { (h, w) } else { (w, h) };
-        let mut on = vec![false; self.on.len()];
-        for j in 0..h {
-            for i in 0..w {
-                let (ti, tj) = match k & 3 {
-                    0 => (i, j),
-                    1 => (h - 1 - j, i),
-                    2 => (w - 1 - i, h - 1 - j),
-                    _ => (j, w - 1 - i),
-                };
-                on[(tj * tw + ti) as usize] = self.on[(j * w + i) as usize];
-            }
-        }
-        let (gx, gy) = (
-            w as f64 * cell - size.x as f64,
-            h as f64 * cell - size.y as f64,
-        );
-        let shift = match k & 3 {
-            0 => DVec2::ZERO,
-            1 => DVec2::new(gy, 0.0),
-            2 => DVec2::new(gx, gy),
-            _ => DVec2::new(0.0, gx),
-        };
-        (Cells { w: tw, h: th, on }, shift)
+        let rows = rows.into_iter().map(merge).collect();
+        Cells { w: cw, h: ch, rows }
     }
 }
 
 impl Footprint {
-    /// The footprint of `cells` padded by `pad` cells; `k` and `shift` as [`Cells::turned`] gave them.
-    fn new(cells: &Cells, k: u8, shift: DVec2, pad: i32) -> Footprint {
-        let (cw, ch, core) = (cells.w, cells.h, &cells.on);
-        // grow by `pad` cells (a square: the padding holds along both axes), row spans first, then columns
+    /// The footprint of `cells` (the island turned by `k`) padded by `pad` cells: a square of `pad` around
+    /// every cell, so the padding holds along both axes.
+    fn new(cells: &Cells, k: u8, pad: i32) -> Footprint {
+        let (cw, ch) = (cells.w, cells.h);
         let (w, h) = (cw + 2 * pad, ch + 2 * pad);
-        let mut wide = vec![false; (w * ch) as usize];
-        for j in 0..ch {
-            let row = &core[(j * cw) as usize..((j + 1) * cw) as usize];
-            for (s, len) in spans(row, 0) {
-                let dst = &mut wide[(j * w) as usize..((j + 1) * w) as usize];
-                dst[s as usize..(s + len + 2 * pad) as usize].fill(true);
-            }
-        }
-        let mut padded = Vec::with_capacity(h as usize);
-        let mut count = vec![0i32; w as usize];
-        let mut grown = vec![false; w as usize];
-        for y in 0..h {
-            // footprint row y holds the grown rows j of the core with j + pad within pad of y
-            let enter = y;
-            let leave = y - 2 * pad - 1;
-            if enter < ch {
-                for x in 0..w as usize {
-                    count[x] += wide[(enter * w) as usize + x] as i32;
-                }
-            }
-            if leave >= 0 && leave < ch {
-                for x in 0..w as usize {
-                    count[x] -= wide[(leave * w) as usize + x] as i32;
-                }
-            }
-            for x in 0..w as usize {
-                grown[x] = count[x] > 0;
-            }
-            padded.push(spans(&grown, 0));
-        }
+        let padded: Vec<Row> = (0..h)
+            .map(|y| {
+                // footprint row y holds the grown rows j of the core with j + pad within pad of y
+                let rows = (y - 2 * pad).max(0)..(y + 1).min(ch);
+                merge(
+                    rows.flat_map(|j| {
+                        cells.rows[j as usize]
+                            .iter()
+                            .map(|&(a, len)| (a, len + 2 * pad))
+                    })
+                    .collect(),
+                )
+            })
+            .collect();
         let mut core_rows = vec![Row::new(); h as usize];
-        for j in 0..ch {
-            core_rows[(j + pad) as usize] =
-                spans(&core[(j * cw) as usize..((j + 1) * cw) as usize], pad);
+        for (j, row) in cells.rows.iter().enumerate() {
+            core_rows[j + pad as usize] = row.iter().map(|&(a, len)| (a + pad, len)).collect();
         }
         let longest: Vec<i32> = padded
             .iter()
@@ -248,7 +207,6 @@ impl Footprint {
             longest,
             shape: 0,
             turn: k,
-            shift,
         }
     }
 
@@ -271,8 +229,7 @@ impl Footprint {
 /// cells from here on in its row, `<= 0` minus the occupied cells from here on.
 struct Grid {
     side: i32,
-    occupied: Vec<bool>,
-    run: Vec<i32>,
+    run: Vec<i16>,
     /// The longest free run of each row.
     longest: Vec<i32>,
     /// The free runs `(start, len)` of each row.
@@ -284,49 +241,14 @@ struct Grid {
 impl Grid {
     fn new(side: i32) -> Grid {
         let n = side as usize;
-        let mut g = Grid {
+        let row: Vec<i16> = (0..n).map(|x| (n - x) as i16).collect();
+        Grid {
             side,
-            occupied: vec![false; n * n],
-            run: vec![0; n * n],
-            longest: vec![0; n],
-            free: vec![Row::new(); n],
+            run: row.repeat(n),
+            longest: vec![side; n],
+            free: vec![vec![(0, side)]; n],
             work: std::cell::Cell::new(0),
-        };
-        for y in 0..side {
-            g.update_row(y);
         }
-        g
-    }
-
-    fn update_row(&mut self, y: i32) {
-        let n = self.side as usize;
-        let row = &self.occupied[y as usize * n..(y as usize + 1) * n];
-        let run = &mut self.run[y as usize * n..(y as usize + 1) * n];
-        let mut longest = 0;
-        let free = &mut self.free[y as usize];
-        free.clear();
-        let mut next = 0i32; // the run starting at x + 1
-        for x in (0..n).rev() {
-            let v = if row[x] {
-                if next <= 0 {
-                    next - 1
-                } else {
-                    -1
-                }
-            } else if next > 0 {
-                next + 1
-            } else {
-                1
-            };
-            run[x] = v;
-            longest = longest.max(v);
-            if v > 0 && (x == 0 || row[x - 1]) {
-                free.push((x as i32, v));
-            }
-            next = v;
-        }
-        free.reverse();
-        self.longest[y as usize] = longest;
     }
 
     /// Where the footprint fits at `(x, y)`: `Ok`, or `Err(x')`, the first column from which this row of
@@ -336,7 +258,7 @@ impl Grid {
         let check = |r: usize| -> Result<(), i32> {
             let base = ((y + r as i32) * n) as usize;
             for &(a, len) in &f.padded[r] {
-                let v = self.run[base + (x + a) as usize];
+                let v = self.run[base + (x + a) as usize] as i32;
                 if v < len {
                     return Err(if v <= 0 { x - v } else { x + v + 1 });
                 }
@@ -410,22 +332,20 @@ impl Grid {
         let (fs, flen) = (free[k].0 as usize, free[k].1 as usize);
         let fe = fs + flen;
         debug_assert!(fs <= s && e <= fe, "occupying cells that are not free");
-        let occupied = &mut self.occupied[base..base + n];
         let run = &mut self.run[base..base + n];
-        let mut next = if e < n && occupied[e] { run[e] } else { 0 };
+        let mut next = if e < n && run[e] <= 0 { run[e] } else { 0 };
         for x in (s..e).rev() {
-            occupied[x] = true;
             next -= 1;
             run[x] = next;
         }
         if fs < s {
             for (x, v) in run[fs..s].iter_mut().enumerate() {
-                *v = (s - fs - x) as i32;
+                *v = (s - fs - x) as i16;
             }
         } else {
             // the occupied run ending at s - 1 now goes on to e
             let mut x = s;
-            while x > 0 && occupied[x - 1] {
+            while x > 0 && run[x - 1] <= 0 {
                 run[x - 1] = run[x] - 1;
                 x -= 1;
             }
@@ -491,10 +411,9 @@ fn attempt_in(
         &Cells {
             w: 1,
             h: 1,
-            on: vec![true],
+            rows: vec![vec![(0, 1)]],
         },
         0,
-        DVec2::ZERO,
         pad,
     );
     let mut floor = (0, 0);
@@ -559,7 +478,22 @@ pub(super) fn place(
     if order.len() < 2 || !(extent > 0.0) || !extent.is_finite() {
         return None;
     }
-    let side = (resolution as usize).clamp(16, MAX_CELLS) as i32;
+    // islands that fill their boxes (rectangles) gain nothing from their shapes
+    let (mut area, mut boxes) = (0.0f64, 0.0f64);
+    for &i in order {
+        boxes += sizes[i].x as f64 * sizes[i].y as f64;
+        for t in triangles[i] {
+            if let [Some(a), Some(b), Some(c)] = t.map(|v| islands[i].get(v as usize)) {
+                area += ((*b - *a).perp_dot(*c - *a) as f64).abs() / 2.0;
+            }
+        }
+    }
+    if area >= RECTANGLES * boxes {
+        return None;
+    }
+    let side = (CELLS_PER_ISLAND * (order.len() as f64).sqrt())
+        .max(MIN_CELLS as f64)
+        .min(resolution.clamp(16, MAX_CELLS as u32) as f64) as i32;
     let cell = extent as f64 / side as f64;
     let pad_cells =
         (pad.max(0.0) as f64 * side as f64 / resolution.max(16) as f64 - 1e-9).ceil() as i32;
@@ -567,12 +501,17 @@ pub(super) fn place(
     let mut feet: Vec<Vec<Footprint>> = (0..islands.len()).map(|_| Vec::new()).collect();
     let mut core_area = 0i64;
     for &i in order {
-        let cells = Cells::new(&islands[i], triangles[i], sizes[i], cell);
+        let size = sizes[i];
         feet[i] = turns
             .iter()
             .map(|&k| {
-                let (c, shift) = cells.turned(k, sizes[i], cell);
-                Footprint::new(&c, k, shift, pad_cells)
+                let uv: Vec<Vec2> = islands[i].iter().map(|&p| turn(p, size, k)).collect();
+                let tsize = if k & 1 == 1 {
+                    Vec2::new(size.y, size.x)
+                } else {
+                    size
+                };
+                Footprint::new(&Cells::new(&uv, triangles[i], tsize, cell), k, pad_cells)
             })
             .collect();
         core_area += feet[i][0].core_area();
@@ -629,8 +568,7 @@ pub(super) fn place(
     for &i in order {
         let (x, y, k) = at[i];
         let f = &feet[i][k];
-        offsets[i] =
-            (DVec2::new((x + pad_cells) as f64, (y + pad_cells) as f64) * cell + f.shift).as_vec2();
+        offsets[i] = (DVec2::new((x + pad_cells) as f64, (y + pad_cells) as f64) * cell).as_vec2();
         turned[i] = f.turn;
     }
     Some((offsets, turned, reached as f32))
@@ -645,7 +583,7 @@ mod tests {
         // the lower-left half of a 4x4-cell square, padded by one cell
         let uv = vec![Vec2::ZERO, Vec2::new(4.0, 0.0), Vec2::new(0.0, 4.0)];
         let cells = Cells::new(&uv, &[[0, 1, 2]], Vec2::splat(4.0), 1.0);
-        let f = Footprint::new(&cells, 0, DVec2::ZERO, 1);
+        let f = Footprint::new(&cells, 0, 1);
         // the core: row j covers cells 0..(4 - j) plus the cell the hypotenuse touches at its corner
         let core: Vec<Row> = f.core[1..6].to_vec();
         assert_eq!(core[0], vec![(1, 5)]);

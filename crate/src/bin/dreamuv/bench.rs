@@ -131,6 +131,7 @@ impl BenchArgs {
         println!("| file | islands | boxes ms | shapes ms | ratio | pack, boxes | pack, shapes |");
         println!("|---|---|---|---|---|---|---|");
         let (mut total_box, mut total_shape) = (0.0, 0.0);
+        let mut ratios = Vec::new();
         let (mut packs_box, mut packs_shape) = (Vec::new(), Vec::new());
         for f in &files {
             let asset = read_asset(f, &LoadOptions::default())?;
@@ -164,6 +165,7 @@ impl BenchArgs {
                 );
                 row.push((best, m.pack, m.islands));
             }
+            ratios.push(row[1].0 / row[0].0);
             total_box += row[0].0;
             total_shape += row[1].0;
             packs_box.push(row[0].1);
@@ -188,9 +190,10 @@ impl BenchArgs {
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         println!();
         println!(
-            "{} meshes: packing took {total_box:.0} ms by boxes, {total_shape:.0} ms by shapes ({:.2}x); pack mean {:.4} -> {:.4}, median {:.4} -> {:.4}",
+            "{} meshes: packing took {total_box:.0} ms by boxes, {total_shape:.0} ms by shapes ({:.2}x; per mesh, median {:.2}x); pack mean {:.4} -> {:.4}, median {:.4} -> {:.4}",
             files.len(),
             total_shape / total_box,
+            median(&mut ratios),
             mean(&packs_box),
             mean(&packs_shape),
             median(&mut packs_box.clone()),
