@@ -9,7 +9,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use dreamuv::charts::{self, Connectivity};
 use dreamuv::learned::loss::{self, LossWeights};
-use dreamuv::learned::model::GraphBatch;
+use dreamuv::learned::net::GraphBatch;
 use dreamuv::learned::train::{TrainChart, TrainConfig, Trainer};
 use dreamuv::learned::{
     self, features, ChartGraph, Config, FlowNet, Frame, Fused, Prior, Rng, SampleOptions,
@@ -193,7 +193,7 @@ fn f16_weights_round_trip_and_the_sampler_is_seeded() {
     let bytes = tr
         .export_weights(&HashMap::from([("steps".to_string(), "30".to_string())]))
         .unwrap();
-    let f32_model = Model::new(tr.ema_model().unwrap()).unwrap();
+    let f32_model = Model::new(&tr.ema_model().unwrap()).unwrap();
     let f16_model = Model::from_safetensors(&bytes, None).unwrap();
     assert_eq!(f16_model.config(), &tr.cfg.model);
     assert_eq!(
@@ -553,15 +553,18 @@ fn the_straight_prior_starts_at_the_straightened_layout_and_every_sample_keeps_i
 }
 
 /// The shipped weights (trained, so every layer matters) and several real charts for one batch.
-fn shipped_model_and_charts() -> (Model, Vec<TrainChart>) {
+/// The shipped weights as the fused path reads them and as the candle network, with real charts.
+fn shipped_model_and_charts() -> (Model, FlowNet, Vec<TrainChart>) {
     let bytes =
         std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/default.safetensors"))
             .unwrap();
     let model = Model::from_safetensors(&bytes, None).unwrap();
+    let net = FlowNet::from_safetensors(&bytes, None).unwrap();
+    assert_eq!(&net.cfg, model.config());
     let mut charts = fixture_charts("helmet__hele_corinthian_b.glb", model.config());
     charts.extend(fixture_charts("tool_axe.glb", model.config()));
     assert!(charts.len() >= 3);
-    (model, charts)
+    (model, net, charts)
 }
 
 /// Largest |a - b| and largest |b| over two flat arrays.
@@ -578,7 +581,7 @@ fn max_diff_and_scale(a: &[f32], b: &[f32]) -> (f32, f32) {
 
 #[test]
 fn the_fused_inference_path_computes_the_candle_model() {
-    let (model, charts) = shipped_model_and_charts();
+    let (model, net, charts) = shipped_model_and_charts();
     let cfg = model.config().clone();
     let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
     let dev = Device::Cpu;
@@ -588,8 +591,7 @@ fn the_fused_inference_path_computes_the_candle_model() {
     let mut rng = Rng::new(4);
     let x: Vec<f32> = learned::start(&graphs, cfg.prior, cfg.noise_std, &mut rng).concat();
     let t: Vec<f32> = (0..graphs.len()).map(|i| (i as f32 * 0.37) % 1.0).collect();
-    let want = model
-        .net()
+    let want = net
         .forward(
             &g,
             &Tensor::from_vec(x.clone(), (g.n, 2), &dev).unwrap(),
@@ -609,17 +611,25 @@ fn the_fused_inference_path_computes_the_candle_model() {
         err <= 1e-4 * scale.max(1.0),
         "fused vs candle: max |diff| {err} (scale {scale})"
     );
+    // the weights read straight from the file are the candle network's, bit for bit
+    let copied = Fused::new(&net).unwrap();
+    let from_net = copied
+        .velocity(&copied.embed(&data).unwrap(), &data, &x, &t)
+        .unwrap();
+    assert_eq!(
+        from_net, got,
+        "Fused::from_safetensors and Fused::new(FlowNet) differ"
+    );
     // the candle graph through the trait gives the same velocity as its own forward pass
-    let net = model.net();
     let through_trait = net
-        .velocity(&VelocityField::embed(net, &data).unwrap(), &data, &x, &t)
+        .velocity(&VelocityField::embed(&net, &data).unwrap(), &data, &x, &t)
         .unwrap();
     assert_eq!(through_trait, want);
 }
 
 #[test]
 fn sampling_through_the_candle_graph_and_the_fused_path_agree() {
-    let (model, charts) = shipped_model_and_charts();
+    let (model, net, charts) = shipped_model_and_charts();
     let graphs: Vec<&ChartGraph> = charts.iter().map(|c| &c.graph).collect();
     for temperature in [None, Some(1.0)] {
         let opts = SampleOptions {
@@ -628,8 +638,7 @@ fn sampling_through_the_candle_graph_and_the_fused_path_agree() {
             temperature,
         };
         let mut steps_seen = 0;
-        let candle =
-            learned::sample(model.net(), &graphs, &opts, &mut |s, _| steps_seen = s).unwrap();
+        let candle = learned::sample(&net, &graphs, &opts, &mut |s, _| steps_seen = s).unwrap();
         assert_eq!(steps_seen, 4);
         let fused = learned::sample(model.fused(), &graphs, &opts, &mut |_, _| {}).unwrap();
         let via_model = model.sample(&graphs, &opts, &mut |_, _| {}).unwrap();

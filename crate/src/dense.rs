@@ -3,6 +3,35 @@
 //! `learned` feature it goes through `gemm` (the kernels candle uses: AVX2/FMA natively, simd128 in wasm);
 //! without it, a plain loop over the transposed weights that the compiler vectorises.
 
+/// The tensor `name` of a safetensors file as `f32` (stored as f16 or f32), checked to have `shape` and only
+/// finite values: how every forward-only path reads its weights. The error says what is wrong with `name`.
+pub(crate) fn read_tensor(
+    st: &safetensors::SafeTensors,
+    name: &str,
+    shape: &[usize],
+) -> std::result::Result<Vec<f32>, String> {
+    let t = st.tensor(name).map_err(|e| format!("{name}: {e}"))?;
+    if t.shape() != shape {
+        return Err(format!("{name} has shape {:?}, not {shape:?}", t.shape()));
+    }
+    let d = t.data();
+    let v: Vec<f32> = match t.dtype() {
+        safetensors::Dtype::F16 => d
+            .chunks_exact(2)
+            .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+            .collect(),
+        safetensors::Dtype::F32 => d
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect(),
+        other => return Err(format!("{name} is {other:?}")),
+    };
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{name} holds a non-finite value"));
+    }
+    Ok(v)
+}
+
 /// One linear layer, `y = x Wᵀ + b`, `W` as the training side stores it (`[out, in]`, row-major).
 #[derive(Debug, Clone)]
 pub(crate) struct Dense {

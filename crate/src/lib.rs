@@ -11,10 +11,10 @@
 //! | no UVs (or unflattenable charts) → new seams: learned (default) or heuristic | [`seams`] | [`seams::cut`], [`seams::SeamNet`], [`seams::cut_layout`], [`seams::segment`] |
 //! | classical flatteners | [`classic`] | [`classic::lscm`], [`classic::lscm_straight`], [`classic::harmonic`], [`classic::align_to_axes`] |
 //! | the learned flattener (feature `learned`; its options and `features` always) | [`learned`] | [`Model`], [`learned::VelocityField`], [`learned::sample`], [`learned::features::encode`] |
-//! | training (native only) | [`learned`] | `learned::train::Trainer`, `learned::loss` |
+//! | training: the candle network, losses, trainer (feature `train`, native only) | [`learned`] | `learned::FlowNet`, `learned::train::Trainer`, `learned::loss` |
 //! | straighten a chart's boundary by fixed rules | [`rectify`] | [`rectify::rectify`], [`rectify::RectifyOptions`] |
 //! | straighten the runs an artist would (learned boundary decisions, exact execution) | [`straighten`] | [`straighten::straighten`], [`straighten::BoundaryNet`], [`straighten::BoundaryGraph`] |
-//! | the small edge-graph network of the seam and boundary models (training: native, `learned`) | [`gnn`] | [`gnn::EdgeNet`], `gnn::train::train` |
+//! | the small edge-graph network of the seam and boundary models (training: native, `train`) | [`gnn`] | [`gnn::EdgeNet`], `gnn::train::train` |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | what a method is: flattener, align, rectify or straighten | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
@@ -31,10 +31,12 @@
 //! a chart's input checks — [`Patch`]; the union-find — `mesh::UnionFind`; the network's interface —
 //! `learned::VelocityField`, the weights loaded once — [`Model`]; the error type — [`Error`].
 //!
-//! Cargo features: `learned` (the flow model: candle, fused inference, training), `render` (layout images:
-//! tiny-skia) and `cli` (the `dreamuv` binary: clap, indicatif, rayon, walkdir), all on by default;
-//! `default-features = false` leaves the classical pipeline alone (import, seams, flatteners, rectify, straighten,
-//! validity, packing, metrics, export; the seam and boundary models run without candle).
+//! Cargo features: `learned` (the flow model's inference: the fused path, no candle; what the browser engine
+//! builds), `train` (on top of it, candle: the networks that train, the losses, the trainers of the flow, seam
+//! and boundary models), `render` (layout images: tiny-skia) and `cli` (the `dreamuv` binary, with `train`:
+//! clap, indicatif, rayon, walkdir), all on by default; `default-features = false` leaves the classical
+//! pipeline alone (import, seams, flatteners, rectify, straighten, validity, packing, metrics, export; the seam
+//! and boundary models run without candle).
 //!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
 //! converted on import and export. The `dreamuv` binary (`src/bin/dreamuv/`, one module per subcommand) and the browser shell (package

@@ -1,7 +1,7 @@
 //! The small edge-graph network both learned decisions run on: the seam model ([`crate::seams`], one node per
 //! mesh edge) and the boundary model ([`crate::straighten`], one node per chart boundary edge). Forward-only
 //! inference on plain `f32` slices (native and wasm alike, no candle); the candle twin that trains it is
-//! [`train`] (native, `learned` feature).
+//! [`train`] (native, `train` feature).
 //!
 //! Per node `e` with features `x_e` (standardised with the training set's mean and deviation), neighbours
 //! `N(e)` (up to four; a node listed as its own neighbour is padding) and group `g(e)`:
@@ -28,10 +28,10 @@ use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dense::Dense;
+use crate::dense::{read_tensor, Dense};
 use crate::{Error, Result};
 
-#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod train;
 
 /// The shape of a network and how its scores are read.
@@ -96,29 +96,7 @@ impl EdgeNet {
         };
         let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(&e))?;
         let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>> {
-            let t = st.tensor(name).map_err(|e| bad(&format!("{name}: {e}")))?;
-            if t.shape() != shape {
-                return Err(bad(&format!(
-                    "{name} has shape {:?}, not {shape:?}",
-                    t.shape()
-                )));
-            }
-            let d = t.data();
-            let v: Vec<f32> = match t.dtype() {
-                safetensors::Dtype::F16 => d
-                    .chunks_exact(2)
-                    .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
-                    .collect(),
-                safetensors::Dtype::F32 => d
-                    .chunks_exact(4)
-                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                    .collect(),
-                other => return Err(bad(&format!("{name} is {other:?}"))),
-            };
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(bad(&format!("{name} holds a non-finite value")));
-            }
-            Ok(v)
+            read_tensor(&st, name, shape).map_err(|e| bad(&e))
         };
         let dense = |name: &str, inp: usize, out: usize| -> Result<Dense> {
             Ok(Dense::new(

@@ -1,4 +1,4 @@
-//! Training an [`EdgeNet`](super::EdgeNet) (native, `learned` feature): samples of nodes, features, neighbours, groups and
+//! Training an [`EdgeNet`](super::EdgeNet) (native, `train` feature): samples of nodes, features, neighbours, groups and
 //! binary labels → the candle twin of the network trained with a weighted binary cross-entropy and AdamW
 //! (cosine decay to a tenth) → f16 safetensors that [`EdgeNet::from_safetensors`](super::EdgeNet::from_safetensors) reads.
 //!

@@ -1,40 +1,29 @@
-//! Fused, forward-only inference of [`FlowNet`]: the sampler's fast path, natively and in wasm.
+//! Fused, forward-only inference of the flow network: the sampler's fast path, natively and in wasm, with no
+//! candle.
 //!
-//! [`FlowNet`] (candle) is what trains: every op is differentiable, and each elementwise step of a block
-//! allocates a `[n, K, width]` tensor. Sampling needs no gradient, so [`Fused`] runs the same network on plain
-//! row-major `f32` slices: the linear layers go through `gemm` (the kernels candle itself uses, simd128 in
-//! wasm), and everything between them is one loop per stage — adaptive layer norm, EdgeConv's gather + add +
-//! ReLU + masked mean, neighbour attention's logits + masked softmax + weighted sum, GELU, pooling — with no
+//! The candle network (`FlowNet`, feature `train`) is what trains: every op is differentiable, and each
+//! elementwise step of a block allocates a `[n, K, width]` tensor. Sampling needs no gradient, so [`Fused`]
+//! runs the same network on plain row-major `f32` slices, its weights read straight from the safetensors file
+//! (the same tensor names): the linear layers go through [`Dense`] (`gemm`'s f32 kernels, simd128 in wasm),
+//! and everything between them is one loop per stage — adaptive layer norm, EdgeConv's gather + add + ReLU +
+//! masked mean, neighbour attention's logits + masked softmax + weighted sum, GELU, pooling — with no
 //! intermediate per-neighbour tensor. The arithmetic is the candle model's, term for term (`tests/model.rs`
 //! checks the two agree to float rounding); only the order of some sums differs.
 //!
 //! | item | what |
 //! |---|---|
-//! | [`Fused::new`] | copy the weights out of a [`FlowNet`] (once per weights: [`super::Model`] holds one) |
+//! | [`Fused::from_safetensors`] | read f16/f32 weights and their [`Config`] (once per weights: [`super::Model`] holds one) |
+//! | `Fused::new` | copy the weights out of a candle `FlowNet` (feature `train`) |
 //! | [`VelocityField::embed`] | the static embedding, once per batch |
 //! | [`VelocityField::velocity`] | `v_θ(x_t, t)` for a batch ([`BatchData`]), zero-mean per chart |
 
-use candle_nn::Linear;
-
-use super::model::{ce, BatchData, Config, FlowNet};
+use super::model::{read_config, BatchData, Config};
 use super::VelocityField;
-use crate::dense::Dense;
-use crate::Result;
+use crate::dense::{read_tensor, Dense};
+use crate::{Error, Result};
 
-/// One linear layer of the network ([`Dense`]), copied out of a candle [`Linear`].
+/// One linear layer of the network.
 type Lin = Dense;
-
-fn lin(l: &Linear) -> candle_core::Result<Lin> {
-    let (out, inp) = l.weight().dims2()?;
-    Ok(Dense::new(
-        l.weight().flatten_all()?.to_vec1::<f32>()?,
-        l.bias()
-            .map(|b| b.flatten_all()?.to_vec1::<f32>())
-            .transpose()?,
-        inp,
-        out,
-    ))
-}
 
 struct Block {
     modulation: Lin,
@@ -47,7 +36,7 @@ struct Block {
     mlp_out: Lin,
 }
 
-/// A [`FlowNet`]'s weights, laid out for the fused forward pass.
+/// The flow network's weights, laid out for the fused forward pass.
 pub struct Fused {
     /// The configuration of the network.
     pub cfg: Config,
@@ -66,8 +55,9 @@ fn silu(x: f32) -> f32 {
     x / (1.0 + (-x).exp())
 }
 
+/// GELU with the exact error function, as candle's `gelu_erf` (which calls the same `libm::erff`).
 fn gelu_erf(x: f32) -> f32 {
-    (candle_core::cpu::erf::erf_f32(x * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * x
+    (libm::erff(x * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * x
 }
 
 /// Layer norm of one row without affine parameters, as `model::norm`.
@@ -82,8 +72,77 @@ fn norm_row(x: &[f32], out: &mut [f32]) {
 }
 
 impl Fused {
-    /// Copy the weights of `net`.
-    pub fn new(net: &FlowNet) -> Result<Fused> {
+    /// Load f16/f32 safetensors bytes (the tensor names of the candle network's variables); the config comes
+    /// from the file's metadata (`"config"`), or `cfg` when given. Every tensor's shape is checked against it.
+    pub fn from_safetensors(bytes: &[u8], cfg: Option<&Config>) -> Result<Fused> {
+        let cfg = match cfg {
+            Some(c) => c.clone(),
+            None => read_config(bytes)?,
+        };
+        cfg.validate()?;
+        let st =
+            safetensors::SafeTensors::deserialize(bytes).map_err(|e| Error::InvalidOption {
+                name: "weights",
+                reason: format!("not a safetensors file: {e}"),
+            })?;
+        let mismatch = |e: String| Error::InvalidOption {
+            name: "weights",
+            reason: format!("weights do not match the config: {e}"),
+        };
+        // `name.weight` `[out, in]` and, when `bias`, `name.bias` `[out]`
+        let lin = |name: &str, inp: usize, out: usize, bias: bool| -> Result<Lin> {
+            let w = read_tensor(&st, &format!("{name}.weight"), &[out, inp]).map_err(mismatch)?;
+            let b = match bias {
+                true => Some(read_tensor(&st, &format!("{name}.bias"), &[out]).map_err(mismatch)?),
+                false => None,
+            };
+            Ok(Dense::new(w, b, inp, out))
+        };
+        let w = cfg.width;
+        let blocks = (0..cfg.depth)
+            .map(|i| {
+                let p = |s: &str| format!("block{i}.{s}");
+                Ok(Block {
+                    modulation: lin(&p("modulation"), w, 6 * w, true)?,
+                    edge_a: lin(&p("edge.a"), w, w, true)?,
+                    edge_b: lin(&p("edge.b"), w, w, false)?,
+                    edge_out: lin(&p("edge.out"), w, w, true)?,
+                    qkv: lin(&p("attn.qkv"), w, 3 * w, true)?,
+                    attn_out: lin(&p("attn.out"), w, w, true)?,
+                    mlp_in: lin(&p("mlp_in"), w, 2 * w, true)?,
+                    mlp_out: lin(&p("mlp_out"), 2 * w, w, true)?,
+                })
+            })
+            .collect::<Result<_>>()?;
+        Ok(Fused {
+            embed_static: lin("embed_static", cfg.input_dim(), w, true)?,
+            embed_x: lin("embed_x", 2, w, false)?,
+            time_in: lin("time_in", 2 * cfg.time_freqs, w, true)?,
+            time_out: lin("time_out", w, w, true)?,
+            blocks,
+            pool_score: lin("pool_score", w, 1, true)?,
+            pool_fuse: lin("pool_fuse", w, w, true)?,
+            head: lin("head", w, 2, true)?,
+            skip: lin("skip", w, 1, true)?,
+            cfg,
+        })
+    }
+
+    /// Copy the weights of a candle network.
+    #[cfg(feature = "train")]
+    pub fn new(net: &super::FlowNet) -> Result<Fused> {
+        use candle_nn::Linear;
+        fn lin(l: &Linear) -> candle_core::Result<Lin> {
+            let (out, inp) = l.weight().dims2()?;
+            Ok(Dense::new(
+                l.weight().flatten_all()?.to_vec1::<f32>()?,
+                l.bias()
+                    .map(|b| b.flatten_all()?.to_vec1::<f32>())
+                    .transpose()?,
+                inp,
+                out,
+            ))
+        }
         let build = || -> candle_core::Result<Fused> {
             Ok(Fused {
                 cfg: net.cfg.clone(),
@@ -113,7 +172,7 @@ impl Fused {
                 skip: lin(&net.skip)?,
             })
         };
-        build().map_err(ce)
+        build().map_err(super::net::ce)
     }
 
     /// Adaptive layer norm: `norm(h) * (1 + scale) + shift`, scale/shift pair `i` of the chart's modulation.
@@ -214,7 +273,7 @@ impl VelocityField for Fused {
     }
 
     /// Velocity `[n, 2]` at `x` (`[n, 2]`) and per-chart times `t`, given the embedding `e`. Zero mean per
-    /// chart. The same function as [`FlowNet::forward_embedded`].
+    /// chart. The same function as the candle network's `FlowNet::forward_embedded`.
     fn velocity(&self, e: &Vec<f32>, d: &BatchData, x: &[f32], t: &[f32]) -> Result<Vec<f32>> {
         let (w, n, charts) = (self.cfg.width, d.n, d.charts);
         let f = self.cfg.time_freqs;

@@ -16,7 +16,7 @@ use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::features::ChartGraph;
-use super::model::{FlowNet, GraphBatch};
+use super::net::{FlowNet, GraphBatch};
 
 /// Boundary weights of the loss (paper: `w_b = 1.0`, `w_* = 0.1`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

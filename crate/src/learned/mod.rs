@@ -1,22 +1,27 @@
-//! The learned flattener: chart encoding, the flow-matching network, its fused inference path, the Euler
-//! sampler, and (native only) the losses and training.
+//! The learned flattener: chart encoding, the flow model's fused inference path, the Euler sampler, and (feature
+//! `train`, native only) the candle network, the losses and training.
 //!
 //! A chart goes [`features::encode`] → [`ChartGraph`] → [`Model::sample`] (many charts per batch, see
 //! [`batches`]) → [`ChartGraph::to_chart_uv`] → post-processing ([`crate::unwrap`]). "The network" is anything
-//! that gives the velocity `v_θ(x_t, t)` for a batch: the [`VelocityField`] trait, implemented by the candle
-//! graph that trains ([`FlowNet`]) and by the forward-only fused path that samples ([`Fused`]); the sampler
-//! ([`sample`]) works with either. A [`Model`] is one set of weights, loaded once, with both.
+//! that gives the velocity `v_θ(x_t, t)` for a batch: the [`VelocityField`] trait, implemented by the
+//! forward-only fused path that samples ([`Fused`], plain `f32` slices, no candle) and, with the `train`
+//! feature, by the candle graph that trains (`FlowNet`); the sampler ([`sample`]) works with either. A
+//! [`Model`] is one set of weights, loaded once.
+//!
+//! Cargo features: `learned` is inference (what the browser engine builds: no candle), `train` adds the
+//! candle network and what uses it (the `cli` feature enables it).
 //!
 //! | what | module | key items |
 //! |---|---|---|
 //! | loaded weights, built once | here | [`Model`], [`Model::from_safetensors`], [`Model::sample`] |
 //! | the network's interface | here | [`VelocityField`] |
 //! | chart → model inputs, artist layout → target | [`features`] | [`features::encode`], [`ChartGraph`], [`features::target_uv`], [`Frame`] |
-//! | the network (candle), configs, batches, weight files | [`model`] | [`FlowNet`], [`Config`], [`Prior`], [`BatchData`], [`model::GraphBatch`], [`model::to_safetensors`], [`model::read_metadata`] |
-//! | forward-only inference | [`fused`] | [`Fused`] |
+//! | configs, batches, weight-file metadata | [`model`] | [`Config`], [`Prior`], [`BatchData`], [`model::read_config`], [`model::read_metadata`] |
+//! | forward-only inference, weights read from safetensors | [`fused`] | [`Fused`], [`Fused::from_safetensors`] |
 //! | start noise, Euler sampler, batching | [`sampler`] | [`Rng`], [`SampleOptions`], [`start`], [`sample`], [`batches`] |
-//! | flow-matching and Model-in-the-Loop losses (native only) | `loss` | `loss::LossWeights`, `loss::flow_matching`, `loss::model_in_the_loop` |
-//! | training runs (native only) | `train` | `train::Trainer`, `train::load_charts`, `train::validate` |
+//! | the network in candle, weight export (feature `train`) | `net` | `FlowNet`, `net::GraphBatch`, `net::to_safetensors` |
+//! | flow-matching and Model-in-the-Loop losses (feature `train`, native only) | `loss` | `loss::LossWeights`, `loss::flow_matching`, `loss::model_in_the_loop` |
+//! | training runs (feature `train`, native only) | `train` | `train::Trainer`, `train::load_charts`, `train::validate` |
 //!
 //! ```no_run
 //! # fn main() -> dreamuv::Result<()> {
@@ -35,19 +40,23 @@
 pub mod features;
 #[cfg(feature = "learned")]
 pub mod fused;
-#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod loss;
 #[cfg(feature = "learned")]
 pub mod model;
+#[cfg(feature = "train")]
+pub mod net;
 pub mod sampler;
-#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod train;
 
 pub use features::{ChartGraph, Frame};
 #[cfg(feature = "learned")]
 pub use fused::Fused;
 #[cfg(feature = "learned")]
-pub use model::{BatchData, Config, FlowNet, Prior};
+pub use model::{BatchData, Config, Prior};
+#[cfg(feature = "train")]
+pub use net::FlowNet;
 pub use sampler::{batches, Rng, SampleOptions};
 #[cfg(feature = "learned")]
 pub use sampler::{sample, start};
@@ -85,35 +94,33 @@ pub trait VelocityField {
 }
 
 #[cfg(feature = "learned")]
-/// One set of weights, loaded once: the candle network ([`FlowNet`], for training, the losses and the candle
-/// path) and its fused copy ([`Fused`]), which [`Model::sample`] uses without rebuilding it.
+/// One set of weights, loaded once: the fused inference path ([`Fused`]) that [`Model::sample`] uses without
+/// rebuilding it.
 pub struct Model {
-    net: FlowNet,
     fused: Fused,
 }
 
 #[cfg(feature = "learned")]
 impl Model {
-    /// Wrap a network, building its fused copy.
-    pub fn new(net: FlowNet) -> Result<Model> {
-        let fused = Fused::new(&net)?;
-        Ok(Model { net, fused })
+    /// Wrap a candle network (feature `train`), copying its weights into the fused path.
+    #[cfg(feature = "train")]
+    pub fn new(net: &FlowNet) -> Result<Model> {
+        Ok(Model {
+            fused: Fused::new(net)?,
+        })
     }
 
-    /// Load f16/f32 safetensors bytes ([`FlowNet::from_safetensors`]); the config comes from the file's
+    /// Load f16/f32 safetensors bytes ([`Fused::from_safetensors`]); the config comes from the file's
     /// metadata, or `cfg` when given.
     pub fn from_safetensors(bytes: &[u8], cfg: Option<&Config>) -> Result<Model> {
-        Model::new(FlowNet::from_safetensors(bytes, cfg)?)
+        Ok(Model {
+            fused: Fused::from_safetensors(bytes, cfg)?,
+        })
     }
 
     /// The network's configuration.
     pub fn config(&self) -> &Config {
-        &self.net.cfg
-    }
-
-    /// The candle network.
-    pub fn net(&self) -> &FlowNet {
-        &self.net
+        &self.fused.cfg
     }
 
     /// The fused inference path.

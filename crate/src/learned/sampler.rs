@@ -124,7 +124,7 @@ pub fn start(graphs: &[&ChartGraph], prior: Prior, noise_std: f32, rng: &mut Rng
 
 /// Integrate `dx/dt = v_θ(x, t)` from the start to `t = 1` with `opts.steps` Euler steps for every chart in
 /// `graphs` (one batch), with the network `net` (the fused path, [`super::Fused`], or the candle graph,
-/// [`super::FlowNet`]). `progress(step, steps)` is called after each step. Returns each chart's layout in
+/// `FlowNet` with the `train` feature). `progress(step, steps)` is called after each step. Returns each chart's layout in
 /// normalised units.
 #[cfg(feature = "learned")]
 pub fn sample<V: VelocityField>(

@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use super::features::{self, ChartGraph};
 use super::loss::{self, LossWeights};
-use super::model::{self, ce, Config, FlowNet, GraphBatch, Prior};
+use super::model::{Config, Prior};
+use super::net::{self, ce, FlowNet, GraphBatch};
 use super::sampler::{self, Rng, SampleOptions};
 use super::Fused;
 use crate::charts::{self, Connectivity};
@@ -600,7 +601,7 @@ impl Trainer {
 
     /// The EMA weights as compact f16 safetensors with the config and `meta` in the header.
     pub fn export_weights(&self, meta: &HashMap<String, String>) -> Result<Vec<u8>> {
-        model::to_safetensors(&self.ema, &self.cfg.model, meta, DType::F16)
+        net::to_safetensors(&self.ema, &self.cfg.model, meta, DType::F16)
     }
 
     /// One optimiser step on `batch` (stage chosen by the step number); returns (loss, grad norm).

@@ -2,7 +2,7 @@
 //! (closed, with handles, non-manifold). [`cut`] places them as [`SeamOptions::mode`] says: **learned** (the
 //! default) — the seam model ([`net`]) scores every edge of the [`graph`] and the [`execute`]or cuts along the
 //! likely seams, keeping every chart a disk that flattens validly, and hands the charts it cannot settle to the
-//! heuristic — or **heuristic**, the rules below. [`train`] (native, `learned` feature) trains the model.
+//! heuristic — or **heuristic**, the rules below. [`train`] (native, `train` feature) trains the model.
 //!
 //! | module | what |
 //! |---|---|
@@ -60,7 +60,7 @@ use crate::{Mesh, UvLayout};
 pub mod execute;
 pub mod graph;
 pub mod net;
-#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod train;
 
 pub use execute::{cut, cut_layout, Cut};

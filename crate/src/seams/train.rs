@@ -1,4 +1,4 @@
-//! Training the seam model (native, `learned` feature): a dataset split → one [`SeamSample`] per mesh (its
+//! Training the seam model (native, `train` feature): a dataset split → one [`SeamSample`] per mesh (its
 //! [`EdgeGraph`], features, and the artist's seams as labels) → the candle twin of [`SeamNet`] trained with a
 //! weighted binary cross-entropy and AdamW → f16 safetensors that [`SeamNet::from_safetensors`] reads.
 //!

@@ -24,7 +24,7 @@
 //! | [`boundary`] | [`BoundaryGraph`], features, the artists' labels ([`boundary::artist_labels`]) |
 //! | [`BoundaryNet`] | the weights (f16 safetensors, built in) and the per-edge probabilities |
 //! | [`StraightenOptions`], [`straighten`] → [`StraightenOutcome`] | the executor |
-//! | `train` | the trainer behind `dreamuv train-straighten` and the label scores (native, `learned`) |
+//! | `train` | the trainer behind `dreamuv train-straighten` and the label scores (native, `train`) |
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
@@ -38,7 +38,7 @@ use crate::gnn::{EdgeNet, NetConfig};
 use crate::{post, Error, Result};
 
 pub mod boundary;
-#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod train;
 
 pub use boundary::BoundaryGraph;

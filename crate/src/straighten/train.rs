@@ -1,4 +1,4 @@
-//! Training and scoring the boundary model (native, `learned` feature): the artist charts of a dataset split
+//! Training and scoring the boundary model (native, `train` feature): the artist charts of a dataset split
 //! → one [`BoundarySample`] per mesh (the [`BoundaryGraph`] of every chart on its aligned LSCM layout, the
 //! chart as the group, the artist's labels) → [`crate::gnn::train::train`] with selection on val by the
 //! pooled F1 of the straight class → f16 weights; and [`evaluate`], the label scores of the model, of the
