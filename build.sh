@@ -5,7 +5,8 @@
 #   CARGO_TARGET_DIR          native build directory (default: ./target)
 #   DREAMUV_WASM_TARGET_DIR   wasm build directory (default: $CARGO_TARGET_DIR/wasm)
 #   DREAMUV_WASM_TOOLCHAIN    auto (default) | rustup | debian: how to get a wasm32 standard library
-#   DREAMUV_WASM_OPT          0 to skip wasm-opt even when it is installed
+#   DREAMUV_WASM_OPT          0 to skip wasm-opt (else npm's binaryen, installed once into $CARGO_TARGET_DIR/tools)
+#   WASM_OPT_BIN              a wasm-opt to use instead of npm's binaryen
 #   CHROMIUM                  the browser the page tests drive (default: /usr/bin/chromium, apt's chromium)
 set -euo pipefail
 
@@ -19,7 +20,7 @@ WASM_TOOLCHAIN="${DREAMUV_WASM_TOOLCHAIN:-auto}"
 WASM_TRIPLE=wasm32-unknown-unknown
 WASM_PROFILE=wasm # [profile.wasm] in Cargo.toml: release + fat LTO, one codegen unit, panic = abort
 PKG_DIR="$ROOT/www/pkg"
-# getrandom's JS backend (needed once rand is in the tree) and wasm SIMD (candle's gemm kernels use it).
+# getrandom's JS backend (needed once rand is in the tree) and wasm SIMD (the gemm kernels use it).
 WASM_RUSTFLAGS='--cfg getrandom_backend="wasm_js" -C target-feature=+simd128'
 # Debian 12 (security suite) ships Rust with the standard library's source: enough to build std for wasm32.
 DEBIAN_WASM_PACKAGES=(rustc-web cargo-web rust-web-src rust-web-llvm lld-22)
@@ -167,18 +168,52 @@ cmd_native() {
     say "built $TARGET_DIR/release/dreamuv"
 }
 
+# binaryen's wasm-opt: $WASM_OPT_BIN, else npm's binaryen (its wasm build reads every wasm feature rustc emits;
+# Debian 12's binaryen 108 cannot parse the engine), installed once into $TARGET_DIR/tools/binaryen, else one
+# on PATH. Empty when there is none (the modules are then kept as built).
+BINARYEN_NPM_VERSION=132
+WASM_OPT=''
+ensure_wasm_opt() {
+    [ -n "$WASM_OPT" ] && return 0
+    local dir="$TARGET_DIR/tools/binaryen"
+    if [ -n "${WASM_OPT_BIN:-}" ]; then
+        WASM_OPT="$WASM_OPT_BIN"
+        return 0
+    fi
+    # npm when it is there (node is not installed for this: the modules are fine unoptimised)
+    if [ ! -x "$dir/node_modules/.bin/wasm-opt" ] && have node && have npm; then
+        say "installing binaryen $BINARYEN_NPM_VERSION (wasm-opt) from npm into $dir: once"
+        mkdir -p "$dir"
+        run npm install --prefix "$dir" --no-audit --no-fund --no-save "binaryen@$BINARYEN_NPM_VERSION" ||
+            warn "npm could not install binaryen into $dir"
+    fi
+    if [ -x "$dir/node_modules/.bin/wasm-opt" ]; then
+        WASM_OPT="$dir/node_modules/.bin/wasm-opt"
+    elif have wasm-opt; then
+        WASM_OPT="$(command -v wasm-opt)"
+    fi
+    return 0
+}
+
 # wasm-opt a module in place (-O LEVEL): the features rustc enables by default for wasm32, plus simd128.
 wasm_opt() {
-    local level="$1" bg="$2"
-    have wasm-opt && [ "${DREAMUV_WASM_OPT:-1}" != 0 ] || return 0
-    if run wasm-opt "$level" --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
+    local level="$1" bg="$2" t0
+    [ "${DREAMUV_WASM_OPT:-1}" != 0 ] || return 0
+    ensure_wasm_opt
+    if [ -z "$WASM_OPT" ]; then
+        say "no wasm-opt (npm's binaryen could not be installed): keeping $(basename "$bg") as built"
+        return 0
+    fi
+    t0="$(now)"
+    if run "$WASM_OPT" "$level" --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
         --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
         -o "$bg.opt" "$bg" 2>"$bg.opt.log"; then
+        say "wasm-opt $level: $(basename "$bg") $(($(wc -c <"$bg") / 1024)) -> $(($(wc -c <"$bg.opt") / 1024)) KiB in $(($(now) - t0)) s"
         mv "$bg.opt" "$bg"
     else
         # binaryen older than the wasm features rustc emits cannot parse every module (Debian 12's 108 cannot
         # read the engine, and it breaks the viewer's error path: do not install it from there)
-        say "$(wasm-opt --version) cannot optimise $(basename "$bg") ($(head -c 200 "$bg.opt.log" | head -1)): keeping it as built"
+        say "$("$WASM_OPT" --version) cannot optimise $(basename "$bg") ($(head -c 200 "$bg.opt.log" | head -1)): keeping it as built"
     fi
     rm -f "$bg.opt" "$bg.opt.log"
 }
@@ -208,9 +243,11 @@ cmd_wasm() {
         [ -f "$wasm" ] || die "the build produced no $wasm"
         run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" --out-name "$name" "$wasm"
     done
+    # the engine is hot: -O3 (binaryen 132: 10% smaller than built and no slower; -Os/-Oz are 2% smaller
+    # still, but the model's unwraps run up to 1.2x slower in Node)
     wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm"
     # the viewer is not hot: smaller beats faster
-    wasm_opt -Os "$PKG_DIR/dreamuv_viewer_bg.wasm"
+    wasm_opt -Oz "$PKG_DIR/dreamuv_viewer_bg.wasm"
     # the shipped model, fetched by the page's worker
     if [ -f "$ROOT/crate/weights/default.safetensors" ]; then
         run cp "$ROOT/crate/weights/default.safetensors" "$PKG_DIR/default.safetensors"
@@ -236,8 +273,9 @@ cmd_setup() {
     select_wasm_toolchain
     ensure_wasm_bindgen
     ensure_node
+    ensure_wasm_opt
     ensure_chromium
-    say "setup done: $(cargo --version), $("$WASM_BINDGEN" --version), node $(node --version), npm $(npm --version), $("$CHROMIUM_BIN" --version 2>/dev/null | head -1)"
+    say "setup done: $(cargo --version), $("$WASM_BINDGEN" --version), node $(node --version), npm $(npm --version), $("${WASM_OPT:-false}" --version 2>/dev/null || echo 'no wasm-opt'), $("$CHROMIUM_BIN" --version 2>/dev/null | head -1)"
 }
 
 # ------------------------------------------------------------------------------------------------- test
@@ -598,7 +636,8 @@ usage: ./build.sh [command] [args]
   build            (default) native release build, then the wasm package: www/pkg/dreamuv.js + dreamuv_bg.wasm
   native           native release build only: $TARGET_DIR/release/dreamuv
   wasm             wasm32 build of crate/web (dreamuv-web) and crate/viewer (dreamuv-viewer) + JS glue
-                   (wasm-bindgen --target web) into www/pkg only: dreamuv.js, dreamuv_viewer.js
+                   (wasm-bindgen --target web) into www/pkg only: dreamuv.js, dreamuv_viewer.js; then wasm-opt
+                   (npm's binaryen, installed once into $TARGET_DIR/tools/binaryen)
   test             what CI runs: cargo fmt --check (if rustfmt is installed), cargo test --workspace,
                    the wasm build, npm deps of tests/js, tests/node and tests/e2e, node --test
                    tests/node/*.test.mjs, then the page in headless Chromium (tests/e2e, screenshots in
@@ -625,12 +664,13 @@ usage: ./build.sh [command] [args]
                    --external xatlas=... into docs/results-seams-<split>.md (dataset: \$DREAMUV_DATA, default
                    ../shared/datasets/oad; methods: \$DREAMUV_SEAMS_METHODS)
   setup            install what is missing (needs root for apt): Rust, a wasm32 toolchain, wasm-bindgen-cli
-                   at the version in Cargo.lock, Node.js and npm, Debian's chromium
+                   at the version in Cargo.lock, Node.js and npm, wasm-opt (npm's binaryen), Debian's chromium
   help             this text
 
 wasm32: rustup's target where 'rustup target add $WASM_TRIPLE' works, else Debian's
 ${DEBIAN_WASM_PACKAGES[*]} with -Z build-std (installed with apt when run as root).
 Environment: CARGO_TARGET_DIR, DREAMUV_WASM_TARGET_DIR, DREAMUV_WASM_TOOLCHAIN=auto|rustup|debian, DREAMUV_WASM_OPT=0,
+WASM_OPT_BIN (wasm-opt: default npm's binaryen $BINARYEN_NPM_VERSION, installed into \$CARGO_TARGET_DIR/tools/binaryen),
 CHROMIUM (the browser for tests/e2e, default /usr/bin/chromium).
 EOF
 }
