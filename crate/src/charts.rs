@@ -302,7 +302,7 @@ impl<'a> Patch<'a> {
                 edges.push((a.min(b), a.max(b), f as u32));
             }
         }
-        edges.sort_unstable();
+        crate::sort::sort(&mut edges);
         let mut uf = UnionFind::new(good.len());
         for w in edges.windows(2) {
             if (w[0].0, w[0].1) == (w[1].0, w[1].1) {

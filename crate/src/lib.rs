@@ -70,6 +70,7 @@ pub mod rectify;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod seams;
+mod sort;
 pub mod straighten;
 pub mod unwrap;
 

@@ -353,7 +353,7 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
     }
     let mut next: HashMap<u32, u32> = HashMap::new();
     let mut keys: Vec<_> = uses.iter().collect();
-    keys.sort_unstable_by_key(|(k, _)| **k);
+    crate::sort::sort_by_key(&mut keys, |(k, _)| **k);
     for (&(lo, hi), &(fwd, bwd)) in keys {
         if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
             return Err(format!(
@@ -370,7 +370,7 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
         }
     }
     let mut starts: Vec<u32> = next.keys().copied().collect();
-    starts.sort_unstable();
+    crate::sort::sort(&mut starts);
     let mut seen = std::collections::HashSet::new();
     let mut loops = Vec::new();
     for s in starts {

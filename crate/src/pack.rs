@@ -234,7 +234,9 @@ pub fn pack(islands: &mut [Vec<Vec2>], opts: &PackOptions) {
         .iter()
         .map(|k| {
             let mut order: Vec<usize> = (0..islands.len()).filter(placed).collect();
-            order.sort_by(|&a, &b| k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b)));
+            crate::sort::sort_by(&mut order, |&a, &b| {
+                k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b))
+            });
             order
         })
         .collect();

@@ -246,7 +246,7 @@ pub fn render_layout(
             .filter(|&(_, c)| c == 1)
             .map(|(e, _)| e)
             .collect();
-        edges.sort_unstable();
+        crate::sort::sort(&mut edges);
         for (a, b) in edges {
             let (pa, pb2) = (uv[a as usize], uv[b as usize]);
             if pa.is_finite() && pb2.is_finite() {

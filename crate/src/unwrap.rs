@@ -555,7 +555,7 @@ fn snap_slivers(patch: &Patch, uv: &mut [Vec2]) -> bool {
                     Some(((p - foot).length(), v, (2.0 * foot - p).as_vec2()))
                 })
                 .collect();
-            moves.sort_by(|x, y| x.0.total_cmp(&y.0));
+            crate::sort::sort_by(&mut moves, |x, y| x.0.total_cmp(&y.0));
             for (_, v, to) in moves {
                 let old = uv[v];
                 uv[v] = to;

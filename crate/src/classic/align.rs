@@ -109,7 +109,7 @@ fn convex_hull(points: &[Vec2]) -> Vec<DVec2> {
         .filter(|q| q.is_finite())
         .map(|q| q.as_dvec2())
         .collect();
-    p.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    crate::sort::sort_by(&mut p, |a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     p.dedup();
     if p.len() < 3 {
         return p;

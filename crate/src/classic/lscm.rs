@@ -46,7 +46,7 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
     }
     let n = positions.len();
     let mut boundary: Vec<u32> = chart.loops().iter().flatten().copied().collect();
-    boundary.sort_unstable();
+    crate::sort::sort(&mut boundary);
     boundary.dedup();
     let (pa, pb) = farthest_pair(positions, &boundary)
         .ok_or_else(|| Error::Internal("lscm: a boundary with fewer than two vertices".into()))?;
@@ -192,7 +192,7 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
     let class: Vec<u32> = (0..2 * n as u32).map(|c| uf.find(c)).collect();
     // pins: a boundary vertex, and the boundary vertex farthest from it in the initial layout
     let mut boundary: Vec<u32> = chart.loops().iter().flatten().copied().collect();
-    boundary.sort_unstable();
+    crate::sort::sort(&mut boundary);
     boundary.dedup();
     let Some(&pa) = boundary.first() else {
         return Err(Error::Internal("lscm_straight: no boundary".into()));

@@ -56,7 +56,7 @@ fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
         .filter(|(n, _)| *n == 1)
         .map(|(_, e)| e)
         .collect();
-    edges.sort_unstable();
+    crate::sort::sort(&mut edges);
     edges
 }
 

@@ -129,7 +129,7 @@ pub fn execute(
         .into_iter()
         .map(|e| graph.edges[e as usize])
         .collect();
-    slits.sort_unstable();
+    crate::sort::sort(&mut slits);
     let mut out: Vec<Vec<u32>> = charts
         .into_iter()
         .map(|m| m.into_iter().map(|l| graph.faces[l as usize]).collect())
@@ -189,7 +189,7 @@ impl<'a> Exec<'a> {
             .filter(|&(_, &d)| d == 1)
             .map(|(&v, _)| v)
             .collect();
-        queue.sort_unstable();
+        crate::sort::sort(&mut queue);
         while let Some(v) = queue.pop() {
             if degree.get(&v) != Some(&1) {
                 continue;
@@ -238,7 +238,7 @@ impl<'a> Exec<'a> {
                     }
                 }
             }
-            part.sort_unstable();
+            crate::sort::sort(&mut part);
             out.push(part);
         }
         out
@@ -429,7 +429,7 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
         }
         let mut uf = UnionFind::new(members.len() * 3);
         let mut keys: Vec<&[u32; 2]> = uses.keys().collect();
-        keys.sort_unstable();
+        crate::sort::sort(&mut keys);
         for key in keys {
             let (&[(i, fi), (j, fj)], false) = (uses[key].as_slice(), slits.contains(key)) else {
                 continue;

@@ -331,7 +331,9 @@ impl EdgeGraph {
         let mut rank = vec![0f64; n];
         {
             let mut order = interior_ids.clone();
-            order.sort_by(|&a, &b| dihedral[a].abs().total_cmp(&dihedral[b].abs()));
+            crate::sort::sort_by(&mut order, |&a, &b| {
+                dihedral[a].abs().total_cmp(&dihedral[b].abs())
+            });
             let m = order.len().max(2) - 1;
             for (i, &e) in order.iter().enumerate() {
                 rank[e] = i as f64 / m as f64;
@@ -499,7 +501,7 @@ struct Symmetry {
 impl Symmetry {
     fn find(mesh: &Mesh, edges: &[[u32; 2]], lo: DVec3, hi: DVec3) -> Symmetry {
         let mut verts: Vec<u32> = edges.iter().flatten().copied().collect();
-        verts.sort_unstable();
+        crate::sort::sort(&mut verts);
         verts.dedup();
         let diag = (hi - lo).length().max(1e-12);
         let tol = 1e-3 * diag;

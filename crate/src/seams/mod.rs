@@ -174,7 +174,7 @@ fn adjacency(mesh: &Mesh, faces: &[u32]) -> Adjacency {
     }
     // the edge map's iteration order differs from run to run: sort, so the same mesh gets the same seams
     for n in &mut nbrs {
-        n.sort_unstable();
+        crate::sort::sort(n);
     }
     Adjacency { nbrs }
 }
@@ -233,7 +233,9 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
     let n = faces.len();
     let mut chart = vec![u32::MAX; n];
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| na[b].1.total_cmp(&na[a].1).then(a.cmp(&b)));
+    crate::sort::sort_by(&mut order, |&a, &b| {
+        na[b].1.total_cmp(&na[a].1).then(a.cmp(&b))
+    });
     let mut charts: Vec<Vec<u32>> = Vec::new();
     let cap = if opts.max_charts == 0 {
         usize::MAX
@@ -342,7 +344,7 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         .map(|m| m.iter().map(|&f| na[f as usize].1).sum())
         .collect();
     let mut by_size: Vec<usize> = (0..charts.len()).collect();
-    by_size.sort_by_key(|&c| (charts[c].len(), c));
+    crate::sort::sort_by_key(&mut by_size, |&c| (charts[c].len(), c));
     for c in by_size {
         if charts[c].is_empty() || charts[c].len() >= MIN_FACES {
             continue;
@@ -450,7 +452,9 @@ fn merge_charts(
         let mut order: Vec<usize> = (0..charts.len())
             .filter(|&c| !charts[c].is_empty())
             .collect();
-        order.sort_by(|&a, &b| areas[a].total_cmp(&areas[b]).then(a.cmp(&b)));
+        crate::sort::sort_by(&mut order, |&a, &b| {
+            areas[a].total_cmp(&areas[b]).then(a.cmp(&b))
+        });
         for c in order {
             if charts[c].is_empty() {
                 continue;
@@ -465,7 +469,7 @@ fn merge_charts(
                 }
             }
             let mut nbrs: Vec<(usize, usize)> = shared.into_iter().collect();
-            nbrs.sort_by_key(|&(o, k)| (Reverse(k), o));
+            crate::sort::sort_by_key(&mut nbrs, |&(o, k)| (Reverse(k), o));
             for &(o, _) in nbrs.iter().take(MERGE_TRIES) {
                 let n = charts[c].len() + charts[o].len();
                 let key = (
@@ -626,7 +630,7 @@ fn split_to_disks(mesh: &Mesh, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, depth: 
         2
     };
     let mut keys: Vec<f64> = cs.iter().map(|c| c[axis]).collect();
-    keys.sort_by(f64::total_cmp);
+    crate::sort::sort_by(&mut keys, f64::total_cmp);
     let mid = keys[keys.len() / 2];
     let (mut a, mut b): (Vec<u32>, Vec<u32>) = (Vec::new(), Vec::new());
     for (i, &f) in faces.iter().enumerate() {

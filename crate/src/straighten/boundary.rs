@@ -368,7 +368,7 @@ pub fn best_axis_frame(graph: &BoundaryGraph, uv: &[Vec2]) -> f64 {
         })
         .collect();
     let mut cands: Vec<(f64, f64)> = dirs.clone();
-    cands.sort_by(|a, b| b.1.total_cmp(&a.1));
+    crate::sort::sort_by(&mut cands, |a, b| b.1.total_cmp(&a.1));
     cands.truncate(256);
     let score = |phi: f64| -> f64 {
         dirs.iter()
