@@ -1,7 +1,7 @@
 //! Drawing a UV layout as an image (tiny-skia): islands filled, seams, flipped triangles in red, and an
 //! optional distortion heat map or checker.
 //!
-//! [`render_layout`] returns a [`tiny_skia::Pixmap`] (premultiplied RGBA), [`render_png`] the PNG bytes.
+//! [`render_layout`] returns a [`tiny_skia::Pixmap`] (premultiplied RGBA), [`render_png`] the PNG bytes (8-bit RGBA).
 //! The view covers `[0,1]²` (v up, so the image's top is v = 1), widened to the layout's bounds if islands lie
 //! outside. Colours: each island (faces sharing a UV vertex) gets its own pastel colour; a triangle whose
 //! orientation disagrees with its island's majority is red; seams (UV edges used by one face) are dark lines.
@@ -301,14 +301,139 @@ pub fn render_png(
     uv_faces: &[[u32; 3]],
     opts: &RenderOptions,
 ) -> Result<Vec<u8>> {
-    render_layout(positions, faces, uv, uv_faces, opts)?
-        .encode_png()
-        .map_err(|e| Error::Internal(format!("PNG encoding: {e}")))
+    Ok(encode_png(&render_layout(
+        positions, faces, uv, uv_faces, opts,
+    )?))
+}
+
+/// A pixmap as an 8-bit RGBA PNG, colours demultiplied: what tiny-skia's own encoder (the `png` crate at its
+/// default, balanced setting) writes, without that crate and its inflaters in the engine. Each row takes the
+/// filter whose output has the smallest sum of absolute values (PNG's adaptive heuristic), and the filtered
+/// rows are deflated by `miniz_oxide` at level 6.
+fn encode_png(pm: &Pixmap) -> Vec<u8> {
+    const BPP: usize = 4;
+    let (w, h) = (pm.width() as usize, pm.height() as usize);
+    let stride = BPP * w;
+    let mut rgba = vec![0u8; stride * h];
+    for (px, out) in pm.pixels().iter().zip(rgba.chunks_exact_mut(BPP)) {
+        let c = px.demultiply();
+        out.copy_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
+    }
+    let zero = vec![0u8; stride];
+    let mut raw = Vec::with_capacity(h * (stride + 1));
+    let mut trial = vec![0u8; stride];
+    let mut best = vec![0u8; stride];
+    for y in 0..h {
+        let row = &rgba[y * stride..(y + 1) * stride];
+        let up = if y > 0 {
+            &rgba[(y - 1) * stride..y * stride]
+        } else {
+            &zero[..]
+        };
+        let mut best_kind = 0u8;
+        let mut best_sum = u64::MAX;
+        for kind in 0..5u8 {
+            let left = |i: usize| if i >= BPP { row[i - BPP] } else { 0 };
+            let corner = |i: usize| if i >= BPP { up[i - BPP] } else { 0 };
+            match kind {
+                0 => trial.copy_from_slice(row),
+                1 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(left(i))),
+                2 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(up[i])),
+                3 => (0..stride).for_each(|i| {
+                    trial[i] = row[i].wrapping_sub(((left(i) as u16 + up[i] as u16) / 2) as u8)
+                }),
+                _ => (0..stride).for_each(|i| {
+                    let (a, b, c) = (left(i), up[i], corner(i));
+                    let p = a as i16 + b as i16 - c as i16;
+                    let (pa, pb, pc) = (
+                        (p - a as i16).abs(),
+                        (p - b as i16).abs(),
+                        (p - c as i16).abs(),
+                    );
+                    let pred = if pa <= pb && pa <= pc {
+                        a
+                    } else if pb <= pc {
+                        b
+                    } else {
+                        c
+                    };
+                    trial[i] = row[i].wrapping_sub(pred);
+                }),
+            }
+            let sum: u64 = trial.iter().map(|&v| (v as i8).unsigned_abs() as u64).sum();
+            if sum < best_sum {
+                best_sum = sum;
+                best_kind = kind;
+                std::mem::swap(&mut best, &mut trial);
+            }
+        }
+        raw.push(best_kind);
+        raw.extend_from_slice(&best);
+    }
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = Vec::with_capacity(13);
+    ihdr.extend((w as u32).to_be_bytes());
+    ihdr.extend((h as u32).to_be_bytes());
+    ihdr.extend([8, 6, 0, 0, 0]); // 8 bits, RGBA, deflate, adaptive filtering, no interlace
+    chunk(&mut png, b"IHDR", &ihdr);
+    chunk(
+        &mut png,
+        b"IDAT",
+        &miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6),
+    );
+    chunk(&mut png, b"IEND", &[]);
+    png
+}
+
+/// Append one PNG chunk: length, type, data, CRC-32 of type and data.
+fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+    out.extend((data.len() as u32).to_be_bytes());
+    let start = out.len();
+    out.extend(kind);
+    out.extend(data);
+    let mut table = [0u32; 256];
+    for (i, t) in table.iter_mut().enumerate() {
+        let mut c = i as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+        *t = c;
+    }
+    let crc = !out[start..].iter().fold(!0u32, |c, &b| {
+        table[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8)
+    });
+    out.extend(crc.to_be_bytes());
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_png_encoder_writes_what_a_decoder_reads_back() {
+        // every filter gets used: noise, flat runs, gradients, transparent pixels
+        let (w, h) = (37u32, 23u32);
+        let mut pm = Pixmap::new(w, h).unwrap();
+        let mut rng = crate::learned::Rng::new(1);
+        for (i, px) in pm.pixels_mut().iter_mut().enumerate() {
+            let (x, y) = (i as u32 % w, i as u32 / w);
+            let v = (rng.next_u64() & 0xFF) as u8;
+            let rgba = match y % 4 {
+                0 => [v, v / 2, 255 - v, 255],
+                1 => [(x * 7) as u8, (y * 11) as u8, 90, 255],
+                2 => [30, 60, 90, 255],
+                _ => [0, 0, 0, if x % 3 == 0 { 0 } else { 255 }],
+            };
+            *px = tiny_skia::ColorU8::from_rgba(rgba[0], rgba[1], rgba[2], rgba[3]).premultiply();
+        }
+        let back = Pixmap::decode_png(&encode_png(&pm)).unwrap();
+        assert_eq!((back.width(), back.height()), (w, h));
+        assert_eq!(back.data(), pm.data());
+    }
 
     fn pixel(pm: &Pixmap, x: u32, y: u32) -> [u8; 4] {
         let p = pm.pixel(x, y).unwrap();
