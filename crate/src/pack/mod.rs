@@ -264,7 +264,9 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
         .iter()
         .map(|k| {
             let mut order: Vec<usize> = (0..islands.len()).filter(placed).collect();
-            order.sort_by(|&a, &b| k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b)));
+            crate::sort::sort_by(&mut order, |&a, &b| {
+                k(sizes[b]).total_cmp(&k(sizes[a])).then(a.cmp(&b))
+            });
             order
         })
         .collect();
