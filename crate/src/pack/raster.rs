@@ -78,7 +78,7 @@ struct Footprint {
 
 /// Merge spans (any order, overlapping or adjacent) into sorted disjoint ones.
 fn merge(mut spans: Row) -> Row {
-    spans.sort_unstable();
+    crate::sort::sort(&mut spans);
     let mut out = Row::with_capacity(spans.len());
     for (a, len) in spans {
         match out.last_mut() {
@@ -528,7 +528,9 @@ pub(super) fn place(
     let areas: Vec<i64> = (0..islands.len())
         .map(|i| feet[i].first().map_or(0, Footprint::area))
         .collect();
-    by_area.sort_by(|&a, &b| areas[b].cmp(&areas[a]).then(a.cmp(&b)));
+    crate::sort::sort_by(&mut by_area, |&a, &b| {
+        areas[b].cmp(&areas[a]).then(a.cmp(&b))
+    });
     // the side: first a little below the box packing's, then down in steps while the islands fit, and once
     // between the last fit and the first miss
     let floor = ((core_area as f64).sqrt() as i32 - 1).max(0);
