@@ -35,7 +35,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
   assert.deepEqual(d, {
     method: "lscm+align",
     uv_set: 0,
-    pack: { padding: 4, resolution: 1024, rotate: true, stack: false },
+    pack: { padding: 4, resolution: 1024, rotate: true, stack: false, shapes: true },
     reseam: false,
     seams: {
       mode: "learned",

@@ -4,7 +4,7 @@ import type { Unwrapper } from "./dreamuv.js";
 /** Unwrap options as the engine takes them (any field may be left out); see the crate's `UnwrapOptions`. */
 export interface UnwrapOptions {
   method?: string;
-  pack?: { padding?: number; resolution?: number; rotate?: boolean; stack?: boolean };
+  pack?: { padding?: number; resolution?: number; rotate?: boolean; stack?: boolean; shapes?: boolean };
   seams?: Record<string, unknown>;
   sample?: { steps?: number; seed?: number; temperature?: number };
   samples?: number;

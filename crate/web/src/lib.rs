@@ -300,7 +300,7 @@ impl Unwrapper {
         self.finish(asset, flat, &opts.pack, shell, &progress)
     }
 
-    /// Pack the last [`Unwrapper::unwrap`] result again with `options.pack` (padding, resolution, rotate,
+    /// Pack the last [`Unwrapper::unwrap`] result again with `options.pack` (padding, resolution, rotate, shapes,
     /// stack) and `options.uv_target`, without flattening again; returns what `unwrap` returns.
     /// `onProgress` sees the stages `pack`, `export`, `metrics`. Throws when nothing was unwrapped yet.
     pub fn repack(
