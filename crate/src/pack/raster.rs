@@ -64,8 +64,8 @@ type Row = Vec<(i32, i32)>;
 struct Footprint {
     w: i32,
     h: i32,
-    padded: Vec<Row>,
-    core: Vec<Row>,
+    padded: Rows,
+    core: Rows,
     /// The row holding the footprint's longest span, that span's start and length: candidate positions are
     /// where this span lies in a free run of the grid.
     widest: (usize, i32, i32),
@@ -170,39 +170,38 @@ impl Footprint {
     fn new(cells: &Cells, k: u8, pad: i32) -> Footprint {
         let (cw, ch) = (cells.w, cells.h);
         let (w, h) = (cw + 2 * pad, ch + 2 * pad);
-        let padded: Vec<Row> = (0..h)
-            .map(|y| {
-                // footprint row y holds the grown rows j of the core with j + pad within pad of y
-                let rows = (y - 2 * pad).max(0)..(y + 1).min(ch);
-                merge(
-                    rows.flat_map(|j| {
-                        cells.rows[j as usize]
-                            .iter()
-                            .map(|&(a, len)| (a, len + 2 * pad))
-                    })
-                    .collect(),
-                )
-            })
-            .collect();
-        let mut core_rows = vec![Row::new(); h as usize];
-        for (j, row) in cells.rows.iter().enumerate() {
-            core_rows[j + pad as usize] = row.iter().map(|&(a, len)| (a + pad, len)).collect();
+        let mut padded = Rows::default();
+        let mut buf = Row::new();
+        for y in 0..h {
+            // footprint row y holds the grown rows j of the core with j + pad within pad of y
+            buf.clear();
+            for j in (y - 2 * pad).max(0)..(y + 1).min(ch) {
+                buf.extend(
+                    cells.rows[j as usize]
+                        .iter()
+                        .map(|&(a, len)| (a, len + 2 * pad)),
+                );
+            }
+            padded.push_merged(&mut buf);
         }
-        let longest: Vec<i32> = padded
-            .iter()
-            .map(|row| row.iter().map(|s| s.1).max().unwrap_or(0))
+        let mut core = Rows::default();
+        for r in 0..h {
+            let j = r - pad;
+            let row = (0..ch).contains(&j).then(|| &cells.rows[j as usize]);
+            core.push_row(row.into_iter().flatten().map(|&(a, len)| (a + pad, len)));
+        }
+        let longest: Vec<i32> = (0..h as usize)
+            .map(|r| padded.row(r).iter().map(|s| s.1).max().unwrap_or(0))
             .collect();
-        let widest = padded
-            .iter()
-            .enumerate()
-            .flat_map(|(r, row)| row.iter().map(move |&(a, len)| (r, a, len)))
+        let widest = (0..h as usize)
+            .flat_map(|r| padded.row(r).iter().map(move |&(a, len)| (r, a, len)))
             .max_by_key(|&(r, _, len)| (len, std::cmp::Reverse(r)))
             .unwrap_or((0, 0, 0));
         Footprint {
             w,
             h,
             padded,
-            core: core_rows,
+            core,
             widest,
             longest,
             shape: 0,
@@ -212,16 +211,60 @@ impl Footprint {
 
     /// Cells the footprint covers (its padded area).
     fn area(&self) -> i64 {
-        Self::cells(&self.padded)
+        self.padded.cells()
     }
 
     /// Cells the island itself touches.
     fn core_area(&self) -> i64 {
-        Self::cells(&self.core)
+        self.core.cells()
+    }
+}
+
+/// Rows of spans stored flat: row `r` is `spans[at[r]..at[r + 1]]`.
+#[derive(Debug, PartialEq, Eq, Hash)]
+struct Rows {
+    spans: Row,
+    at: Vec<u32>,
+}
+
+impl Default for Rows {
+    fn default() -> Rows {
+        Rows {
+            spans: Row::new(),
+            at: vec![0],
+        }
+    }
+}
+
+impl Rows {
+    fn row(&self, r: usize) -> &[(i32, i32)] {
+        &self.spans[self.at[r] as usize..self.at[r + 1] as usize]
     }
 
-    fn cells(rows: &[Row]) -> i64 {
-        rows.iter().flat_map(|r| r.iter().map(|s| s.1 as i64)).sum()
+    fn len(&self) -> usize {
+        self.at.len() - 1
+    }
+
+    fn cells(&self) -> i64 {
+        self.spans.iter().map(|s| s.1 as i64).sum()
+    }
+
+    fn push_row(&mut self, row: impl IntoIterator<Item = (i32, i32)>) {
+        self.spans.extend(row);
+        self.at.push(self.spans.len() as u32);
+    }
+
+    /// Push the spans of `buf` (any order, overlapping or adjacent) merged into sorted disjoint ones.
+    fn push_merged(&mut self, buf: &mut Row) {
+        crate::sort::sort(buf);
+        let start = self.spans.len();
+        for &(a, len) in buf.iter() {
+            match self.spans[start..].last_mut() {
+                Some(last) if a <= last.0 + last.1 => last.1 = last.1.max(a + len - last.0),
+                _ => self.spans.push((a, len)),
+            }
+        }
+        self.at.push(self.spans.len() as u32);
     }
 }
 
@@ -239,15 +282,30 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(side: i32) -> Grid {
-        let n = side as usize;
-        let row: Vec<i16> = (0..n).map(|x| (n - x) as i16).collect();
+    fn new() -> Grid {
         Grid {
-            side,
-            run: row.repeat(n),
-            longest: vec![side; n],
-            free: vec![vec![(0, side)]; n],
+            side: 0,
+            run: Vec::new(),
+            longest: Vec::new(),
+            free: Vec::new(),
             work: std::cell::Cell::new(0),
+        }
+    }
+
+    /// Empty the grid and make it `side × side` cells (keeping what it allocated before).
+    fn reset(&mut self, side: i32) {
+        let n = side as usize;
+        self.side = side;
+        self.run.clear();
+        for _ in 0..n {
+            self.run.extend((0..n).map(|x| (n - x) as i16));
+        }
+        self.longest.clear();
+        self.longest.resize(n, side);
+        self.free.resize_with(n, Row::new);
+        for row in &mut self.free {
+            row.clear();
+            row.push((0, side));
         }
     }
 
@@ -257,7 +315,7 @@ impl Grid {
         let n = self.side;
         let check = |r: usize| -> Result<(), i32> {
             let base = ((y + r as i32) * n) as usize;
-            for &(a, len) in &f.padded[r] {
+            for &(a, len) in f.padded.row(r) {
                 let v = self.run[base + (x + a) as usize] as i32;
                 if v < len {
                     return Err(if v <= 0 { x - v } else { x + v + 1 });
@@ -356,8 +414,8 @@ impl Grid {
     }
 
     fn place(&mut self, f: &Footprint, x: i32, y: i32) {
-        for (r, row) in f.core.iter().enumerate() {
-            for &(a, len) in row {
+        for r in 0..f.core.len() {
+            for &(a, len) in f.core.row(r) {
                 let s = (x + a) as usize;
                 self.occupy(y as usize + r, s, s + len as usize);
             }
@@ -376,8 +434,9 @@ enum Attempt {
 }
 
 /// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square with
-/// `*work` to spend (what is left is written back).
+/// `*work` to spend (what is left is written back), on `grid` (reset here).
 fn attempt(
+    grid: &mut Grid,
     feet: &[Vec<Footprint>],
     order: &[usize],
     side: i32,
@@ -385,9 +444,9 @@ fn attempt(
     pad: i32,
     work: &mut u64,
 ) -> Attempt {
-    let mut grid = Grid::new(side);
+    grid.reset(side);
     grid.work.set(*work);
-    let out = attempt_in(&mut grid, feet, order, shapes, pad);
+    let out = attempt_in(grid, feet, order, shapes, pad);
     *work = grid.work.get();
     out
 }
@@ -516,12 +575,32 @@ pub(super) fn place(
             .collect();
         core_area += feet[i][0].core_area();
     }
-    let mut ids: std::collections::HashMap<(i32, Vec<Row>), usize> = Default::default();
-    for f in feet.iter_mut().flatten() {
-        let next = ids.len();
-        f.shape = *ids.entry((f.w, f.padded.clone())).or_insert(next);
+    // shape ids: footprints hashed by their cells, equal ones (compared in full) sharing an id
+    let mut ids: std::collections::HashMap<u64, Vec<(usize, usize)>> = Default::default();
+    let mut shapes = 0;
+    for i in 0..feet.len() {
+        for k in 0..feet[i].len() {
+            let key = {
+                use std::hash::{Hash, Hasher};
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                (feet[i][k].w, &feet[i][k].padded).hash(&mut h);
+                h.finish()
+            };
+            let same = ids.entry(key).or_default();
+            let f = &feet[i][k];
+            let id = same
+                .iter()
+                .map(|&(j, l)| &feet[j][l])
+                .find(|g| g.w == f.w && g.padded == f.padded)
+                .map(|g| g.shape);
+            let id = id.unwrap_or_else(|| {
+                same.push((i, k));
+                shapes += 1;
+                shapes - 1
+            });
+            feet[i][k].shape = id;
+        }
     }
-    let shapes = ids.len();
     drop(ids);
     // largest footprint first (ties by index)
     let mut by_area: Vec<usize> = order.to_vec();
@@ -539,11 +618,14 @@ pub(super) fn place(
     let mut step = STEP;
     let mut best: Option<(Vec<(i32, i32, usize)>, i32)> = None;
     let mut work = WORK;
+    let mut grid = Grid::new();
     for _ in 0..STEPS {
         if next <= lo || next >= hi || hi - lo <= (hi / 100).max(1) {
             break;
         }
-        match attempt(&feet, &by_area, next, shapes, pad_cells, &mut work) {
+        match attempt(
+            &mut grid, &feet, &by_area, next, shapes, pad_cells, &mut work,
+        ) {
             Attempt::Fit(at, used) => {
                 hi = used.min(next);
                 best = Some((at, used));
@@ -587,14 +669,14 @@ mod tests {
         let cells = Cells::new(&uv, &[[0, 1, 2]], Vec2::splat(4.0), 1.0);
         let f = Footprint::new(&cells, 0, 1);
         // the core: row j covers cells 0..(4 - j) plus the cell the hypotenuse touches at its corner
-        let core: Vec<Row> = f.core[1..6].to_vec();
+        let core: Vec<Row> = (1..6).map(|r| f.core.row(r).to_vec()).collect();
         assert_eq!(core[0], vec![(1, 5)]);
         assert_eq!(core[1], vec![(1, 4)]);
         assert_eq!(core[3], vec![(1, 2)]);
         assert_eq!(core[4], vec![(1, 1)]);
         assert_eq!((f.w, f.h), (7, 7));
-        assert_eq!(f.padded[0], vec![(0, 7)]);
-        assert_eq!(f.padded[6], vec![(0, 3)]);
+        assert_eq!(f.padded.row(0), &[(0, 7)]);
+        assert_eq!(f.padded.row(6), &[(0, 3)]);
     }
 
     #[test]
