@@ -472,8 +472,8 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>]) {
     }
 }
 
-/// The last guarantee on a packed layout: a face whose stored UV orientation is against its chart's (the sign
-/// of the chart's total signed area) gets three UVs of its own at one corner, so it has no UV area and cannot
+/// The last guarantee on a packed layout: a face whose stored UV area is negative (against its faces' winding,
+/// which every chart is laid out with) gets three UVs of its own at one corner, so it has no UV area and cannot
 /// flip or overlap (its texture is one texel); each chart that needed it is named in `warnings`. Exact: the
 /// coordinates are on [`STORED_GRID`], where the f64 determinant is exact.
 fn detach_flipped(charts: &[Chart], layout: &mut UvLayout, warnings: &mut Vec<String>) {
@@ -493,15 +493,12 @@ fn detach_flipped(charts: &[Chart], layout: &mut UvLayout, warnings: &mut Vec<St
                     .all(|&i| (i as usize) < layout.uv.len())
             })
             .collect();
-        let total: f64 = faces
-            .iter()
-            .map(|&f| area(&layout.uv, layout.faces[f]))
-            .filter(|a| a.is_finite())
-            .sum();
-        let sign = if total < 0.0 { -1.0 } else { 1.0 };
+        // every chart was laid out with its faces' winding (`orient_positive`) and packing only turns
+        // islands, so a face with negative area is flipped, even where such faces are the chart's majority (a
+        // chart of slivers, rounded): judged by the chart's own total, that chart would stay mirrored
         let mut detached = 0;
         for f in faces {
-            if area(&layout.uv, layout.faces[f]) * sign < 0.0 {
+            if area(&layout.uv, layout.faces[f]) < 0.0 {
                 let at = layout.uv[layout.faces[f][0] as usize];
                 let base = layout.uv.len() as u32;
                 layout.uv.extend([at; 3]);
