@@ -477,10 +477,6 @@ fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>]) {
 /// flip or overlap (its texture is one texel); each chart that needed it is named in `warnings`. Exact: the
 /// coordinates are on [`STORED_GRID`], where the f64 determinant is exact.
 fn detach_flipped(charts: &[Chart], layout: &mut UvLayout, warnings: &mut Vec<String>) {
-    let area = |uv: &[Vec2], t: [u32; 3]| {
-        let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
-        (b - a).perp_dot(c - a)
-    };
     for chart in charts {
         let faces: Vec<usize> = chart
             .faces
@@ -498,7 +494,7 @@ fn detach_flipped(charts: &[Chart], layout: &mut UvLayout, warnings: &mut Vec<St
         // chart of slivers, rounded): judged by the chart's own total, that chart would stay mirrored
         let mut detached = 0;
         for f in faces {
-            if area(&layout.uv, layout.faces[f]) < 0.0 {
+            if crate::signed_area_2d(&layout.uv, &layout.faces[f]) < 0.0 {
                 let at = layout.uv[layout.faces[f][0] as usize];
                 let base = layout.uv.len() as u32;
                 layout.uv.extend([at; 3]);

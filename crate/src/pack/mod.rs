@@ -239,7 +239,7 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
         let mut size = hi - lo;
         if opts.rotate && size.y > size.x * 1.0001 {
             for p in isl.iter_mut() {
-                *p = Vec2::new(size.y - p.y, p.x);
+                *p = raster::turn(*p, size, 1);
             }
             size = Vec2::new(size.y, size.x);
         }
@@ -404,16 +404,20 @@ mod tests {
         assert!((boxes[2].1 - boxes[2].0).x > (boxes[2].1 - boxes[2].0).y);
     }
 
-    #[test]
-    fn many_islands_never_overlap_keep_their_shape_and_fill_the_square() {
-        // 300 rectangles of mixed sizes and aspect ratios (a small LCG keeps the test deterministic)
-        let mut state = 7u64;
-        let mut r = || {
+    /// Uniform numbers in `[0, 1)` from a small LCG seeded with `state` (keeps the tests deterministic).
+    fn lcg(mut state: u64) -> impl FnMut() -> f32 {
+        move || {
             state = state
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((state >> 33) as f32) / (1u64 << 31) as f32
-        };
+        }
+    }
+
+    #[test]
+    fn many_islands_never_overlap_keep_their_shape_and_fill_the_square() {
+        // 300 rectangles of mixed sizes and aspect ratios (a small LCG keeps the test deterministic)
+        let mut r = lcg(7u64);
         let sizes: Vec<Vec2> = (0..300)
             .map(|_| Vec2::new(0.05 + r() * r() * 2.0, 0.05 + r() * r() * 2.0))
             .collect();
@@ -522,13 +526,7 @@ mod tests {
     #[test]
     fn islands_placed_by_shape_keep_the_padding_and_fill_more_than_their_boxes() {
         // L shapes, triangles and thin diagonal strips (their boxes are mostly empty) at mixed sizes
-        let mut state = 11u64;
-        let mut r = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 33) as f32) / (1u64 << 31) as f32
-        };
+        let mut r = lcg(11u64);
         let mut isl: Vec<Vec<Vec2>> = Vec::new();
         let mut tris: Vec<Vec<[u32; 3]>> = Vec::new();
         for k in 0..60 {
@@ -584,17 +582,10 @@ mod tests {
         let mut by_box = isl.clone();
         pack(&mut by_box, &opts);
         // the same islands at a larger uniform scale: more of the square used
-        let area = |isl: &[Vec<Vec2>]| -> f32 {
+        let area = |isl: &[Vec<Vec2>]| -> f64 {
             isl.iter()
                 .zip(&tris)
-                .flat_map(|(u, t)| {
-                    t.iter().map(move |f| {
-                        (u[f[1] as usize] - u[f[0] as usize])
-                            .perp_dot(u[f[2] as usize] - u[f[0] as usize])
-                            .abs()
-                            / 2.0
-                    })
-                })
+                .flat_map(|(u, t)| t.iter().map(move |f| crate::signed_area_2d(u, f).abs()))
                 .sum()
         };
         assert!(

@@ -76,19 +76,6 @@ struct Footprint {
     turn: u8,
 }
 
-/// Merge spans (any order, overlapping or adjacent) into sorted disjoint ones.
-fn merge(mut spans: Row) -> Row {
-    crate::sort::sort(&mut spans);
-    let mut out = Row::with_capacity(spans.len());
-    for (a, len) in spans {
-        match out.last_mut() {
-            Some(last) if a <= last.0 + last.1 => last.1 = last.1.max(a + len - last.0),
-            _ => out.push((a, len)),
-        }
-    }
-    out
-}
-
 /// The x-extent of the triangle `t` within the horizontal band `[y0, y1]`, if they meet.
 fn band_extent(t: &[DVec2; 3], y0: f64, y1: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -113,7 +100,7 @@ fn band_extent(t: &[DVec2; 3], y0: f64, y1: f64) -> Option<(f64, f64)> {
 struct Cells {
     w: i32,
     h: i32,
-    rows: Vec<Row>,
+    rows: Rows,
 }
 
 impl Cells {
@@ -159,8 +146,15 @@ impl Cells {
                 rows[j as usize].push(cells_of(q.x, q.x));
             }
         }
-        let rows = rows.into_iter().map(merge).collect();
-        Cells { w: cw, h: ch, rows }
+        let mut merged = Rows::default();
+        for mut row in rows {
+            merged.push_merged(&mut row);
+        }
+        Cells {
+            w: cw,
+            h: ch,
+            rows: merged,
+        }
     }
 }
 
@@ -177,7 +171,9 @@ impl Footprint {
             buf.clear();
             for j in (y - 2 * pad).max(0)..(y + 1).min(ch) {
                 buf.extend(
-                    cells.rows[j as usize]
+                    cells
+                        .rows
+                        .row(j as usize)
                         .iter()
                         .map(|&(a, len)| (a, len + 2 * pad)),
                 );
@@ -187,7 +183,7 @@ impl Footprint {
         let mut core = Rows::default();
         for r in 0..h {
             let j = r - pad;
-            let row = (0..ch).contains(&j).then(|| &cells.rows[j as usize]);
+            let row = (0..ch).contains(&j).then(|| cells.rows.row(j as usize));
             core.push_row(row.into_iter().flatten().map(|&(a, len)| (a + pad, len)));
         }
         let longest: Vec<i32> = (0..h as usize)
@@ -277,7 +273,7 @@ struct Grid {
     longest: Vec<i32>,
     /// The free runs `(start, len)` of each row.
     free: Vec<Row>,
-    /// The work left (see [`WORK`]).
+    /// The work left (see [`WORK`]), for all the tries on this grid together.
     work: std::cell::Cell<u64>,
 }
 
@@ -288,11 +284,11 @@ impl Grid {
             run: Vec::new(),
             longest: Vec::new(),
             free: Vec::new(),
-            work: std::cell::Cell::new(0),
+            work: std::cell::Cell::new(WORK),
         }
     }
 
-    /// Empty the grid and make it `side × side` cells (keeping what it allocated before).
+    /// Empty the grid and make it `side × side` cells (keeping what it allocated before and the work left).
     fn reset(&mut self, side: i32) {
         let n = side as usize;
         self.side = side;
@@ -332,7 +328,6 @@ impl Grid {
         Ok(())
     }
 
-    /// The lowest position (then leftmost) at which `f` fits with its top at most `top_max`.
     /// The first position from `from` on (rows up, then columns right) at which `f` fits with its top at
     /// most `top_max`: `Ok((x, y))`, or `Err(Some(y))`, the last row searched, or `Err(None)` when the work
     /// ran out.
@@ -433,32 +428,17 @@ enum Attempt {
     OutOfWork,
 }
 
-/// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square with
-/// `*work` to spend (what is left is written back), on `grid` (reset here).
+/// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square on
+/// `grid` (reset here); `square` is the padded footprint of one cell.
 fn attempt(
     grid: &mut Grid,
     feet: &[Vec<Footprint>],
     order: &[usize],
     side: i32,
     shapes: usize,
-    pad: i32,
-    work: &mut u64,
+    square: &Footprint,
 ) -> Attempt {
     grid.reset(side);
-    grid.work.set(*work);
-    let out = attempt_in(grid, feet, order, shapes, pad);
-    *work = grid.work.get();
-    out
-}
-
-fn attempt_in(
-    grid: &mut Grid,
-    feet: &[Vec<Footprint>],
-    order: &[usize],
-    shapes: usize,
-    pad: i32,
-) -> Attempt {
-    let side = grid.side;
     let mut at = vec![(0, 0, 0); feet.len()];
     let mut used = 0;
     // per shape, the first position not yet known not to fit: the grid only fills up, so a search for a
@@ -466,18 +446,9 @@ fn attempt_in(
     let mut from = vec![(0i32, 0i32); shapes];
     // every footprint holds the padded square of one cell in its lowest row, so no footprint fits lower
     // than the lowest row in which that square fits
-    let square = Footprint::new(
-        &Cells {
-            w: 1,
-            h: 1,
-            rows: vec![vec![(0, 1)]],
-        },
-        0,
-        pad,
-    );
     let mut floor = (0, 0);
     for &i in order {
-        floor = match grid.lowest(&square, side, floor) {
+        floor = match grid.lowest(square, side, floor) {
             Ok(p) => p,
             Err(Some(_)) => return Attempt::Miss,
             Err(None) => return Attempt::OutOfWork,
@@ -542,8 +513,8 @@ pub(super) fn place(
     for &i in order {
         boxes += sizes[i].x as f64 * sizes[i].y as f64;
         for t in triangles[i] {
-            if let [Some(a), Some(b), Some(c)] = t.map(|v| islands[i].get(v as usize)) {
-                area += ((*b - *a).perp_dot(*c - *a) as f64).abs() / 2.0;
+            if t.iter().all(|&v| (v as usize) < islands[i].len()) {
+                area += crate::signed_area_2d(&islands[i], t).abs();
             }
         }
     }
@@ -575,33 +546,25 @@ pub(super) fn place(
             .collect();
         core_area += feet[i][0].core_area();
     }
-    // shape ids: footprints hashed by their cells, equal ones (compared in full) sharing an id
-    let mut ids: std::collections::HashMap<u64, Vec<(usize, usize)>> = Default::default();
-    let mut shapes = 0;
-    for i in 0..feet.len() {
-        for k in 0..feet[i].len() {
-            let key = {
-                use std::hash::{Hash, Hasher};
-                let mut h = std::collections::hash_map::DefaultHasher::new();
-                (feet[i][k].w, &feet[i][k].padded).hash(&mut h);
-                h.finish()
-            };
-            let same = ids.entry(key).or_default();
-            let f = &feet[i][k];
-            let id = same
-                .iter()
-                .map(|&(j, l)| &feet[j][l])
-                .find(|g| g.w == f.w && g.padded == f.padded)
-                .map(|g| g.shape);
-            let id = id.unwrap_or_else(|| {
-                same.push((i, k));
-                shapes += 1;
-                shapes - 1
-            });
-            feet[i][k].shape = id;
+    // shape ids: footprints with the same cells share one
+    let mut ids: std::collections::HashMap<(i32, &Rows), usize> = Default::default();
+    let shape_of: Vec<Vec<usize>> = feet
+        .iter()
+        .map(|fs| {
+            fs.iter()
+                .map(|f| {
+                    let next = ids.len();
+                    *ids.entry((f.w, &f.padded)).or_insert(next)
+                })
+                .collect()
+        })
+        .collect();
+    let shapes = ids.len();
+    for (fs, ids) in feet.iter_mut().zip(shape_of) {
+        for (f, id) in fs.iter_mut().zip(ids) {
+            f.shape = id;
         }
     }
-    drop(ids);
     // largest footprint first (ties by index)
     let mut by_area: Vec<usize> = order.to_vec();
     let areas: Vec<i64> = (0..islands.len())
@@ -617,15 +580,24 @@ pub(super) fn place(
     let mut next = (side as f64 * FIRST) as i32;
     let mut step = STEP;
     let mut best: Option<(Vec<(i32, i32, usize)>, i32)> = None;
-    let mut work = WORK;
     let mut grid = Grid::new();
+    let square = Footprint::new(
+        &Cells {
+            w: 1,
+            h: 1,
+            rows: Rows {
+                spans: vec![(0, 1)],
+                at: vec![0, 1],
+            },
+        },
+        0,
+        pad_cells,
+    );
     for _ in 0..STEPS {
         if next <= lo || next >= hi || hi - lo <= (hi / 100).max(1) {
             break;
         }
-        match attempt(
-            &mut grid, &feet, &by_area, next, shapes, pad_cells, &mut work,
-        ) {
+        match attempt(&mut grid, &feet, &by_area, next, shapes, &square) {
             Attempt::Fit(at, used) => {
                 hi = used.min(next);
                 best = Some((at, used));

@@ -63,10 +63,7 @@ impl BenchArgs {
         if net.is_some() {
             methods.extend(Method::LEARNED);
         }
-        let mut files = Vec::new();
-        for p in &self.paths {
-            files.extend(list_files(p, None)?);
-        }
+        let files = self.files()?;
         println!("Best of {reps} runs; the model samples with {} Euler steps (ms per step in the last column).", model.steps);
         println!();
         println!("| file | faces | charts | method | ms per mesh | ms per 1k vertices | ratio to lscm | model: whole unwrap ms / steps / 1k vertices |");
@@ -116,13 +113,18 @@ impl BenchArgs {
         Ok(())
     }
 
-    /// `--pack`: packing by boxes and by shapes on the same flattened islands (best of `reps` runs each).
-    fn run_pack(&self) -> Result<()> {
+    /// The files of `paths` (of `--split` where a folder has a manifest), every `--every`th.
+    fn files(&self) -> Result<Vec<PathBuf>> {
         let mut files = Vec::new();
         for p in &self.paths {
             files.extend(list_files(p, self.split.as_deref())?);
         }
-        let files: Vec<PathBuf> = files.into_iter().step_by(self.every.max(1)).collect();
+        Ok(files.into_iter().step_by(self.every.max(1)).collect())
+    }
+
+    /// `--pack`: packing by boxes and by shapes on the same flattened islands (best of `reps` runs each).
+    fn run_pack(&self) -> Result<()> {
+        let files = self.files()?;
         println!(
             "Packing alone, best of {} runs, on islands flattened once (lscm+rectify, new seams); padding {} texels at {}.",
             self.reps, self.padding, self.resolution
@@ -183,21 +185,18 @@ impl BenchArgs {
                 row[1].1
             );
         }
-        let median = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-        };
+        use dreamuv::metrics::median;
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         println!();
         println!(
             "{} meshes: packing took {total_box:.0} ms by boxes, {total_shape:.0} ms by shapes ({:.2}x; per mesh, median {:.2}x); pack mean {:.4} -> {:.4}, median {:.4} -> {:.4}",
             files.len(),
             total_shape / total_box,
-            median(&mut ratios),
+            median(&ratios),
             mean(&packs_box),
             mean(&packs_shape),
-            median(&mut packs_box.clone()),
-            median(&mut packs_shape.clone())
+            median(&packs_box),
+            median(&packs_shape)
         );
         Ok(())
     }
