@@ -259,7 +259,28 @@ cmd_wasm() {
         gz="$(gzip -9c "$bg" | wc -c)"
         say "www/pkg: ${name}_bg.wasm $((raw / 1024)) KiB ($((gz / 1024)) KiB gzip)"
     done
+    cmd_codecs
     say "www/pkg ready in $(($(now) - t0)) s"
+}
+
+# The page's codecs for compressed glTF (KHR_draco_mesh_compression, EXT_meshopt_compression): www/codecs
+# (glTF-Transform with draco3dgltf and meshoptimizer, pinned in its package-lock.json) bundled by esbuild into
+# www/vendor/codecs.js, Draco's wasm beside it, so the page decodes such files offline. The page imports them
+# only for a file that needs them; without Node.js they are not built and the page refuses those files.
+CODECS_DIR="$ROOT/www/codecs"
+VENDOR_DIR="$ROOT/www/vendor"
+cmd_codecs() {
+    if ! have node || ! have npm; then
+        warn "no Node.js: www/vendor (the page's Draco and meshopt decoders) is not built (./build.sh setup installs Node.js)"
+        return 0
+    fi
+    npm_deps_fresh "$CODECS_DIR" || { warn "npm could not install www/codecs: www/vendor is not built"; return 0; }
+    rm -rf "$VENDOR_DIR" && mkdir -p "$VENDOR_DIR"
+    # node: modules are only used under Node (draco3dgltf reads its wasm with them; the page passes the bytes in)
+    run "$CODECS_DIR/node_modules/.bin/esbuild" "$CODECS_DIR/codecs.js" --bundle --format=esm --platform=browser \
+        --target=es2022 --minify --external:"node:*" --log-level=warning --outfile="$VENDOR_DIR/codecs.js"
+    cp "$CODECS_DIR/node_modules/draco3dgltf/draco_decoder_gltf.wasm" "$CODECS_DIR/node_modules/draco3dgltf/draco_encoder.wasm" "$VENDOR_DIR/"
+    say "www/vendor: codecs.js $(($(wc -c <"$VENDOR_DIR/codecs.js") / 1024)) KiB, Draco's wasm $(($(cat "$VENDOR_DIR"/*.wasm | wc -c) / 1024)) KiB"
 }
 
 cmd_build() {
@@ -321,6 +342,14 @@ npm_deps() {
     done
 }
 
+# npm_deps DIR when its node_modules is missing or older than its package-lock.json.
+npm_deps_fresh() {
+    local d="$1"
+    if [ ! -f "$d/node_modules/.package-lock.json" ] || [ "$d/package-lock.json" -nt "$d/node_modules/.package-lock.json" ]; then
+        npm_deps "$d"
+    fi
+}
+
 node_tests() {
     ensure_node
     run node --test --test-reporter=spec "$@"
@@ -331,7 +360,7 @@ node_tests() {
 e2e_tests() {
     ensure_node
     ensure_chromium
-    [ -d tests/e2e/node_modules/playwright-core ] || npm_deps tests/e2e
+    npm_deps_fresh tests/e2e
     CHROMIUM="$CHROMIUM_BIN" run node --test --test-reporter=spec --test-concurrency=1 "$@"
     say "screenshots: $TARGET_DIR/e2e/"
 }
@@ -506,6 +535,7 @@ cmd_serve() {
         say "www/pkg is missing: building it"
         cmd_wasm
     fi
+    [ -f "$VENDOR_DIR/codecs.js" ] || cmd_codecs
     have python3 || die "python3 is needed to serve www/ (or serve the folder with any static server)"
     say "demo: http://127.0.0.1:$port/"
     exec python3 -c "$SERVE_PY" "$port" "$ROOT/www"
@@ -520,7 +550,7 @@ cmd_bench() {
         say "wasm benchmark (Node $(node --version))"
         run node tests/node/bench.mjs
         ensure_chromium
-        [ -d tests/e2e/node_modules/playwright-core ] || npm_deps tests/e2e
+        npm_deps_fresh tests/e2e
         say "browser benchmark: time to first result per sample in headless Chromium"
         CHROMIUM="$CHROMIUM_BIN" run node tests/e2e/bench.mjs
     else
@@ -637,7 +667,9 @@ usage: ./build.sh [command] [args]
   native           native release build only: $TARGET_DIR/release/dreamuv
   wasm             wasm32 build of crate/web (dreamuv-web) and crate/viewer (dreamuv-viewer) + JS glue
                    (wasm-bindgen --target web) into www/pkg only: dreamuv.js, dreamuv_viewer.js; then wasm-opt
-                   (npm's binaryen, installed once into $TARGET_DIR/tools/binaryen)
+                   (npm's binaryen, installed once into $TARGET_DIR/tools/binaryen); then codecs
+  codecs           the page's decoders for Draco- and meshopt-compressed files (www/codecs: glTF-Transform,
+                   draco3dgltf, meshoptimizer) bundled into www/vendor; part of wasm
   test             what CI runs: cargo fmt --check (if rustfmt is installed), cargo test --workspace,
                    the wasm build, npm deps of tests/js, tests/node and tests/e2e, node --test
                    tests/node/*.test.mjs, then the page in headless Chromium (tests/e2e, screenshots in
@@ -681,6 +713,7 @@ case "$cmd" in
 build) cmd_build "$@" ;;
 native) cmd_native "$@" ;;
 wasm) cmd_wasm "$@" ;;
+codecs) cmd_codecs "$@" ;;
 test) cmd_test "$@" ;;
 golden) cmd_golden "$@" ;;
 sweep) cmd_sweep "$@" ;;
