@@ -39,6 +39,8 @@ const state = {
   restarts: 0,
   busy: false,
   reseam: false, // the user's "cut new seams" (a mesh without UVs gets new seams whatever it says)
+  compression: null, // the extensions the loaded model was decoded from (a Draco- or meshopt-compressed file)
+  loads: 0, // counts the files given, so a decode that ends after the next file was given is dropped
 };
 
 // ------------------------------------------------------------------------------------------ messages
@@ -509,14 +511,27 @@ function showSeamCount() {
 
 // ---------------------------------------------------------------------------------------------- inputs
 
-/** Start on a new set of files: `{ name: ArrayBuffer }`. */
-function load(name, files, notes = []) {
+/** Start on a new set of files: `{ name: ArrayBuffer }`. `compression`: the extensions a compressed model
+ * was decoded from (the downloaded GLB is compressed with them again), or null. */
+function load(name, files, notes = [], compression = null) {
   if (!state.ready) {
     showError("The engine is still loading; try again in a moment.");
     return;
   }
-  state.name = name;
+  state.loads += 1; // a compressed file still being decoded is dropped
+  clearFor(name, notes);
   state.files = files;
+  state.compression = compression;
+  setStatus(`${name}: starting…`, true);
+  const sent = copies(files);
+  request("load", { files: sent, options: options(), render: renderOptions() }, Object.values(sent));
+}
+
+/** Everything shown about the previous file, cleared for the file `name`. */
+function clearFor(name, notes) {
+  state.name = name;
+  state.files = null;
+  state.compression = null;
   state.result = null;
   state.rows = null;
   state.mesh = null;
@@ -534,9 +549,93 @@ function load(name, files, notes = []) {
   setImage("layout", "layout-empty", null, "Working…");
   setImage("own-layout", "own-empty", null, "Working…");
   $("options").disabled = true;
-  setStatus(`${name}: starting…`, true);
-  const sent = copies(files);
-  request("load", { files: sent, options: options(), render: renderOptions() }, Object.values(sent));
+}
+
+// --------------------------------------------------------------------------------- compressed models
+
+/** glTF's geometry compression extensions, which the engine does not read: the page decodes the file first. */
+const COMPRESSION = {
+  KHR_draco_mesh_compression: "Draco",
+  EXT_meshopt_compression: "meshopt",
+  KHR_meshopt_compression: "meshopt",
+};
+
+/** The compression extensions a .glb or .gltf (an ArrayBuffer) declares in extensionsUsed: [] when none, or
+ * when its JSON cannot be read (the engine then says what is wrong with the file). */
+function compressionOf(buffer) {
+  try {
+    const bytes = new Uint8Array(buffer);
+    let json = bytes;
+    if (bytes.length >= 20 && new TextDecoder().decode(bytes.subarray(0, 4)) === "glTF") {
+      const view = new DataView(buffer);
+      if (view.getUint32(16, true) !== 0x4e4f534a) return []; // the first chunk is not JSON
+      json = bytes.subarray(20, 20 + view.getUint32(12, true));
+    } else if (bytes.find((b) => b > 0x20) !== 0x7b) {
+      return []; // neither a GLB nor a JSON object
+    }
+    const used = JSON.parse(new TextDecoder().decode(json)).extensionsUsed;
+    return Array.isArray(used) ? used.filter((e) => Object.hasOwn(COMPRESSION, e)) : [];
+  } catch {
+    return [];
+  }
+}
+
+let codecsModule = null;
+/** www/vendor/codecs.js (glTF-Transform with the Draco and meshopt codecs), imported on first use. */
+function codecs() {
+  codecsModule ??= import("./vendor/codecs.js").catch((e) => {
+    codecsModule = null;
+    throw new Error(`the page's decoders did not load (${e.message}); build them with ./build.sh wasm`);
+  });
+  return codecsModule;
+}
+
+/** Start on files whose model is `files[key]`: a compressed model is decoded on the page first, into a plain
+ * GLB for the engine; any other goes to the engine as it is. */
+async function start(name, files, key, notes = []) {
+  const used = compressionOf(files[key]);
+  if (used.length === 0) return load(name, files, notes);
+  if (!state.ready) {
+    showError("The engine is still loading; try again in a moment.");
+    return;
+  }
+  const seq = ++state.loads;
+  const kind = [...new Set(used.map((e) => COMPRESSION[e]))].join(" and ");
+  const what = `${name} is ${kind}-compressed (${used.join(", ")})`;
+  clearFor(name, notes);
+  setStatus(`${name}: decoding (${kind})…`);
+  let glb;
+  try {
+    const c = await codecs();
+    const unread = used.filter((e) => !c.SUPPORTED.includes(e));
+    if (unread.length) throw new Error(`this page's decoders read ${c.SUPPORTED.join(" and ")}, not ${unread.join(", ")}`);
+    glb = await c.decode(files, key, used);
+  } catch (e) {
+    if (seq !== state.loads) return; // another file was given meanwhile
+    $("options").disabled = false;
+    setStatus(`${name}: failed.`);
+    showError(`${what}, and it could not be decoded: ${e?.message ?? e}.`);
+    const why = "Nothing to show: the file could not be decoded (see the message above).";
+    setImage("own-layout", "own-empty", null, why);
+    setImage("layout", "layout-empty", null, why);
+    return;
+  }
+  if (seq !== state.loads) return;
+  const note = `${what}: decoded on this page; the downloaded GLB is compressed the same way.`;
+  load(name, { [key.replace(/\.(glb|gltf)$/i, "") + ".glb"]: glb }, [...notes, note], used);
+}
+
+/** The GLB of `result` to download: compressed again with the decoded file's extensions. */
+async function downloadable(result) {
+  const used = state.compression;
+  if (!used) return result.glb;
+  try {
+    result.compressed ??= await (await codecs()).encode(result.glb, used);
+    return result.compressed;
+  } catch (e) {
+    showError(`${state.name}: the new GLB could not be compressed again (${e?.message ?? e}); it is downloaded uncompressed.`);
+    return result.glb;
+  }
 }
 
 function describe(files) {
@@ -574,10 +673,11 @@ async function loadFiles(list) {
     const keep = {};
     const mainKey = (main.relPath || main.webkitRelativePath || main.name).replace(/^\/+/, "");
     for (const [k, v] of Object.entries(map)) if (k === mainKey || !/\.(glb|gltf)$/i.test(k)) keep[k] = v;
-    load(main.name, keep, [note]);
+    await start(main.name, keep, mainKey, [note]);
     return;
   }
-  load(describe(files), map);
+  const model = Object.keys(map).find((k) => /\.(glb|gltf)$/i.test(k));
+  await start(describe(files), map, model);
 }
 
 /** Every file under the dropped items (folders walked), each with `relPath` set. */
@@ -648,7 +748,7 @@ function wire() {
   // table: score every method again too (options that change the charts, which every row is built on)
   const rerun = ({ table = false } = {}) => {
     if (!state.name || !state.files) return;
-    if (!state.rows) return load(state.name, state.files, state.notes); // the first run did not finish
+    if (!state.rows) return load(state.name, state.files, state.notes, state.compression); // the first run did not finish
     showError("");
     $("options").disabled = true;
     setStatus(`${state.name}: unwrapping…`, true);
@@ -696,8 +796,11 @@ function wire() {
   });
   $("view-uv").addEventListener("change", updateView);
   $("show-seams").addEventListener("change", () => state.view?.setShowSeams($("show-seams").checked));
-  $("download-glb").addEventListener("click", () => {
-    if (state.result) download(state.result.glb, `${baseName()}.${state.result.method.replace("+", "_")}.glb`, "model/gltf-binary");
+  $("download-glb").addEventListener("click", async () => {
+    const r = state.result;
+    if (!r) return;
+    const name = `${baseName()}.${r.method.replace("+", "_")}.glb`;
+    download(await downloadable(r), name, "model/gltf-binary");
   });
   $("download-png").addEventListener("click", () => {
     if (state.result) download(state.result.png, `${baseName()}.${state.result.method.replace("+", "_")}.png`, "image/png");
