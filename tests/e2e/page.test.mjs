@@ -10,6 +10,11 @@ import path from "node:path";
 import { after, before, test } from "node:test";
 import { fileURLToPath } from "node:url";
 
+import { Format, Logger, NodeIO } from "@gltf-transform/core";
+import { ALL_EXTENSIONS } from "@gltf-transform/extensions";
+import { draco, meshopt } from "@gltf-transform/functions";
+import draco3d from "draco3dgltf";
+import { MeshoptDecoder, MeshoptEncoder } from "meshoptimizer";
 import { chromium } from "playwright-core";
 
 import { cubeGltf } from "../node/gltf.mjs";
@@ -518,5 +523,121 @@ test("cut new seams on a mesh with UVs: the options reach the worker, the table 
   assert.equal((await last()).options.reseam, false);
   assert.equal(await islands(), before.islands);
   assert.equal(await seamsOf(), before.seams);
+  assert.deepEqual(problems, []);
+});
+
+/** glTF-Transform's NodeIO with every extension and the Draco and meshopt codecs. */
+async function codecIO() {
+  await MeshoptDecoder.ready;
+  await MeshoptEncoder.ready;
+  return new NodeIO().setLogger(new Logger(Logger.Verbosity.WARN)).registerExtensions(ALL_EXTENSIONS).registerDependencies({
+    "meshopt.decoder": MeshoptDecoder,
+    "meshopt.encoder": MeshoptEncoder,
+    "draco3d.decoder": await draco3d.createDecoderModule(),
+    "draco3d.encoder": await draco3d.createEncoderModule(),
+  });
+}
+
+/** `glb` with the bytes of every Draco buffer view overwritten: a file whose Draco data cannot be decoded. */
+function breakDraco(glb) {
+  const out = Buffer.from(glb);
+  const jsonLength = out.readUInt32LE(12);
+  const json = JSON.parse(out.subarray(20, 20 + jsonLength).toString());
+  const bin = 20 + jsonLength + 8;
+  const views = json.meshes.flatMap((m) => m.primitives).map((p) => p.extensions.KHR_draco_mesh_compression.bufferView);
+  for (const v of views) {
+    const view = json.bufferViews[v];
+    out.fill(0xa5, bin + (view.byteOffset ?? 0), bin + (view.byteOffset ?? 0) + view.byteLength);
+  }
+  return out;
+}
+
+test("Draco- and meshopt-compressed GLBs are decoded on the page, unwrapped and downloaded compressed again", async (t) => {
+  assert.ok(existsSync(path.join(root, "www", "vendor", "codecs.js")), "www/vendor is not built: run ./build.sh wasm (or ./build.sh codecs)");
+  const io = await codecIO();
+  const source = new Uint8Array(readFileSync(fixture("tool_axe.glb")));
+  const { page, problems } = await openPage(t);
+  const fetched = [];
+  page.on("request", (r) => fetched.push(new URL(r.url()).pathname));
+  // a plain file goes to the engine as it is: the decoders are not even fetched
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page, "tool_axe.glb"), /done in/);
+  assert.deepEqual(fetched.filter((p) => p.startsWith("/vendor/")), [], "the decoders were loaded for a plain file");
+
+  // compressed copies, as web pipelines ship them (meshopt() also quantizes with KHR_mesh_quantization)
+  const cases = [
+    ["axe.meshopt.glb", meshopt({ encoder: MeshoptEncoder }), "EXT_meshopt_compression"],
+    ["axe.draco.glb", draco(), "KHR_draco_mesh_compression"],
+  ];
+  const esc = (s) => s.replace(/[.+]/g, "\\$&");
+  for (const [name, compress, extension] of cases) {
+    const shipped = await io.readBinary(source);
+    await shipped.transform(compress);
+    const bytes = await io.writeBinary(shipped);
+    await page.setInputFiles("#file", [{ name, mimeType: "model/gltf-binary", buffer: Buffer.from(bytes) }]);
+    const status = await waitDone(page, name);
+    assert.match(status, new RegExp(`^${esc(name)}: done in`), `${status} ${await page.locator("#error").textContent()}`);
+    assert.equal(await page.locator("#error").isHidden(), true, await page.locator("#error").textContent());
+    assert.match(await page.locator("#warnings").textContent(), new RegExp(`${esc(name)} is \\w+-compressed \\(${extension}\\): decoded on this page`));
+    assert.match(await page.locator("#charts").textContent(), /charts?, 104 triangles/);
+    const layout = await coverage(page, "#layout");
+    assert.ok(layout.fraction > 0.05 && layout.colours > 10, `${name}: new layout looks blank: ${JSON.stringify(layout)}`);
+    await page.screenshot({ path: path.join(outDir, `${name}.png`), fullPage: true });
+
+    // the download: compressed with the same extension, new UVs on every primitive, valid
+    const [download] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
+    const saved = path.join(outDir, download.suggestedFilename());
+    await download.saveAs(saved);
+    const glb = new Uint8Array(readFileSync(saved));
+    const document = await io.readBinary(glb);
+    const used = document.getRoot().listExtensionsUsed().map((e) => e.extensionName);
+    assert.ok(used.includes(extension), `${saved}: extensions ${used}`);
+    const prims = document.getRoot().listMeshes().flatMap((m) => m.listPrimitives());
+    assert.ok(prims.length > 0 && prims.every((p) => p.getAttribute("TEXCOORD_0")), `${saved}: a primitive without TEXCOORD_0`);
+    const report = await validator.validateBytes(glb, { maxIssues: 0 });
+    const serious = report.issues.messages.filter((m) => m.severity <= 1);
+    assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, `${saved}: ${JSON.stringify(serious, null, 1)}`);
+  }
+  assert.ok(fetched.includes("/vendor/codecs.js"));
+
+  // a Draco-compressed .gltf with its .bin (and images) beside it
+  const gltfCopy = await io.readBinary(source);
+  await gltfCopy.transform(draco());
+  const { json, resources } = await io.writeJSON(gltfCopy, { format: Format.GLTF, basename: "axe_draco" });
+  await page.setInputFiles("#file", [
+    { name: "axe_draco.gltf", mimeType: "model/gltf+json", buffer: Buffer.from(JSON.stringify(json)) },
+    ...Object.entries(resources).map(([uri, bytes]) => ({ name: uri, mimeType: "application/octet-stream", buffer: Buffer.from(bytes) })),
+  ]);
+  assert.match(await waitDone(page, "axe_draco.gltf"), /^axe_draco\.gltf: done in/, await page.locator("#error").textContent());
+  assert.match(await page.locator("#charts").textContent(), /charts?, 104 triangles/);
+  const [gltfDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
+  assert.equal(gltfDownload.suggestedFilename(), "axe_draco.model_rectify.glb");
+  const gltfSaved = path.join(outDir, gltfDownload.suggestedFilename());
+  await gltfDownload.saveAs(gltfSaved);
+  const fromGltf = await io.readBinary(new Uint8Array(readFileSync(gltfSaved)));
+  assert.ok(fromGltf.getRoot().listExtensionsUsed().some((e) => e.extensionName === "KHR_draco_mesh_compression"));
+
+  // KHR_meshopt_compression: glTF-Transform does not read it yet, and the page says so
+  const meshoptCopy = await io.readBinary(source);
+  await meshoptCopy.transform(meshopt({ encoder: MeshoptEncoder }));
+  const khr = Buffer.from(Buffer.from(await io.writeBinary(meshoptCopy)).toString("latin1")
+    .replaceAll("EXT_meshopt_compression", "KHR_meshopt_compression"), "latin1");
+  await page.setInputFiles("#file", [{ name: "axe.khr.glb", mimeType: "model/gltf-binary", buffer: khr }]);
+  assert.match(await waitDone(page, "axe.khr.glb"), /^axe\.khr\.glb: failed/);
+  assert.match(await page.locator("#error").textContent(), /^axe\.khr\.glb is meshopt-compressed \(KHR_meshopt_compression\), and it could not be decoded: this page's decoders read KHR_draco_mesh_compression and EXT_meshopt_compression, not KHR_meshopt_compression\.$/);
+
+  // Draco data that cannot be decoded: the page names the file, and the next file still works
+  const dracoCopy = await io.readBinary(source);
+  await dracoCopy.transform(draco());
+  const broken = breakDraco(await io.writeBinary(dracoCopy));
+  await page.setInputFiles("#file", [{ name: "broken.draco.glb", mimeType: "model/gltf-binary", buffer: broken }]);
+  assert.match(await waitDone(page, "broken.draco.glb"), /^broken\.draco\.glb: failed/);
+  assert.match(await page.locator("#error").textContent(),
+    /^broken\.draco\.glb is Draco-compressed \(KHR_draco_mesh_compression\), and it could not be decoded: ./);
+  assert.match(await page.locator("#layout-empty").textContent(), /could not be decoded/);
+  await page.screenshot({ path: path.join(outDir, "error-draco.png"), fullPage: true });
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page, "tool_axe.glb"), /tool_axe\.glb: done in/);
+  assert.equal(await page.locator("#error").isHidden(), true);
   assert.deepEqual(problems, []);
 });
