@@ -486,11 +486,17 @@ JSON
 
 # a real client: a temporary project installs the tarball beside three, glTF-Transform and the meshopt and
 # Draco codecs from the registry, runs the package's examples (every entry point, compressed inputs) and
-# validates the GLBs they write
+# validates the GLBs they write. Every ```js snippet of the package's README must be part of the example it
+# names (tests/js/readme-snippets.mjs), so running the examples runs the snippets.
+PACKAGE_EXAMPLES=(arrays three gltf-transform compressed) # the examples package_check runs
 package_check() {
-    local tarball="$1" tmp fixture
+    local tarball="$1" tmp fixture f
     tmp="$(mktemp -d)"
     fixture="$ROOT/tests/fixtures/tool_axe.glb"
+    for f in "$TARGET_DIR/package/dreamuv/examples"/*.mjs; do
+        [[ " ${PACKAGE_EXAMPLES[*]} " == *" $(basename "$f" .mjs) "* ]] || die "$(basename "$f") is not run by the package check (PACKAGE_EXAMPLES)"
+    done
+    run node "$ROOT/tests/js/readme-snippets.mjs" "$TARGET_DIR/package/dreamuv/README.md" "$TARGET_DIR/package/dreamuv/examples"
     say "real client in $tmp: npm install $(basename "$tarball") three, glTF-Transform, meshoptimizer, draco3dgltf"
     (cd "$tmp" && npm init -y >/dev/null && npm install --no-audit --no-fund --silent "$tarball" three \
         @gltf-transform/core @gltf-transform/extensions @gltf-transform/functions draco3dgltf meshoptimizer)

@@ -6,7 +6,7 @@ import { unwrap } from "dreamuv/gltf-transform";
 const [input, output] = process.argv.slice(2);
 const io = new NodeIO();
 const document = await io.readBinary(new Uint8Array(await readFile(input)));
-await document.transform(unwrap({ texcoord: 0, overwrite: true, groupBy: "mesh", method: "lscm+rectify" }));
+await document.transform(unwrap({ texcoord: 0, overwrite: true, groupBy: "mesh" }));
 await writeFile(output, await io.writeBinary(document));
 const prims = document.getRoot().listMeshes().flatMap((m) => m.listPrimitives());
 console.log(`${prims.length} primitive(s) unwrapped into ${output}`);
