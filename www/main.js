@@ -11,6 +11,9 @@ const SAMPLES = [
 ];
 const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", abf: "ABF++", "lscm+rectify": "LSCM + rectify", "lscm+straighten": "LSCM + learned straightening", model: "learned model", "model+rectify": "learned model + rectify" };
 const LEARNED = new Set(["model", "model+rectify"]);
+const STRAIGHTEN = "lscm+straighten"; // the method the straightening options are for
+/** The straightening options as the engine names them, with the page's labels (for its error messages). */
+const STRAIGHTEN_LABELS = { threshold: "threshold", max_distortion: "max distortion", attempts: "attempts" };
 const CANDIDATES = 4; // layouts in the strip
 const STAGE_LABELS = {
   parse: "reading the file",
@@ -135,10 +138,18 @@ function options() {
     return Number.isFinite(v) && $(id).value !== "" ? v : fallback;
   };
   const d = state.defaults;
+  const s = d.straighten ?? {};
   return {
     ...d,
     method: $("method").value || d.method,
-    pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)), stack: $("stack").checked },
+    pack: { ...d.pack, padding: num("padding", d.pack.padding), resolution: Math.round(num("resolution", d.pack.resolution)), stack: $("stack").checked, shapes: $("shapes").checked },
+    // empty = the engine's defaults; a count is a whole number (below 1 the engine refuses it, naming it)
+    straighten: {
+      ...s,
+      threshold: num("straighten-threshold", s.threshold ?? 0),
+      max_distortion: num("straighten-max-distortion", s.max_distortion ?? 1.5),
+      attempts: Math.max(0, Math.round(num("straighten-attempts", s.attempts ?? 4))),
+    },
     uv_target: $("uv-target").value,
     reseam: $("reseam").checked,
     seams: { ...d.seams, mode: $("seam-mode").value },
@@ -157,6 +168,11 @@ function syncSeamControls() {
     ? "This mesh has no UVs of its own: new seams are always cut"
     : "Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams)";
   $("seam-mode").disabled = !box.checked;
+}
+
+/** The straightening options apply to one method: enabled only while it is chosen. */
+function syncStraightenControls() {
+  $("straighten").disabled = $("method").value !== STRAIGHTEN;
 }
 
 /** Whether `opts` cut new seams with the learned seam model (for the hint when that fails). */
@@ -381,8 +397,12 @@ function onMessage(msg) {
           "with your file; the engine was restarted, so you can try again or try another file.");
         restartWorker(`${state.name}: the engine failed.`);
       } else {
-        const hint = learnedSeams(options()) && /seam/i.test(msg.message)
-          ? ' (the learned seams failed: "seams: heuristic" cuts them by the rules instead)' : "";
+        const opts = options();
+        const refused = /^invalid option (\w+)/.exec(msg.message)?.[1];
+        const hint = learnedSeams(opts) && /seam/i.test(msg.message)
+          ? ' (the learned seams failed: "seams: heuristic" cuts them by the rules instead)'
+          : opts.method === STRAIGHTEN && Object.hasOwn(STRAIGHTEN_LABELS, refused)
+            ? ` (the learned straightening's "${STRAIGHTEN_LABELS[refused]}")` : "";
         showError(`${state.name}: ${msg.message}${hint}`);
       }
       if (!state.result) {
@@ -421,6 +441,11 @@ function onReady(msg) {
     $("padding").value = msg.defaults.pack.padding;
     $("resolution").value = msg.defaults.pack.resolution;
     $("stack").checked = msg.defaults.pack.stack;
+    $("shapes").checked = msg.defaults.pack.shapes ?? true;
+    const s = msg.defaults.straighten ?? {};
+    if (s.max_distortion !== undefined) $("straighten-max-distortion").placeholder = String(s.max_distortion);
+    if (s.attempts !== undefined) $("straighten-attempts").placeholder = String(s.attempts);
+    syncStraightenControls();
     state.reseam = !!msg.defaults.reseam;
     syncSeamControls();
   }
@@ -756,7 +781,11 @@ function wire() {
   };
   $("run").addEventListener("click", () => rerun());
   $("cancel").addEventListener("click", cancel);
-  $("method").addEventListener("change", () => { highlightRow(); updateSampling(); rerun(); });
+  $("method").addEventListener("change", () => { highlightRow(); updateSampling(); syncStraightenControls(); rerun(); });
+  // the straightening options change only their method's layout (its row is updated from its unwrap)
+  for (const id of ["straighten-threshold", "straighten-max-distortion", "straighten-attempts"]) {
+    $(id).addEventListener("change", () => rerun());
+  }
   // the seams make the charts every method flattens: the whole table is scored again
   $("reseam").addEventListener("change", () => {
     state.reseam = $("reseam").checked;
@@ -765,13 +794,15 @@ function wire() {
   });
   $("seam-mode").addEventListener("change", () => rerun({ table: true }));
   // packing options alone: pack the shown layout's islands again, without flattening them again
-  $("stack").addEventListener("change", () => {
+  const repack = () => {
     if (!state.rows || !state.result || state.result !== state.lastUnwrap) return rerun();
     showError("");
     $("options").disabled = true;
     setStatus(`${state.name}: packing again…`, true);
     request("repack", { options: options(), render: renderOptions() });
-  });
+  };
+  $("stack").addEventListener("change", repack);
+  $("shapes").addEventListener("change", repack);
   // the model is generative: another seed at a non-zero temperature is another plausible layout
   $("sample-again").addEventListener("click", () => {
     if (!state.name || !state.rows) return;

@@ -111,7 +111,7 @@ const ops = {
       send(id, "table", { rows });
     }
   },
-  // new packing options only (padding, stack copies): the last unwrap's islands are packed again
+  // new packing options only (stack copies, pack by shape): the last unwrap's islands are packed again
   repack(id, msg) {
     const progress = (p) => send(id, "progress", { ...p });
     const out = unwrapper.repack(msg.options, progress);
