@@ -175,6 +175,18 @@ async function seamPixels(page) {
   });
 }
 
+/** A sample of the new layout's pixels as a string. */
+async function layoutPixels(page) {
+  return page.evaluate(async () => {
+    const img = document.getElementById("layout");
+    await img.decode();
+    const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
+    const ctx = c.getContext("2d");
+    ctx.drawImage(img, 0, 0);
+    return [...ctx.getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 97 === 0).join(",");
+  });
+}
+
 async function metricsTable(page) {
   return page.$$eval("#metrics tbody tr", (rows) =>
     rows.map((tr) => ({
@@ -523,6 +535,97 @@ test("cut new seams on a mesh with UVs: the options reach the worker, the table 
   assert.equal((await last()).options.reseam, false);
   assert.equal(await islands(), before.islands);
   assert.equal(await seamsOf(), before.seams);
+  assert.deepEqual(problems, []);
+});
+
+test("pack by shape and the learned straightening's options reach the engine; a refused value is named", async (t) => {
+  const { page, problems } = await openPage(t);
+  // what the page asks the worker, options included
+  await page.evaluate(() => {
+    window.sent = [];
+    const post = Worker.prototype.postMessage;
+    Worker.prototype.postMessage = function (m, transfer) {
+      window.sent.push(JSON.parse(JSON.stringify({ op: m.op, options: m.options })));
+      return post.call(this, m, transfer);
+    };
+  });
+  const last = () => page.evaluate(() => window.sent.at(-1));
+  // a typed value counts once it is committed (the field left), as a user does it
+  const enter = async (selector, value) => {
+    await page.fill(selector, value);
+    await page.press(selector, "Tab");
+  };
+  const chosenCells = async () => (await metricsTable(page)).find((r) => r.chosen).cells.slice(0, 7).join(" ");
+
+  // the straightening options belong to their method: off for the others
+  const straightenOff = () => page.locator("#straighten-threshold").isDisabled();
+  assert.equal(await straightenOff(), true, "the straightening options are on for the learned model");
+  await page.selectOption("#method", "lscm+straighten");
+  assert.equal(await straightenOff(), false);
+  assert.equal(await page.locator("#straighten-max-distortion").getAttribute("placeholder"), "1.5");
+  assert.equal(await page.locator("#straighten-attempts").getAttribute("placeholder"), "4");
+  await page.setInputFiles("#file", fixture("tool_axe.glb"));
+  assert.match(await waitDone(page, "tool_axe.glb"), /done in/);
+  assert.equal((await metricsTable(page)).find((r) => r.chosen)?.method, "lscm+straighten");
+  // empty fields: the engine's defaults
+  assert.deepEqual((await last()).options.straighten, { threshold: 0, max_distortion: 1.5, attempts: 4 });
+  const straightened = { cells: await chosenCells(), pixels: await layoutPixels(page) };
+
+  // a threshold few edges reach: fewer runs are straightened, another layout
+  await enter("#straighten-threshold", "0.99");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal((await last()).op, "unwrap");
+  assert.equal((await last()).options.straighten.threshold, 0.99);
+  assert.notEqual(await chosenCells(), straightened.cells, "a threshold of 0.99 changed nothing");
+  assert.notEqual(await layoutPixels(page), straightened.pixels);
+  // emptied again: the model's own threshold, the first layout
+  await enter("#straighten-threshold", "");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal(await chosenCells(), straightened.cells);
+
+  // values the engine refuses: the message names the option, and the next valid value unwraps again
+  for (const [selector, bad, name, label, good] of [
+    ["#straighten-max-distortion", "0.5", "max_distortion", "max distortion", "1.5"],
+    ["#straighten-attempts", "0", "attempts", "attempts", "2"],
+  ]) {
+    await enter(selector, bad);
+    assert.match(await waitDone(page), /tool_axe\.glb: failed/);
+    assert.equal(await page.locator("#error").isVisible(), true);
+    assert.match(await page.locator("#error").textContent(),
+      new RegExp(`^tool_axe\\.glb: invalid option ${name}: must be at least 1 \\(the learned straightening's "${label}"\\)$`));
+    assert.equal(await page.locator(selector).isDisabled(), false, "the options stay usable after a refused value");
+    await page.screenshot({ path: path.join(outDir, `axe-straighten-${name}.png`), fullPage: true });
+    await enter(selector, good);
+    assert.match(await waitDone(page), /tool_axe\.glb: done in/);
+    assert.equal(await page.locator("#error").isHidden(), true, await page.locator("#error").textContent());
+    assert.equal((await last()).options.straighten[name], Number(good));
+  }
+  await page.selectOption("#method", "lscm+align");
+  assert.equal(await straightenOff(), true);
+  assert.match(await waitDone(page), /done in/);
+
+  // pack by shape (on by default): off packs the same islands again by their boxes, which leaves more gaps
+  // on the bixie; on again restores the layout
+  assert.equal(await page.locator("#shapes").isChecked(), true);
+  await page.setInputFiles("#file", fixture("han_bixie.glb"));
+  assert.match(await waitDone(page, "han_bixie.glb"), /done in/);
+  assert.equal((await last()).options.pack.shapes, true);
+  const packOf = async () => Number(/pack (\d+\.\d+)/.exec(await page.locator("#status").textContent())[1]);
+  const shaped = { pack: await packOf(), pixels: await layoutPixels(page), cells: await chosenCells() };
+  await page.click("#shapes");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal((await last()).op, "repack");
+  assert.equal((await last()).options.pack.shapes, false);
+  const boxes = { pack: await packOf(), pixels: await layoutPixels(page) };
+  assert.notEqual(boxes.pixels, shaped.pixels, "packing by boxes changed nothing");
+  assert.ok(boxes.pack < shaped.pack, `by boxes ${boxes.pack}, by shape ${shaped.pack}`);
+  await page.screenshot({ path: path.join(outDir, "bixie-boxes.png"), fullPage: true });
+  await page.click("#shapes");
+  assert.match(await waitDone(page), /done in/);
+  assert.equal((await last()).options.pack.shapes, true);
+  assert.equal(await packOf(), shaped.pack);
+  assert.equal(await layoutPixels(page), shaped.pixels);
+  assert.equal(await chosenCells(), shaped.cells);
   assert.deepEqual(problems, []);
 });
 
