@@ -3,6 +3,9 @@
 //!
 //! - [`solve`]: real systems, sparse Cholesky (SPD) or sparse LU (general).
 //! - [`solve_hermitian`]: complex Hermitian positive definite systems (LSCM in complex form).
+//! - Systems of at most [`DENSE_MAX`] unknowns (most charts of a game mesh are that small) go to faer's dense
+//!   Cholesky or LU instead: there the sparse path's ordering and symbolic analysis cost more than the
+//!   factorization itself. Same matrix, same right-hand sides; the solution differs by rounding only.
 //! - [`solve_preconditioned`]: a non-symmetric system close to a symmetric one (mean-value Laplacians):
 //!   BiCGSTAB preconditioned by the Cholesky factor of the symmetric one, with sparse LU as the fallback.
 
@@ -11,6 +14,31 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{c64, Mat, Side};
 
 use crate::{Error, Result};
+
+/// Systems with at most this many unknowns are factorized densely.
+pub(crate) const DENSE_MAX: usize = 64;
+
+/// The `n x n` matrix of `triplets` (duplicates summed) as a dense one; with `lower`, only the entries with
+/// `row >= col`, as the sparse Cholesky of the lower triangle reads them.
+fn dense<T: faer::traits::ComplexField + Copy + std::ops::AddAssign>(
+    n: usize,
+    triplets: &[Triplet<u32, u32, T>],
+    lower: bool,
+) -> Result<Mat<T>> {
+    let mut a = Mat::<T>::zeros(n, n);
+    for t in triplets {
+        let (i, j) = (t.row as usize, t.col as usize);
+        if i >= n || j >= n {
+            return Err(Error::Solver(format!(
+                "sparse assembly: entry ({i}, {j}) outside {n} x {n}"
+            )));
+        }
+        if !lower || i >= j {
+            a[(i, j)] += t.val;
+        }
+    }
+    Ok(a)
+}
 
 /// Which factorization to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,9 +66,21 @@ pub(crate) fn solve(
             "sparse solve: right-hand side length".into(),
         ));
     }
+    let mut b = Mat::<f64>::from_fn(n, rhs.len(), |i, j| rhs[j][i]);
+    if n <= DENSE_MAX {
+        match factor {
+            Factor::Cholesky => dense(n, triplets, true)?
+                .llt(Side::Lower)
+                .map_err(|e| Error::Solver(format!("dense Cholesky: {e:?}")))?
+                .solve_in_place(b.as_mut()),
+            Factor::Lu => dense(n, triplets, false)?
+                .partial_piv_lu()
+                .solve_in_place(b.as_mut()),
+        }
+        return finite_columns(&b, rhs.len());
+    }
     let a = SparseColMat::<u32, f64>::try_new_from_triplets(n, n, triplets)
         .map_err(|e| Error::Solver(format!("sparse assembly: {e:?}")))?;
-    let mut b = Mat::<f64>::from_fn(n, rhs.len(), |i, j| rhs[j][i]);
     match factor {
         Factor::Cholesky => {
             let llt = a
@@ -55,8 +95,13 @@ pub(crate) fn solve(
             lu.solve_in_place(b.as_mut());
         }
     }
-    let out: Vec<Vec<f64>> = (0..rhs.len())
-        .map(|j| (0..n).map(|i| b[(i, j)]).collect())
+    finite_columns(&b, rhs.len())
+}
+
+/// The `k` columns of `b`, or an error when a value is not finite.
+fn finite_columns(b: &Mat<f64>, k: usize) -> Result<Vec<Vec<f64>>> {
+    let out: Vec<Vec<f64>> = (0..k)
+        .map(|j| (0..b.nrows()).map(|i| b[(i, j)]).collect())
         .collect();
     if out.iter().flatten().any(|x| !x.is_finite()) {
         return Err(Error::Solver(
@@ -80,13 +125,19 @@ pub(crate) fn solve_hermitian(
             "sparse solve: right-hand side length".into(),
         ));
     }
-    let a = SparseColMat::<u32, c64>::try_new_from_triplets(n, n, lower)
-        .map_err(|e| Error::Solver(format!("sparse assembly: {e:?}")))?;
-    let llt = a
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| Error::Solver(format!("sparse Cholesky: {e:?}")))?;
     let mut b = Mat::<c64>::from_fn(n, 1, |i, _| rhs[i]);
-    llt.solve_in_place(b.as_mut());
+    if n <= DENSE_MAX {
+        dense(n, lower, true)?
+            .llt(Side::Lower)
+            .map_err(|e| Error::Solver(format!("dense Cholesky: {e:?}")))?
+            .solve_in_place(b.as_mut());
+    } else {
+        let a = SparseColMat::<u32, c64>::try_new_from_triplets(n, n, lower)
+            .map_err(|e| Error::Solver(format!("sparse assembly: {e:?}")))?;
+        a.sp_cholesky(Side::Lower)
+            .map_err(|e| Error::Solver(format!("sparse Cholesky: {e:?}")))?
+            .solve_in_place(b.as_mut());
+    }
     let out: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
     if out.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
         return Err(Error::Solver(
@@ -324,5 +375,48 @@ mod tests {
         let z = solve_hermitian(2, &h, &[c64::new(1.0, 0.0), c64::new(0.0, 0.0)]).unwrap();
         assert!((z[0] - c64::new(2.0 / 3.0, 0.0)).norm() < 1e-12);
         assert!((z[1] - c64::new(0.0, -1.0 / 3.0)).norm() < 1e-12, "{z:?}");
+    }
+
+    /// A tridiagonal system with a known solution, below and above [`DENSE_MAX`] unknowns (the dense and
+    /// the sparse path), through every factorization.
+    #[test]
+    fn both_paths_solve_a_tridiagonal_system() {
+        for n in [DENSE_MAX / 2, DENSE_MAX, DENSE_MAX + 1, 3 * DENSE_MAX] {
+            let x: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 * 0.25).collect();
+            let at = |i: usize| x.get(i).copied().unwrap_or(0.0);
+            let b: Vec<f64> = (0..n)
+                .map(|i| 3.0 * x[i] - at(i + 1) - i.checked_sub(1).map_or(0.0, at))
+                .collect();
+            let mut full = Vec::new();
+            for i in 0..n {
+                full.push(Triplet::new(i as u32, i as u32, 3.0));
+                if i + 1 < n {
+                    full.push(Triplet::new(i as u32 + 1, i as u32, -1.0));
+                    full.push(Triplet::new(i as u32, i as u32 + 1, -1.0));
+                }
+            }
+            for f in [Factor::Cholesky, Factor::Lu] {
+                let got = solve(n, &full, &[b.clone()], f).unwrap();
+                let err = got[0]
+                    .iter()
+                    .zip(&x)
+                    .map(|(g, e)| (g - e).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-10, "n {n} {f:?}: {err}");
+            }
+            let lower: Vec<_> = full
+                .iter()
+                .filter(|t| t.row >= t.col)
+                .map(|t| Triplet::new(t.row, t.col, c64::new(t.val, 0.0)))
+                .collect();
+            let rhs: Vec<c64> = b.iter().map(|&v| c64::new(v, -v)).collect();
+            let z = solve_hermitian(n, &lower, &rhs).unwrap();
+            for (zi, &xi) in z.iter().zip(&x) {
+                assert!(
+                    (zi - c64::new(xi, -xi)).norm() < 1e-10,
+                    "n {n}: {zi:?} vs {xi}"
+                );
+            }
+        }
     }
 }
