@@ -10,8 +10,10 @@
 //! each go to their lowest position (then leftmost) over their four quarter turns, in squares a little
 //! below the skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search
 //! steps); the smallest square that held them all is kept. Searches reuse what earlier ones learned: a
-//! shape goes on from where the last search for that shape stopped (the grid only fills up), and no search
-//! starts below the lowest row where one padded cell fits. Islands that fill their boxes are left to the
+//! shape goes on from where the last search for that shape stopped (the grid only fills up), no search
+//! starts below the lowest row where one padded cell fits, and a smaller square takes the placements of
+//! the last square that held everything for as long as they lie inside it (the same positions a search
+//! would find there). Islands that fill their boxes are left to the
 //! skyline ([`RECTANGLES`]).
 
 use glam::{DVec2, Vec2};
@@ -108,53 +110,79 @@ impl Cells {
     /// `cell`: every closed cell, grown by [`MARGIN`], that a triangle meets (row by row: the triangle's
     /// extent within the cell row's band); an island without usable triangles: the cells of its points.
     fn new(uv: &[Vec2], triangles: &[[u32; 3]], size: Vec2, cell: f64) -> Cells {
-        let cw = ((size.x as f64 / cell + MARGIN).floor() as i32 + 1).max(1);
-        let ch = ((size.y as f64 / cell + MARGIN).floor() as i32 + 1).max(1);
-        let mut rows = vec![Row::new(); ch as usize];
+        let cw = (floor_i(size.x as f64 / cell + MARGIN) + 1).max(1);
+        let ch = (floor_i(size.y as f64 / cell + MARGIN) + 1).max(1);
         let at = |p: Vec2| p.as_dvec2() / cell;
         let cells_of = |lo: f64, hi: f64| {
-            let i0 = ((lo - 1.0 - MARGIN).ceil() as i32).clamp(0, cw - 1);
-            let i1 = ((hi + MARGIN).floor() as i32).clamp(0, cw - 1);
+            let i0 = ceil_i(lo - 1.0 - MARGIN).clamp(0, cw - 1);
+            let i1 = floor_i(hi + MARGIN).clamp(0, cw - 1);
             (i0, i1 - i0 + 1)
         };
-        let mut any = false;
+        // the spans of every row, unsorted, tagged with their row
+        let mut spans: Vec<(i32, (i32, i32))> = Vec::with_capacity(triangles.len() * 4);
         for tri in triangles {
-            let Some(t) = tri
-                .iter()
-                .map(|&v| uv.get(v as usize).map(|&p| at(p)))
-                .collect::<Option<Vec<DVec2>>>()
+            let [Some(a), Some(b), Some(c)] = tri.map(|v| uv.get(v as usize).map(|&p| at(p)))
             else {
                 continue;
             };
-            let t = [t[0], t[1], t[2]];
+            let t = [a, b, c];
             let ymin = t[0].y.min(t[1].y).min(t[2].y);
             let ymax = t[0].y.max(t[1].y).max(t[2].y);
-            let j0 = ((ymin - 1.0 - MARGIN).ceil() as i32).clamp(0, ch - 1);
-            let j1 = ((ymax + MARGIN).floor() as i32).clamp(0, ch - 1);
+            let j0 = ceil_i(ymin - 1.0 - MARGIN).clamp(0, ch - 1);
+            let j1 = floor_i(ymax + MARGIN).clamp(0, ch - 1);
             for j in j0..=j1 {
                 if let Some((lo, hi)) = band_extent(&t, j as f64 - MARGIN, j as f64 + 1.0 + MARGIN)
                 {
-                    rows[j as usize].push(cells_of(lo, hi));
-                    any = true;
+                    spans.push((j, cells_of(lo, hi)));
                 }
             }
         }
-        if !any {
+        if spans.is_empty() {
             for &p in uv {
                 let q = at(p);
-                let j = (q.y.floor() as i32).clamp(0, ch - 1);
-                rows[j as usize].push(cells_of(q.x, q.x));
+                spans.push((floor_i(q.y).clamp(0, ch - 1), cells_of(q.x, q.x)));
             }
         }
-        let mut merged = Rows::default();
-        for mut row in rows {
-            merged.push_merged(&mut row);
+        // grouped by row (a counting sort), then each row merged
+        let mut start = vec![0u32; ch as usize + 1];
+        for &(j, _) in &spans {
+            start[j as usize + 1] += 1;
         }
-        Cells {
-            w: cw,
-            h: ch,
-            rows: merged,
+        for j in 0..ch as usize {
+            start[j + 1] += start[j];
         }
+        let mut fill = start.clone();
+        let mut by_row = vec![(0, 0); spans.len()];
+        for &(j, span) in &spans {
+            by_row[fill[j as usize] as usize] = span;
+            fill[j as usize] += 1;
+        }
+        let mut rows = Rows::default();
+        for j in 0..ch as usize {
+            rows.push_merged(&mut by_row[start[j] as usize..start[j + 1] as usize]);
+        }
+        Cells { w: cw, h: ch, rows }
+    }
+}
+
+/// `x.floor()` as an integer, for values well inside `i32`'s range (saturating outside it), without a libm
+/// call.
+fn floor_i(x: f64) -> i32 {
+    let i = x as i32;
+    if (i as f64) > x {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
+}
+
+/// `x.ceil()` as an integer, as [`floor_i`].
+fn ceil_i(x: f64) -> i32 {
+    let i = x as i32;
+    if (i as f64) < x {
+        i.saturating_add(1)
+    } else {
+        i
     }
 }
 
@@ -251,7 +279,7 @@ impl Rows {
     }
 
     /// Push the spans of `buf` (any order, overlapping or adjacent) merged into sorted disjoint ones.
-    fn push_merged(&mut self, buf: &mut Row) {
+    fn push_merged(&mut self, buf: &mut [(i32, i32)]) {
         crate::sort::sort(buf);
         let start = self.spans.len();
         for &(a, len) in buf.iter() {
@@ -429,7 +457,10 @@ enum Attempt {
 }
 
 /// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square on
-/// `grid` (reset here); `square` is the padded footprint of one cell.
+/// `grid` (reset here); `square` is the padded footprint of one cell. `larger` is the placement of an
+/// attempt that held every island in a larger square: its islands are taken as they were, in order, for as
+/// long as each lies inside this square, since with the same islands before it an island's lowest position
+/// over its turns is the same in any square that holds it (a smaller square only removes positions).
 fn attempt(
     grid: &mut Grid,
     feet: &[Vec<Footprint>],
@@ -437,17 +468,32 @@ fn attempt(
     side: i32,
     shapes: usize,
     square: &Footprint,
+    larger: Option<&[(i32, i32, usize)]>,
 ) -> Attempt {
     grid.reset(side);
     let mut at = vec![(0, 0, 0); feet.len()];
     let mut used = 0;
+    let mut taken = 0;
+    if let Some(larger) = larger {
+        for &i in order {
+            let (x, y, k) = larger[i];
+            let f = &feet[i][k];
+            if x + f.w > side || y + f.h > side {
+                break;
+            }
+            grid.place(f, x, y);
+            at[i] = (x, y, k);
+            used = used.max(y + f.h).max(x + f.w);
+            taken += 1;
+        }
+    }
     // per shape, the first position not yet known not to fit: the grid only fills up, so a search for a
     // shape goes on from where the last one for that shape stopped
     let mut from = vec![(0i32, 0i32); shapes];
     // every footprint holds the padded square of one cell in its lowest row, so no footprint fits lower
     // than the lowest row in which that square fits
     let mut floor = (0, 0);
-    for &i in order {
+    for &i in &order[taken..] {
         floor = match grid.lowest(square, side, floor) {
             Ok(p) => p,
             Err(Some(_)) => return Attempt::Miss,
@@ -597,7 +643,8 @@ pub(super) fn place(
         if next <= lo || next >= hi || hi - lo <= (hi / 100).max(1) {
             break;
         }
-        match attempt(&mut grid, &feet, &by_area, next, shapes, &square) {
+        let larger = best.as_ref().map(|b| b.0.as_slice());
+        match attempt(&mut grid, &feet, &by_area, next, shapes, &square, larger) {
             Attempt::Fit(at, used) => {
                 hi = used.min(next);
                 best = Some((at, used));
