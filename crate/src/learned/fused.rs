@@ -52,12 +52,48 @@ pub struct Fused {
 }
 
 fn silu(x: f32) -> f32 {
-    x / (1.0 + (-x).exp())
+    x / (1.0 + exp(-x))
 }
 
-/// GELU with the exact error function, as candle's `gelu_erf` (which calls the same `libm::erff`).
+/// GELU with the error function, as candle's `gelu_erf` ([`erf`] in place of `libm::erff`: within 1e-6).
 fn gelu_erf(x: f32) -> f32 {
-    (libm::erff(x * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * x
+    (erf(x * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * x
+}
+
+/// `e^x` in f32 without branches, so that loops over activations vectorise: `2^k e^r` with
+/// `k = round(x / ln 2)` and `r = x - k ln 2` (ln 2 in two parts, so `r` is exact to f32), `e^r` by its
+/// Taylor series to degree 7 (`|r| <= ln 2 / 2`). Relative error within 3e-7 of `f32::exp`; `x` is clamped
+/// to `[-87, 88]` (below, the result is the smallest normal value's order instead of a subnormal or zero,
+/// which no use here can tell apart), NaN stays NaN.
+#[inline]
+pub(crate) fn exp(x: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // adding and subtracting 1.5 * 2^23 rounds to the nearest integer (ties to even) for |v| < 2^22
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let k = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    let r = x - k * LN2_HI - k * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r / 5040.0))))));
+    p * f32::from_bits(((k as i32 + 127) as u32) << 23)
+}
+
+/// The error function in f32 (Abramowitz and Stegun 7.1.26: `1 - poly(t) e^{-x^2}`, `t = 1 / (1 + p|x|)`,
+/// odd in `x`), with [`exp`]: absolute error within 1e-6 of `libm::erff` (the formula's own 1.5e-7 and
+/// f32 rounding).
+#[inline]
+pub(crate) fn erf(x: f32) -> f32 {
+    let a = x.abs();
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    let poly = t
+        * (0.254_829_6
+            + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))));
+    let y = 1.0 - poly * exp(-a * a);
+    y.copysign(x)
 }
 
 /// Layer norm of one row without affine parameters, as `model::norm`.
@@ -239,7 +275,7 @@ impl Fused {
                 let shift = logit.iter().copied().fold(f32::NEG_INFINITY, f32::max);
                 let mut den = 0f32;
                 for s in 0..k {
-                    logit[s] = (logit[s] - shift).exp() * d.mask[v * k + s];
+                    logit[s] = exp(logit[s] - shift) * d.mask[v * k + s];
                     den += logit[s];
                 }
                 let den = den + 1e-9;
@@ -310,7 +346,7 @@ impl VelocityField for Fused {
         let mut den = vec![0f32; charts];
         let mut num = vec![0f32; charts * w];
         for v in 0..n {
-            let a = (s[v] - shift).exp();
+            let a = exp(s[v] - shift);
             let ch = d.chart[v] as usize;
             den[ch] += a;
             num[ch * w..(ch + 1) * w]
@@ -349,5 +385,28 @@ impl VelocityField for Fused {
             }
         }
         Ok(vel)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{erf, exp};
+
+    #[test]
+    fn exp_and_erf_follow_the_library_functions() {
+        let (mut worst_exp, mut worst_erf) = (0f32, 0f32);
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 4.35e-4; // -87 .. 87
+            let want = x.exp();
+            worst_exp = worst_exp.max(((exp(x) - want) / want).abs());
+            let y = i as f32 * 3e-5; // -6 .. 6
+            worst_erf = worst_erf.max((erf(y) - libm::erff(y)).abs());
+        }
+        assert!(worst_exp < 3e-7, "exp: relative error {worst_exp}");
+        assert!(worst_erf < 1e-6, "erf: absolute error {worst_erf}");
+        assert_eq!(erf(0.0), 0.0);
+        assert_eq!(erf(-10.0), -1.0);
+        assert!(exp(f32::NAN).is_nan() && erf(f32::NAN).is_nan());
+        assert!(exp(-1000.0) < 1e-37 && exp(-1000.0) >= 0.0);
     }
 }
