@@ -174,43 +174,39 @@ pub fn evaluate_mesh_with(
                     None => true,
                 })
                 .collect();
-            // One deterministic set of samples (aligned, not rectified) serves every learned method; a
-            // rectifying one rectifies it afterwards.
-            let mut learned: Vec<Option<Result<(Vec<glam::Vec2>, bool)>>> = vec![None; kept.len()];
-            if opts.methods.iter().any(|m| m.is_learned()) {
+            // Each learned method flattens the kept charts as the product does (its boundary stage and the
+            // sample's validity and distortion checks inside the sampler's loop); the samples are
+            // deterministic, so every learned method starts from the same ones.
+            let mut learned: Vec<(Method, Vec<Result<(Vec<glam::Vec2>, bool)>>)> = Vec::new();
+            for &method in opts.methods.iter().filter(|m| m.is_learned()) {
                 let Some((net, sample)) = model else {
                     return Err(crate::Error::InvalidOption {
                         name: "method",
                         reason: "model needs weights (--weights)".into(),
                     });
                 };
-                learned = unwrap::flatten_charts_model(
+                if learned.iter().any(|(m, _)| *m == method) {
+                    continue;
+                }
+                let out = unwrap::flatten_charts_model(
                     net,
                     &kept,
-                    Method::MODEL,
+                    method,
                     &Default::default(),
                     sample,
                     1,
                     &mut |_, _| Control::Continue,
-                )?
-                .into_iter()
-                .map(Some)
-                .collect();
+                )?;
+                learned.push((method, out));
             }
             for (ci, c) in kept.iter().enumerate() {
                 for &method in &opts.methods {
-                    let (flat, prior_used) = if method.is_learned() {
-                        let (mut flat, prior) = match learned[ci].clone() {
-                            Some(Ok((uv, prior))) => (Ok(uv), prior),
-                            Some(Err(e)) => (Err(e), false),
-                            None => (method.flatten_chart(c), false),
-                        };
-                        if let Ok(uv) = flat.as_mut() {
-                            method.straighten_boundary(c, uv);
-                        }
-                        (flat, prior)
-                    } else {
-                        (method.flatten_chart(c), false)
+                    let (flat, prior_used) = match learned.iter().find(|(m, _)| *m == method) {
+                        Some((_, out)) => match &out[ci] {
+                            Ok((uv, prior)) => (Ok(uv.clone()), *prior),
+                            Err(e) => (Err(e.clone()), false),
+                        },
+                        None => (method.flatten_chart(c), false),
                     };
                     // a fallback: the planar projection of a failed method, or a learned method's LSCM prior
                     let (uv, fallback) = match flat {

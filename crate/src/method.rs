@@ -12,7 +12,7 @@
 //! |---|---|
 //! | [`Method`], [`Flattener`] | the value and its parts |
 //! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify or straighten |
-//! | [`Method::shape`], [`Method::straighten_boundary`] | the stages after solving (align, rectify or straighten; the boundary stage alone), shared with the learned flattener and protocol A |
+//! | [`Method::shape`], [`Method::straighten_boundary`] | the stages after solving (align, rectify or straighten; the boundary stage alone), shared with the learned flattener |
 //! | [`rectify_or_keep`], [`straighten_or_keep`] | those steps, keeping the input where they are refused |
 //!
 //! ```

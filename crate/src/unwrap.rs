@@ -202,6 +202,19 @@ pub struct Unwrapped {
     pub warnings: Vec<String>,
 }
 
+/// A sample whose mean conformal distortion (area-weighted E_conf) is above this counts as failed, like an
+/// invalid one: a flow can land on a valid layout that squashes a few triangles almost flat, and then the
+/// chart's prior serves better.
+#[cfg(feature = "learned")]
+const MAX_SAMPLE_E_CONF: f64 = 4.0;
+
+/// Whether a layout counts: valid, and a mean E_conf not above `bound` (an undefined one, NaN, does not
+/// count against it).
+#[cfg(feature = "learned")]
+fn acceptable(valid: bool, e_conf: f64, bound: f64) -> bool {
+    valid && !(e_conf > bound)
+}
+
 /// Vertex budget of one sampling batch (many charts in one graph).
 #[cfg(feature = "learned")]
 const MODEL_BATCH_VERTICES: usize = 4000;
@@ -210,7 +223,8 @@ const MODEL_BATCH_VERTICES: usize = 4000;
 /// the straightened one whose runs every sample keeps), sample `samples` layouts per chart in
 /// batches, bring them to 3D scale and [`Method::shape`] them with `method` (align, and rectify for
 /// `model+rectify`); flipped triangles are repaired inside the sample's boundary ([`post::finalize`], interior
-/// re-solve only). Per chart the valid layout that packs best is kept; a chart with no valid sample gets its
+/// re-solve only). Per chart the valid layout that packs best is kept (a sample is valid when it has no flip or
+/// boundary crossing and a mean E_conf of at most [`MAX_SAMPLE_E_CONF`]); a chart with no valid sample gets its
 /// (equally processed) LSCM prior when that is valid (the flag beside the UVs says so). One result per chart
 /// (an error for charts that cannot be encoded, e.g. not a disk).
 ///
@@ -248,28 +262,30 @@ pub fn flatten_charts_model(
     let mut done = 0;
     let mut control = Control::Continue;
     // Aligned (and rectified) 3D-scale layout of a normalised one, with flips repaired inside a kept
-    // boundary; scored flip-free first, then by pack.
-    let finish = |c: &Chart, g: &ChartGraph, uv: &[[f32; 2]]| -> Option<(f64, Vec<Vec2>)> {
-        let mut uv = uv.to_vec();
-        g.keep_runs(&mut uv);
-        let mut uv = g.to_chart_uv(&uv);
-        if uv.iter().any(|p| !p.is_finite()) {
-            return None;
-        }
-        if g.runs.is_empty() {
-            method.shape_with(c, &mut uv, straighten);
-        } else {
-            // the prior's runs are axis-parallel already: no rotation, only the method's boundary stage
-            method.straighten_boundary_with(c, &mut uv, straighten);
-        }
-        let valid = c
-            .surface()
-            .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
-            .is_ok_and(|r| r.after.is_valid());
-        let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
-        let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
-        Some((score, uv))
-    };
+    // boundary; scored flip-free (and, for a sample, of bounded distortion) first, then by pack.
+    let finish =
+        |c: &Chart, g: &ChartGraph, uv: &[[f32; 2]], bound: f64| -> Option<(f64, Vec<Vec2>)> {
+            let mut uv = uv.to_vec();
+            g.keep_runs(&mut uv);
+            let mut uv = g.to_chart_uv(&uv);
+            if uv.iter().any(|p| !p.is_finite()) {
+                return None;
+            }
+            if g.runs.is_empty() {
+                method.shape_with(c, &mut uv, straighten);
+            } else {
+                // the prior's runs are axis-parallel already: no rotation, only the method's boundary stage
+                method.straighten_boundary_with(c, &mut uv, straighten);
+            }
+            let valid = c
+                .surface()
+                .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
+                .is_ok_and(|r| r.after.is_valid());
+            let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+            let valid = acceptable(valid, m.e_conf, bound);
+            let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
+            Some((score, uv))
+        };
     for k in 0..samples {
         // Automatic temperature: the first sample is the model's most likely layout, the others explore.
         let temperature = match (sample.temperature, k) {
@@ -298,7 +314,7 @@ pub fn flatten_charts_model(
                 Ok(out) => {
                     for (&i, uv) in group.iter().zip(out) {
                         let Ok(g) = &encoded[i] else { continue };
-                        if let Some((score, uv)) = finish(charts[i], g, &uv) {
+                        if let Some((score, uv)) = finish(charts[i], g, &uv, MAX_SAMPLE_E_CONF) {
                             if best[i].as_ref().is_none_or(|(s, _)| score > *s) {
                                 best[i] = Some((score, uv));
                             }
@@ -316,7 +332,7 @@ pub fn flatten_charts_model(
             continue;
         }
         let Ok(g) = &encoded[i] else { continue };
-        if let Some((score, uv)) = finish(charts[i], g, &g.prior) {
+        if let Some((score, uv)) = finish(charts[i], g, &g.prior, f64::INFINITY) {
             if score >= 0.0 {
                 best[i] = Some((score, uv));
                 prior_used[i] = true;
@@ -905,6 +921,17 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(feature = "learned")]
+    #[test]
+    fn a_sample_counts_when_valid_and_not_too_distorted() {
+        assert!(acceptable(true, 1.2, MAX_SAMPLE_E_CONF));
+        assert!(!acceptable(true, 60_000.0, MAX_SAMPLE_E_CONF));
+        assert!(!acceptable(false, 1.0, MAX_SAMPLE_E_CONF));
+        // the prior is judged on validity alone, an undefined distortion included
+        assert!(acceptable(true, f64::NAN, f64::INFINITY));
+        assert!(acceptable(true, 60_000.0, f64::INFINITY));
+    }
 
     #[test]
     fn a_flipped_boundary_sliver_is_snapped_back() {
