@@ -334,8 +334,10 @@ impl Grid {
     }
 
     /// Where the footprint fits at `(x, y)`: `Ok`, or `Err(x')`, the first column from which this row of
-    /// candidates may fit.
-    fn fits(&self, f: &Footprint, x: i32, y: i32) -> Result<(), i32> {
+    /// candidates may fit. The footprint's row `hint` is tested first and then its widest; a row that does
+    /// not fit becomes the next `hint` (neighbouring candidates tend to fail on the same row). Every row's
+    /// answer is exact, so the order changes the work, not the result.
+    fn fits(&self, f: &Footprint, x: i32, y: i32, hint: &mut usize) -> Result<(), i32> {
         let n = self.side;
         let check = |r: usize| -> Result<(), i32> {
             let base = ((y + r as i32) * n) as usize;
@@ -347,10 +349,15 @@ impl Grid {
             }
             Ok(())
         };
-        check(f.widest.0)?;
+        let first = *hint;
+        let mut test = |r: usize| check(r).inspect_err(|_| *hint = r);
+        test(first)?;
+        if f.widest.0 != first {
+            test(f.widest.0)?;
+        }
         for r in 0..f.h as usize {
-            if r != f.widest.0 {
-                check(r)?;
+            if r != f.widest.0 && r != first {
+                test(r)?;
             }
         }
         Ok(())
@@ -370,6 +377,7 @@ impl Grid {
             return Err(Some(y_last));
         }
         let (wr, wa, wl) = f.widest;
+        let mut hint = wr;
         'rows: for y in from.1..=y_last {
             let yu = y as usize;
             if self.longest[yu + wr] < wl {
@@ -394,7 +402,7 @@ impl Grid {
                 let last = (start + len - wl - wa).min(self.side - f.w);
                 while x <= last {
                     self.work.set(self.work.get().saturating_sub(1));
-                    match self.fits(f, x, y) {
+                    match self.fits(f, x, y, &mut hint) {
                         Ok(()) => return Ok((x, y)),
                         Err(next) => x = next.max(x + 1),
                     }
