@@ -378,13 +378,24 @@ impl Grid {
         }
         let (wr, wa, wl) = f.widest;
         let mut hint = wr;
-        'rows: for y in from.1..=y_last {
+        // the shortest span any row of the footprint needs: a grid row with no free run that long rules
+        // out every position that covers it
+        let least = f.longest.iter().copied().min().unwrap_or(0);
+        let mut y = from.1 - 1;
+        'rows: while y < y_last {
+            y += 1;
             let yu = y as usize;
             if self.longest[yu + wr] < wl {
+                if self.longest[yu + wr] < least {
+                    y += wr as i32;
+                }
                 continue;
             }
             for (r, &need) in f.longest.iter().enumerate() {
                 if self.longest[yu + r] < need {
+                    if self.longest[yu + r] < least {
+                        y += r as i32;
+                    }
                     continue 'rows;
                 }
             }
