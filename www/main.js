@@ -153,7 +153,7 @@ function options() {
     uv_target: $("uv-target").value,
     reseam: $("reseam").checked,
     seams: { ...d.seams, mode: $("seam-mode").value },
-    sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 4)), temperature: $("temperature").value === "" ? null : num("temperature", 1) },
+    sample: { seed: Math.round(num("seed", 0)), steps: Math.round(num("steps", 2)), temperature: $("temperature").value === "" ? null : num("temperature", 1) },
   };
 }
 

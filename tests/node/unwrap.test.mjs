@@ -50,7 +50,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     },
     straighten: { threshold: 0, max_distortion: 1.5, attempts: 4 },
     validate: true,
-    sample: { steps: 4, seed: 0, temperature: null },
+    sample: { steps: 2, seed: 0, temperature: null },
     samples: 1,
     max_charts: 100000,
     // the browser's input caps (LoadOptions::BROWSER) and where the new UVs go

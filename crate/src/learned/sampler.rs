@@ -62,8 +62,9 @@ impl Rng {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SampleOptions {
-    /// Euler steps. Default 4: the most that keeps a 10k-vertex mesh under 2 s in wasm; more steps are slightly
-    /// closer to the artists (docs/results-steps.md). Valid: 1..=256.
+    /// Euler steps. Default 2: on val, `model+rectify` is closer to the artists at 2 steps than at 4 (and at
+    /// half the cost); 8 and more are slightly closer still, at 4x the cost and more (docs/results-steps.md).
+    /// Valid: 1..=256.
     pub steps: usize,
     /// Seed of the start noise. Default 0.
     pub seed: u64,
@@ -90,7 +91,7 @@ impl SampleOptions {
 impl Default for SampleOptions {
     fn default() -> Self {
         SampleOptions {
-            steps: 4,
+            steps: 2,
             seed: 0,
             temperature: None,
         }
