@@ -1,5 +1,6 @@
 //! `dreamuv bench`: time the unwrap methods on meshes and print a markdown table (best of several runs);
-//! `--pack`: time the packing stage alone, by boxes and by shapes, on the same flattened islands.
+//! `--pack`: time the packing stage alone, by boxes and by shapes, on the same flattened islands;
+//! `--charts`: time the flattening of single charts, each method against `lscm+align` on the same chart.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -26,6 +27,11 @@ pub struct BenchArgs {
     /// by shapes (the default); per mesh and in total, with the pack of each.
     #[arg(long)]
     pack: bool,
+    /// Time flattening alone, chart by chart: every chart of the files' own layouts (edge-connected, at
+    /// least 4 triangles, a disk or a disk with holes) flattened by lscm+align, lscm+rectify and
+    /// lscm+straighten (best of --reps each); per chart the ratio to lscm+align on the same chart, by size.
+    #[arg(long, conflicts_with = "pack")]
+    charts: bool,
     /// Dataset split when a folder has a manifest.jsonl (train, val, test).
     #[arg(long)]
     split: Option<String>,
@@ -45,6 +51,9 @@ impl BenchArgs {
     pub fn run(self) -> Result<()> {
         if self.pack {
             return self.run_pack();
+        }
+        if self.charts {
+            return self.run_charts();
         }
         let (reps, model) = (self.reps, &self.model);
         // the model is timed when its weights are there (the shipped default, or --weights)
@@ -198,6 +207,83 @@ impl BenchArgs {
             median(&packs_box),
             median(&packs_shape)
         );
+        Ok(())
+    }
+
+    /// `--charts`: flattening time per chart, each method against `lscm+align` on the same chart.
+    fn run_charts(&self) -> Result<()> {
+        use dreamuv::charts::{self, Connectivity, Topology};
+        use dreamuv::metrics::median;
+        let methods = [
+            Method::LSCM_ALIGN,
+            Method::LSCM_RECTIFY,
+            Method::LSCM_STRAIGHTEN,
+        ];
+        // per chart: triangles, then the best time of each method (µs)
+        let mut rows: Vec<(usize, [f64; 3])> = Vec::new();
+        let files = self.files()?;
+        for f in &files {
+            let asset = read_asset(f, &LoadOptions::default())?;
+            let Ok(layout) = asset.mesh.uv_layout(0) else {
+                continue;
+            };
+            for c in charts::from_layout(&asset.mesh, &layout, Connectivity::Edge) {
+                if c.len() < 4
+                    || !matches!(c.topology, Topology::Disk | Topology::DiskWithHoles { .. })
+                {
+                    continue;
+                }
+                let mut t = [f64::INFINITY; 3];
+                for (k, m) in methods.iter().enumerate() {
+                    for _ in 0..self.reps.max(1) {
+                        let t0 = Instant::now();
+                        let _ = m.flatten_chart(&c);
+                        t[k] = t[k].min(t0.elapsed().as_secs_f64() * 1e6);
+                    }
+                }
+                rows.push((c.len(), t));
+            }
+        }
+        println!(
+            "Flattening alone, chart by chart, best of {} runs: {} charts of {} files (their own seams). Ratios to lscm+align on the same chart.",
+            self.reps,
+            rows.len(),
+            files.len()
+        );
+        println!();
+        println!("| method | charts | triangles | µs per chart, median | ratio, median | ratio, 90th percentile | share of charts above 2x | pooled ratio |");
+        println!("|---|---|---|---|---|---|---|---|");
+        let buckets: [(&str, usize, usize); 4] = [
+            ("all", 0, usize::MAX),
+            ("<16", 0, 16),
+            ("16-39", 16, 40),
+            (">=40", 40, usize::MAX),
+        ];
+        for (k, m) in methods.iter().enumerate().skip(1) {
+            for (name, lo, hi) in buckets {
+                let sel: Vec<&(usize, [f64; 3])> =
+                    rows.iter().filter(|r| (lo..hi).contains(&r.0)).collect();
+                if sel.is_empty() {
+                    continue;
+                }
+                let mut ratio: Vec<f64> = sel.iter().map(|r| r.1[k] / r.1[0]).collect();
+                let us: Vec<f64> = sel.iter().map(|r| r.1[k]).collect();
+                let pooled = sel.iter().map(|r| r.1[k]).sum::<f64>()
+                    / sel.iter().map(|r| r.1[0]).sum::<f64>();
+                let above = ratio.iter().filter(|&&x| x > 2.0).count() as f64 / ratio.len() as f64;
+                ratio.sort_by(|a, b| a.total_cmp(b));
+                let p90 = ratio[(ratio.len() * 9 / 10).min(ratio.len() - 1)];
+                println!(
+                    "| {m} | {} | {name} | {:.1} | {:.2} | {:.2} | {:.3} | {:.2} |",
+                    sel.len(),
+                    median(&us),
+                    median(&ratio),
+                    p90,
+                    above,
+                    pooled
+                );
+            }
+        }
         Ok(())
     }
 }
