@@ -250,10 +250,16 @@ impl Method {
         uv: &mut Vec<Vec2>,
         straighten: &StraightenOptions,
     ) {
+        let Ok(patch) = chart.surface() else { return };
+        self.straighten_patch(&patch, uv, straighten);
+    }
+
+    /// The boundary stage on the chart's surface `patch` (made once by the caller).
+    fn straighten_patch(self, patch: &Patch, uv: &mut Vec<Vec2>, straighten: &StraightenOptions) {
         if self.straighten {
-            straighten_or_keep_with(chart, uv, straighten);
+            straighten_patch_or_keep(patch, uv, straighten);
         } else if self.rectify {
-            rectify_or_keep(chart, uv);
+            rectify_patch_or_keep(patch, uv);
         }
     }
 
@@ -293,12 +299,16 @@ impl Method {
                 })
             }
         };
-        let mut uv = flatten(&chart.patch()?)?;
+        let patch = chart.patch()?;
+        let mut uv = flatten(&patch)?;
         if uv.iter().any(|p| !p.is_finite()) {
             return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
         }
         classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-        self.shape_with(chart, &mut uv, straighten);
+        if self.align || self.rectify || self.straighten {
+            classic::align_to_axes(&mut uv);
+        }
+        self.straighten_patch(&patch, &mut uv, straighten);
         Ok(uv)
     }
 }
@@ -307,7 +317,11 @@ impl Method {
 /// is the rectifying methods' fallback by design.
 pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
     let Ok(patch) = chart.surface() else { return };
-    if let Ok(r) = rectify::rectify(&patch, uv, &RectifyOptions::default()) {
+    rectify_patch_or_keep(&patch, uv);
+}
+
+fn rectify_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>) {
+    if let Ok(r) = rectify::rectify(patch, uv, &RectifyOptions::default()) {
         if r.applied {
             *uv = r.uv;
         }
@@ -323,10 +337,15 @@ pub fn straighten_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
 
 /// [`straighten_or_keep`] with `opts`.
 pub fn straighten_or_keep_with(chart: &Chart, uv: &mut Vec<Vec2>, opts: &StraightenOptions) {
-    let (Ok(patch), Ok(net)) = (chart.surface(), straighten::BoundaryNet::builtin()) else {
+    let Ok(patch) = chart.surface() else { return };
+    straighten_patch_or_keep(&patch, uv, opts);
+}
+
+fn straighten_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>, opts: &StraightenOptions) {
+    let Ok(net) = straighten::BoundaryNet::builtin() else {
         return;
     };
-    if let Ok(r) = straighten::straighten(&patch, uv, net, opts) {
+    if let Ok(r) = straighten::straighten(patch, uv, net, opts) {
         if r.applied {
             *uv = r.uv;
         }
