@@ -239,14 +239,7 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   // the model is generative: "Sample again" draws another layout (next seed), and the candidate strip offers
   // several to pick from; picking one makes it the result
-  const pixels = () => page.evaluate(async () => {
-    const img = document.getElementById("layout");
-    await img.decode();
-    const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
-    const ctx = c.getContext("2d");
-    ctx.drawImage(img, 0, 0);
-    return [...ctx.getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 97 === 0).join(",");
-  });
+  const pixels = () => layoutPixels(page);
   const first = await pixels();
   await page.click("#sample-again");
   assert.match(await waitDone(page), /done in/);
@@ -467,9 +460,8 @@ test("without WebGPU and WebGL2 the page says the 3D view is off and still unwra
   assert.deepEqual(problems, []);
 });
 
-test("cut new seams on a mesh with UVs: the options reach the worker, the table is scored again, seams drawn", async (t) => {
-  const { page, problems } = await openPage(t);
-  // what the page asks the worker, options included
+// From here on, what the page asks the worker (op, options and table of every message) lands in window.sent.
+async function recordWorkerMessages(page) {
   await page.evaluate(() => {
     window.sent = [];
     const post = Worker.prototype.postMessage;
@@ -478,6 +470,11 @@ test("cut new seams on a mesh with UVs: the options reach the worker, the table 
       return post.call(this, m, transfer);
     };
   });
+}
+
+test("cut new seams on a mesh with UVs: the options reach the worker, the table is scored again, seams drawn", async (t) => {
+  const { page, problems } = await openPage(t);
+  await recordWorkerMessages(page);
   assert.equal(await page.locator("#reseam").isChecked(), false);
   assert.equal(await page.locator("#seam-mode").inputValue(), "learned");
   assert.equal(await page.locator("#seam-mode").isDisabled(), true, "no new seams are cut: the seam source does not apply");
@@ -540,15 +537,7 @@ test("cut new seams on a mesh with UVs: the options reach the worker, the table 
 
 test("pack by shape and the learned straightening's options reach the engine; a refused value is named", async (t) => {
   const { page, problems } = await openPage(t);
-  // what the page asks the worker, options included
-  await page.evaluate(() => {
-    window.sent = [];
-    const post = Worker.prototype.postMessage;
-    Worker.prototype.postMessage = function (m, transfer) {
-      window.sent.push(JSON.parse(JSON.stringify({ op: m.op, options: m.options })));
-      return post.call(this, m, transfer);
-    };
-  });
+  await recordWorkerMessages(page);
   const last = () => page.evaluate(() => window.sent.at(-1));
   // a typed value counts once it is committed (the field left), as a user does it
   const enter = async (selector, value) => {
