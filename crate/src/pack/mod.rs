@@ -119,16 +119,19 @@ const ORDERS: usize = 4;
 /// Skyline (bottom-left) placement of `sizes` in `order` into a strip of width `strip_w`, with `gap` between
 /// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
 /// `rotate` and that fits lower. Returns the offsets, which islands were turned, and the square extent (the
-/// larger side of the bounding box).
+/// larger side of the bounding box); `None` as soon as the extent reaches `bound` (it only grows, so the
+/// placement cannot end below it).
 fn skyline(
     order: &[usize],
     sizes: &[Vec2],
     gap: f32,
     strip_w: f32,
     rotate: bool,
-) -> (Vec<Vec2>, Vec<bool>, f32) {
+    bound: f32,
+) -> Option<(Vec<Vec2>, Vec<bool>, f32)> {
     // the skyline: segments (x start, height), sorted by x, covering [0, strip_w + gap)
     let mut sky: Vec<(f32, f32)> = vec![(0.0, 0.0)];
+    let mut next: Vec<(f32, f32)> = Vec::new();
     let right = strip_w + 2.0 * gap;
     let mut offsets = vec![Vec2::ZERO; sizes.len()];
     let mut turned = vec![false; sizes.len()];
@@ -185,9 +188,13 @@ fn skyline(
         turned[i] = turn;
         width = width.max(x + w + gap);
         height = height.max(top + gap);
+        // the extent only grows: once it reaches `bound` this placement cannot be the smaller one
+        if width.max(height) >= bound {
+            return None;
+        }
         // raise the skyline over [x, x + w) to `top`
         let end = x + w;
-        let mut next: Vec<(f32, f32)> = Vec::with_capacity(sky.len() + 2);
+        next.clear();
         let mut right_height = None;
         for (k, &(sx, sy)) in sky.iter().enumerate() {
             let sx_end = sky.get(k + 1).map_or(f32::INFINITY, |n| n.0);
@@ -204,9 +211,9 @@ fn skyline(
         }
         next.extend(sky.iter().copied().filter(|s| s.0 >= end));
         next.dedup_by(|b, a| a.1 == b.1); // merge equal neighbours
-        sky = next;
+        std::mem::swap(&mut sky, &mut next);
     }
-    (offsets, turned, width.max(height))
+    Some((offsets, turned, width.max(height)))
 }
 
 /// Pack `islands` in place into `[0,1]²` by their boxes. Non-finite coordinates are set to the island's
@@ -294,8 +301,10 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
                     continue;
                 }
                 last_w = strip_w;
-                let (offs, turn, extent) = skyline(order, &sizes, gap, strip_w, opts.rotate);
-                if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
+                let bound = best.as_ref().map_or(f32::INFINITY, |b| b.0);
+                if let Some((offs, turn, extent)) =
+                    skyline(order, &sizes, gap, strip_w, opts.rotate, bound)
+                {
                     best = Some((extent, offs, turn));
                 }
             }
