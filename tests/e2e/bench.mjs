@@ -1,6 +1,7 @@
 // Browser benchmark: the wasm modules' sizes, the time until the page's engine is ready, and the time from
-// picking each built-in sample to its first layout (the default method's, shown before the other methods are
-// scored) and to the filled comparison table, in headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
+// picking each built-in sample (and dropping each file of FILES, the 10k-vertex temple) to its first layout
+// (the default method's, shown before the other methods are scored) and to the filled comparison table, in
+// headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
 import { spawn } from "node:child_process";
 import { readFileSync, statSync } from "node:fs";
 import net from "node:net";
@@ -13,6 +14,8 @@ import { chromium } from "playwright-core";
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
 const runs = Math.max(1, Number(process.argv[2] ?? 3));
+// meshes opened from disk like a user's file, beside the built-in samples
+const FILES = [path.join(root, "tests/fixtures/bench/rome_vesta.glb")];
 const ARGS = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
   "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"];
 
@@ -52,13 +55,23 @@ for (let i = 0; ; i++) {
 const browser = await chromium.launch({ executablePath, headless: true, args: ARGS });
 console.log(`${browser.version()}, headless, ${runs} run(s) per sample, each in a fresh browser context (cold cache)`);
 
-/** ms from picking `sample` to its first layout (the new layout's caption is set) and to the status line
- * reading "done in" (or "failed": the comparison table filled in), measured in the page. */
-function timeUntilDone(page, sample) {
-  return page.evaluate((name) => new Promise((resolve) => {
+/** ms from picking `sample` (a built-in sample's name, or a path to open through the file input) to its first
+ * layout (the new layout's caption is set) and to the status line reading "done in" (or "failed": the
+ * comparison table filled in), measured in the page. */
+async function timeUntilDone(page, sample) {
+  const file = sample.includes("/") ? sample : null;
+  if (file) {
+    // the clock starts when the page sees the file (the input's change event), as for a user's pick
+    await page.evaluate(() => {
+      window.picked = new Promise((resolve) =>
+        document.getElementById("file").addEventListener("change", () => resolve(performance.now()), { once: true, capture: true }));
+    });
+  }
+  const done = page.evaluate((name) => new Promise((resolve) => {
     const status = document.getElementById("status");
     const caption = document.getElementById("layout-caption");
-    const t0 = performance.now();
+    let t0 = performance.now();
+    if (name === null) window.picked.then((t) => (t0 = t));
     let layout = NaN;
     const first = new MutationObserver(() => {
       if (/New layout/.test(caption.textContent)) {
@@ -76,8 +89,10 @@ function timeUntilDone(page, sample) {
       }
     });
     obs.observe(status, { childList: true, characterData: true, subtree: true });
-    document.querySelector(`button[data-sample="${name}"]`).click();
-  }), sample);
+    if (name !== null) document.querySelector(`button[data-sample="${name}"]`).click();
+  }), file ? null : sample);
+  if (file) await page.setInputFiles("#file", file);
+  return done;
 }
 
 const samples = await (async () => {
@@ -86,7 +101,7 @@ const samples = await (async () => {
   await page.goto(base);
   const names = await page.$$eval("button[data-sample]", (bs) => bs.map((b) => b.dataset.sample));
   await ctx.close();
-  return names;
+  return [...names, ...FILES];
 })();
 
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
@@ -118,7 +133,7 @@ for (const sample of samples) {
     await ctx.close();
   }
   rows.push({
-    sample,
+    sample: sample.includes("/") ? path.relative(root, sample) : sample,
     "first layout, ms (median)": median(layouts).toFixed(0),
     "with the table, ms (median)": median(first).toFixed(0),
     "again, ms (median)": median(again).toFixed(0),
