@@ -119,15 +119,15 @@ const ORDERS: usize = 4;
 /// Skyline (bottom-left) placement of `sizes` in `order` into a strip of width `strip_w`, with `gap` between
 /// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
 /// `rotate` and that fits lower. Returns the offsets, which islands were turned, and the square extent (the
-/// larger side of the bounding box); `None` as soon as the extent reaches `bound` (it only grows, so the
-/// placement cannot end below it).
+/// larger side of the bounding box); `None` as soon as the extent reaches `bound`, the best extent so far (it
+/// only grows, so the placement cannot end below it).
 fn skyline(
     order: &[usize],
     sizes: &[Vec2],
     gap: f32,
     strip_w: f32,
     rotate: bool,
-    bound: f32,
+    bound: Option<f32>,
 ) -> Option<(Vec<Vec2>, Vec<bool>, f32)> {
     // the skyline: segments (x start, height), sorted by x, covering [0, strip_w + gap)
     let mut sky: Vec<(f32, f32)> = vec![(0.0, 0.0)];
@@ -189,7 +189,7 @@ fn skyline(
         width = width.max(x + w + gap);
         height = height.max(top + gap);
         // the extent only grows: once it reaches `bound` this placement cannot be the smaller one
-        if width.max(height) >= bound {
+        if bound.is_some_and(|b| width.max(height) >= b) {
             return None;
         }
         // raise the skyline over [x, x + w) to `top`
@@ -301,11 +301,13 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
                     continue;
                 }
                 last_w = strip_w;
-                let bound = best.as_ref().map_or(f32::INFINITY, |b| b.0);
+                let bound = best.as_ref().map(|b| b.0);
                 if let Some((offs, turn, extent)) =
                     skyline(order, &sizes, gap, strip_w, opts.rotate, bound)
                 {
-                    best = Some((extent, offs, turn));
+                    if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
+                        best = Some((extent, offs, turn));
+                    }
                 }
             }
         }
