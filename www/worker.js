@@ -97,9 +97,10 @@ const ops = {
     const arrays = [mesh.positions.buffer, mesh.indices.buffer, mesh.normals.buffer];
     if (mesh.uv) arrays.push(mesh.uv.buffer);
     send(id, "mesh", { mesh }, arrays);
-    ownLayout(id, msg.render);
-    // the chosen method first, so its layout shows as soon as it is ready; the comparison table after it
+    // the chosen method first, so its layout shows as soon as it is ready; the file's own layout and the
+    // comparison table after it
     unwrapChosen(id, msg.options, msg.render);
+    ownLayout(id, msg.render);
     const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
     send(id, "table", { rows });
   },
