@@ -191,9 +191,20 @@ pub fn render_layout(
         }
         None => None,
     };
+    // consecutive faces of one colour and one winding are filled as one path (fewer fills, and no seam of
+    // double-blended edge pixels between neighbouring triangles); the winding is part of the key so that two
+    // overlapping faces of opposite winding never cancel out
     let mut paint = Paint {
         anti_alias: true,
         ..Default::default()
+    };
+    let mut batch: Option<(Color, bool)> = None;
+    let mut pb = PathBuilder::new();
+    let mut flush = |pb: PathBuilder, paint: &mut Paint, color: Color| {
+        if let Some(path) = pb.finish() {
+            paint.set_color(color);
+            pm.fill_path(&path, paint, FillRule::Winding, Transform::identity(), None);
+        }
     };
     for (f, t) in uv_faces.iter().enumerate() {
         let pts = t.map(|i| uv[i as usize]);
@@ -215,22 +226,24 @@ pub fn render_layout(
         if opts.highlight.is_some_and(|h| h != isl) {
             color.set_alpha(0.25);
         }
-        paint.set_color(color);
-        let mut pb = PathBuilder::new();
+        let key = (color, areas[f] > 0.0);
+        if batch.is_some_and(|b| b != key) {
+            let (c, _) = batch.expect("checked");
+            flush(
+                std::mem::replace(&mut pb, PathBuilder::new()),
+                &mut paint,
+                c,
+            );
+        }
+        batch = Some(key);
         let [a, b, c] = pts.map(to_px);
         pb.move_to(a.0, a.1);
         pb.line_to(b.0, b.1);
         pb.line_to(c.0, c.1);
         pb.close();
-        if let Some(path) = pb.finish() {
-            pm.fill_path(
-                &path,
-                &paint,
-                FillRule::Winding,
-                Transform::identity(),
-                None,
-            );
-        }
+    }
+    if let Some((c, _)) = batch {
+        flush(pb, &mut paint, c);
     }
     if opts.seams {
         let mut count = std::collections::HashMap::<(u32, u32), u32>::new();
