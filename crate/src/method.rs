@@ -231,10 +231,26 @@ impl Method {
 
     /// [`Method::shape`] with the straightening options `straighten`.
     pub fn shape_with(self, chart: &Chart, uv: &mut Vec<Vec2>, straighten: &StraightenOptions) {
+        self.align_stage(uv);
+        self.straighten_boundary_with(chart, uv, straighten);
+    }
+
+    /// [`Method::shape_with`] on the chart's surface `patch` (made once by the caller).
+    pub(crate) fn shape_patch(
+        self,
+        patch: &Patch,
+        uv: &mut Vec<Vec2>,
+        straighten: &StraightenOptions,
+    ) {
+        self.align_stage(uv);
+        self.straighten_patch(patch, uv, straighten);
+    }
+
+    /// The alignment stage of [`Method::shape`]: every method that aligns, rectifies or straightens.
+    pub(crate) fn align_stage(self, uv: &mut [Vec2]) {
         if self.align || self.rectify || self.straighten {
             classic::align_to_axes(uv);
         }
-        self.straighten_boundary_with(chart, uv, straighten);
     }
 
     /// The boundary stage of [`Method::shape`] alone, on an aligned layout at 3D scale: straighten or rectify
@@ -255,7 +271,12 @@ impl Method {
     }
 
     /// The boundary stage on the chart's surface `patch` (made once by the caller).
-    fn straighten_patch(self, patch: &Patch, uv: &mut Vec<Vec2>, straighten: &StraightenOptions) {
+    pub(crate) fn straighten_patch(
+        self,
+        patch: &Patch,
+        uv: &mut Vec<Vec2>,
+        straighten: &StraightenOptions,
+    ) {
         if self.straighten {
             straighten_patch_or_keep(patch, uv, straighten);
         } else if self.rectify {
@@ -305,10 +326,7 @@ impl Method {
             return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
         }
         classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-        if self.align || self.rectify || self.straighten {
-            classic::align_to_axes(&mut uv);
-        }
-        self.straighten_patch(&patch, &mut uv, straighten);
+        self.shape_patch(&patch, &mut uv, straighten);
         Ok(uv)
     }
 }

@@ -271,14 +271,16 @@ pub fn flatten_charts_model(
             if uv.iter().any(|p| !p.is_finite()) {
                 return None;
             }
-            if g.runs.is_empty() {
-                method.shape_with(c, &mut uv, straighten);
-            } else {
-                // the prior's runs are axis-parallel already: no rotation, only the method's boundary stage
-                method.straighten_boundary_with(c, &mut uv, straighten);
+            // the chart's surface once, for the boundary stage and the repair; the prior's runs are
+            // axis-parallel already: no rotation there, only the method's boundary stage
+            let patch = c.surface();
+            match (&patch, g.runs.is_empty()) {
+                (Ok(p), true) => method.shape_patch(p, &mut uv, straighten),
+                (Ok(p), false) => method.straighten_patch(p, &mut uv, straighten),
+                (Err(_), true) => method.align_stage(&mut uv),
+                (Err(_), false) => {}
             }
-            let valid = c
-                .surface()
+            let valid = patch
                 .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
                 .is_ok_and(|r| r.after.is_valid());
             let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
