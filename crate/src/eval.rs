@@ -131,7 +131,9 @@ pub struct MeshEval {
     pub failed: Vec<(Method, String)>,
 }
 
-fn skip_reason(c: &charts::Chart, min_triangles: usize) -> Option<&'static str> {
+/// Why protocol A leaves chart `c` out (fewer than `min_triangles` triangles, closed, non-manifold, with
+/// handles, no UV area), or `None` for a chart it flattens alone; the `skipped` counts use these names.
+pub fn skip_reason(c: &charts::Chart, min_triangles: usize) -> Option<&'static str> {
     if c.len() < min_triangles {
         return Some("too_small");
     }

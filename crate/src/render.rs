@@ -200,10 +200,16 @@ pub fn render_layout(
     };
     let mut batch: Option<(Color, bool)> = None;
     let mut pb = PathBuilder::new();
-    let mut flush = |pb: PathBuilder, paint: &mut Paint, color: Color| {
+    let mut fill = |pb: PathBuilder, color: Color| {
         if let Some(path) = pb.finish() {
             paint.set_color(color);
-            pm.fill_path(&path, paint, FillRule::Winding, Transform::identity(), None);
+            pm.fill_path(
+                &path,
+                &paint,
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
     };
     for (f, t) in uv_faces.iter().enumerate() {
@@ -227,13 +233,8 @@ pub fn render_layout(
             color.set_alpha(0.25);
         }
         let key = (color, areas[f] > 0.0);
-        if batch.is_some_and(|b| b != key) {
-            let (c, _) = batch.expect("checked");
-            flush(
-                std::mem::replace(&mut pb, PathBuilder::new()),
-                &mut paint,
-                c,
-            );
+        if let Some((c, _)) = batch.filter(|&b| b != key) {
+            fill(std::mem::replace(&mut pb, PathBuilder::new()), c);
         }
         batch = Some(key);
         let [a, b, c] = pts.map(to_px);
@@ -243,7 +244,7 @@ pub fn render_layout(
         pb.close();
     }
     if let Some((c, _)) = batch {
-        flush(pb, &mut paint, c);
+        fill(pb, c);
     }
     if opts.seams {
         let mut count = std::collections::HashMap::<(u32, u32), u32>::new();

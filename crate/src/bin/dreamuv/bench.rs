@@ -27,9 +27,10 @@ pub struct BenchArgs {
     /// by shapes (the default); per mesh and in total, with the pack of each.
     #[arg(long)]
     pack: bool,
-    /// Time flattening alone, chart by chart: every chart of the files' own layouts (edge-connected, at
-    /// least 4 triangles, a disk or a disk with holes) flattened by lscm+align, lscm+rectify and
-    /// lscm+straighten (best of --reps each); per chart the ratio to lscm+align on the same chart, by size.
+    /// Time flattening alone, chart by chart: every chart of the files' own layouts that protocol A takes
+    /// (edge-connected, at least 4 triangles, a disk or a disk with holes, with UV area) flattened by
+    /// lscm+align, lscm+rectify and lscm+straighten (best of --reps each); per chart the ratio to lscm+align
+    /// on the same chart, by size.
     #[arg(long, conflicts_with = "pack")]
     charts: bool,
     /// Dataset split when a folder has a manifest.jsonl (train, val, test).
@@ -212,7 +213,8 @@ impl BenchArgs {
 
     /// `--charts`: flattening time per chart, each method against `lscm+align` on the same chart.
     fn run_charts(&self) -> Result<()> {
-        use dreamuv::charts::{self, Connectivity, Topology};
+        use dreamuv::charts::{self, Connectivity};
+        use dreamuv::eval::EvalOptions;
         use dreamuv::metrics::median;
         let methods = [
             Method::LSCM_ALIGN,
@@ -228,9 +230,7 @@ impl BenchArgs {
                 continue;
             };
             for c in charts::from_layout(&asset.mesh, &layout, Connectivity::Edge) {
-                if c.len() < 4
-                    || !matches!(c.topology, Topology::Disk | Topology::DiskWithHoles { .. })
-                {
+                if dreamuv::eval::skip_reason(&c, EvalOptions::default().min_triangles).is_some() {
                     continue;
                 }
                 let mut t = [f64::INFINITY; 3];
