@@ -2,19 +2,20 @@
 //! into an occupancy grid, so that small islands fill the bays of concave ones and the corners that boxes
 //! waste (the skyline of the parent module packs boxes only).
 //!
-//! The cell is the square the skyline reached divided by the grid's side (up to [`MAX_CELLS`], fewer for
-//! few islands); the padding is `padding × side / resolution` cells, rounded up, so a placement that ends
-//! smaller than the skyline's square keeps at least the requested padding in texels. A cell is marked when
-//! the island touches it (closed cells, grown by 1e-3 cell; triangles are scanned row by row), so islands
-//! whose cell sets are `d` empty cells apart are more than `d` cells apart. Then the islands, largest first,
-//! each go to their lowest position (then leftmost) over their four quarter turns, in squares a little
-//! below the skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search
-//! steps); the smallest square that held them all is kept. Searches reuse what earlier ones learned: a
-//! shape goes on from where the last search for that shape stopped (the grid only fills up), no search
-//! starts below the lowest row where one padded cell fits, and a smaller square takes the placements of
-//! the last square that held everything for as long as they lie inside it (the same positions a search
-//! would find there). Islands that fill their boxes are left to the
-//! skyline ([`RECTANGLES`]).
+//! The cell is the square the skyline reached divided by the grid's side (up to [`MAX_CELLS`], fewer for few
+//! islands); the padding is `padding × side / resolution` cells, rounded up, so a placement that ends smaller
+//! than the skyline's square keeps at least the requested padding in texels. A cell is marked when the island
+//! touches it (closed cells, grown by 1e-3 cell; triangles are scanned row by row), so islands whose cell
+//! sets are `d` empty cells apart are more than `d` cells apart. An island is rasterised once; its quarter
+//! turns turn those cells, which cover the turned island with its corner moved by the slack between the
+//! cells' box and the island's (the offset returned accounts for it). Then the islands, largest first, each
+//! go to their lowest position (then leftmost) over their four quarter turns, in squares a little below the
+//! skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search steps); the
+//! smallest square that held them all is kept. Searches reuse what earlier ones learned: a shape goes on from
+//! where the last search for that shape stopped (the grid only fills up), no search starts below the lowest
+//! row where one padded cell fits, and a smaller square takes the placements of the last square that held
+//! everything for as long as they lie inside it (the same positions a search would find there). Islands that
+//! fill their boxes are left to the skyline ([`RECTANGLES`]).
 
 use glam::{DVec2, Vec2};
 
@@ -143,23 +144,12 @@ impl Cells {
                 spans.push((floor_i(q.y).clamp(0, ch - 1), cells_of(q.x, q.x)));
             }
         }
-        // grouped by row (a counting sort), then each row merged
-        let mut start = vec![0u32; ch as usize + 1];
-        for &(j, _) in &spans {
-            start[j as usize + 1] += 1;
-        }
-        for j in 0..ch as usize {
-            start[j + 1] += start[j];
-        }
-        let mut fill = start.clone();
-        let mut by_row = vec![(0, 0); spans.len()];
-        for &(j, span) in &spans {
-            by_row[fill[j as usize] as usize] = span;
-            fill[j as usize] += 1;
-        }
+        // grouped by row, then each row merged
+        let mut by_row = Rows::grouped(&spans, ch as usize);
         let mut rows = Rows::default();
         for j in 0..ch as usize {
-            rows.push_merged(&mut by_row[start[j] as usize..start[j + 1] as usize]);
+            let (a, b) = (by_row.at[j] as usize, by_row.at[j + 1] as usize);
+            rows.push_merged(&mut by_row.spans[a..b]);
         }
         Cells { w: cw, h: ch, rows }
     }
@@ -214,6 +204,12 @@ impl Footprint {
             let row = (0..ch).contains(&j).then(|| cells.rows.row(j as usize));
             core.push_row(row.into_iter().flatten().map(|&(a, len)| (a + pad, len)));
         }
+        Footprint::of(w, padded, core, k)
+    }
+
+    /// The footprint with these padded and own cells (`w` wide), the search's summaries computed.
+    fn of(w: i32, padded: Rows, core: Rows, k: u8) -> Footprint {
+        let h = padded.len() as i32;
         let longest: Vec<i32> = (0..h as usize)
             .map(|r| padded.row(r).iter().map(|s| s.1).max().unwrap_or(0))
             .collect();
@@ -231,6 +227,18 @@ impl Footprint {
             shape: 0,
             turn: k,
         }
+    }
+
+    /// This footprint turned by `k` more quarter turns counter-clockwise (its cells turned as [`turn`] turns
+    /// points): the padding is a square around every cell, so this is the footprint of the turned cells.
+    fn turned(&self, k: u8) -> Footprint {
+        let w = if k & 1 == 1 { self.h } else { self.w };
+        Footprint::of(
+            w,
+            self.padded.turned(self.w, k),
+            self.core.turned(self.w, k),
+            (self.turn + k) & 3,
+        )
     }
 
     /// Cells the footprint covers (its padded area).
@@ -278,6 +286,103 @@ impl Rows {
         self.at.push(self.spans.len() as u32);
     }
 
+    /// The cells of these rows (`w` cells wide; cell `(i, j)` is column `i` of row `j`) turned by `k` quarter
+    /// turns counter-clockwise within their `w × h` box, as [`turn`] turns points: `(i, j)` goes to
+    /// `(h - 1 - j, i)` for one turn, `(w - 1 - i, h - 1 - j)` for two, `(j, w - 1 - i)` for three.
+    fn turned(&self, w: i32, k: u8) -> Rows {
+        let h = self.len() as i32;
+        let mut out = Rows::default();
+        match k & 3 {
+            0 => {
+                out.spans.clone_from(&self.spans);
+                out.at.clone_from(&self.at);
+            }
+            2 => {
+                for j in (0..h as usize).rev() {
+                    out.push_row(self.row(j).iter().rev().map(|&(a, len)| (w - a - len, len)));
+                }
+            }
+            k => {
+                // column i as a row: the runs of rows j it is marked in, in order of j
+                let columns = self.columns(w);
+                for r in 0..w.max(0) as usize {
+                    let runs = columns.row(if k == 1 { r } else { w as usize - 1 - r });
+                    if k == 1 {
+                        out.push_row(runs.iter().rev().map(|&(a, len)| (h - a - len, len)));
+                    } else {
+                        out.push_row(runs.iter().copied());
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The transpose: row `i` of the result holds the runs `(j, len)` of rows in which column `i` is marked.
+    /// Rows are swept in order and a column's run opens or closes only where the row's cells differ from the
+    /// row below, so the work follows the outline, not the area.
+    fn columns(&self, w: i32) -> Rows {
+        let h = self.len();
+        let mut open = vec![-1i32; w.max(0) as usize];
+        let mut runs: Vec<(i32, (i32, i32))> = Vec::new();
+        let mut edges: Vec<i32> = Vec::new();
+        let empty: &[(i32, i32)] = &[];
+        for j in 0..=h {
+            let below = if j == 0 { empty } else { self.row(j - 1) };
+            let here = if j == h { empty } else { self.row(j) };
+            // the boundaries of both rows, merged; a boundary both share cancels
+            edges.clear();
+            let (mut p, mut q) = (
+                below.iter().flat_map(|&(a, len)| [a, a + len]).peekable(),
+                here.iter().flat_map(|&(a, len)| [a, a + len]).peekable(),
+            );
+            loop {
+                let e = match (p.peek(), q.peek()) {
+                    (Some(&x), Some(&y)) if x <= y => p.next(),
+                    (Some(_), None) => p.next(),
+                    _ => q.next(),
+                };
+                let Some(e) = e else { break };
+                if edges.last() == Some(&e) {
+                    edges.pop();
+                } else {
+                    edges.push(e);
+                }
+            }
+            for pair in edges.chunks_exact(2) {
+                for i in pair[0].max(0)..pair[1].min(w) {
+                    let o = &mut open[i as usize];
+                    if *o < 0 {
+                        *o = j as i32;
+                    } else {
+                        runs.push((i, (*o, j as i32 - *o)));
+                        *o = -1;
+                    }
+                }
+            }
+        }
+        // grouped by column, each column's runs in the order they closed (which is the order of j)
+        Rows::grouped(&runs, w.max(0) as usize)
+    }
+
+    /// Spans tagged with their row (in `0..n`) as `n` rows, each in the order given (a counting sort).
+    fn grouped(tagged: &[(i32, (i32, i32))], n: usize) -> Rows {
+        let mut at = vec![0u32; n + 1];
+        for &(r, _) in tagged {
+            at[r as usize + 1] += 1;
+        }
+        for r in 0..n {
+            at[r + 1] += at[r];
+        }
+        let mut spans = vec![(0, 0); tagged.len()];
+        let mut fill = at.clone();
+        for &(r, span) in tagged {
+            spans[fill[r as usize] as usize] = span;
+            fill[r as usize] += 1;
+        }
+        Rows { spans, at }
+    }
+
     /// Push the spans of `buf` (any order, overlapping or adjacent) merged into sorted disjoint ones.
     fn push_merged(&mut self, buf: &mut [(i32, i32)]) {
         crate::sort::sort(buf);
@@ -293,10 +398,14 @@ impl Rows {
 }
 
 /// The occupancy grid of one attempt: `side × side` cells. Per cell the run it starts: `> 0` that many free
-/// cells from here on in its row, `<= 0` minus the occupied cells from here on.
+/// cells from here on in its row, `<= 0` minus the occupied cells from here on. Only the rows that hold an
+/// occupied cell keep their runs (`dirty`); every cell of another row is free, its runs are not stored.
 struct Grid {
     side: i32,
+    /// Row `y`'s runs start at `y × stride` (the largest side so far, so a reset writes nothing).
+    stride: usize,
     run: Vec<i16>,
+    dirty: Vec<bool>,
     /// The longest free run of each row.
     longest: Vec<i32>,
     /// The free runs `(start, len)` of each row.
@@ -309,7 +418,9 @@ impl Grid {
     fn new() -> Grid {
         Grid {
             side: 0,
+            stride: 0,
             run: Vec::new(),
+            dirty: Vec::new(),
             longest: Vec::new(),
             free: Vec::new(),
             work: std::cell::Cell::new(WORK),
@@ -320,10 +431,12 @@ impl Grid {
     fn reset(&mut self, side: i32) {
         let n = side as usize;
         self.side = side;
-        self.run.clear();
-        for _ in 0..n {
-            self.run.extend((0..n).map(|x| (n - x) as i16));
+        if n > self.stride {
+            self.stride = n;
+            self.run = vec![0; n * n];
         }
+        self.dirty.clear();
+        self.dirty.resize(n, false);
         self.longest.clear();
         self.longest.resize(n, side);
         self.free.resize_with(n, Row::new);
@@ -338,9 +451,16 @@ impl Grid {
     /// not fit becomes the next `hint` (neighbouring candidates tend to fail on the same row). Every row's
     /// answer is exact, so the order changes the work, not the result.
     fn fits(&self, f: &Footprint, x: i32, y: i32, hint: &mut usize) -> Result<(), i32> {
-        let n = self.side;
+        debug_assert!(
+            x >= 0 && x + f.w <= self.side,
+            "a position outside the grid"
+        );
         let check = |r: usize| -> Result<(), i32> {
-            let base = ((y + r as i32) * n) as usize;
+            let yr = (y + r as i32) as usize;
+            if !self.dirty[yr] {
+                return Ok(()); // every cell free, and the footprint lies inside the grid
+            }
+            let base = yr * self.stride;
             for &(a, len) in f.padded.row(r) {
                 let v = self.run[base + (x + a) as usize] as i32;
                 if v < len {
@@ -426,7 +546,14 @@ impl Grid {
     /// Occupy the cells `[s, e)` of row `y`, which are free (within one free run), and update the runs.
     fn occupy(&mut self, y: usize, s: usize, e: usize) {
         let n = self.side as usize;
-        let base = y * n;
+        let base = y * self.stride;
+        if !self.dirty[y] {
+            // a free row: the cells right of the new run are free to the row's end (the rest is written below)
+            self.dirty[y] = true;
+            for (x, v) in self.run[base + e..base + n].iter_mut().enumerate() {
+                *v = (n - e - x) as i16;
+            }
+        }
         let free = &mut self.free[y];
         let k = free.partition_point(|r| r.0 as usize <= s) - 1;
         let (fs, flen) = (free[k].0 as usize, free[k].1 as usize);
@@ -592,27 +719,33 @@ pub(super) fn place(
     let cell = extent as f64 / side as f64;
     let pad_cells =
         (pad.max(0.0) as f64 * side as f64 / resolution.max(16) as f64 - 1e-9).ceil() as i32;
-    let turns: &[u8] = if rotate { &[0, 1, 2, 3] } else { &[0] };
     let mut feet: Vec<Vec<Footprint>> = (0..islands.len()).map(|_| Vec::new()).collect();
+    // per island and turn, where the turned island's minimum corner lies in its turned cells (island units)
+    let mut shift = vec![[DVec2::ZERO; 4]; islands.len()];
     let mut core_area = 0i64;
     for &i in order {
-        let size = sizes[i];
-        feet[i] = turns
-            .iter()
-            .map(|&k| {
-                let uv: Vec<Vec2> = islands[i].iter().map(|&p| turn(p, size, k)).collect();
-                let tsize = if k & 1 == 1 {
-                    Vec2::new(size.y, size.x)
-                } else {
-                    size
-                };
-                Footprint::new(&Cells::new(&uv, triangles[i], tsize, cell), k, pad_cells)
-            })
-            .collect();
+        // rasterised once; the turns turn the cells, which cover the turned island with its minimum corner
+        // moved by the slack between the cells' box and the island's
+        let cells = Cells::new(&islands[i], triangles[i], sizes[i], cell);
+        let slack = DVec2::new(cells.w as f64, cells.h as f64) * cell - sizes[i].as_dvec2();
+        shift[i] = [
+            DVec2::ZERO,
+            DVec2::new(slack.y, 0.0),
+            slack,
+            DVec2::new(0.0, slack.x),
+        ];
+        let base = Footprint::new(&cells, 0, pad_cells);
+        feet[i] = if rotate {
+            let (one, two) = (base.turned(1), base.turned(2));
+            let three = one.turned(2);
+            vec![base, one, two, three]
+        } else {
+            vec![base]
+        };
         core_area += feet[i][0].core_area();
     }
     // shape ids: footprints with the same cells share one
-    let mut ids: std::collections::HashMap<(i32, &Rows), usize> = Default::default();
+    let mut ids: rustc_hash::FxHashMap<(i32, &Rows), usize> = Default::default();
     let shape_of: Vec<Vec<usize>> = feet
         .iter()
         .map(|fs| {
@@ -690,7 +823,9 @@ pub(super) fn place(
     for &i in order {
         let (x, y, k) = at[i];
         let f = &feet[i][k];
-        offsets[i] = (DVec2::new((x + pad_cells) as f64, (y + pad_cells) as f64) * cell).as_vec2();
+        offsets[i] = (DVec2::new((x + pad_cells) as f64, (y + pad_cells) as f64) * cell
+            + shift[i][f.turn as usize])
+            .as_vec2();
         turned[i] = f.turn;
     }
     Some((offsets, turned, reached as f32))
@@ -715,6 +850,91 @@ mod tests {
         assert_eq!((f.w, f.h), (7, 7));
         assert_eq!(f.padded.row(0), &[(0, 7)]);
         assert_eq!(f.padded.row(6), &[(0, 3)]);
+    }
+
+    /// The rows of a `w × h` bitmap (`bits[j][i]`: cell `i` of row `j`).
+    fn rows_of(bits: &[Vec<bool>]) -> Rows {
+        let mut rows = Rows::default();
+        for row in bits {
+            let mut spans: Row = Vec::new();
+            for (i, _) in row.iter().enumerate().filter(|(_, &b)| b) {
+                spans.push((i as i32, 1));
+            }
+            rows.push_merged(&mut spans);
+        }
+        rows
+    }
+
+    #[test]
+    fn turned_cells_are_the_bitmap_turned_as_points_turn() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for case in 0..40 {
+            let (w, h) = (1 + (next() % 9) as usize, 1 + (next() % 7) as usize);
+            let density = next() % 4;
+            let bits: Vec<Vec<bool>> = (0..h)
+                .map(|_| (0..w).map(|_| next() % 4 < density).collect())
+                .collect();
+            let rows = rows_of(&bits);
+            for k in 1..4u8 {
+                // the centre of cell (i, j) turned as a point of the w x h box lands in its new cell
+                let (tw, th) = if k & 1 == 1 { (h, w) } else { (w, h) };
+                let mut want = vec![vec![false; tw]; th];
+                for (j, row) in bits.iter().enumerate() {
+                    for (i, _) in row.iter().enumerate().filter(|(_, &b)| b) {
+                        let c = Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
+                        let t = turn(c, Vec2::new(w as f32, h as f32), k);
+                        want[t.y as usize][t.x as usize] = true;
+                    }
+                }
+                assert_eq!(
+                    rows.turned(w as i32, k),
+                    rows_of(&want),
+                    "case {case}, turn {k}: {bits:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_turned_footprint_covers_the_turned_island_at_its_shift() {
+        // a thin slanted triangle in a 5.3 x 2.6-cell box: the box is not a whole number of cells
+        let size = Vec2::new(5.3, 2.6);
+        let uv = vec![Vec2::ZERO, Vec2::new(5.3, 1.9), Vec2::new(0.4, 2.6)];
+        let cells = Cells::new(&uv, &[[0, 1, 2]], size, 1.0);
+        let slack = Vec2::new(cells.w as f32, cells.h as f32) - size;
+        let shifts = [
+            Vec2::ZERO,
+            Vec2::new(slack.y, 0.0),
+            slack,
+            Vec2::new(0.0, slack.x),
+        ];
+        let base = Footprint::new(&cells, 0, 0);
+        for k in 0..4u8 {
+            let f = base.turned(k);
+            // points of the turned triangle, placed at the shift, lie in marked cells
+            for a in 0..=20 {
+                for b in 0..=(20 - a) {
+                    let (s, t) = (a as f32 / 20.0, b as f32 / 20.0);
+                    let p = uv[0] + (uv[1] - uv[0]) * s + (uv[2] - uv[0]) * t;
+                    let q = turn(p, size, k) + shifts[k as usize];
+                    let (i, j) = (
+                        q.x.min(f.w as f32 - 1e-3) as i32,
+                        q.y.min(f.h as f32 - 1e-3) as i32,
+                    );
+                    let row = f.core.row(j as usize);
+                    assert!(
+                        row.iter().any(|&(x, len)| (x..x + len).contains(&i)),
+                        "turn {k}: point {q} in cell ({i}, {j}) not marked: {row:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
