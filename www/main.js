@@ -44,6 +44,7 @@ const state = {
   reseam: false, // the user's "cut new seams" (a mesh without UVs gets new seams whatever it says)
   compression: null, // the extensions the loaded model was decoded from (a Draco- or meshopt-compressed file)
   loads: 0, // counts the files given, so a decode that ends after the next file was given is dropped
+  warmup: undefined, // the warm-up: its timer while it waits, its worker while it runs, null once it ended
 };
 
 // ------------------------------------------------------------------------------------------ messages
@@ -124,7 +125,45 @@ function copies(files) {
   return Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice(0)]));
 }
 
+/** Once the engine is ready and the page has been left alone for [WARMUP_DELAY] ms, the warm-up (warmup.js)
+ * optimises the engine's code on a sample. `<html data-warm>` says where it is: "waiting", "running",
+ * "done", "stopped" (the user asked for something first) or "failed" (the reason is in the console; the
+ * engine works as it does without a warm-up). */
+const WARMUP_DELAY = 500;
+
+function scheduleWarmup() {
+  if (state.warmup !== undefined) return; // once per page
+  state.warmup = setTimeout(startWarmup, WARMUP_DELAY);
+  document.documentElement.dataset.warm = "waiting";
+}
+
+function startWarmup() {
+  const w = new Worker(new URL("./warmup.js", import.meta.url), { type: "module" });
+  w.onmessage = (e) => {
+    if (!e.data?.ok) console.warn(`dreamuv: the engine's warm-up failed: ${e.data?.message}`);
+    stopWarmup(e.data?.ok ? "done" : "failed");
+  };
+  w.onerror = (e) => {
+    e.preventDefault();
+    console.warn(`dreamuv: the engine's warm-up failed: ${e.message}`);
+    stopWarmup("failed");
+  };
+  state.warmup = w;
+  document.documentElement.dataset.warm = "running";
+}
+
+/** Stop the warm-up, or keep it from starting (it competes with real work for the cores; what it has
+ * optimised stays optimised). */
+function stopWarmup(how = "stopped") {
+  if (!state.warmup) return;
+  if (state.warmup instanceof Worker) state.warmup.terminate();
+  else clearTimeout(state.warmup);
+  state.warmup = null;
+  document.documentElement.dataset.warm = how;
+}
+
 function request(op, body = {}, transfer = []) {
+  stopWarmup();
   const id = state.nextId++;
   state.current = id;
   state.t0 = performance.now();
@@ -452,6 +491,7 @@ function onReady(msg) {
   $("options").disabled = false;
   if (msg.note) setStatus(msg.note);
   else if (!state.name) setStatus("Ready: drop a file, pick one, or try a sample.");
+  scheduleWarmup();
 }
 
 // -------------------------------------------------------------------------------------------- results

@@ -11,26 +11,10 @@
 //           { type: "ready", version, defaults, renderDefaults, methods } | { type: "fatal", message }
 // Big arrays travel as transferred ArrayBuffers. "load" keeps the files, so "unwrap" and "render" reuse them.
 import init, { Unwrapper, defaultOptions, defaultRenderOptions, methods, version } from "./pkg/dreamuv.js";
+import { fetchWeights } from "./weights.js";
 
 let unwrapper = null;
 let files = null; // { name: Uint8Array } of the last "load"
-
-/** The shipped model's weights (cached with the Cache API), or null when the page has none. */
-async function fetchWeights() {
-  const url = new URL("./pkg/default.safetensors", import.meta.url);
-  try {
-    const cache = "caches" in self ? await caches.open("dreamuv-weights") : null;
-    let res = cache ? await cache.match(url) : undefined;
-    if (!res) {
-      res = await fetch(url);
-      if (!res.ok) return null;
-      if (cache) await cache.put(url, res.clone());
-    }
-    return new Uint8Array(await res.arrayBuffer());
-  } catch {
-    return null;
-  }
-}
 
 const ready = Promise.all([init(), fetchWeights()])
   .then(([, weights]) => {

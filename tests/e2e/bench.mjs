@@ -1,7 +1,8 @@
 // Browser benchmark: the wasm modules' sizes, the time until the page's engine is ready, and the time from
 // picking each built-in sample (and dropping each file of FILES, the 10k-vertex temple) to its first layout
 // (the default method's, shown before the other methods are scored) and to the filled comparison table, in
-// headless Chromium. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
+// headless Chromium; picked as soon as the page is ready, and again once the page's engine warm-up
+// (www/warmup.js) has finished. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
 import { spawn } from "node:child_process";
 import { readFileSync, statSync } from "node:fs";
 import net from "node:net";
@@ -109,32 +110,45 @@ const rows = [];
 const readyTimes = [];
 const viewTimes = [];
 let backend = "";
+const warmTimes = [];
 for (const sample of samples) {
   const first = [];
   const again = [];
   const layouts = [];
+  const warmed = [];
   let status = "";
   for (let r = 0; r < runs; r++) {
-    const ctx = await browser.newContext();
-    const page = await ctx.newPage();
-    const t0 = Date.now();
-    await page.goto(base);
-    await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
-    readyTimes.push(Date.now() - t0);
-    await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent), null, { timeout: 60_000 });
-    viewTimes.push(Date.now() - t0);
-    backend = await page.locator("#view-backend").textContent();
-    const a = await timeUntilDone(page, sample);
-    const b = await timeUntilDone(page, sample);
-    first.push(a.ms);
-    again.push(b.ms);
-    layouts.push(a.layout);
-    status = b.status;
-    await ctx.close();
+    // picked as soon as the page is ready (the engine's code not yet optimised), and, in another fresh
+    // context, once the page's warm-up has finished (as for a user who takes a moment to pick a file)
+    for (const wait of [false, true]) {
+      const ctx = await browser.newContext();
+      const page = await ctx.newPage();
+      const t0 = Date.now();
+      await page.goto(base);
+      await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
+      readyTimes.push(Date.now() - t0);
+      await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent), null, { timeout: 60_000 });
+      viewTimes.push(Date.now() - t0);
+      if (wait) {
+        await page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: 60_000 });
+        warmTimes.push(Date.now() - t0);
+        warmed.push((await timeUntilDone(page, sample)).layout);
+      } else {
+        backend = await page.locator("#view-backend").textContent();
+        const a = await timeUntilDone(page, sample);
+        const b = await timeUntilDone(page, sample);
+        first.push(a.ms);
+        again.push(b.ms);
+        layouts.push(a.layout);
+        status = b.status;
+      }
+      await ctx.close();
+    }
   }
   rows.push({
     sample: sample.includes("/") ? path.relative(root, sample) : sample,
     "first layout, ms (median)": median(layouts).toFixed(0),
+    "after the warm-up": median(warmed).toFixed(0),
     "with the table, ms (median)": median(first).toFixed(0),
     "again, ms (median)": median(again).toFixed(0),
     result: status.replace(/^.*?: done in \d+ ms, /, ""),
@@ -142,6 +156,7 @@ for (const sample of samples) {
 }
 console.log(`page load to engine ready: ${median(readyTimes).toFixed(0)} ms (median of ${readyTimes.length})`);
 console.log(`page load to 3D view ready (${backend}): ${median(viewTimes).toFixed(0)} ms`);
+console.log(`page load to the end of the engine's warm-up: ${median(warmTimes).toFixed(0)} ms`);
 console.table(rows);
 await browser.close();
 stop();
