@@ -2,21 +2,35 @@
 // LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps, from which the cost
 // of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
 // tests/node's npm deps) in the same process; then the size of the wasm module. Files: tests/fixtures/*.glb
-// and tests/fixtures/bench/*.glb (or the .glb files given as arguments). Run by `./build.sh bench`, or
-// `node tests/node/bench.mjs [file.glb...]`.
+// and tests/fixtures/bench/*.glb (or the .glb files given as arguments, or `--data DATASET --split S --every N`
+// for every Nth file of a dataset split), with the pooled time per 10k triangles at the end. Run by
+// `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]`.
 import { readFileSync, statSync } from "node:fs";
 import path from "node:path";
 import { performance } from "node:perf_hooks";
 import { gzipSync } from "node:zlib";
 
-import { benchFiles, loadDreamuv, root, shippedWeights, wasmPath } from "./load.mjs";
+import { benchFiles, loadDreamuv, manifestFiles, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const MIN_RUNS = 3;
 const MAX_RUNS = 50;
 const MIN_MS = 500; // keep timing each file until this much time has passed (or MAX_RUNS)
 
 const dreamuv = await loadDreamuv();
-const files = process.argv.length > 2 ? process.argv.slice(2).map((f) => path.resolve(f)) : benchFiles();
+const files = (() => {
+  // `--data DATASET [--split S] [--every N]`: the manifest rows of a split, every Nth as `dreamuv eval
+  // --every N` takes them; otherwise the .glb files given, or the fixtures
+  const args = process.argv.slice(2);
+  const opt = (name) => {
+    const i = args.indexOf(name);
+    return i >= 0 ? args.splice(i, 2)[1] : undefined;
+  };
+  const data = opt("--data");
+  const split = opt("--split");
+  const every = Math.max(1, Number(opt("--every") ?? 1) || 1);
+  if (data) return manifestFiles(data, split).filter((_, i) => i % every === 0);
+  return args.length > 0 ? args.map((f) => path.resolve(f)) : benchFiles();
+})();
 console.log(`dreamuv ${dreamuv.version()} (wasm), Node ${process.version}`);
 
 if (files.length === 0) {
@@ -175,10 +189,22 @@ async function xatlasBench() {
       "xatlas ms": xatlas.toFixed(1),
       [`${defaultMethod} / xatlas`]: (chosen / xatlas).toFixed(2),
       "ms per 10k triangles (default, xatlas)": `${per10k(chosen)}, ${per10k(xatlas)}`,
+      ms: { rectify, chosen, xatlas },
     });
   }
   console.log("New seams, same process, best of runs: this crate (parse to GLB) beside xatlas (its unwrap transform):");
-  console.table(rows);
+  console.table(rows.map(({ ms, ...shown }) => shown));
+  const timed = rows.filter((r) => r.ms);
+  if (timed.length > 1) {
+    const sum = (f) => timed.reduce((s, r) => s + f(r), 0);
+    const tris = sum((r) => r.triangles);
+    const pooled = (k) => (sum((r) => r.ms[k]) / (tris / 1e4)).toFixed(0);
+    const ratios = timed.map((r) => r.ms.chosen / r.ms.xatlas).sort((a, b) => a - b);
+    console.log(`pooled over ${timed.length} files (${tris} triangles), ms per 10k triangles: lscm+rectify ${pooled("rectify")}, ` +
+      `${defaultMethod} ${pooled("chosen")}, xatlas ${pooled("xatlas")}; ${defaultMethod} / xatlas ` +
+      `${(sum((r) => r.ms.chosen) / sum((r) => r.ms.xatlas)).toFixed(2)} pooled, ` +
+      `${ratios[Math.floor(ratios.length / 2)].toFixed(2)} per file (median)`);
+  }
 }
 
 const raw = statSync(wasmPath).size;

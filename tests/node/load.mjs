@@ -45,3 +45,26 @@ export function shippedWeights() {
   const p = path.join(pkgDir, "default.safetensors");
   return existsSync(p) ? readFileSync(p) : null;
 }
+
+/** Compare paths component by component, as Rust's `Path` orders them (what `dreamuv eval` sorts by). */
+function comparePaths(p, q) {
+  const a = p.split(/[\\/]+/);
+  const b = q.split(/[\\/]+/);
+  for (let i = 0; i < Math.min(a.length, b.length); i++) {
+    if (a[i] !== b[i]) return Buffer.compare(Buffer.from(a[i]), Buffer.from(b[i]));
+  }
+  return a.length - b.length;
+}
+
+/** The manifest rows of `split` (all without one), as paths under `root`, sorted like `dreamuv eval`. */
+export function manifestFiles(root, split) {
+  const text = readFileSync(path.join(root, "manifest.jsonl"), "utf8");
+  const files = [];
+  for (const line of text.split("\n")) {
+    if (!line.trim()) continue;
+    const row = JSON.parse(line);
+    if (split !== undefined && row.split !== split) continue;
+    if (typeof row.path === "string") files.push(path.join(root, row.path));
+  }
+  return files.sort(comparePaths);
+}

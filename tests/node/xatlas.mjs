@@ -28,6 +28,8 @@ import { ALL_EXTENSIONS } from "@gltf-transform/extensions";
 import { prune, unwrap, weld } from "@gltf-transform/functions";
 import * as watlas from "watlas";
 
+import { manifestFiles } from "./load.mjs";
+
 const USAGE = "usage: node tests/node/xatlas.mjs --out DIR [--data DATASET [--split S] [--every N] [--limit N]] [FILE.glb...]";
 
 function parseArgs(argv) {
@@ -59,29 +61,6 @@ function parseArgs(argv) {
   if (!a.out) throw new Error(`--out is required\n${USAGE}`);
   if (a.files.length === 0 && !a.data) throw new Error(`give --data or files\n${USAGE}`);
   return a;
-}
-
-/** Compare paths component by component, as Rust's `Path` orders them (what `dreamuv eval` sorts by). */
-function comparePaths(p, q) {
-  const a = p.split(/[\\/]+/);
-  const b = q.split(/[\\/]+/);
-  for (let i = 0; i < Math.min(a.length, b.length); i++) {
-    if (a[i] !== b[i]) return Buffer.compare(Buffer.from(a[i]), Buffer.from(b[i]));
-  }
-  return a.length - b.length;
-}
-
-/** The manifest rows of `split` (all without one), as paths under `root`, sorted like `dreamuv eval`. */
-function manifestFiles(root, split) {
-  const text = readFileSync(path.join(root, "manifest.jsonl"), "utf8");
-  const files = [];
-  for (const line of text.split("\n")) {
-    if (!line.trim()) continue;
-    const row = JSON.parse(line);
-    if (split !== undefined && row.split !== split) continue;
-    if (typeof row.path === "string") files.push(path.join(root, row.path));
-  }
-  return files.sort(comparePaths);
 }
 
 /** `file` relative to `root` with `/` separators, or its file name when outside it (or no root). */
