@@ -153,7 +153,7 @@ function startWarmup() {
 }
 
 /** Stop the warm-up, or keep it from starting (it competes with real work for the cores; what it has
- * optimised stays optimised). */
+ * optimised stays optimised): as soon as the user picks something, and before every request. */
 function stopWarmup(how = "stopped") {
   if (!state.warmup) return;
   if (state.warmup instanceof Worker) state.warmup.terminate();
@@ -709,6 +709,7 @@ function describe(files) {
 }
 
 async function loadFiles(list) {
+  stopWarmup(); // the user's file comes first (reading and decoding it take the cores too)
   const files = [...list].filter((f) => f && f.size >= 0);
   if (files.length === 0) {
     showError("No files were given.");
@@ -769,6 +770,7 @@ async function droppedFiles(dt) {
 }
 
 async function loadSample(name) {
+  stopWarmup();
   setStatus(`${name}: fetching the sample…`, true);
   try {
     const res = await fetch(`./samples/${name}`);
@@ -802,6 +804,7 @@ function wire() {
   drop.addEventListener("drop", async (e) => {
     e.preventDefault();
     drop.classList.remove("over");
+    stopWarmup();
     loadFiles(await droppedFiles(e.dataTransfer));
   });
   for (const [file, label] of SAMPLES) {
