@@ -153,6 +153,19 @@ impl Cells {
         }
         Cells { w: cw, h: ch, rows }
     }
+
+    /// Per quarter turn `k`, where the island (extent `size`, rasterised at cell size `cell`) turned by `k`
+    /// has its minimum corner within these cells turned by `k`: the turned cells cover the turned island,
+    /// moved by the slack between the cells' box and the island's along the axes the turn reverses.
+    fn corners(&self, size: DVec2, cell: f64) -> [DVec2; 4] {
+        let slack = DVec2::new(self.w as f64, self.h as f64) * cell - size;
+        [
+            DVec2::ZERO,
+            DVec2::new(slack.y, 0.0),
+            slack,
+            DVec2::new(0.0, slack.x),
+        ]
+    }
 }
 
 /// `x.floor()` as an integer, for values well inside `i32`'s range (saturating outside it), without a libm
@@ -253,7 +266,7 @@ impl Footprint {
 }
 
 /// Rows of spans stored flat: row `r` is `spans[at[r]..at[r + 1]]`.
-#[derive(Debug, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 struct Rows {
     spans: Row,
     at: Vec<u32>,
@@ -293,10 +306,7 @@ impl Rows {
         let h = self.len() as i32;
         let mut out = Rows::default();
         match k & 3 {
-            0 => {
-                out.spans.clone_from(&self.spans);
-                out.at.clone_from(&self.at);
-            }
+            0 => return self.clone(),
             2 => {
                 for j in (0..h as usize).rev() {
                     out.push_row(self.row(j).iter().rev().map(|&(a, len)| (w - a - len, len)));
@@ -724,16 +734,9 @@ pub(super) fn place(
     let mut shift = vec![[DVec2::ZERO; 4]; islands.len()];
     let mut core_area = 0i64;
     for &i in order {
-        // rasterised once; the turns turn the cells, which cover the turned island with its minimum corner
-        // moved by the slack between the cells' box and the island's
+        // rasterised once; the turns turn the cells
         let cells = Cells::new(&islands[i], triangles[i], sizes[i], cell);
-        let slack = DVec2::new(cells.w as f64, cells.h as f64) * cell - sizes[i].as_dvec2();
-        shift[i] = [
-            DVec2::ZERO,
-            DVec2::new(slack.y, 0.0),
-            slack,
-            DVec2::new(0.0, slack.x),
-        ];
+        shift[i] = cells.corners(sizes[i].as_dvec2(), cell);
         let base = Footprint::new(&cells, 0, pad_cells);
         feet[i] = if rotate {
             let (one, two) = (base.turned(1), base.turned(2));
@@ -907,13 +910,7 @@ mod tests {
         let size = Vec2::new(5.3, 2.6);
         let uv = vec![Vec2::ZERO, Vec2::new(5.3, 1.9), Vec2::new(0.4, 2.6)];
         let cells = Cells::new(&uv, &[[0, 1, 2]], size, 1.0);
-        let slack = Vec2::new(cells.w as f32, cells.h as f32) - size;
-        let shifts = [
-            Vec2::ZERO,
-            Vec2::new(slack.y, 0.0),
-            slack,
-            Vec2::new(0.0, slack.x),
-        ];
+        let shifts = cells.corners(size.as_dvec2(), 1.0).map(|c| c.as_vec2());
         let base = Footprint::new(&cells, 0, 0);
         for k in 0..4u8 {
             let f = base.turned(k);
