@@ -148,6 +148,7 @@ function startWarmup() {
     console.warn(`dreamuv: the engine's warm-up failed: ${e.message}`);
     stopWarmup("failed");
   };
+  w.postMessage({ render: renderOptions() }); // the layout images drawn as the page draws them
   state.warmup = w;
   document.documentElement.dataset.warm = "running";
 }

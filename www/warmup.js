@@ -4,21 +4,24 @@
 // worker loads the same module (the browser shares its compiled code between the page's workers) and runs
 // the work of a typical file on a built-in sample: the default unwrap on the file's seams and on new seams,
 // both layout images and the comparison table, so the user's first file finds that code optimised. It holds
-// no state the page needs: the page stops it as soon as the user asks for anything, and once it has said
-// how it went ({ ok } or { ok: false, message }).
+// no state the page needs: the page sends it its render options ({ render }) to start, stops it as soon as
+// the user asks for anything, and once it has said how it went ({ ok } or { ok: false, message }).
 import init, { Unwrapper } from "./pkg/dreamuv.js";
 import { fetchWeights } from "./weights.js";
 
 const SAMPLE = "han_bixie.glb";
 
+const started = new Promise((resolve) => {
+  onmessage = (e) => resolve(e.data);
+});
+
 try {
   const sample = new URL(`./samples/${SAMPLE}`, import.meta.url);
-  const [, weights, res] = await Promise.all([init(), fetchWeights(), fetch(sample)]);
+  const [, weights, res, { render }] = await Promise.all([init(), fetchWeights(), fetch(sample), started]);
   if (!res.ok) throw new Error(`${SAMPLE}: HTTP ${res.status}`);
   const files = { [SAMPLE]: new Uint8Array(await res.arrayBuffer()) };
   const u = new Unwrapper(weights ?? undefined);
   const options = u.defaultOptions();
-  const render = { size: 768 };
   u.unwrap(files, options);
   u.renderLayout(null, render);
   u.renderLayout(files, render);

@@ -98,10 +98,10 @@ after(async () => {
   stopServer();
 });
 
-/** A fresh page on the demo, with page errors collected; waits until the engine is ready. */
-/** A fresh page of `from` (default: the shared browser) at the demo, once the engine and the 3D view are up;
- * `before(page)` runs before it loads (routes). */
-async function openPage(t, from = browser, before = null) {
+/** A fresh page of `from` (default: the shared browser) at the demo, with page errors and console errors
+ * collected, once the engine and the 3D view are up (only loaded when `ready` is false); `before(page)` runs
+ * before it loads (routes, init scripts). */
+async function openPage(t, from = browser, before = null, ready = true) {
   const context = await from.newContext({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
   const page = await context.newPage();
   if (before) await before(page); // e.g. routes, set before the page loads
@@ -110,6 +110,7 @@ async function openPage(t, from = browser, before = null) {
   page.on("console", (m) => m.type() === "error" && problems.push(`console: ${m.text()}`));
   t.after(() => context.close());
   await page.goto(base);
+  if (!ready) return { page, problems };
   await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: WORK_TIMEOUT });
   await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent) ||
     !document.getElementById("view-off").hidden, null, { timeout: WORK_TIMEOUT });
@@ -288,11 +289,16 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   assert.deepEqual(problems, []);
 });
 
+/** How the page's engine warm-up ended (`<html data-warm>` once it neither waits nor runs). */
+async function warmEnd(page) {
+  await page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: WORK_TIMEOUT });
+  return page.evaluate(() => document.documentElement.dataset.warm);
+}
+
 test("the engine warms up while the page is idle, and not while it works", async (t) => {
   // left alone, the warm-up runs to its end without an error
   const { page, problems } = await openPage(t);
-  await page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: WORK_TIMEOUT });
-  assert.equal(await page.evaluate(() => document.documentElement.dataset.warm), "done");
+  assert.equal(await warmEnd(page), "done");
   // a file picked while it runs stops it (held running here by holding back its sample) and is unwrapped
   const other = await openPage(t, browser, async (page) => {
     await page.route("**/samples/han_bixie.glb", () => {}); // never answered
@@ -304,29 +310,25 @@ test("the engine warms up while the page is idle, and not while it works", async
   // one that cannot run says so, and the page works as without it
   const failing = await openPage(t, browser, (page) =>
     page.route("**/samples/han_bixie.glb", (route) => route.fulfill({ status: 404, body: "" })));
-  await failing.page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: WORK_TIMEOUT });
-  assert.equal(await failing.page.evaluate(() => document.documentElement.dataset.warm), "failed");
+  assert.equal(await warmEnd(failing.page), "failed");
   await failing.page.click('button[data-sample="tool_axe.glb"]');
   assert.match(await waitDone(failing.page, "tool_axe.glb"), /done in/);
   // a file picked before it starts (here the moment the page says "Ready") keeps it from starting
-  const context = await browser.newContext();
-  t.after(() => context.close());
-  const early = { page: await context.newPage(), problems: [] };
-  early.page.on("pageerror", (e) => early.problems.push(`page error: ${e.message}`));
   const fetched = [];
-  early.page.on("request", (r) => fetched.push(new URL(r.url()).pathname));
-  await early.page.addInitScript(() => {
-    addEventListener("DOMContentLoaded", () => {
-      const status = document.getElementById("status");
-      new MutationObserver((_, obs) => {
-        if (!/^Ready/.test(status.textContent)) return;
-        obs.disconnect();
-        window.warmWhenPicked = document.documentElement.dataset.warm;
-        document.querySelector('button[data-sample="tool_axe.glb"]').click();
-      }).observe(status, { childList: true, characterData: true, subtree: true });
+  const early = await openPage(t, browser, (page) => {
+    page.on("request", (r) => fetched.push(new URL(r.url()).pathname));
+    return page.addInitScript(() => {
+      addEventListener("DOMContentLoaded", () => {
+        const status = document.getElementById("status");
+        new MutationObserver((_, obs) => {
+          if (!/^Ready/.test(status.textContent)) return;
+          obs.disconnect();
+          window.warmWhenPicked = document.documentElement.dataset.warm;
+          document.querySelector('button[data-sample="tool_axe.glb"]').click();
+        }).observe(status, { childList: true, characterData: true, subtree: true });
+      });
     });
-  });
-  await early.page.goto(base);
+  }, false);
   assert.match(await waitDone(early.page, "tool_axe.glb"), /done in/);
   assert.equal(await early.page.evaluate(() => window.warmWhenPicked), "waiting");
   assert.ok(!fetched.includes("/warmup.js"), "the warm-up started although a file was picked first");
