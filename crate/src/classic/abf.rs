@@ -14,7 +14,7 @@
 //! sliver triangles cannot make `cot α` blow up. Charts where Newton does not converge within
 //! [`MAX_ITERATIONS`] still give the reconstruction of the best iterate (lowest constraint residual).
 
-use faer::sparse::Triplet;
+use super::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::lscm::lscm_with;
@@ -193,7 +193,7 @@ fn solve_angles(chart: &Patch) -> Vec<f64> {
         }
         // ABF++ elimination: d = Λ⁻¹, s_t = Σ d over the triangle, Λ* = d - d dᵀ / s_t per triangle
         let d: Vec<f64> = w.iter().map(|w| 0.5 / w).collect();
-        let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(nt * 36);
+        let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(nt * 36);
         let mut rhs = b2.iter().map(|b| -b).collect::<Vec<f64>>();
         for f in 0..nt {
             let ids = [3 * f, 3 * f + 1, 3 * f + 2];

@@ -16,7 +16,7 @@
 //! weights then; [`HarmonicMap::weights`] says which were used. Free vertices on a boundary (hole loops that
 //! are not fixed) get the natural boundary condition of the same weights.
 
-use faer::sparse::Triplet;
+use super::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::sparse::{solve, solve_preconditioned, Factor};
@@ -336,7 +336,7 @@ fn solve_cotangent(
     nfree: u32,
 ) -> Result<Vec<Vec<f64>>> {
     let m = nfree as usize;
-    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() * 3);
+    let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(edges.len() * 3);
     let mut bu = vec![0.0f64; m];
     let mut bv = vec![0.0f64; m];
     for &(i, j, w) in edges {
@@ -371,8 +371,8 @@ fn solve_mean_value(
     let edges = mean_value_edges(positions, tris);
     let m = nfree as usize;
     // Rows `sum_j w_ij (x_i - x_j) = 0` (not symmetric), and their symmetrised weights as preconditioner.
-    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() * 2);
-    let mut sym: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(edges.len() * 3);
+    let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(edges.len() * 2);
+    let mut sym: Vec<Triplet<f64>> = Vec::with_capacity(edges.len() * 3);
     let mut bu = vec![0.0f64; m];
     let mut bv = vec![0.0f64; m];
     for &(i, j, w) in &edges {

@@ -6,14 +6,12 @@
 //! vertices (the pair farthest apart in 3D) are pinned at `(0, 0)` and `(d, 0)`, `d` their 3D distance, and
 //! the least-squares problem is solved by its normal equations in complex form: `H U = -H_pinned U_pinned`
 //! with the Hermitian positive definite `H_jk = sum_t conj(W_j) W_k / (2A)`, one complex unknown per free
-//! vertex, by faer's sparse Cholesky. (This is the real 2n x 2n normal system written with complex numbers;
+//! vertex, by the sparse Cholesky of [`super::sparse`]. (This is the real 2n x 2n normal system written with complex numbers;
 //! it has a quarter of the entries and factors about twice as fast.)
 
-use faer::c64;
-use faer::sparse::Triplet;
 use glam::{DVec2, Vec2, Vec3};
 
-use super::sparse::solve_hermitian;
+use super::sparse::{solve_hermitian, Triplet, C64};
 use super::{fill_unused, tri_geom, DEGENERATE_EDGE_WEIGHT};
 use crate::charts::Patch;
 use crate::mesh::local_frame;
@@ -69,12 +67,12 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
     }
     // Complex Hermitian normal equations: H_jk = conj(W_j) W_k / (2A) per triangle, lower triangle only.
     let m = nfree as usize;
-    let mut trip: Vec<Triplet<u32, u32, c64>> = Vec::with_capacity(chart.proper().len() * 6);
-    let mut rhs = vec![c64::new(0.0, 0.0); m];
-    let pin = |v: u32| pinned[v as usize].map(|p| c64::new(p.x, p.y));
+    let mut trip: Vec<Triplet<C64>> = Vec::with_capacity(chart.proper().len() * 6);
+    let mut rhs = vec![C64::new(0.0, 0.0); m];
+    let pin = |v: u32| pinned[v as usize].map(|p| C64::new(p.x, p.y));
     for (f, t) in chart.proper().iter().enumerate() {
         let g = tri_geom(positions, t);
-        let mut h = [[c64::new(0.0, 0.0); 3]; 3];
+        let mut h = [[C64::new(0.0, 0.0); 3]; 3];
         // the triangle's target shape in 2D and twice its area: prescribed, or its own 3D shape
         let shape = match corners {
             Some(c) => {
@@ -89,9 +87,9 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
         };
         if let Some((p, area2)) = shape {
             let s = 1.0 / area2.sqrt();
-            let w: [c64; 3] = std::array::from_fn(|j| {
+            let w: [C64; 3] = std::array::from_fn(|j| {
                 let d = (p[(j + 2) % 3] - p[(j + 1) % 3]) * s;
-                c64::new(d.x, d.y)
+                C64::new(d.x, d.y)
             });
             for j in 0..3 {
                 for k in 0..3 {
@@ -100,7 +98,7 @@ pub(super) fn lscm_with(chart: &Patch, corners: Option<&[[DVec2; 3]]>) -> Result
             }
         } else {
             // Uniform regulariser on the triangle's edges.
-            let w = c64::new(DEGENERATE_EDGE_WEIGHT, 0.0);
+            let w = C64::new(DEGENERATE_EDGE_WEIGHT, 0.0);
             for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
                 h[a][a] += w;
                 h[b][b] += w;
@@ -156,7 +154,7 @@ pub struct StraightRun {
 ///
 /// Each run ties one coordinate of its vertices into one unknown (v for a horizontal run, u for a vertical
 /// one); the conformal energy of [`lscm`] is then minimised in real form (two residual rows per triangle) over
-/// the remaining unknowns, by the normal equations and faer's sparse Cholesky. `init` (a layout of the chart
+/// the remaining unknowns, by the normal equations and the sparse Cholesky of [`super::sparse`]. `init` (a layout of the chart
 /// in the frame the runs are meant in, e.g. LSCM aligned to its minimum-area box, at 3D scale) fixes the
 /// similarity the energy leaves free: one boundary vertex keeps its position, and the boundary vertex
 /// farthest from it keeps the coordinate along which they lie farther apart (taken on a coordinate that is
@@ -245,7 +243,7 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
             }
         }
     }
-    let mut trip: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(chart.proper().len() * 36);
+    let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(chart.proper().len() * 36);
     let mut rhs = vec![0f64; m];
     // one least-squares row: sum over (coordinate, coefficient)
     let mut add_row = |row: &[(u32, f64)]| {
