@@ -1,7 +1,9 @@
 //! Dense layers on plain row-major `f32` slices: the matrix product both forward-only inference paths (the
-//! flow model's [`crate::learned::Fused`] and the seam model's [`crate::seams::SeamNet`]) run on. With the
-//! `learned` feature it goes through `gemm` (the kernels candle uses: AVX2/FMA natively, simd128 in wasm);
-//! without it, a plain loop over the transposed weights that the compiler vectorises.
+//! flow model's [`crate::learned::Fused`] and the seam model's [`crate::seams::SeamNet`]) run on. Natively
+//! with the `learned` feature it goes through `gemm` (the kernels candle uses: AVX2/FMA); in wasm, and
+//! natively without `learned`, through [`blocked`], a register-blocked kernel over the transposed weights
+//! (simd128 in wasm: four rows by eight outputs held in eight vector registers), a few kilobytes of the
+//! browser engine where `gemm` weighs a hundred.
 
 /// The tensor `name` of a safetensors file as `f32` (stored as f16 or f32), checked to have `shape` and only
 /// finite values: how every forward-only path reads its weights. The error says what is wrong with `name`.
@@ -35,7 +37,7 @@ pub(crate) fn read_tensor(
 /// One linear layer, `y = x Wᵀ + b`, `W` as the training side stores it (`[out, in]`, row-major).
 #[derive(Debug, Clone)]
 pub(crate) struct Dense {
-    /// `[out, in]` with gemm, `[in, out]` (transposed) for the loop.
+    /// `[out, in]` with gemm, `[in, out]` (transposed) for [`blocked`].
     w: Vec<f32>,
     b: Option<Vec<f32>>,
     pub(crate) inp: usize,
@@ -46,7 +48,7 @@ impl Dense {
     /// From `W` (`[out, in]`, row-major) and an optional bias (`[out]`).
     pub(crate) fn new(w: Vec<f32>, b: Option<Vec<f32>>, inp: usize, out: usize) -> Dense {
         debug_assert_eq!(w.len(), inp * out);
-        #[cfg(not(feature = "learned"))]
+        #[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
         let w = {
             let mut t = vec![0f32; inp * out];
             for o in 0..out {
@@ -74,7 +76,7 @@ impl Dense {
         y
     }
 
-    #[cfg(feature = "learned")]
+    #[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
     fn product(&self, x: &[f32], rows: usize, y: &mut [f32]) {
         // SAFETY: the pointers cover `rows × inp` (x), `out × inp` (w) and `rows × out` (y) elements, and
         // the strides below index inside them: x and y row-major, w read as its transpose.
@@ -103,17 +105,141 @@ impl Dense {
         }
     }
 
-    #[cfg(not(feature = "learned"))]
-    fn product(&self, x: &[f32], _rows: usize, y: &mut [f32]) {
-        for (xr, yr) in x.chunks_exact(self.inp).zip(y.chunks_exact_mut(self.out)) {
-            for (&xi, w) in xr.iter().zip(self.w.chunks_exact(self.out)) {
-                if xi != 0.0 {
-                    yr.iter_mut().zip(w).for_each(|(y, w)| *y += xi * w);
+    #[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
+    fn product(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+        blocked(x, rows, self.inp, &self.w, self.out, y);
+    }
+}
+
+/// The kernel of the builds without `gemm` (natively it is compiled for the tests either way).
+#[cfg_attr(
+    all(feature = "learned", not(target_arch = "wasm32")),
+    allow(dead_code)
+)]
+mod kernel {
+    /// Four `f32` lanes: wasm's `v128` where the build has simd128, else an array the compiler vectorises.
+    #[derive(Clone, Copy)]
+    struct F4(
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))] core::arch::wasm32::v128,
+        #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))] [f32; 4],
+    );
+
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    impl F4 {
+        #[inline(always)]
+        fn splat(v: f32) -> F4 {
+            F4(core::arch::wasm32::f32x4_splat(v))
+        }
+        #[inline(always)]
+        fn load(s: &[f32]) -> F4 {
+            let s = &s[..4];
+            // SAFETY: `s` holds 4 floats; v128_load reads 16 bytes unaligned.
+            F4(unsafe { core::arch::wasm32::v128_load(s.as_ptr().cast()) })
+        }
+        #[inline(always)]
+        fn mul_add(self, a: F4, b: F4) -> F4 {
+            use core::arch::wasm32::{f32x4_add, f32x4_mul};
+            F4(f32x4_add(self.0, f32x4_mul(a.0, b.0)))
+        }
+        #[inline(always)]
+        fn store(self, s: &mut [f32]) {
+            let s = &mut s[..4];
+            // SAFETY: `s` holds 4 floats; v128_store writes 16 bytes unaligned.
+            unsafe { core::arch::wasm32::v128_store(s.as_mut_ptr().cast(), self.0) }
+        }
+    }
+
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    impl F4 {
+        #[inline(always)]
+        fn splat(v: f32) -> F4 {
+            F4([v; 4])
+        }
+        #[inline(always)]
+        fn load(s: &[f32]) -> F4 {
+            F4([s[0], s[1], s[2], s[3]])
+        }
+        #[inline(always)]
+        fn mul_add(self, a: F4, b: F4) -> F4 {
+            F4(std::array::from_fn(|k| self.0[k] + a.0[k] * b.0[k]))
+        }
+        #[inline(always)]
+        fn store(self, s: &mut [f32]) {
+            s[..4].copy_from_slice(&self.0);
+        }
+    }
+
+    /// `y = x w` for `x` `[rows, inp]`, `w` `[inp, out]` and `y` `[rows, out]`, all row-major: blocks of four
+    /// rows by eight outputs accumulate in registers over the whole inner dimension; the last outputs of a
+    /// width that is not a multiple of eight, and the rows of a last partial block, go one by one.
+    pub(super) fn blocked(
+        x: &[f32],
+        rows: usize,
+        inp: usize,
+        w: &[f32],
+        out: usize,
+        y: &mut [f32],
+    ) {
+        let wide = out / 8 * 8;
+        let mut r = 0;
+        while r + 4 <= rows {
+            let xs: [&[f32]; 4] = std::array::from_fn(|k| &x[(r + k) * inp..][..inp]);
+            for o in (0..wide).step_by(8) {
+                let mut acc = [[F4::splat(0.0); 2]; 4];
+                for i in 0..inp {
+                    let wi = &w[i * out + o..][..8];
+                    let (w0, w1) = (F4::load(wi), F4::load(&wi[4..]));
+                    for k in 0..4 {
+                        let xk = F4::splat(xs[k][i]);
+                        acc[k][0] = acc[k][0].mul_add(xk, w0);
+                        acc[k][1] = acc[k][1].mul_add(xk, w1);
+                    }
+                }
+                for (k, a) in acc.iter().enumerate() {
+                    let yk = &mut y[(r + k) * out + o..][..8];
+                    a[0].store(yk);
+                    a[1].store(&mut yk[4..]);
                 }
             }
+            for (k, xk) in xs.iter().enumerate() {
+                narrow(xk, w, out, wide, &mut y[(r + k) * out..][..out]);
+            }
+            r += 4;
+        }
+        for (xr, yr) in x[r * inp..]
+            .chunks_exact(inp)
+            .zip(y[r * out..].chunks_exact_mut(out))
+        {
+            narrow(xr, w, out, 0, yr);
+        }
+    }
+
+    /// Outputs `from..out` of one row: `y[o] = sum_i x[i] w[i, o]`, eight at a time while they last.
+    fn narrow(x: &[f32], w: &[f32], out: usize, from: usize, y: &mut [f32]) {
+        let mut o = from;
+        while o + 8 <= out {
+            let mut acc = [F4::splat(0.0); 2];
+            for (i, &xi) in x.iter().enumerate() {
+                let wi = &w[i * out + o..][..8];
+                let xv = F4::splat(xi);
+                acc[0] = acc[0].mul_add(xv, F4::load(wi));
+                acc[1] = acc[1].mul_add(xv, F4::load(&wi[4..]));
+            }
+            acc[0].store(&mut y[o..]);
+            acc[1].store(&mut y[o + 4..]);
+            o += 8;
+        }
+        for (o, yo) in y.iter_mut().enumerate().skip(o) {
+            *yo = x
+                .iter()
+                .enumerate()
+                .map(|(i, &xi)| xi * w[i * out + o])
+                .sum();
         }
     }
 }
+#[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
+use kernel::blocked;
 
 #[cfg(test)]
 mod tests {
@@ -127,5 +253,36 @@ mod tests {
         assert_eq!(y, vec![10. - 2., 20. - 2., 10. + 4., 20. + 13.]);
         // no rows, no bias
         assert!(Dense::new(vec![0.; 6], None, 3, 2).apply(&[], 0).is_empty());
+    }
+
+    /// The blocked kernel against the plain triple loop on shapes around its block sizes (rows around 4,
+    /// outputs around 8, including fewer than one block of either).
+    #[test]
+    fn the_blocked_kernel_is_the_plain_product() {
+        let mut seed = 1u32;
+        let mut next = move || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        for rows in [0, 1, 3, 4, 5, 9, 17] {
+            for inp in [1, 2, 7, 32] {
+                for out in [1, 2, 7, 8, 9, 16, 19, 64] {
+                    let x: Vec<f32> = (0..rows * inp).map(|_| next()).collect();
+                    let w: Vec<f32> = (0..inp * out).map(|_| next()).collect();
+                    let mut y = vec![f32::NAN; rows * out];
+                    super::kernel::blocked(&x, rows, inp, &w, out, &mut y);
+                    for r in 0..rows {
+                        for o in 0..out {
+                            let want: f32 = (0..inp).map(|i| x[r * inp + i] * w[i * out + o]).sum();
+                            let got = y[r * out + o];
+                            assert!(
+                                (got - want).abs() < 1e-5,
+                                "{rows}x{inp}x{out} at ({r}, {o}): {got} vs {want}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 }
