@@ -217,7 +217,7 @@ fn mean_value_edges(positions: &[Vec3], tris: &[[u32; 3]]) -> Vec<(u32, u32, f64
 }
 
 fn merge(mut e: Vec<(u32, u32, f64)>) -> Vec<(u32, u32, f64)> {
-    e.sort_unstable_by_key(|x| (x.0, x.1));
+    crate::sort::sort_by_key(&mut e, |x| (x.0, x.1));
     let mut out: Vec<(u32, u32, f64)> = Vec::with_capacity(e.len() / 2 + 1);
     for (i, j, w) in e {
         match out.last_mut() {

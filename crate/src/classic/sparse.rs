@@ -185,7 +185,7 @@ impl<T: Scalar> Csc<T> {
         out.ptr.push(0);
         for j in 0..n {
             let column = &mut pairs[count[j]..count[j + 1]];
-            column.sort_unstable_by_key(|p| p.0);
+            crate::sort::sort_by_key(column, |p| p.0);
             for &(i, v) in column.iter() {
                 if out.idx.len() > out.ptr[j] && out.idx.last() == Some(&i) {
                     *out.val.last_mut().expect("an entry was pushed") += v;

@@ -93,7 +93,7 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
     // Divide and conquer: union spatially coherent batches, then merge the partial unions pairwise. Crossings
     // inside a partial union are resolved once and never seen again, so a heavily overlapping layout costs
     // about its union's boundary per level instead of all pairwise edge crossings at once.
-    snapped.sort_unstable_by_key(|e| e.0);
+    crate::sort::sort_by_key(&mut snapped, |e| e.0);
     let mut parts: Vec<IntShapes<i32>> = snapped
         .chunks(LEAF)
         .map(|chunk| {

@@ -96,7 +96,7 @@ pub fn median_weighted(values: &[f64], weights: &[f64]) -> f64 {
     if p.is_empty() {
         return f64::NAN;
     }
-    p.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    crate::sort::sort_by(&mut p, |a, b| a.0.total_cmp(&b.0));
     let total: f64 = p.iter().map(|x| x.1).sum();
     let half = 0.5 * total;
     let mut cum = 0.0;
