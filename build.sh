@@ -218,21 +218,29 @@ wasm_opt() {
     rm -f "$bg.opt" "$bg.opt.log"
 }
 
-# Two modules: the engine (package dreamuv-web, the shell over dreamuv: model, unwrap, metrics, layout
-# images; the page runs it in a worker), written out as dreamuv.js + dreamuv_bg.wasm, and the 3D view
-# (dreamuv-viewer: wgpu; the page's main thread).
-WASM_MODULES=(dreamuv_web:dreamuv dreamuv_viewer:dreamuv_viewer) # cargo's artifact name : name in www/pkg
+# Three modules: the engine (package dreamuv-web, the shell over dreamuv: model, unwrap, metrics, glTF files,
+# layout images; the page runs it in a worker), written out as dreamuv.js + dreamuv_bg.wasm; the lean engine
+# (the same package without its default features `gltf` and `render`: plain arrays in and out, what the npm
+# package's entry points load), dreamuv_lean.js + dreamuv_lean_bg.wasm; and the 3D view (dreamuv-viewer: wgpu;
+# the page's main thread).
+WASM_MODULES=(dreamuv_web:dreamuv dreamuv_viewer:dreamuv_viewer dreamuv_lean:dreamuv_lean) # artifact : name in www/pkg
 cmd_wasm() {
     local t0 dir module crate name wasm bg raw gz
     t0="$(now)"
     ensure_cargo
     select_wasm_toolchain
     dir="$WASM_TARGET_BASE/$WASM_MODE"
-    local args=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" -p dreamuv-web -p dreamuv-viewer --lib)
-    [ "$WASM_MODE" = debian ] && args+=(-Z build-std=std,panic_abort)
+    local base=(build --profile "$WASM_PROFILE" --target "$WASM_TRIPLE" --lib)
+    [ "$WASM_MODE" = debian ] && base+=(-Z build-std=std,panic_abort)
     say "wasm32 build ($WASM_MODE) into $dir"
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${args[*]}" "$OFF"
-    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${args[@]}"
+    # the lean engine first (one target directory: the two feature sets of dreamuv-web are cached side by
+    # side, and the later build puts the full engine back at dreamuv_web.wasm)
+    local lean=("${base[@]}" -p dreamuv-web --no-default-features) full=("${base[@]}" -p dreamuv-web -p dreamuv-viewer)
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${lean[*]}" "$OFF"
+    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${lean[@]}"
+    cp "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_web.wasm" "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_lean.wasm"
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${full[*]}" "$OFF"
+    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${full[@]}"
 
     ensure_wasm_bindgen
     say "JS glue into www/pkg"
@@ -243,9 +251,10 @@ cmd_wasm() {
         [ -f "$wasm" ] || die "the build produced no $wasm"
         run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" --out-name "$name" "$wasm"
     done
-    # the engine is hot: -O3 (binaryen 132: 10% smaller than built and no slower; -Os/-Oz are 2% smaller
+    # the engines are hot: -O3 (binaryen 132: 10% smaller than built and no slower; -Os/-Oz are 2% smaller
     # still, but the model's unwraps run up to 1.2x slower in Node)
     wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm"
+    wasm_opt -O3 "$PKG_DIR/dreamuv_lean_bg.wasm"
     # the viewer is not hot: smaller beats faster
     wasm_opt -Oz "$PKG_DIR/dreamuv_viewer_bg.wasm"
     # the shipped model, fetched by the page's worker
@@ -442,11 +451,12 @@ cmd_golden() {
 
 # the npm package: www/pkg (the wasm engine, the viewer, the weights) and www/package (the entry points for
 # typed arrays, three.js and glTF-Transform, their .d.ts, examples) with a generated package.json, packed
-PACKAGE_FILES=(dreamuv.js dreamuv.d.ts dreamuv_bg.wasm dreamuv_bg.wasm.d.ts dreamuv_viewer.js dreamuv_viewer.d.ts
-    dreamuv_viewer_bg.wasm dreamuv_viewer_bg.wasm.d.ts default.safetensors)
+PACKAGE_FILES=(dreamuv.js dreamuv.d.ts dreamuv_bg.wasm dreamuv_bg.wasm.d.ts dreamuv_lean.js dreamuv_lean.d.ts
+    dreamuv_lean_bg.wasm dreamuv_lean_bg.wasm.d.ts dreamuv_viewer.js dreamuv_viewer.d.ts dreamuv_viewer_bg.wasm
+    dreamuv_viewer_bg.wasm.d.ts default.safetensors)
 cmd_package() {
     local dir="$TARGET_DIR/package/dreamuv" version f tarball
-    [ -f "$PKG_DIR/dreamuv.js" ] || cmd_wasm
+    [ -f "$PKG_DIR/dreamuv_lean.js" ] || cmd_wasm
     version="$(sed -n 's/^version *= *"\(.*\)"/\1/p' "$ROOT/crate/Cargo.toml" | head -1)"
     rm -rf "$dir" && mkdir -p "$dir"
     for f in "${PACKAGE_FILES[@]}"; do
@@ -470,6 +480,7 @@ cmd_package() {
     "./engine": { "types": "./dreamuv.d.ts", "default": "./dreamuv.js" },
     "./viewer": { "types": "./dreamuv_viewer.d.ts", "default": "./dreamuv_viewer.js" },
     "./dreamuv_bg.wasm": "./dreamuv_bg.wasm",
+    "./dreamuv_lean_bg.wasm": "./dreamuv_lean_bg.wasm",
     "./default.safetensors": "./default.safetensors"
   },
   "peerDependencies": { "three": ">=0.150.0", "@gltf-transform/core": ">=4.0.0" },
@@ -671,8 +682,9 @@ usage: ./build.sh [command] [args]
 
   build            (default) native release build, then the wasm package: www/pkg/dreamuv.js + dreamuv_bg.wasm
   native           native release build only: $TARGET_DIR/release/dreamuv
-  wasm             wasm32 build of crate/web (dreamuv-web) and crate/viewer (dreamuv-viewer) + JS glue
-                   (wasm-bindgen --target web) into www/pkg only: dreamuv.js, dreamuv_viewer.js; then wasm-opt
+  wasm             wasm32 build of crate/web (dreamuv-web: the engine, and without its default features the
+                   lean engine) and crate/viewer (dreamuv-viewer) + JS glue (wasm-bindgen --target web) into
+                   www/pkg only: dreamuv.js, dreamuv_lean.js, dreamuv_viewer.js; then wasm-opt
                    (npm's binaryen, installed once into $TARGET_DIR/tools/binaryen); then codecs
   codecs           the page's decoders for Draco- and meshopt-compressed files (www/codecs: glTF-Transform,
                    draco3dgltf, meshoptimizer) bundled into www/vendor; part of wasm

@@ -4,7 +4,7 @@
 //!
 //! | stage | module | key items |
 //! |---|---|---|
-//! | glTF/GLB bytes → [`Mesh`] | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
+//! | glTF/GLB bytes → [`Mesh`] (feature `gltf`) | [`io`] | [`io::load`], [`io::load_files`], [`io::Asset`] |
 //! | a glTF's external files (main file, URIs, embedded images) | [`io`] (`files.rs`) | [`io::main_file`], [`io::external_uris`] |
 //! | mesh + UV seams → charts | [`charts`] | [`Chart`], [`charts::from_layout`] |
 //! | a chart's checks, once (what every per-chart stage takes) | [`charts`] | [`Patch`], [`Patch::new`], [`Patch::surface`] |
@@ -21,10 +21,10 @@
 //! | unwrap plain arrays (positions, indices) into new UVs, indices and a vertex map | [`indexed`] | [`indexed::unwrap_arrays`], [`indexed::split`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
 //! | a layout's seams against the artist's (protocol B) | [`metrics`] (`seams.rs`) | [`metrics::seam_scores`], [`metrics::SeamScores`], [`metrics::seam_edges`] |
-//! | protocols A and B over files (native only) | [`eval`] | [`eval::evaluate_mesh`], [`eval::Table`] |
+//! | protocols A and B over files (native only, `gltf`) | [`eval`] | [`eval::evaluate_mesh`], [`eval::Table`] |
 //! | another tool's layout of the same mesh, scored (native only) | [`eval`] | [`eval::external_layout`], [`eval::evaluate_external`] |
 //! | draw a layout (feature `render`) | `render` | `render::render_layout`, `render::render_png` |
-//! | write glTF back | [`io`] | [`io::export_glb`] |
+//! | write glTF back (feature `gltf`) | [`io`] | [`io::export_glb`] |
 //!
 //! Where each concept lives (one place each): what a method is — [`method`]; the order of the stages, progress
 //! and cancellation, "score every method on one mesh" — [`unwrap`]; a glTF's external files — `io/files.rs`;
@@ -33,10 +33,11 @@
 //!
 //! Cargo features: `learned` (the flow model's inference: the fused path, no candle; what the browser engine
 //! builds), `train` (on top of it, candle: the networks that train, the losses, the trainers of the flow, seam
-//! and boundary models), `render` (layout images: tiny-skia) and `cli` (the `dreamuv` binary, with `train`:
-//! clap, indicatif, rayon, walkdir), all on by default; `default-features = false` leaves the classical
-//! pipeline alone (import, seams, flatteners, rectify, straighten, validity, packing, metrics, export; the seam
-//! and boundary models run without candle).
+//! and boundary models), `render` (layout images: tiny-skia), `gltf` (glTF / GLB import and export, [`io`],
+//! and the protocols over files, `eval`) and `cli` (the `dreamuv` binary, with `train` and `gltf`: clap,
+//! indicatif, rayon, walkdir), all on by default; `default-features = false` leaves the classical pipeline on
+//! plain arrays alone ([`indexed`]: seams, flatteners, rectify, straighten, validity, packing, metrics; the seam
+//! and boundary models run without candle), which is what the browser's lean engine builds with `learned`.
 //!
 //! Conventions: positions in model units (world space); UV with **v up**, glTF's top-left TEXCOORD origin is
 //! converted on import and export. The `dreamuv` binary (`src/bin/dreamuv/`, one module per subcommand) and the browser shell (package
@@ -55,10 +56,11 @@ pub mod charts;
 pub mod classic;
 mod dense;
 mod error;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "gltf"))]
 pub mod eval;
 pub mod gnn;
 pub mod indexed;
+#[cfg(feature = "gltf")]
 pub mod io;
 pub mod learned;
 mod mesh;

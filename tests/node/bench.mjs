@@ -1,16 +1,16 @@
 // Wasm benchmark (one thread, simd128): per file, metrics() of the file's own UVs, then a whole unwrap with
 // LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps, from which the cost
 // of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
-// tests/node's npm deps) in the same process; then the size of the wasm module. Files: tests/fixtures/*.glb
+// tests/node's npm deps) in the same process; then the sizes of the wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
 // and tests/fixtures/bench/*.glb (or the .glb files given as arguments, or `--data DATASET --split S --every N`
 // for every Nth file of a dataset split), with the pooled time per 10k triangles at the end. Run by
 // `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]`.
-import { readFileSync, statSync } from "node:fs";
+import { existsSync, readFileSync, statSync } from "node:fs";
 import path from "node:path";
 import { performance } from "node:perf_hooks";
 import { gzipSync } from "node:zlib";
 
-import { benchFiles, loadDreamuv, manifestFiles, root, shippedWeights, wasmPath } from "./load.mjs";
+import { benchFiles, leanWasmPath, loadDreamuv, manifestFiles, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const MIN_RUNS = 3;
 const MAX_RUNS = 50;
@@ -207,6 +207,9 @@ async function xatlasBench() {
   }
 }
 
-const raw = statSync(wasmPath).size;
-const gz = gzipSync(readFileSync(wasmPath), { level: 9 }).length;
-console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (${path.relative(root, wasmPath)})`);
+for (const p of [wasmPath, leanWasmPath]) {
+  if (!existsSync(p)) continue;
+  const raw = statSync(p).size;
+  const gz = gzipSync(readFileSync(p), { level: 9 }).length;
+  console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (${path.relative(root, p)})`);
+}

@@ -18,6 +18,19 @@ export async function loadDreamuv() {
   return mod;
 }
 
+export const leanWasmPath = path.join(pkgDir, "dreamuv_lean_bg.wasm");
+const leanGluePath = path.join(pkgDir, "dreamuv_lean.js");
+
+/** The initialised lean engine, `www/pkg/dreamuv_lean.js` (plain arrays only: what the npm package loads). */
+export async function loadLean() {
+  if (!existsSync(leanGluePath) || !existsSync(leanWasmPath)) {
+    throw new Error(`${path.relative(root, pkgDir)} has no lean engine: run ./build.sh wasm`);
+  }
+  const mod = await import(pathToFileURL(leanGluePath).href);
+  mod.initSync({ module: readFileSync(leanWasmPath) });
+  return mod;
+}
+
 /** Paths of the `.glb` fixtures in tests/fixtures (empty when there are none). */
 export function fixtureFiles() {
   const dir = path.join(root, "tests", "fixtures");

@@ -6,7 +6,7 @@ import path from "node:path";
 import { test } from "node:test";
 
 import { cubeGlb, cubeGltf } from "./gltf.mjs";
-import { fixtureFiles, loadDreamuv, root } from "./load.mjs";
+import { fixtureFiles, leanWasmPath, loadDreamuv, loadLean, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const dreamuv = await loadDreamuv();
 const fixtures = fixtureFiles();
@@ -372,4 +372,28 @@ test("unwrapArrays() on a fixture's own triangles: every corner keeps its vertex
   for (let c = 0; c < d.indices.length; c++) assert.equal(out.vertexMap[out.indices[c]], d.indices[c]);
   assertFiniteMetrics(out.metrics, "fixture arrays");
   assert.equal(out.metrics.flipped, 0);
+});
+
+test("the lean engine unwraps arrays as the full engine does, without the glTF and image API, in less wasm", { skip: noFixtures }, async () => {
+  const lean = await loadLean();
+  const weights = shippedWeights();
+  const full = new dreamuv.Unwrapper(weights ?? undefined);
+  const small = new lean.Unwrapper(weights ?? undefined);
+  const d = full.meshData(read(fixtures[0]));
+  const mesh = { positions: d.positions, indices: d.indices };
+  for (const method of weights ? ["lscm+rectify", "model+rectify"] : ["lscm+rectify"]) {
+    const a = full.unwrapArrays(mesh, { method });
+    const b = small.unwrapArrays(mesh, { method });
+    assert.deepEqual(Array.from(b.uvs), Array.from(a.uvs), method);
+    assert.deepEqual(Array.from(b.vertexMap), Array.from(a.vertexMap), method);
+    assert.deepEqual(b.metrics, a.metrics, method);
+  }
+  assert.deepEqual(small.methods(), full.methods());
+  assert.equal(small.defaultOptions().method, full.defaultOptions().method);
+  for (const name of ["unwrap", "repack", "compare", "evaluate", "meshData", "renderLayout"]) {
+    assert.equal(typeof small[name], "undefined", name);
+    assert.equal(typeof full[name], "function", name);
+  }
+  assert.equal(lean.metrics, undefined);
+  assert.ok(fs.statSync(leanWasmPath).size < 0.8 * fs.statSync(wasmPath).size, "the lean module is not smaller");
 });

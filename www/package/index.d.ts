@@ -1,5 +1,5 @@
-export { Unwrapper, defaultOptions, defaultRenderOptions, methods, metrics, version } from "./dreamuv.js";
-import type { Unwrapper } from "./dreamuv.js";
+export { Unwrapper, defaultOptions, methods, version } from "./dreamuv_lean.js";
+import type { Unwrapper } from "./dreamuv_lean.js";
 
 /** Unwrap options as the engine takes them (any field may be left out); see the crate's `UnwrapOptions`. */
 export interface UnwrapOptions {

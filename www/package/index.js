@@ -1,14 +1,17 @@
-// dreamuv: artist-like UV unwrapping in WebAssembly. The engine (`Unwrapper`, from the wasm-bindgen glue),
-// its initialisation for browsers, bundlers and Node alike, and `unwrapArrays`, the typed-array entry point.
-import initWasm, { initSync, Unwrapper, defaultOptions, defaultRenderOptions, methods, metrics, version } from "./dreamuv.js";
+// dreamuv: artist-like UV unwrapping in WebAssembly. The lean engine (`Unwrapper`, from the wasm-bindgen glue
+// of `dreamuv_lean_bg.wasm`: plain arrays in and out, no glTF reader or layout images), its initialisation for
+// browsers, bundlers and Node alike, and `unwrapArrays`, the typed-array entry point the three.js and
+// glTF-Transform entry points call. The full engine (glTF files, layout images) is `dreamuv/engine`.
+import initWasm, { initSync, Unwrapper, defaultOptions, methods, version } from "./dreamuv_lean.js";
 
-export { Unwrapper, defaultOptions, defaultRenderOptions, methods, metrics, version };
+export { Unwrapper, defaultOptions, methods, version };
 
 let ready = null;
 
 /**
- * Load the engine's wasm once: from `input` (a URL, a Response, bytes or a compiled module) when given, else
- * from `dreamuv_bg.wasm` beside this file (`new URL(..., import.meta.url)`, which bundlers and Node resolve).
+ * Load the lean engine's wasm once: from `input` (a URL, a Response, bytes or a compiled module) when given,
+ * else from `dreamuv_lean_bg.wasm` beside this file (`new URL(..., import.meta.url)`, which bundlers and Node
+ * resolve).
  */
 export function init(input) {
   ready ??= (async () => {
@@ -16,7 +19,7 @@ export function init(input) {
       await initWasm({ module_or_path: input });
       return;
     }
-    const url = new URL("./dreamuv_bg.wasm", import.meta.url);
+    const url = new URL("./dreamuv_lean_bg.wasm", import.meta.url);
     if (url.protocol === "file:") {
       const { readFile } = await import("node:fs/promises");
       initSync({ module: await readFile(url) });

@@ -6,7 +6,7 @@
 //! vertices (the pair farthest apart in 3D) are pinned at `(0, 0)` and `(d, 0)`, `d` their 3D distance, and
 //! the least-squares problem is solved by its normal equations in complex form: `H U = -H_pinned U_pinned`
 //! with the Hermitian positive definite `H_jk = sum_t conj(W_j) W_k / (2A)`, one complex unknown per free
-//! vertex, by the sparse Cholesky of [`super::sparse`]. (This is the real 2n x 2n normal system written with complex numbers;
+//! vertex, by the sparse Cholesky of `classic/sparse.rs`. (This is the real 2n x 2n normal system written with complex numbers;
 //! it has a quarter of the entries and factors about twice as fast.)
 
 use glam::{DVec2, Vec2, Vec3};
@@ -154,7 +154,7 @@ pub struct StraightRun {
 ///
 /// Each run ties one coordinate of its vertices into one unknown (v for a horizontal run, u for a vertical
 /// one); the conformal energy of [`lscm`] is then minimised in real form (two residual rows per triangle) over
-/// the remaining unknowns, by the normal equations and the sparse Cholesky of [`super::sparse`]. `init` (a layout of the chart
+/// the remaining unknowns, by the normal equations and the sparse Cholesky of `classic/sparse.rs`. `init` (a layout of the chart
 /// in the frame the runs are meant in, e.g. LSCM aligned to its minimum-area box, at 3D scale) fixes the
 /// similarity the energy leaves free: one boundary vertex keeps its position, and the boundary vertex
 /// farthest from it keeps the coordinate along which they lie farther apart (taken on a coordinate that is
