@@ -248,6 +248,8 @@ struct Ldl<T> {
 impl<T: Scalar> Ldl<T> {
     /// Factor the matrix whose lower triangle (the entries with `row >= col`; the others are ignored) is
     /// `t`. Fails when a pivot is not positive (the matrix is not positive definite, or holds NaN).
+    // one copy per scalar type, however many solves call it
+    #[inline(never)]
     fn factor(n: usize, t: &[Triplet<T>]) -> Result<Ldl<T>> {
         let lower = Csc::assemble(n, t, |e| e.row >= e.col)?;
         let (perm, inverse) = order(n, &lower)?;
@@ -349,7 +351,7 @@ impl<T: Scalar> Ldl<T> {
             }
             if !(dk > 0.0 && dk.is_finite()) {
                 return Err(Error::Solver(format!(
-                    "sparse Cholesky: the matrix is not positive definite (pivot {k} of {n} is {dk:e})"
+                    "sparse Cholesky: the matrix is not positive definite (pivot {k} of {n} is {dk})"
                 )));
             }
             d[k] = dk;
@@ -399,6 +401,8 @@ impl Lu {
     /// Of the `n x n` matrix of `t`. Columns in the minimum-degree order of `A + Aᵀ`; in each, the diagonal
     /// is the pivot unless another candidate is ten times larger (which keeps the order's sparsity on the
     /// nearly symmetric systems solved here). Fails when a column has no nonzero candidate (singular).
+    // one copy, however many solves call it
+    #[inline(never)]
     fn factor(n: usize, t: &[Triplet<f64>]) -> Result<Lu> {
         let a = Csc::assemble(n, t, |_| true)?;
         let (q, _) = order(n, &a)?;
