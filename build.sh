@@ -20,8 +20,13 @@ WASM_TOOLCHAIN="${DREAMUV_WASM_TOOLCHAIN:-auto}"
 WASM_TRIPLE=wasm32-unknown-unknown
 WASM_PROFILE=wasm # [profile.wasm] in Cargo.toml: release + fat LTO, one codegen unit, panic = abort
 PKG_DIR="$ROOT/www/pkg"
-# getrandom's JS backend (needed once rand is in the tree) and wasm SIMD (the gemm kernels use it).
+# getrandom's JS backend (needed once rand is in the tree) and wasm SIMD (the matrix kernel uses it).
 WASM_RUSTFLAGS='--cfg getrandom_backend="wasm_js" -C target-feature=+simd128'
+# The engines also lower LLVM's inlining and unrolling thresholds from opt-level 3's (225, 300) to 80 and 100:
+# the lean engine 946 -> 901 KiB (427 -> 416 KiB gzip), the engine 1,525 -> 1,420 KiB, their unwraps as fast in
+# Node (temple and fixtures, lscm+rectify and model+rectify), where opt-level "s" made them 1.2-1.6x slower.
+# (Not the viewer: its size-first packages would inline more.)
+WASM_ENGINE_RUSTFLAGS="$WASM_RUSTFLAGS -C llvm-args=-inline-threshold=80 -C llvm-args=-unroll-threshold=100"
 # Debian 12 (security suite) ships Rust with the standard library's source: enough to build std for wasm32.
 DEBIAN_WASM_PACKAGES=(rustc-web cargo-web rust-web-src rust-web-llvm lld-22)
 
@@ -234,13 +239,19 @@ cmd_wasm() {
     [ "$WASM_MODE" = debian ] && base+=(-Z build-std=std,panic_abort)
     say "wasm32 build ($WASM_MODE) into $dir"
     # the lean engine first (one target directory: the two feature sets of dreamuv-web are cached side by
-    # side, and the later build puts the full engine back at dreamuv_web.wasm)
-    local lean=("${base[@]}" -p dreamuv-web --no-default-features) full=("${base[@]}" -p dreamuv-web -p dreamuv-viewer)
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${lean[*]}" "$OFF"
-    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${lean[@]}"
+    # side, and the later build puts the full engine back at dreamuv_web.wasm); the viewer, built with other
+    # flags, in a directory of its own
+    local lean=("${base[@]}" -p dreamuv-web --no-default-features) full=("${base[@]}" -p dreamuv-web)
+    local viewer=("${base[@]}" -p dreamuv-viewer) cargo_name
+    cargo_name="$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo)"
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_ENGINE_RUSTFLAGS" "$dir" "$cargo_name ${lean[*]}" "$OFF"
+    RUSTFLAGS="$WASM_ENGINE_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${lean[@]}"
     cp "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_web.wasm" "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_lean.wasm"
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir" "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) ${full[*]}" "$OFF"
-    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${full[@]}"
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_ENGINE_RUSTFLAGS" "$dir" "$cargo_name ${full[*]}" "$OFF"
+    RUSTFLAGS="$WASM_ENGINE_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${full[@]}"
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir/viewer" "$cargo_name ${viewer[*]}" "$OFF"
+    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir/viewer" wasm_cargo "${viewer[@]}"
+    cp "$dir/viewer/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_viewer.wasm" "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_viewer.wasm"
 
     ensure_wasm_bindgen
     say "JS glue into www/pkg"
