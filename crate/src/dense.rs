@@ -259,11 +259,8 @@ mod tests {
     /// outputs around 8, including fewer than one block of either).
     #[test]
     fn the_blocked_kernel_is_the_plain_product() {
-        let mut seed = 1u32;
-        let mut next = move || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-        };
+        let mut rng = crate::learned::Rng::new(1);
+        let mut next = move || rng.uniform() - 0.5;
         for rows in [0, 1, 3, 4, 5, 9, 17] {
             for inp in [1, 2, 7, 32] {
                 for out in [1, 2, 7, 8, 9, 16, 19, 64] {

@@ -886,15 +886,14 @@ mod tests {
         }
     }
 
-    /// A small deterministic generator for the random systems below.
-    struct Lcg(u64);
-    impl Lcg {
+    /// The crate's seeded generator, as `f64` in `[0, 1)`, for the random systems below.
+    struct Random(crate::learned::Rng);
+    impl Random {
+        fn new(seed: u64) -> Random {
+            Random(crate::learned::Rng::new(seed))
+        }
         fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+            self.0.uniform() as f64
         }
     }
 
@@ -915,7 +914,7 @@ mod tests {
     /// Hermitian one does with complex weights on the edges.
     #[test]
     fn random_mesh_laplacians() {
-        let mut rng = Lcg(7);
+        let mut rng = Random::new(7);
         for (w, h) in [(3, 4), (17, 11), (40, 37)] {
             let n = w * h;
             let id = |x: usize, y: usize| (y * w + x) as u32;
@@ -973,7 +972,7 @@ mod tests {
     /// entries are zero, solved with a small residual; Cholesky refuses an indefinite one.
     #[test]
     fn lu_pivots_off_the_diagonal() {
-        let mut rng = Lcg(11);
+        let mut rng = Random::new(11);
         let n = 300u32;
         let shuffle: Vec<u32> = {
             let mut s: Vec<u32> = (0..n).collect();
