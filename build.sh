@@ -223,6 +223,15 @@ wasm_opt() {
     rm -f "$bg.opt" "$bg.opt.log"
 }
 
+# wasm_build RUSTFLAGS TARGET_DIR CARGO_ARGS...: print the command, then run it with the wasm toolchain.
+wasm_build() {
+    local flags="$1" target="$2"
+    shift 2
+    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$flags" "$target" \
+        "$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo) $*" "$OFF"
+    RUSTFLAGS="$flags" CARGO_TARGET_DIR="$target" wasm_cargo "$@"
+}
+
 # Three modules: the engine (package dreamuv-web, the shell over dreamuv: model, unwrap, metrics, glTF files,
 # layout images; the page runs it in a worker), written out as dreamuv.js + dreamuv_bg.wasm; the lean engine
 # (the same package without its default features `gltf` and `render`: plain arrays in and out, what the npm
@@ -241,17 +250,12 @@ cmd_wasm() {
     # the lean engine first (one target directory: the two feature sets of dreamuv-web are cached side by
     # side, and the later build puts the full engine back at dreamuv_web.wasm); the viewer, built with other
     # flags, in a directory of its own
-    local lean=("${base[@]}" -p dreamuv-web --no-default-features) full=("${base[@]}" -p dreamuv-web)
-    local viewer=("${base[@]}" -p dreamuv-viewer) cargo_name
-    cargo_name="$([ "$WASM_MODE" = debian ] && echo /usr/bin/cargo || echo cargo)"
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_ENGINE_RUSTFLAGS" "$dir" "$cargo_name ${lean[*]}" "$OFF"
-    RUSTFLAGS="$WASM_ENGINE_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${lean[@]}"
-    cp "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_web.wasm" "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_lean.wasm"
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_ENGINE_RUSTFLAGS" "$dir" "$cargo_name ${full[*]}" "$OFF"
-    RUSTFLAGS="$WASM_ENGINE_RUSTFLAGS" CARGO_TARGET_DIR="$dir" wasm_cargo "${full[@]}"
-    printf '%s$ RUSTFLAGS=%q CARGO_TARGET_DIR=%q %s%s\n' "$BOLD" "$WASM_RUSTFLAGS" "$dir/viewer" "$cargo_name ${viewer[*]}" "$OFF"
-    RUSTFLAGS="$WASM_RUSTFLAGS" CARGO_TARGET_DIR="$dir/viewer" wasm_cargo "${viewer[@]}"
-    cp "$dir/viewer/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_viewer.wasm" "$dir/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_viewer.wasm"
+    local out="$dir/$WASM_TRIPLE/$WASM_PROFILE"
+    wasm_build "$WASM_ENGINE_RUSTFLAGS" "$dir" "${base[@]}" -p dreamuv-web --no-default-features
+    cp "$out/dreamuv_web.wasm" "$out/dreamuv_lean.wasm"
+    wasm_build "$WASM_ENGINE_RUSTFLAGS" "$dir" "${base[@]}" -p dreamuv-web
+    wasm_build "$WASM_RUSTFLAGS" "$dir/viewer" "${base[@]}" -p dreamuv-viewer
+    cp "$dir/viewer/$WASM_TRIPLE/$WASM_PROFILE/dreamuv_viewer.wasm" "$out/dreamuv_viewer.wasm"
 
     ensure_wasm_bindgen
     say "JS glue into www/pkg"
