@@ -6,30 +6,25 @@ import { fileURLToPath, pathToFileURL } from "node:url";
 export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 export const pkgDir = path.join(root, "www", "pkg");
 export const wasmPath = path.join(pkgDir, "dreamuv_bg.wasm");
-const gluePath = path.join(pkgDir, "dreamuv.js");
+export const leanWasmPath = path.join(pkgDir, "dreamuv_lean_bg.wasm");
 
-/** The initialised `www/pkg/dreamuv.js` module. */
-export async function loadDreamuv() {
-  if (!existsSync(gluePath) || !existsSync(wasmPath)) {
-    throw new Error(`${path.relative(root, pkgDir)} is not built: run ./build.sh wasm`);
+/** The wasm-bindgen module `www/pkg/<name>.js`, initialised synchronously from `<name>_bg.wasm`. */
+async function loadModule(name) {
+  const glue = path.join(pkgDir, `${name}.js`);
+  const wasm = path.join(pkgDir, `${name}_bg.wasm`);
+  if (!existsSync(glue) || !existsSync(wasm)) {
+    throw new Error(`${path.relative(root, pkgDir)} has no ${name}.js: run ./build.sh wasm`);
   }
-  const mod = await import(pathToFileURL(gluePath).href);
-  mod.initSync({ module: readFileSync(wasmPath) });
+  const mod = await import(pathToFileURL(glue).href);
+  mod.initSync({ module: readFileSync(wasm) });
   return mod;
 }
 
-export const leanWasmPath = path.join(pkgDir, "dreamuv_lean_bg.wasm");
-const leanGluePath = path.join(pkgDir, "dreamuv_lean.js");
+/** The initialised engine, `www/pkg/dreamuv.js`. */
+export const loadDreamuv = () => loadModule("dreamuv");
 
 /** The initialised lean engine, `www/pkg/dreamuv_lean.js` (plain arrays only: what the npm package loads). */
-export async function loadLean() {
-  if (!existsSync(leanGluePath) || !existsSync(leanWasmPath)) {
-    throw new Error(`${path.relative(root, pkgDir)} has no lean engine: run ./build.sh wasm`);
-  }
-  const mod = await import(pathToFileURL(leanGluePath).href);
-  mod.initSync({ module: readFileSync(leanWasmPath) });
-  return mod;
-}
+export const loadLean = () => loadModule("dreamuv_lean");
 
 /** Paths of the `.glb` fixtures in tests/fixtures (empty when there are none). */
 export function fixtureFiles() {
