@@ -461,6 +461,14 @@ pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>
     }
 }
 
+/// The triangles of zero UV area (exactly, as [`Validity::degenerate`] counts them), without the rest of
+/// [`check_with_loops`].
+pub(crate) fn degenerate_count(uv: &[Vec2], tris: &[[u32; 3]]) -> usize {
+    tris.iter()
+        .filter(|t| orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) == 0)
+        .count()
+}
+
 /// The flipped triangles' indices (into `tris`), exact as in [`check`].
 fn flipped_faces(uv: &[Vec2], tris: &[[u32; 3]]) -> Vec<usize> {
     let o = orientations(uv, tris);

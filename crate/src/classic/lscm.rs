@@ -243,49 +243,58 @@ pub fn lscm_straight(chart: &Patch, init: &[Vec2], runs: &[StraightRun]) -> Resu
             }
         }
     }
-    let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(chart.proper().len() * 36);
+    // per triangle, the normal matrix of its two residual rows over its six coordinates (u_j at 2j, v_j at
+    // 2j + 1), added into the classes' system (lower triangle; pinned classes go to the right-hand side)
+    let mut trip: Vec<Triplet<f64>> = Vec::with_capacity(chart.proper().len() * 21);
     let mut rhs = vec![0f64; m];
-    // one least-squares row: sum over (coordinate, coefficient)
-    let mut add_row = |row: &[(u32, f64)]| {
-        for &(ci, a) in row {
-            let i = var[class[ci as usize] as usize];
+    for t in chart.proper() {
+        let g = tri_geom(positions, t);
+        let mut h = [[0f64; 6]; 6];
+        if g.degenerate {
+            // a uniform regulariser on the edges, on u and v alike
+            for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
+                for k in 0..2 {
+                    let (i, j) = (2 * a + k, 2 * b + k);
+                    h[i][i] += DEGENERATE_EDGE_WEIGHT;
+                    h[j][j] += DEGENERATE_EDGE_WEIGHT;
+                    h[i][j] -= DEGENERATE_EDGE_WEIGHT;
+                    h[j][i] -= DEGENERATE_EDGE_WEIGHT;
+                }
+            }
+        } else {
+            let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
+            let p = [DVec2::ZERO, b, c];
+            let s = 1.0 / g.area2.sqrt();
+            let w: [DVec2; 3] = std::array::from_fn(|j| (p[(j + 2) % 3] - p[(j + 1) % 3]) * s);
+            // the residual sum_j w_j (u_j + i v_j) has real part sum (x u - y v) and imaginary part
+            // sum (y u + x v); the sum of their squares is, per vertex pair, the block [[a, -b], [b, a]] of
+            // conj(w_j) w_k = a + i b
+            for j in 0..3 {
+                for k in 0..3 {
+                    let a = w[j].x * w[k].x + w[j].y * w[k].y;
+                    let b = w[j].x * w[k].y - w[j].y * w[k].x;
+                    h[2 * j][2 * k] = a;
+                    h[2 * j][2 * k + 1] = -b;
+                    h[2 * j + 1][2 * k] = b;
+                    h[2 * j + 1][2 * k + 1] = a;
+                }
+            }
+        }
+        let cls: [usize; 6] =
+            std::array::from_fn(|l| class[2 * t[l / 2] as usize + l % 2] as usize);
+        for l in 0..6 {
+            let i = var[cls[l]];
             if i == u32::MAX {
                 continue;
             }
-            for &(cj, b) in row {
-                let c = class[cj as usize] as usize;
-                match var[c] {
-                    u32::MAX => rhs[i as usize] -= a * b * pinned[c],
-                    j if i >= j => trip.push(Triplet::new(i, j, a * b)),
+            for (k, &ck) in cls.iter().enumerate() {
+                match var[ck] {
+                    u32::MAX => rhs[i as usize] -= h[l][k] * pinned[ck],
+                    j if i >= j => trip.push(Triplet::new(i, j, h[l][k])),
                     _ => {}
                 }
             }
         }
-    };
-    for t in chart.proper() {
-        let g = tri_geom(positions, t);
-        if g.degenerate {
-            let w = DEGENERATE_EDGE_WEIGHT.sqrt();
-            for (a, b) in [(0usize, 1usize), (1, 2), (2, 0)] {
-                for k in 0..2 {
-                    add_row(&[(2 * t[a] + k, w), (2 * t[b] + k, -w)]);
-                }
-            }
-            continue;
-        }
-        let (b, c) = local_frame(g.p[0], g.p[1], g.p[2]);
-        let p = [DVec2::ZERO, b, c];
-        let s = 1.0 / g.area2.sqrt();
-        let w: [DVec2; 3] = std::array::from_fn(|j| (p[(j + 2) % 3] - p[(j + 1) % 3]) * s);
-        // residual sum_j w_j (u_j + i v_j): real part sum a u - b v, imaginary part sum b u + a v
-        let re: Vec<(u32, f64)> = (0..3)
-            .flat_map(|j| [(2 * t[j], w[j].x), (2 * t[j] + 1, -w[j].y)])
-            .collect();
-        let im: Vec<(u32, f64)> = (0..3)
-            .flat_map(|j| [(2 * t[j], w[j].y), (2 * t[j] + 1, w[j].x)])
-            .collect();
-        add_row(&re);
-        add_row(&im);
     }
     let x = super::sparse::solve(m, &trip, &[rhs], super::sparse::Factor::Cholesky)?;
     let value = |c: u32| match var[c as usize] {

@@ -3,6 +3,8 @@
 //!
 //! Where it sits: after a flattener and alignment (`lscm+straighten` = LSCM → 3D scale → align →
 //! [`straighten`], per chart), in place of [`crate::rectify`]'s fixed thresholds. The pipeline, per chart:
+//! 0. **Already straight**: a layout whose every boundary edge lies within [`ON_AXIS`] degrees of an axis comes
+//!    back as it is (there is nothing to straighten, and no model or solve is run).
 //! 1. **Score**: the [`BoundaryGraph`] of the chart (one node per boundary edge, neighbours along the loop, the
 //!    chart as the group) with its [`boundary::FEATURES`] measured on the aligned layout and on the surface; the
 //!    boundary model ([`BoundaryNet`], the network of [`crate::gnn`]) gives each edge the probability that
@@ -45,6 +47,10 @@ pub use boundary::BoundaryGraph;
 
 /// A run whose chord is farther than this from its axis (degrees) is not straightened.
 pub const MAX_RUN_DEVIATION: f64 = 30.0;
+
+/// A chart whose every boundary edge lies this close to an axis (degrees) is already straight: it comes back
+/// as it is, since tying its runs to lines would move no vertex by more than 2e-5 of its edge's length.
+pub const ON_AXIS: f64 = 1e-3;
 
 /// The metadata key of the boundary model's [`NetConfig`].
 pub const CONFIG_KEY: &str = "boundary_config";
@@ -264,6 +270,14 @@ pub fn straighten(
         })
     };
     let graph = BoundaryGraph::new(chart);
+    let q = |v: u32| uv[v as usize].as_dvec2();
+    if graph
+        .edges
+        .iter()
+        .all(|e| boundary::axis_deviation(q(e[1]) - q(e[0])) <= ON_AXIS)
+    {
+        return reject("the boundary already lies on the axes".into());
+    }
     let features = graph.features(chart, uv);
     let prob = net.probabilities(&graph, &features, None);
     let threshold = if opts.threshold > 0.0 {
@@ -277,7 +291,7 @@ pub fn straighten(
     }
     cands.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
     let (tris, loops) = (chart.proper(), chart.loops());
-    let before = post::check_with_loops(uv, tris, loops);
+    let degenerate_before = post::degenerate_count(uv, tris);
     let mut keep = cands.len();
     let mut last = String::new();
     for _ in 0..opts.attempts {
@@ -286,27 +300,29 @@ pub fn straighten(
             Ok(mut out) => {
                 classic::scale_to_area(&mut out, chart.positions(), tris);
                 let v = post::check_with_loops(&out, tris, loops);
-                let e = crate::metrics::mean_distortion(chart.positions(), tris, &out, tris)[0];
                 if !v.is_valid() {
                     last = format!(
                         "the straightened layout is not valid ({} flipped, {} boundary crossings)",
                         v.flipped,
                         v.crossings + v.extra_positive_loops
                     );
-                } else if v.degenerate > before.degenerate {
+                } else if v.degenerate > degenerate_before {
                     last = format!(
                         "{} triangles lose their area",
-                        v.degenerate - before.degenerate
+                        v.degenerate - degenerate_before
                     );
-                } else if !(e <= opts.max_distortion) {
-                    last = format!("conformal distortion {e:.3} above {}", opts.max_distortion);
                 } else {
-                    return Ok(StraightenOutcome {
-                        uv: out,
-                        applied: true,
-                        runs: active,
-                        reason: None,
-                    });
+                    // the distortion only of a valid layout
+                    let e = crate::metrics::mean_distortion(chart.positions(), tris, &out, tris)[0];
+                    if e <= opts.max_distortion {
+                        return Ok(StraightenOutcome {
+                            uv: out,
+                            applied: true,
+                            runs: active,
+                            reason: None,
+                        });
+                    }
+                    last = format!("conformal distortion {e:.3} above {}", opts.max_distortion);
                 }
             }
             Err(e) => last = format!("the constrained solve failed: {e}"),
@@ -373,6 +389,38 @@ mod tests {
             m.area_uv,
             m.area_3d
         );
+    }
+
+    #[test]
+    fn a_layout_already_on_the_axes_comes_back_without_a_solve() {
+        // a flat panel: LSCM lays it out as an axis-aligned rectangle already
+        let (p, t) = testmesh::grid(6, 3, 0.0);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let uv = aligned_lscm(&chart, &p, &t);
+        let out = straighten(
+            &chart,
+            &uv,
+            BoundaryNet::builtin().unwrap(),
+            &Default::default(),
+        )
+        .unwrap();
+        assert!(!out.applied);
+        assert_eq!(out.uv, uv);
+        assert!(out
+            .reason
+            .as_deref()
+            .unwrap()
+            .contains("already lies on the axes"));
+        // the bent panel is not skipped
+        let (p, t) = saddle(10);
+        let chart = Patch::new(0, &p, &t).unwrap();
+        let uv = aligned_lscm(&chart, &p, &t);
+        let g = BoundaryGraph::new(&chart);
+        let q = |v: u32| uv[v as usize].as_dvec2();
+        assert!(g
+            .edges
+            .iter()
+            .any(|e| boundary::axis_deviation(q(e[1]) - q(e[0])) > ON_AXIS));
     }
 
     #[test]
