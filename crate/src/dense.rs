@@ -5,8 +5,10 @@
 //! (simd128 in wasm: four rows by eight outputs held in eight vector registers), a few kilobytes of the
 //! browser engine where `gemm` weighs a hundred.
 
-/// The tensor `name` of a safetensors file as `f32` (stored as f16 or f32), checked to have `shape` and only
-/// finite values: how every forward-only path reads its weights. The error says what is wrong with `name`.
+/// The tensor `name` of a safetensors file as `f32` (stored as f16, f32, or int8 with a scale per row),
+/// checked to have `shape` and only finite values: how every forward-only path reads its weights. An int8
+/// matrix `[rows, cols]` comes with the tensor `{name}.scale` (`[rows]`, f16 or f32): element `(r, c)` is
+/// `q[r][c] × scale[r]` ([`quantize_safetensors`] writes them). The error says what is wrong with `name`.
 pub(crate) fn read_tensor(
     st: &safetensors::SafeTensors,
     name: &str,
@@ -26,12 +28,72 @@ pub(crate) fn read_tensor(
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect(),
+        safetensors::Dtype::I8 if shape.len() == 2 => {
+            let scale = read_tensor(st, &format!("{name}.scale"), &shape[..1])?;
+            d.chunks_exact(shape[1].max(1))
+                .zip(&scale)
+                .flat_map(|(row, &s)| row.iter().map(move |&q| q as i8 as f32 * s))
+                .collect()
+        }
         other => return Err(format!("{name} is {other:?}")),
     };
     if v.iter().any(|x| !x.is_finite()) {
         return Err(format!("{name} holds a non-finite value"));
     }
     Ok(v)
+}
+
+/// The weights `bytes` (safetensors) with every matrix (a rank-2 tensor named `*.weight`) stored as int8
+/// with one f32 scale per row (`{name}.scale`: the row's largest magnitude / 127, each element rounded to the
+/// nearest step), the other tensors and the metadata as they were, plus the entries of `meta`: half the
+/// size of f16 weights, what the built-in models ship as. [`read_tensor`] reads them back.
+pub(crate) fn quantize_safetensors(
+    bytes: &[u8],
+    meta: &std::collections::HashMap<String, String>,
+) -> std::result::Result<Vec<u8>, String> {
+    use safetensors::tensor::TensorView;
+    use safetensors::Dtype;
+    let (_, header) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
+    let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| e.to_string())?;
+    let mut metadata = header.metadata().clone().unwrap_or_default();
+    metadata.extend(meta.iter().map(|(k, v)| (k.clone(), v.clone())));
+    let mut names: Vec<String> = st.names().into_iter().map(str::to_string).collect();
+    names.sort_unstable();
+    // (name, dtype, shape, bytes)
+    let mut out: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+    for name in names {
+        let t = st.tensor(&name).map_err(|e| format!("{name}: {e}"))?;
+        let shape = t.shape().to_vec();
+        if shape.len() != 2 || !name.ends_with(".weight") || t.dtype() == Dtype::I8 {
+            out.push((name, t.dtype(), shape, t.data().to_vec()));
+            continue;
+        }
+        let w = read_tensor(&st, &name, &shape)?;
+        let (mut q, mut scale) = (
+            Vec::with_capacity(w.len()),
+            Vec::with_capacity(shape[0] * 4),
+        );
+        for row in w.chunks_exact(shape[1].max(1)) {
+            let s = row.iter().fold(0f32, |m, v| m.max(v.abs())) / 127.0;
+            let s = if s > 0.0 { s } else { 1.0 };
+            q.extend(
+                row.iter()
+                    .map(|v| (v / s).round().clamp(-127.0, 127.0) as i8 as u8),
+            );
+            scale.extend_from_slice(&s.to_le_bytes());
+        }
+        out.push((format!("{name}.scale"), Dtype::F32, vec![shape[0]], scale));
+        out.push((name, Dtype::I8, shape, q));
+    }
+    let views: Vec<(String, TensorView<'_>)> = out
+        .iter()
+        .map(|(n, dt, shape, data)| {
+            TensorView::new(*dt, shape.clone(), data)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| format!("{n}: {e}"))
+        })
+        .collect::<std::result::Result<_, String>>()?;
+    safetensors::serialize(views, Some(metadata)).map_err(|e| e.to_string())
 }
 
 /// One linear layer, `y = x Wᵀ + b`, `W` as the training side stores it (`[out, in]`, row-major).
@@ -244,6 +306,101 @@ use kernel::blocked;
 #[cfg(test)]
 mod tests {
     use super::Dense;
+
+    /// Safetensors of `(name, dtype, shape, bytes)` with `meta`.
+    fn weights(
+        tensors: &[(&str, safetensors::Dtype, Vec<usize>, Vec<u8>)],
+        meta: &[(&str, &str)],
+    ) -> Vec<u8> {
+        let views: Vec<(String, safetensors::tensor::TensorView<'_>)> = tensors
+            .iter()
+            .map(|(n, dt, shape, data)| {
+                let v = safetensors::tensor::TensorView::new(*dt, shape.clone(), data).unwrap();
+                (n.to_string(), v)
+            })
+            .collect();
+        let meta = meta
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        safetensors::serialize(views, Some(meta)).unwrap()
+    }
+
+    fn f32_bytes(v: &[f32]) -> Vec<u8> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    #[test]
+    fn int8_matrices_read_back_within_half_a_step_of_each_row_and_the_rest_is_kept() {
+        use safetensors::Dtype;
+        let mut rng = crate::learned::Rng::new(7);
+        // 5 rows of 19, row 2 all zero, row 3 with one large entry
+        let mut w: Vec<f32> = (0..5 * 19).map(|_| rng.normal() * 0.2).collect();
+        w[2 * 19..3 * 19].iter_mut().for_each(|v| *v = 0.0);
+        w[3 * 19 + 4] = -7.5;
+        let bias = [0.1f32, -0.2, 0.3, 0.0, 1e-3];
+        let src = weights(
+            &[
+                ("a.weight", Dtype::F32, vec![5, 19], f32_bytes(&w)),
+                ("a.bias", Dtype::F32, vec![5], f32_bytes(&bias)),
+            ],
+            &[("config", "{}")],
+        );
+        let meta = std::collections::HashMap::from([("quantized".to_string(), "yes".to_string())]);
+        let q = super::quantize_safetensors(&src, &meta).unwrap();
+        let st = safetensors::SafeTensors::deserialize(&q).unwrap();
+        let t = st.tensor("a.weight").unwrap();
+        assert_eq!((t.dtype(), t.data().len()), (Dtype::I8, 5 * 19));
+        let back = super::read_tensor(&st, "a.weight", &[5, 19]).unwrap();
+        for (r, (row, orig)) in back.chunks(19).zip(w.chunks(19)).enumerate() {
+            let step = orig.iter().fold(0f32, |m, v| m.max(v.abs())) / 127.0;
+            for (b, o) in row.iter().zip(orig) {
+                assert!(
+                    (b - o).abs() <= 0.5 * step * (1.0 + 1e-5),
+                    "row {r}: {b} vs {o}"
+                );
+            }
+        }
+        assert!(back[2 * 19..3 * 19].iter().all(|&v| v == 0.0));
+        assert_eq!(back[3 * 19 + 4], -7.5, "a row's largest entry is exact");
+        assert_eq!(super::read_tensor(&st, "a.bias", &[5]).unwrap(), bias);
+        let (_, header) = safetensors::SafeTensors::read_metadata(&q).unwrap();
+        let md = header.metadata().clone().unwrap();
+        assert_eq!(
+            (md["config"].as_str(), md["quantized"].as_str()),
+            ("{}", "yes")
+        );
+        // quantizing again changes nothing
+        let again = super::quantize_safetensors(&q, &meta).unwrap();
+        let st2 = safetensors::SafeTensors::deserialize(&again).unwrap();
+        assert_eq!(
+            super::read_tensor(&st2, "a.weight", &[5, 19]).unwrap(),
+            back
+        );
+    }
+
+    #[test]
+    fn int8_matrices_without_a_valid_scale_are_refused() {
+        use safetensors::Dtype;
+        let q = vec![1u8; 6];
+        let no_scale = weights(&[("a.weight", Dtype::I8, vec![2, 3], q.clone())], &[]);
+        let st = safetensors::SafeTensors::deserialize(&no_scale).unwrap();
+        let e = super::read_tensor(&st, "a.weight", &[2, 3]).unwrap_err();
+        assert!(e.contains("a.weight.scale"), "{e}");
+        for scale in [vec![1.0f32], vec![1.0, f32::NAN]] {
+            let n = scale.len();
+            let bad = weights(
+                &[
+                    ("a.weight", Dtype::I8, vec![2, 3], q.clone()),
+                    ("a.weight.scale", Dtype::F32, vec![n], f32_bytes(&scale)),
+                ],
+                &[],
+            );
+            let st = safetensors::SafeTensors::deserialize(&bad).unwrap();
+            assert!(super::read_tensor(&st, "a.weight", &[2, 3]).is_err());
+        }
+        assert!(super::quantize_safetensors(b"not weights", &Default::default()).is_err());
+    }
 
     #[test]
     fn a_dense_layer_is_x_times_w_transposed_plus_b() {

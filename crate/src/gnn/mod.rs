@@ -65,6 +65,16 @@ fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
     y
 }
 
+/// The weights `bytes` (safetensors, as the trainers write them) with every matrix stored as int8, one f32
+/// scale per row (`{name}.scale`), and the other tensors and the metadata kept, plus the entries of `meta`
+/// (provenance): half the size of f16, how the built-in seam and boundary models ship (`dreamuv quantize`).
+/// Every reader of weights ([`EdgeNet::from_safetensors`], the flow model's) reads them. Errors:
+/// [`Error::Solver`] when `bytes` are not weights.
+pub fn quantize(bytes: &[u8], meta: &HashMap<String, String>) -> Result<Vec<u8>> {
+    crate::dense::quantize_safetensors(bytes, meta)
+        .map_err(|e| Error::Solver(format!("quantize: {e}")))
+}
+
 /// Loaded weights of an edge-graph network.
 #[derive(Debug, Clone)]
 pub struct EdgeNet {
@@ -79,7 +89,7 @@ pub struct EdgeNet {
 }
 
 impl EdgeNet {
-    /// Read weights (tensors in f16 or f32) for `features` inputs; the [`NetConfig`] is the JSON under
+    /// Read weights (tensors in f16 or f32, matrices also int8: [`quantize`]) for `features` inputs; the [`NetConfig`] is the JSON under
     /// `config_key` in the metadata. `what` names the model in errors ("seam weights").
     pub fn from_safetensors(
         bytes: &[u8],
