@@ -15,7 +15,7 @@
 //! ```
 //!
 //! The group mean is what tells a node about its whole mesh (seams) or chart (boundary). Weights are f16 (or
-//! f32) safetensors with the [`NetConfig`] as JSON under a model-specific metadata key.
+//! f32, or int8 matrices with a scale per row: [`quantize`]) safetensors with the [`NetConfig`] as JSON under a model-specific metadata key.
 //!
 //! | item | what |
 //! |---|---|

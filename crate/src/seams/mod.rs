@@ -8,7 +8,7 @@
 //! |---|---|
 //! | here | [`SeamOptions`], [`SeamMode`], the heuristic [`segment`], [`seam_layout`] |
 //! | [`graph`] | [`EdgeGraph`]: edges, wing neighbours, per-edge features, the artists' seams as labels |
-//! | [`net`] | [`SeamNet`]: the weights (f16 safetensors, built in) and the forward pass |
+//! | [`net`] | [`SeamNet`]: the weights (safetensors, built in with int8 matrices) and the forward pass |
 //! | [`execute`] | probabilities → [`Cut`] (charts and the cuts inside them), [`cut`], [`cut_layout`] |
 //! | `train` | the candle trainer behind `dreamuv train-seams`, per-mesh seam scores |
 //!

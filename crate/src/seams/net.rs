@@ -4,12 +4,13 @@
 //! Its nodes are the mesh's edges with [`super::graph::FEATURES`] features each; the neighbours of an edge
 //! are its wings (the other two edges of each of its faces); the group is the whole mesh, whose mean is what
 //! tells the model how much this mesh is cut. Weights are f16 safetensors written by `dreamuv train-seams`
-//! ([`super::train`]); the shipped ones are built in ([`SeamNet::builtin`]).
+//! ([`super::train`]); the shipped ones are built in ([`SeamNet::builtin`]), their matrices int8
+//! (`dreamuv quantize`, [`crate::gnn::quantize`]).
 //!
 //! | item | what |
 //! |---|---|
 //! | [`SeamConfig`] | width, rounds, the decision threshold chosen on val |
-//! | [`SeamNet::from_safetensors`] | read weights (f16 or f32) |
+//! | [`SeamNet::from_safetensors`] | read weights (f16 or f32, int8 matrices) |
 //! | [`SeamNet::builtin`] | the shipped weights, `crate/weights/seams.safetensors` |
 //! | [`SeamNet::probabilities`] | features → per-edge seam probability |
 
@@ -34,7 +35,8 @@ pub struct SeamNet(EdgeNet);
 static BUILTIN: &[u8] = include_bytes!("../../weights/seams.safetensors");
 
 impl SeamNet {
-    /// Read weights written by `dreamuv train-seams` (tensors in f16 or f32; the config in the metadata).
+    /// Read weights written by `dreamuv train-seams` (tensors in f16 or f32, matrices also int8 as `dreamuv quantize`
+    /// writes them; the config in the metadata).
     pub fn from_safetensors(bytes: &[u8]) -> Result<SeamNet> {
         EdgeNet::from_safetensors(bytes, CONFIG_KEY, FEATURES, "seam weights").map(SeamNet)
     }

@@ -24,7 +24,7 @@
 //! | item | what |
 //! |---|---|
 //! | [`boundary`] | [`BoundaryGraph`], features, the artists' labels ([`boundary::artist_labels`]) |
-//! | [`BoundaryNet`] | the weights (f16 safetensors, built in) and the per-edge probabilities |
+//! | [`BoundaryNet`] | the weights (safetensors, built in with int8 matrices) and the per-edge probabilities |
 //! | [`StraightenOptions`], [`straighten`] → [`StraightenOutcome`] | the executor |
 //! | `train` | the trainer behind `dreamuv train-straighten` and the label scores (native, `train`) |
 
@@ -63,7 +63,8 @@ static BUILTIN: &[u8] = include_bytes!("../../weights/boundary.safetensors");
 pub struct BoundaryNet(EdgeNet);
 
 impl BoundaryNet {
-    /// Read weights written by `dreamuv train-straighten` (f16 or f32; the config in the metadata).
+    /// Read weights written by `dreamuv train-straighten` (f16 or f32, matrices also int8 as `dreamuv
+    /// quantize` writes them; the config in the metadata).
     pub fn from_safetensors(bytes: &[u8]) -> Result<BoundaryNet> {
         EdgeNet::from_safetensors(bytes, CONFIG_KEY, boundary::FEATURES, "boundary weights")
             .map(BoundaryNet)
