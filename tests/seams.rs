@@ -1150,28 +1150,45 @@ fn a_moebius_strip_is_cut_into_disks() {
 
 static SHIPPED: &[u8] = include_bytes!("../crate/weights/seams.safetensors");
 
-/// The shipped weights as (name, dtype, shape, f32 values), and their metadata.
+/// Weights as (name, shape, f32 values).
 type Tensors = Vec<(String, Vec<usize>, Vec<f32>)>;
 
+/// The shipped weights, int8 matrices multiplied out by their row scales (which are then left out), and
+/// their metadata.
 fn shipped_tensors() -> (Tensors, std::collections::HashMap<String, String>) {
     let st = safetensors::SafeTensors::deserialize(SHIPPED).unwrap();
     let (_, meta) = safetensors::SafeTensors::read_metadata(SHIPPED).unwrap();
+    let floats = |t: &safetensors::tensor::TensorView<'_>| -> Vec<f32> {
+        match t.dtype() {
+            safetensors::Dtype::F16 => t
+                .data()
+                .chunks_exact(2)
+                .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+                .collect(),
+            safetensors::Dtype::F32 => t
+                .data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect(),
+            d => panic!("{d:?}"),
+        }
+    };
     let mut out: Tensors = st
         .tensors()
         .into_iter()
+        .filter(|(name, _)| !name.ends_with(".scale"))
         .map(|(name, t)| {
             let v: Vec<f32> = match t.dtype() {
-                safetensors::Dtype::F16 => t
-                    .data()
-                    .chunks_exact(2)
-                    .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
-                    .collect(),
-                safetensors::Dtype::F32 => t
-                    .data()
-                    .chunks_exact(4)
-                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                    .collect(),
-                d => panic!("{name}: {d:?}"),
+                safetensors::Dtype::I8 => {
+                    let scale = floats(&st.tensor(&format!("{name}.scale")).unwrap());
+                    let cols = t.shape()[1];
+                    t.data()
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &q)| q as i8 as f32 * scale[k / cols])
+                        .collect()
+                }
+                _ => floats(&t),
             };
             (name, t.shape().to_vec(), v)
         })

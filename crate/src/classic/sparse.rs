@@ -237,12 +237,25 @@ fn order<T>(n: usize, a: &Csc<T>) -> Result<(Vec<u32>, Vec<u32>)> {
     Ok((perm, inverse))
 }
 
-/// `P A Pᵀ = L D Lᴴ` of a Hermitian positive definite `A`: `L` unit lower triangular by columns (its
-/// diagonal left out), `D` real and positive.
+/// Systems with at most this many unknowns are factored dense: on them the sparse factorization's
+/// bookkeeping (elimination tree, patterns, a dozen allocations) costs more than the arithmetic it saves
+/// (the charts of a game mesh mostly have a few dozen unknowns).
+const DENSE_MAX: usize = 48;
+
+/// `P A Pᵀ = L D Lᴴ` of a Hermitian positive definite `A`: `L` unit lower triangular (its diagonal left
+/// out), `D` real and positive.
 struct Ldl<T> {
     perm: Vec<u32>,
-    l: Csc<T>,
+    l: Lower<T>,
     d: Vec<f64>,
+}
+
+/// The strictly lower part of `L`.
+enum Lower<T> {
+    /// By columns (the sparse factorization).
+    Sparse(Csc<T>),
+    /// Row-major `n x n`, `L[i][j]` at `i * n + j` for `j < i` (the others unused).
+    Dense(Vec<T>),
 }
 
 impl<T: Scalar> Ldl<T> {
@@ -251,6 +264,15 @@ impl<T: Scalar> Ldl<T> {
     // one copy per scalar type, however many solves call it
     #[inline(never)]
     fn factor(n: usize, t: &[Triplet<T>]) -> Result<Ldl<T>> {
+        if n <= DENSE_MAX {
+            Self::factor_dense(n, t)
+        } else {
+            Self::factor_sparse(n, t)
+        }
+    }
+
+    /// [`Ldl::factor`] in a fill-reducing order, sparse.
+    fn factor_sparse(n: usize, t: &[Triplet<T>]) -> Result<Ldl<T>> {
         let lower = Csc::assemble(n, t, |e| e.row >= e.col)?;
         let (perm, inverse) = order(n, &lower)?;
         // Row k of the permuted lower triangle, (column, value) with column <= k, in `rows`.
@@ -356,12 +378,81 @@ impl<T: Scalar> Ldl<T> {
             }
             d[k] = dk;
         }
-        Ok(Ldl { perm, l, d })
+        Ok(Ldl {
+            perm,
+            l: Lower::Sparse(l),
+            d,
+        })
+    }
+
+    /// [`Ldl::factor`] of a small matrix, dense and in its own order: row `i` of `L` from
+    /// `A_ij = sum_k L_ik d_k conj(L_jk)`, the products `L_ik d_k` kept beside the row.
+    fn factor_dense(n: usize, t: &[Triplet<T>]) -> Result<Ldl<T>> {
+        let mut a = vec![T::default(); n * n];
+        for e in t.iter().filter(|e| e.row >= e.col) {
+            let (i, j) = (e.row as usize, e.col as usize);
+            if i >= n {
+                return Err(Error::Solver(format!(
+                    "sparse assembly: entry ({i}, {j}) outside {n} x {n}"
+                )));
+            }
+            a[i * n + j] += e.val;
+        }
+        let mut d = vec![0.0f64; n];
+        let mut ld = vec![T::default(); n];
+        for i in 0..n {
+            for j in 0..i {
+                let mut s = a[i * n + j];
+                for (&t, &lj) in ld[..j].iter().zip(&a[j * n..j * n + j]) {
+                    s -= t * lj.conj();
+                }
+                ld[j] = s;
+                a[i * n + j] = s.scale(1.0 / d[j]);
+            }
+            let mut di = a[i * n + i].re();
+            for (&t, &l) in ld[..i].iter().zip(&a[i * n..i * n + i]) {
+                di -= (t * l.conj()).re();
+            }
+            if !(di > 0.0 && di.is_finite()) {
+                return Err(Error::Solver(format!(
+                    "dense Cholesky: the matrix is not positive definite (pivot {i} of {n} is {di})"
+                )));
+            }
+            d[i] = di;
+        }
+        Ok(Ldl {
+            perm: (0..n as u32).collect(),
+            l: Lower::Dense(a),
+            d,
+        })
     }
 
     /// `b <- A⁻¹ b`.
     fn solve_in_place(&self, b: &mut [T]) {
-        let (l, n) = (&self.l, self.d.len());
+        let n = self.d.len();
+        let l = match &self.l {
+            Lower::Sparse(l) => l,
+            Lower::Dense(a) => {
+                // L y = b, D, Lᴴ x = z, in place (the dense order is the identity)
+                for i in 0..n {
+                    let mut s = b[i];
+                    for (&lik, &bk) in a[i * n..i * n + i].iter().zip(&b[..i]) {
+                        s -= lik * bk;
+                    }
+                    b[i] = s;
+                }
+                for (bi, di) in b.iter_mut().zip(&self.d) {
+                    *bi = bi.scale(1.0 / di);
+                }
+                for i in (0..n).rev() {
+                    let xi = b[i];
+                    for k in 0..i {
+                        b[k] -= a[i * n + k].conj() * xi;
+                    }
+                }
+                return;
+            }
+        };
         let mut x: Vec<T> = self.perm.iter().map(|&i| b[i as usize]).collect();
         for j in 0..n {
             let xj = x[j];
@@ -966,6 +1057,63 @@ mod tests {
             let r = residual(n, &complex, &z, &bc);
             assert!(r < 1e-10, "{w}x{h} Hermitian: residual {r}");
         }
+    }
+
+    /// The dense factorization of small systems and the sparse one answer alike, on a random Hermitian
+    /// matrix with complex entries and on a real one, at the largest size factored dense.
+    #[test]
+    fn dense_and_sparse_factorizations_agree() {
+        let mut rng = Random::new(3);
+        let n = DENSE_MAX;
+        let mut complex = Vec::new();
+        let mut real = Vec::new();
+        for i in 0..n as u32 {
+            complex.push(Triplet::new(i, i, C64::new(n as f64, 0.0)));
+            real.push(Triplet::new(i, i, n as f64));
+            for j in 0..i {
+                if rng.next() < 0.3 {
+                    complex.push(Triplet::new(
+                        i,
+                        j,
+                        C64::new(rng.next() - 0.5, rng.next() - 0.5),
+                    ));
+                    real.push(Triplet::new(i, j, rng.next() - 0.5));
+                }
+            }
+        }
+        let b: Vec<C64> = (0..n).map(|_| C64::new(rng.next(), rng.next())).collect();
+        let br: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let (dense, sparse) = (
+            Ldl::factor_dense(n, &complex).unwrap(),
+            Ldl::factor_sparse(n, &complex).unwrap(),
+        );
+        assert!(matches!(dense.l, Lower::Dense(_)) && matches!(sparse.l, Lower::Sparse(_)));
+        let (mut x, mut y) = (b.clone(), b.clone());
+        dense.solve_in_place(&mut x);
+        sparse.solve_in_place(&mut y);
+        let gap = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (*a - *b).abs2())
+            .fold(0.0, f64::max);
+        assert!(
+            gap.sqrt() < 1e-12 && x.iter().any(|v| v.abs2() > 1e-6),
+            "{gap}"
+        );
+        let (mut x, mut y) = (br.clone(), br.clone());
+        Ldl::factor_dense(n, &real).unwrap().solve_in_place(&mut x);
+        Ldl::factor_sparse(n, &real).unwrap().solve_in_place(&mut y);
+        let gap = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-12, "{gap}");
+        // an entry outside the matrix is refused by both
+        let outside = [Triplet::new(n as u32, 0, 1.0)];
+        assert!(
+            Ldl::factor_dense(n, &outside).is_err() && Ldl::factor_sparse(n, &outside).is_err()
+        );
     }
 
     /// LU pivots where the diagonal cannot: a random sparse matrix whose rows are shuffled, so most diagonal

@@ -81,17 +81,32 @@ impl BoundaryGraph {
     /// The boundary of `chart` (every loop, outer and holes).
     pub fn new(chart: &Patch) -> BoundaryGraph {
         let loops: Vec<Vec<u32>> = chart.loops().to_vec();
-        let mut face_of: std::collections::HashMap<[u32; 2], u32> = Default::default();
-        for (f, t) in chart.proper().iter().enumerate() {
-            for j in 0..3 {
-                face_of.insert([t[j], t[(j + 1) % 3]], f as u32);
+        // the proper triangles around each vertex, by counting (`ring[first[v]..first[v + 1]]`)
+        let tris = chart.proper();
+        let mut first = vec![0u32; chart.positions().len() + 1];
+        for t in tris {
+            for &v in t {
+                first[v as usize + 1] += 1;
             }
         }
+        for v in 1..first.len() {
+            first[v] += first[v - 1];
+        }
+        let mut fill = first.clone();
+        let mut ring = vec![0u32; 3 * tris.len()];
+        for (f, t) in tris.iter().enumerate() {
+            for &v in t {
+                ring[fill[v as usize] as usize] = f as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        // the last triangle (in order) that has edge `e`, as either orientation
         let face = |e: [u32; 2]| {
-            face_of
-                .get(&e)
-                .or_else(|| face_of.get(&[e[1], e[0]]))
+            ring[first[e[0] as usize] as usize..first[e[0] as usize + 1] as usize]
+                .iter()
+                .rev()
                 .copied()
+                .find(|&f| tris[f as usize].contains(&e[1]))
         };
         let mut at = Vec::new();
         let mut edges = Vec::new();
