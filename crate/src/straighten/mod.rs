@@ -359,6 +359,24 @@ mod tests {
         uv
     }
 
+    /// The mesh as one chart, its aligned LSCM layout and what the shipped model with the default options
+    /// makes of it.
+    fn straighten_default<'a>(
+        p: &'a [Vec3],
+        t: &'a [[u32; 3]],
+    ) -> (Patch<'a>, Vec<Vec2>, StraightenOutcome) {
+        let chart = Patch::new(0, p, t).unwrap();
+        let uv = aligned_lscm(&chart, p, t);
+        let out = straighten(
+            &chart,
+            &uv,
+            BoundaryNet::builtin().unwrap(),
+            &Default::default(),
+        )
+        .unwrap();
+        (chart, uv, out)
+    }
+
     #[test]
     fn the_shipped_model_straightens_a_bent_panel_into_a_valid_rectangle() {
         let (p, t) = saddle(10);
@@ -396,15 +414,7 @@ mod tests {
     fn a_layout_already_on_the_axes_comes_back_without_a_solve() {
         // a flat panel: LSCM lays it out as an axis-aligned rectangle already
         let (p, t) = testmesh::grid(6, 3, 0.0);
-        let chart = Patch::new(0, &p, &t).unwrap();
-        let uv = aligned_lscm(&chart, &p, &t);
-        let out = straighten(
-            &chart,
-            &uv,
-            BoundaryNet::builtin().unwrap(),
-            &Default::default(),
-        )
-        .unwrap();
+        let (_, uv, out) = straighten_default(&p, &t);
         assert!(!out.applied);
         assert_eq!(out.uv, uv);
         assert!(out
@@ -427,15 +437,7 @@ mod tests {
     #[test]
     fn a_round_disk_is_left_alone_or_kept_valid() {
         let (p, t) = testmesh::disk(4, 32);
-        let chart = Patch::new(0, &p, &t).unwrap();
-        let uv = aligned_lscm(&chart, &p, &t);
-        let out = straighten(
-            &chart,
-            &uv,
-            BoundaryNet::builtin().unwrap(),
-            &Default::default(),
-        )
-        .unwrap();
+        let (chart, uv, out) = straighten_default(&p, &t);
         if out.applied {
             assert!(crate::post::check(&chart, &out.uv).unwrap().is_valid());
         } else {
