@@ -400,6 +400,18 @@ mod tests {
             assert!(super::read_tensor(&st, "a.weight", &[2, 3]).is_err());
         }
         assert!(super::quantize_safetensors(b"not weights", &Default::default()).is_err());
+        // a matrix holding NaN is refused, naming it
+        let nan = weights(
+            &[(
+                "b.weight",
+                Dtype::F32,
+                vec![1, 2],
+                f32_bytes(&[1.0, f32::NAN]),
+            )],
+            &[],
+        );
+        let e = super::quantize_safetensors(&nan, &Default::default()).unwrap_err();
+        assert!(e.contains("b.weight") && e.contains("non-finite"), "{e}");
     }
 
     #[test]

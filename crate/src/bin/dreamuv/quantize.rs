@@ -17,7 +17,8 @@ pub struct QuantizeArgs {
 
 impl QuantizeArgs {
     pub fn run(self) -> Result<()> {
-        let bytes = std::fs::read(&self.input)?;
+        let bytes = std::fs::read(&self.input)
+            .map_err(|e| dreamuv::Error::Io(format!("{}: {e}", self.input.display())))?;
         let meta = std::collections::HashMap::from([
             ("quantize_command".to_string(), crate::command_line()),
             (
@@ -30,7 +31,12 @@ impl QuantizeArgs {
                 ),
             ),
         ]);
-        let q = dreamuv::gnn::quantize(&bytes, &meta)?;
+        let q = dreamuv::gnn::quantize(&bytes, &meta).map_err(|e| match e {
+            dreamuv::Error::Solver(m) => {
+                dreamuv::Error::Solver(format!("{m} ({})", self.input.display()))
+            }
+            e => e,
+        })?;
         let out = self.out.unwrap_or(self.input);
         std::fs::write(&out, &q)?;
         eprintln!(
