@@ -160,6 +160,9 @@ pub struct StraightenOutcome {
     pub runs: Vec<StraightRun>,
     /// Why nothing was accepted (`None` when applied).
     pub reason: Option<String>,
+    /// Constrained solves run (0 when the chart was already straight or had no likely run; at most
+    /// [`StraightenOptions::attempts`]).
+    pub solves: usize,
 }
 
 /// One candidate run with its confidence.
@@ -262,12 +265,13 @@ pub fn straighten(
 ) -> Result<StraightenOutcome> {
     opts.validate()?;
     chart.require_boundary_uv(uv)?;
-    let reject = |reason: String| {
+    let reject = |reason: String, solves: usize| {
         Ok(StraightenOutcome {
             uv: uv.to_vec(),
             applied: false,
             runs: Vec::new(),
             reason: Some(reason),
+            solves,
         })
     };
     let graph = BoundaryGraph::new(chart);
@@ -277,7 +281,7 @@ pub fn straighten(
         .iter()
         .all(|e| boundary::axis_deviation(q(e[1]) - q(e[0])) <= ON_AXIS)
     {
-        return reject("the boundary already lies on the axes".into());
+        return reject("the boundary already lies on the axes".into(), 0);
     }
     let features = graph.features(chart, uv);
     let prob = net.probabilities(&graph, &features, None);
@@ -288,15 +292,17 @@ pub fn straighten(
     };
     let mut cands = runs(&graph, uv, &prob, threshold);
     if cands.is_empty() {
-        return reject("no boundary run is likely straight".into());
+        return reject("no boundary run is likely straight".into(), 0);
     }
     cands.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
     let (tris, loops) = (chart.proper(), chart.loops());
     let degenerate_before = post::degenerate_count(uv, tris);
     let mut keep = cands.len();
     let mut last = String::new();
+    let mut solves = 0;
     for _ in 0..opts.attempts {
         let active: Vec<StraightRun> = cands[..keep].iter().map(|c| c.run.clone()).collect();
+        solves += 1;
         match classic::lscm_straight(chart, uv, &active) {
             Ok(mut out) => {
                 classic::scale_to_area(&mut out, chart.positions(), tris);
@@ -321,6 +327,7 @@ pub fn straighten(
                             applied: true,
                             runs: active,
                             reason: None,
+                            solves,
                         });
                     }
                     last = format!("conformal distortion {e:.3} above {}", opts.max_distortion);
@@ -333,7 +340,7 @@ pub fn straighten(
         }
         keep -= keep.div_ceil(4);
     }
-    reject(last)
+    reject(last, solves)
 }
 
 #[cfg(test)]
@@ -389,6 +396,7 @@ mod tests {
         let out = straighten(&chart, &uv, net, &StraightenOptions::default()).unwrap();
         assert!(out.applied, "{:?}", out.reason);
         assert!(!out.runs.is_empty());
+        assert!((1..=StraightenOptions::default().attempts).contains(&out.solves));
         for r in &out.runs {
             let c = |v: u32| out.uv[v as usize][1 - r.axis];
             assert!(
@@ -416,7 +424,7 @@ mod tests {
         let (p, t) = testmesh::grid(6, 3, 0.0);
         let (_, uv, out) = straighten_default(&p, &t);
         assert!(!out.applied);
-        assert_eq!(out.uv, uv);
+        assert_eq!((out.uv.as_slice(), out.solves), (uv.as_slice(), 0));
         assert!(out
             .reason
             .as_deref()

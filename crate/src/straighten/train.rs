@@ -217,6 +217,8 @@ pub struct LabelReport {
     pub charts: [usize; 2],
     /// Charts where the executor's straightened layout was accepted (all, >= 40).
     pub applied: [usize; 2],
+    /// The executor's constrained solves over those charts (all, >= 40).
+    pub solves: [usize; 2],
     /// Per decision maker (`model` = thresholded probabilities; `lscm+straighten`, `lscm+rectify`,
     /// `lscm+align` = the edges on an axis in that method's layout, in its best frame): counts over (all,
     /// >= 40-triangle) charts.
@@ -247,6 +249,7 @@ pub fn evaluate(
     struct Part {
         charts: [usize; 2],
         applied: [usize; 2],
+        solves: [usize; 2],
         counts: [[Counts; 2]; 4],
         stable: [usize; 2],
         coherent: [usize; 2],
@@ -279,6 +282,7 @@ pub fn evaluate(
             for b in 0..=big {
                 part.charts[b] += 1;
                 part.applied[b] += st.applied as usize;
+                part.solves[b] += st.solves;
                 for (k, p) in preds.iter().enumerate() {
                     part.counts[k][b].add(p, &labels);
                 }
@@ -323,6 +327,7 @@ pub fn evaluate(
         for b in 0..2 {
             r.charts[b] += p.charts[b];
             r.applied[b] += p.applied[b];
+            r.solves[b] += p.solves[b];
             for k in 0..4 {
                 r.counts[k].1[b].merge(&p.counts[k][b]);
             }
@@ -349,8 +354,15 @@ impl LabelReport {
     /// The report as a markdown table.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "{} meshes ({} failed), {} flip-free artist charts ({} of >= 40 triangles); the executor straightened {} ({} of >= 40).\n\n",
-            self.meshes, self.failed, self.charts[0], self.charts[1], self.applied[0], self.applied[1]
+            "{} meshes ({} failed), {} flip-free artist charts ({} of >= 40 triangles); the executor straightened {} ({} of >= 40), with {:.2} constrained solves per chart ({:.2} on >= 40).\n\n",
+            self.meshes,
+            self.failed,
+            self.charts[0],
+            self.charts[1],
+            self.applied[0],
+            self.applied[1],
+            self.solves[0] as f64 / self.charts[0].max(1) as f64,
+            self.solves[1] as f64 / self.charts[1].max(1) as f64
         );
         s += "| straight edges by | P | R | F1 | P >= 40 | R >= 40 | F1 >= 40 |\n|---|---|---|---|---|---|---|\n";
         for (name, c) in &self.counts {
