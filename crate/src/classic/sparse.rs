@@ -147,6 +147,11 @@ impl Scalar for C64 {
 /// Marks "none" in the index arrays below.
 const NONE: u32 = u32::MAX;
 
+/// The error of an entry `(i, j)` given for an `n x n` matrix it does not fit.
+fn outside(i: usize, j: usize, n: usize) -> Error {
+    Error::Solver(format!("assembly: entry ({i}, {j}) outside {n} x {n}"))
+}
+
 /// Compressed sparse columns: the rows of column `j` are `idx[ptr[j]..ptr[j + 1]]`, ascending, each once.
 struct Csc<T> {
     ptr: Vec<usize>,
@@ -161,9 +166,7 @@ impl<T: Scalar> Csc<T> {
         for e in t.iter().filter(|e| keep(e)) {
             let (i, j) = (e.row as usize, e.col as usize);
             if i >= n || j >= n {
-                return Err(Error::Solver(format!(
-                    "sparse assembly: entry ({i}, {j}) outside {n} x {n}"
-                )));
+                return Err(outside(i, j, n));
             }
             count[j + 1] += 1;
         }
@@ -245,16 +248,16 @@ const DENSE_MAX: usize = 48;
 /// `P A Pᵀ = L D Lᴴ` of a Hermitian positive definite `A`: `L` unit lower triangular (its diagonal left
 /// out), `D` real and positive.
 struct Ldl<T> {
-    perm: Vec<u32>,
     l: Lower<T>,
     d: Vec<f64>,
 }
 
-/// The strictly lower part of `L`.
+/// The strictly lower part of `L`, and the order `P`.
 enum Lower<T> {
-    /// By columns (the sparse factorization).
-    Sparse(Csc<T>),
-    /// Row-major `n x n`, `L[i][j]` at `i * n + j` for `j < i` (the others unused).
+    /// By columns in the fill-reducing order `perm` (`perm[new] = old`): the sparse factorization.
+    Sparse { l: Csc<T>, perm: Vec<u32> },
+    /// Row-major `n x n`, `L[i][j]` at `i * n + j` for `j < i` (the others unused), in the matrix's own
+    /// order.
     Dense(Vec<T>),
 }
 
@@ -379,8 +382,7 @@ impl<T: Scalar> Ldl<T> {
             d[k] = dk;
         }
         Ok(Ldl {
-            perm,
-            l: Lower::Sparse(l),
+            l: Lower::Sparse { l, perm },
             d,
         })
     }
@@ -392,9 +394,7 @@ impl<T: Scalar> Ldl<T> {
         for e in t.iter().filter(|e| e.row >= e.col) {
             let (i, j) = (e.row as usize, e.col as usize);
             if i >= n {
-                return Err(Error::Solver(format!(
-                    "sparse assembly: entry ({i}, {j}) outside {n} x {n}"
-                )));
+                return Err(outside(i, j, n));
             }
             a[i * n + j] += e.val;
         }
@@ -421,7 +421,6 @@ impl<T: Scalar> Ldl<T> {
             d[i] = di;
         }
         Ok(Ldl {
-            perm: (0..n as u32).collect(),
             l: Lower::Dense(a),
             d,
         })
@@ -430,10 +429,10 @@ impl<T: Scalar> Ldl<T> {
     /// `b <- A⁻¹ b`.
     fn solve_in_place(&self, b: &mut [T]) {
         let n = self.d.len();
-        let l = match &self.l {
-            Lower::Sparse(l) => l,
+        let (l, perm) = match &self.l {
+            Lower::Sparse { l, perm } => (l, perm),
             Lower::Dense(a) => {
-                // L y = b, D, Lᴴ x = z, in place (the dense order is the identity)
+                // L y = b, D, Lᴴ x = z, in place
                 for i in 0..n {
                     let mut s = b[i];
                     for (&lik, &bk) in a[i * n..i * n + i].iter().zip(&b[..i]) {
@@ -453,7 +452,7 @@ impl<T: Scalar> Ldl<T> {
                 return;
             }
         };
-        let mut x: Vec<T> = self.perm.iter().map(|&i| b[i as usize]).collect();
+        let mut x: Vec<T> = perm.iter().map(|&i| b[i as usize]).collect();
         for j in 0..n {
             let xj = x[j];
             for p in l.column(j) {
@@ -470,7 +469,7 @@ impl<T: Scalar> Ldl<T> {
             }
             x[j] = xj;
         }
-        for (k, &i) in self.perm.iter().enumerate() {
+        for (k, &i) in perm.iter().enumerate() {
             b[i as usize] = x[k];
         }
     }
@@ -1087,7 +1086,7 @@ mod tests {
             Ldl::factor_dense(n, &complex).unwrap(),
             Ldl::factor_sparse(n, &complex).unwrap(),
         );
-        assert!(matches!(dense.l, Lower::Dense(_)) && matches!(sparse.l, Lower::Sparse(_)));
+        assert!(matches!(dense.l, Lower::Dense(_)) && matches!(sparse.l, Lower::Sparse { .. }));
         let (mut x, mut y) = (b.clone(), b.clone());
         dense.solve_in_place(&mut x);
         sparse.solve_in_place(&mut y);
