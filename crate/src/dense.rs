@@ -1,8 +1,9 @@
 //! Dense layers on plain row-major `f32` slices: the matrix product both forward-only inference paths (the
 //! flow model's [`crate::learned::Fused`] and the seam model's [`crate::seams::SeamNet`]) run on. Natively
 //! with the `learned` feature it goes through `gemm` (the kernels candle uses: AVX2/FMA); in wasm, and
-//! natively without `learned`, through [`blocked`], a register-blocked kernel over the transposed weights
-//! (simd128 in wasm: four rows by eight outputs held in eight vector registers), a few kilobytes of the
+//! natively without `learned`, through [`blocked`], a register-blocked kernel over the weights in panels of
+//! eight outputs (simd128 in wasm: four rows by eight outputs held in eight vector registers, each panel read
+//! front to back with no bounds check), a few kilobytes of the
 //! browser engine where `gemm` weighs a hundred.
 
 /// The tensor `name` of a safetensors file as `f32` (stored as f16, f32, or int8 with a scale per row),
@@ -96,10 +97,31 @@ pub(crate) fn quantize_safetensors(
     safetensors::serialize(views, Some(metadata)).map_err(|e| e.to_string())
 }
 
+/// `max(x, 0)`, 0 for NaN (as `f32::max`): a compare and a select, where `f32::max` is a call to `fmaxf`
+/// in wasm (its NaN rule is not wasm's `f32.max`).
+#[inline(always)]
+pub(crate) fn relu(x: f32) -> f32 {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
+}
+
+/// The larger of `a` and `b`, `a` when `b` is NaN (as `f32::max` for a non-NaN `a`), inlined as [`relu`].
+#[inline(always)]
+pub(crate) fn max(a: f32, b: f32) -> f32 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// One linear layer, `y = x Wᵀ + b`, `W` as the training side stores it (`[out, in]`, row-major).
 #[derive(Debug, Clone)]
 pub(crate) struct Dense {
-    /// `[out, in]` with gemm, `[in, out]` (transposed) for [`blocked`].
+    /// `[out, in]` with gemm, panels ([`kernel::panels`]) for [`blocked`].
     w: Vec<f32>,
     b: Option<Vec<f32>>,
     pub(crate) inp: usize,
@@ -111,15 +133,7 @@ impl Dense {
     pub(crate) fn new(w: Vec<f32>, b: Option<Vec<f32>>, inp: usize, out: usize) -> Dense {
         debug_assert_eq!(w.len(), inp * out);
         #[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
-        let w = {
-            let mut t = vec![0f32; inp * out];
-            for o in 0..out {
-                for i in 0..inp {
-                    t[i * out + o] = w[o * inp + i];
-                }
-            }
-            t
-        };
+        let w = kernel::panels(&w, inp, out);
         Dense { w, b, inp, out }
     }
 
@@ -231,9 +245,32 @@ mod kernel {
         }
     }
 
-    /// `y = x w` for `x` `[rows, inp]`, `w` `[inp, out]` and `y` `[rows, out]`, all row-major: blocks of four
-    /// rows by eight outputs accumulate in registers over the whole inner dimension; the last outputs of a
-    /// width that is not a multiple of eight, and the rows of a last partial block, go one by one.
+    /// Outputs per panel: one row's accumulators are two [`F4`].
+    pub(super) const PANEL: usize = 8;
+
+    /// Rows per register block: `ROWS × 2` accumulators, two weight vectors and one broadcast stay in
+    /// registers (11 of the 16 that wasm engines map simd128 to on x86-64; six rows, 15 of them, spill and
+    /// run the flow model's step 1.5x slower in Node).
+    const ROWS: usize = 4;
+
+    /// `W` (`[out, in]`, row-major) as panels of [`PANEL`] outputs: panel `p` holds, for every input `i` in
+    /// turn, the weights of outputs `p × PANEL ..` on `i` (zero past `out`), so the product reads each panel
+    /// front to back.
+    pub(super) fn panels(w: &[f32], inp: usize, out: usize) -> Vec<f32> {
+        let n = out.div_ceil(PANEL);
+        let mut t = vec![0f32; n * inp * PANEL];
+        for o in 0..out {
+            let (p, j) = (o / PANEL, o % PANEL);
+            for i in 0..inp {
+                t[(p * inp + i) * PANEL + j] = w[o * inp + i];
+            }
+        }
+        t
+    }
+
+    /// `y = x Wᵀ` for `x` `[rows, inp]`, `W` as [`panels`] and `y` `[rows, out]`, row-major: blocks of
+    /// [`ROWS`] rows by one panel accumulate in registers over the whole inner dimension (in input order,
+    /// so every output is the plain sum, term by term); the rows of a last partial block go one by one.
     pub(super) fn blocked(
         x: &[f32],
         rows: usize,
@@ -242,61 +279,55 @@ mod kernel {
         out: usize,
         y: &mut [f32],
     ) {
-        let wide = out / 8 * 8;
         let mut r = 0;
-        while r + 4 <= rows {
-            let xs: [&[f32]; 4] = std::array::from_fn(|k| &x[(r + k) * inp..][..inp]);
-            for o in (0..wide).step_by(8) {
-                let mut acc = [[F4::splat(0.0); 2]; 4];
-                for i in 0..inp {
-                    let wi = &w[i * out + o..][..8];
+        while r + ROWS <= rows {
+            let xs: [&[f32]; ROWS] = std::array::from_fn(|k| &x[(r + k) * inp..][..inp]);
+            for (p, panel) in w.chunks_exact(inp * PANEL).enumerate() {
+                let mut acc = [[F4::splat(0.0); 2]; ROWS];
+                for (i, wi) in panel.chunks_exact(PANEL).enumerate() {
                     let (w0, w1) = (F4::load(wi), F4::load(&wi[4..]));
-                    for k in 0..4 {
-                        let xk = F4::splat(xs[k][i]);
+                    for k in 0..ROWS {
+                        // SAFETY: `i < inp` (the panel holds `inp` chunks) and every `xs[k]` holds `inp`
+                        // values
+                        let xk = F4::splat(unsafe { *xs[k].get_unchecked(i) });
                         acc[k][0] = acc[k][0].mul_add(xk, w0);
                         acc[k][1] = acc[k][1].mul_add(xk, w1);
                     }
                 }
                 for (k, a) in acc.iter().enumerate() {
-                    let yk = &mut y[(r + k) * out + o..][..8];
-                    a[0].store(yk);
-                    a[1].store(&mut yk[4..]);
+                    store(a, &mut y[(r + k) * out..][..out], p * PANEL);
                 }
             }
-            for (k, xk) in xs.iter().enumerate() {
-                narrow(xk, w, out, wide, &mut y[(r + k) * out..][..out]);
-            }
-            r += 4;
+            r += ROWS;
         }
         for (xr, yr) in x[r * inp..]
             .chunks_exact(inp)
             .zip(y[r * out..].chunks_exact_mut(out))
         {
-            narrow(xr, w, out, 0, yr);
+            for (p, panel) in w.chunks_exact(inp * PANEL).enumerate() {
+                let mut acc = [F4::splat(0.0); 2];
+                for (wi, &xi) in panel.chunks_exact(PANEL).zip(xr) {
+                    let xv = F4::splat(xi);
+                    acc[0] = acc[0].mul_add(xv, F4::load(wi));
+                    acc[1] = acc[1].mul_add(xv, F4::load(&wi[4..]));
+                }
+                store(&acc, yr, p * PANEL);
+            }
         }
     }
 
-    /// Outputs `from..out` of one row: `y[o] = sum_i x[i] w[i, o]`, eight at a time while they last.
-    fn narrow(x: &[f32], w: &[f32], out: usize, from: usize, y: &mut [f32]) {
-        let mut o = from;
-        while o + 8 <= out {
-            let mut acc = [F4::splat(0.0); 2];
-            for (i, &xi) in x.iter().enumerate() {
-                let wi = &w[i * out + o..][..8];
-                let xv = F4::splat(xi);
-                acc[0] = acc[0].mul_add(xv, F4::load(wi));
-                acc[1] = acc[1].mul_add(xv, F4::load(&wi[4..]));
-            }
-            acc[0].store(&mut y[o..]);
-            acc[1].store(&mut y[o + 4..]);
-            o += 8;
-        }
-        for (o, yo) in y.iter_mut().enumerate().skip(o) {
-            *yo = x
-                .iter()
-                .enumerate()
-                .map(|(i, &xi)| xi * w[i * out + o])
-                .sum();
+    /// The accumulators of one row and panel into `y[from..]`: the whole panel, or what is left of the row.
+    #[inline(always)]
+    fn store(acc: &[F4; 2], y: &mut [f32], from: usize) {
+        if from + PANEL <= y.len() {
+            acc[0].store(&mut y[from..]);
+            acc[1].store(&mut y[from + 4..]);
+        } else {
+            let mut tail = [0f32; PANEL];
+            acc[0].store(&mut tail);
+            acc[1].store(&mut tail[4..]);
+            let n = y.len() - from;
+            y[from..].copy_from_slice(&tail[..n]);
         }
     }
 }
@@ -434,12 +465,13 @@ mod tests {
             for inp in [1, 2, 7, 32] {
                 for out in [1, 2, 7, 8, 9, 16, 19, 64] {
                     let x: Vec<f32> = (0..rows * inp).map(|_| next()).collect();
-                    let w: Vec<f32> = (0..inp * out).map(|_| next()).collect();
+                    let w: Vec<f32> = (0..inp * out).map(|_| next()).collect(); // [out, in]
+                    let panels = super::kernel::panels(&w, inp, out);
                     let mut y = vec![f32::NAN; rows * out];
-                    super::kernel::blocked(&x, rows, inp, &w, out, &mut y);
+                    super::kernel::blocked(&x, rows, inp, &panels, out, &mut y);
                     for r in 0..rows {
                         for o in 0..out {
-                            let want: f32 = (0..inp).map(|i| x[r * inp + i] * w[i * out + o]).sum();
+                            let want: f32 = (0..inp).map(|i| x[r * inp + i] * w[o * inp + i]).sum();
                             let got = y[r * out + o];
                             assert!(
                                 (got - want).abs() < 1e-5,

@@ -60,7 +60,7 @@ impl Default for NetConfig {
 fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
     let mut y = d.apply(x, rows);
     if relu {
-        y.iter_mut().for_each(|v| *v = v.max(0.0));
+        y.iter_mut().for_each(|v| *v = crate::dense::relu(*v));
     }
     y
 }
@@ -222,7 +222,7 @@ impl EdgeNet {
                 for &o in &nbrs[e] {
                     let hn = &h[o as usize * h_w..(o as usize + 1) * h_w];
                     for j in 0..h_w {
-                        max[j] = max[j].max(hn[j]);
+                        max[j] = crate::dense::max(max[j], hn[j]);
                     }
                     if o as usize != e {
                         for j in 0..h_w {

@@ -19,7 +19,7 @@
 
 use super::model::{read_config, BatchData, Config};
 use super::VelocityField;
-use crate::dense::{read_tensor, Dense};
+use crate::dense::{max, read_tensor, relu, Dense};
 use crate::{Error, Result};
 
 /// One linear layer of the network.
@@ -245,7 +245,7 @@ impl Fused {
                 }
                 let nb = &bx[d.nbr[v * k + s] as usize * w..][..w];
                 for j in 0..w {
-                    row[j] += (nb[j] + p[j]).max(0.0);
+                    row[j] += relu(nb[j] + p[j]);
                 }
             }
             let c = d.inv_count[v];
@@ -272,7 +272,7 @@ impl Fused {
                     let dot: f32 = kh.iter().zip(qh).map(|(a, b)| a * b).sum();
                     logit[s] = dot * scale + (d.mask[v * k + s] - 1.0) * 1e4;
                 }
-                let shift = logit.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let shift = logit.iter().copied().fold(f32::NEG_INFINITY, max);
                 let mut den = 0f32;
                 for s in 0..k {
                     logit[s] = exp(logit[s] - shift) * d.mask[v * k + s];
@@ -342,7 +342,7 @@ impl VelocityField for Fused {
         }
         // attention pooling per chart (one global shift, as in the candle model)
         let s = self.pool_score.apply(&h, n);
-        let shift = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let shift = s.iter().copied().fold(f32::NEG_INFINITY, max);
         let mut den = vec![0f32; charts];
         let mut num = vec![0f32; charts * w];
         for v in 0..n {
