@@ -195,6 +195,57 @@ fn non_manifold_fan() -> Mesh {
 
 /// Unwrap `mesh` with `method` (no UVs: new seams) and check the result: charts are disks, no flip, no
 /// overlap at all, every UV in [0,1] with the padding's margin.
+/// A sail modelled with its back side (124 of 274 triangles repeat another's vertices in the opposite order):
+/// on new seams each side is cut as a surface of its own, so it comes out as a few islands per side (cut
+/// face by face along its four-face edges it gave 125), valid, and the back's islands are not flipped.
+#[test]
+fn a_two_sided_sail_unwraps_side_by_side_into_few_valid_islands() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/two-sided");
+    let bytes = std::fs::read(dir.join("hele_fore_sail.glb")).unwrap();
+    let asset = dreamuv::io::load(&bytes, &Default::default()).unwrap();
+    let mesh = &asset.mesh;
+    for mode in [SeamMode::Learned, SeamMode::Heuristic] {
+        let opts = UnwrapOptions {
+            method: Method::LSCM_RECTIFY,
+            reseam: true,
+            seams: SeamOptions {
+                mode,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let out = dreamuv::unwrap::unwrap_mesh(mesh, &opts).unwrap();
+        assert!(
+            out.charts.len() <= 40,
+            "{mode:?}: {} charts",
+            out.charts.len()
+        );
+        let m = dreamuv::metrics::evaluate(
+            &mesh.positions,
+            &mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        assert_eq!(m.flipped, 0.0, "{mode:?}: {m:?}");
+        assert_eq!(m.overlap, 0.0, "{mode:?}: {m:?}");
+        assert!(out.charts.iter().all(|c| c.fallback.is_none()), "{mode:?}");
+        // no chart holds both a face and its back
+        let charts = charts::from_layout(mesh, &out.layout, Connectivity::Edge);
+        for c in &charts {
+            let mut seen = std::collections::HashSet::new();
+            for &f in &c.faces {
+                let mut t = mesh.faces[f as usize];
+                t.sort_unstable();
+                assert!(
+                    seen.insert(t),
+                    "{mode:?}: chart {} holds face {f} and its twin",
+                    c.id
+                );
+            }
+        }
+    }
+}
+
 fn check_unwrap(name: &str, mesh: &Mesh, method: Method) -> usize {
     let opts = UnwrapOptions {
         method,

@@ -23,7 +23,7 @@
 //! | item | what |
 //! |---|---|
 //! | [`Cut`] | charts (face lists) plus the cuts inside them |
-//! | [`cut`] | faces → [`Cut`], by [`SeamOptions::mode`] |
+//! | [`cut`] | faces → [`Cut`], by [`SeamOptions::mode`], each side of two-sided parts apart |
 //! | [`learned`] | the executor with a given [`SeamNet`] |
 //! | [`cut_layout`] | a [`Cut`] as a [`UvLayout`] split along every cut (UVs zero) |
 
@@ -52,15 +52,22 @@ pub struct Cut {
 }
 
 /// Cut `faces` (mesh face ids) into charts as `opts.mode` says: the heuristic [`segment`], or the learned
-/// seams with the shipped model ([`SeamNet::builtin`]).
+/// seams with the shipped model ([`SeamNet::builtin`]); two-sided parts' back sides apart from their fronts
+/// ([`super::sheets`]), each side cut on its own.
 pub fn cut(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Result<Cut> {
-    match opts.mode {
-        SeamMode::Heuristic => Ok(Cut {
-            charts: segment(mesh, faces, opts),
-            slits: Vec::new(),
-        }),
-        SeamMode::Learned => Ok(learned(mesh, faces, opts, SeamNet::builtin()?)),
+    let mut out = Cut::default();
+    for sheet in super::sheets::sheets(mesh, faces) {
+        let c = match opts.mode {
+            SeamMode::Heuristic => Cut {
+                charts: segment(mesh, &sheet, opts),
+                slits: Vec::new(),
+            },
+            SeamMode::Learned => learned(mesh, &sheet, opts, SeamNet::builtin()?),
+        };
+        out.charts.extend(c.charts);
+        out.slits.extend(c.slits);
     }
+    Ok(out)
 }
 
 /// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.

@@ -10,6 +10,7 @@
 //! | [`graph`] | [`EdgeGraph`]: edges, wing neighbours, per-edge features, the artists' seams as labels |
 //! | [`net`] | [`SeamNet`]: the weights (safetensors, built in with int8 matrices) and the forward pass |
 //! | [`execute`] | probabilities → [`Cut`] (charts and the cuts inside them), [`cut`], [`cut_layout`] |
+//! | [`sheets`] | two-sided parts: the back side of faces repeated in the opposite order, a sheet of its own |
 //! | `train` | the candle trainer behind `dreamuv train-seams`, per-mesh seam scores |
 //!
 //! The heuristic: [`segment`] grows charts over the mesh's faces in the spirit of xatlas's chart growing: seeds in order of
@@ -60,6 +61,7 @@ use crate::{Mesh, UvLayout};
 pub mod execute;
 pub mod graph;
 pub mod net;
+pub mod sheets;
 #[cfg(all(feature = "train", not(target_arch = "wasm32")))]
 pub mod train;
 
