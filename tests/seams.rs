@@ -220,14 +220,7 @@ fn a_two_sided_sail_unwraps_side_by_side_into_few_valid_islands() {
             "{mode:?}: {} charts",
             out.charts.len()
         );
-        let m = dreamuv::metrics::evaluate(
-            &mesh.positions,
-            &mesh.faces,
-            &out.layout.uv,
-            &out.layout.faces,
-        );
-        assert_eq!(m.flipped, 0.0, "{mode:?}: {m:?}");
-        assert_eq!(m.overlap, 0.0, "{mode:?}: {m:?}");
+        assert_flip_and_overlap_free(&format!("{mode:?}"), mesh, &out.layout);
         assert!(out.charts.iter().all(|c| c.fallback.is_none()), "{mode:?}");
         // no chart holds both a face and its back
         let charts = charts::from_layout(mesh, &out.layout, Connectivity::Edge);
@@ -244,6 +237,13 @@ fn a_two_sided_sail_unwraps_side_by_side_into_few_valid_islands() {
             }
         }
     }
+}
+
+/// `lay` (a layout of `mesh`) has no flipped triangle and no overlap (the metrics of `docs/METRICS.md`).
+fn assert_flip_and_overlap_free(what: &str, mesh: &Mesh, lay: &dreamuv::UvLayout) {
+    let m = dreamuv::metrics::evaluate(&mesh.positions, &mesh.faces, &lay.uv, &lay.faces);
+    assert_eq!(m.flipped, 0.0, "{what}: flipped {m:?}");
+    assert_eq!(m.overlap, 0.0, "{what}: overlap {m:?}");
 }
 
 fn check_unwrap(name: &str, mesh: &Mesh, method: Method) -> usize {
@@ -275,9 +275,7 @@ fn check_unwrap(name: &str, mesh: &Mesh, method: Method) -> usize {
             );
         }
     }
-    let m = dreamuv::metrics::evaluate(&mesh.positions, &mesh.faces, &lay.uv, &lay.faces);
-    assert_eq!(m.flipped, 0.0, "{name} {method}: flipped {m:?}");
-    assert_eq!(m.overlap, 0.0, "{name} {method}: overlap {m:?}");
+    assert_flip_and_overlap_free(&format!("{name} {method}"), mesh, lay);
     // every new chart is a flattenable disk, and valid by the exact checks
     for c in charts::from_layout(mesh, lay, Connectivity::Edge) {
         assert!(
@@ -392,14 +390,7 @@ fn real_meshes_with_their_uvs_stripped_unwrap_validly_and_export() {
             ..Default::default()
         };
         let out = dreamuv::unwrap::unwrap_mesh(&asset.mesh, &opts).unwrap();
-        let m = dreamuv::metrics::evaluate(
-            &asset.mesh.positions,
-            &asset.mesh.faces,
-            &out.layout.uv,
-            &out.layout.faces,
-        );
-        assert_eq!(m.flipped, 0.0, "{name}: {m:?}");
-        assert_eq!(m.overlap, 0.0, "{name}: {m:?}");
+        assert_flip_and_overlap_free(name, &asset.mesh, &out.layout);
         assert!(out.charts.iter().all(|c| c.fallback.is_none()), "{name}");
         let glb = dreamuv::io::export_glb(&asset, &out.layout, &Default::default()).unwrap();
         let back = dreamuv::io::load(&glb, &Default::default()).unwrap();
@@ -455,13 +446,7 @@ fn learned_straightening_keeps_real_charts_valid_and_straightens_some_exactly() 
             ..Default::default()
         };
         let out = dreamuv::unwrap::unwrap_mesh(&mesh, &opts).unwrap();
-        let m = dreamuv::metrics::evaluate(
-            &mesh.positions,
-            &mesh.faces,
-            &out.layout.uv,
-            &out.layout.faces,
-        );
-        assert_eq!((m.flipped, m.overlap), (0.0, 0.0), "{name}: {m:?}");
+        assert_flip_and_overlap_free(name, &mesh, &out.layout);
     }
     assert!(
         charts_seen >= 10 && applied * 4 >= charts_seen,
@@ -1060,14 +1045,7 @@ fn check_learned_unwrap(name: &str, mesh: &Mesh) {
         "{name}: {:?}",
         out.warnings
     );
-    let m = dreamuv::metrics::evaluate(
-        &mesh.positions,
-        &mesh.faces,
-        &out.layout.uv,
-        &out.layout.faces,
-    );
-    assert_eq!(m.flipped, 0.0, "{name}: flipped {m:?}");
-    assert_eq!(m.overlap, 0.0, "{name}: overlap {m:?}");
+    assert_flip_and_overlap_free(name, mesh, &out.layout);
     assert!(out.layout.uv.iter().all(|q| q.is_finite()), "{name}");
     let again = dreamuv::unwrap::unwrap_mesh(mesh, &opts).unwrap();
     assert!(

@@ -10,8 +10,6 @@
 //! other back face). The pieces that result are coloured in two so that the twins of every pair differ; the
 //! colour holding the later faces (the ones a modeller's "duplicate and flip" appends) is the back.
 
-use rustc_hash::FxHashMap as HashMap;
-
 use crate::mesh::UnionFind;
 use crate::Mesh;
 
@@ -24,30 +22,30 @@ fn canonical(t: [u32; 3]) -> [u32; 3] {
 /// `faces` (mesh face ids) as the sheets to cut apart: `[faces]` when no face has an opposite twin, else the
 /// faces without the back side, then the back side (see the module docs). Every face is in exactly one.
 pub fn sheets(mesh: &Mesh, faces: &[u32]) -> Vec<Vec<u32>> {
+    let n = faces.len();
     let tri = |l: usize| mesh.faces[faces[l] as usize];
-    // the twin of each face (local index), paired one to one in face order
-    let mut by_key: HashMap<[u32; 3], Vec<u32>> = HashMap::default();
-    for l in 0..faces.len() {
-        let t = tri(l);
-        if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-            by_key.entry(canonical(t)).or_default().push(l as u32);
-        }
-    }
-    let mut twin = vec![u32::MAX; faces.len()];
+    let proper = |t: [u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
+    // every proper face (local index) by its triangle, sorted: a face's twins are the run of its reverse
+    let mut keyed: Vec<([u32; 3], u32)> = (0..n)
+        .filter(|&l| proper(tri(l)))
+        .map(|l| (canonical(tri(l)), l as u32))
+        .collect();
+    crate::sort::sort(&mut keyed);
+    // the twin of each face, paired one to one in face order
+    let mut twin = vec![u32::MAX; n];
     let mut any = false;
-    for l in 0..faces.len() {
-        if twin[l] != u32::MAX {
+    for l in 0..n {
+        let t = tri(l);
+        if twin[l] != u32::MAX || !proper(t) {
             continue;
         }
-        let t = tri(l);
-        let Some(others) = by_key.get_mut(&canonical([t[2], t[1], t[0]])) else {
-            continue;
-        };
-        if let Some(k) = others
+        let key = canonical([t[2], t[1], t[0]]);
+        let run = &keyed[keyed.partition_point(|e| e.0 < key)..];
+        let free = run
             .iter()
-            .position(|&m| twin[m as usize] == u32::MAX && m as usize != l)
-        {
-            let m = others.swap_remove(k);
+            .take_while(|e| e.0 == key)
+            .find(|e| twin[e.1 as usize] == u32::MAX && e.1 as usize != l);
+        if let Some(&(_, m)) = free {
             twin[l] = m;
             twin[m as usize] = l as u32;
             any = true;
@@ -57,91 +55,85 @@ pub fn sheets(mesh: &Mesh, faces: &[u32]) -> Vec<Vec<u32>> {
         return vec![faces.to_vec()];
     }
     // the sides: twin faces joined across edges they use in opposite directions, twins never
-    let mut users: HashMap<[u32; 2], Vec<(u32, bool)>> = HashMap::default();
-    for l in (0..faces.len()).filter(|&l| twin[l] != u32::MAX) {
+    let mut uses: Vec<([u32; 2], u32, bool)> = Vec::new();
+    for l in (0..n).filter(|&l| twin[l] != u32::MAX) {
         let t = tri(l);
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            users
-                .entry([a.min(b), a.max(b)])
-                .or_default()
-                .push((l as u32, a < b));
+            uses.push(([a.min(b), a.max(b)], l as u32, a < b));
         }
     }
-    let mut uf = UnionFind::new(faces.len());
-    let mut keys: Vec<&[u32; 2]> = users.keys().collect();
-    crate::sort::sort(&mut keys);
-    for key in keys {
-        let u = &users[key];
-        let fwd: Vec<u32> = u.iter().filter(|x| x.1).map(|x| x.0).collect();
-        let bwd: Vec<u32> = u.iter().filter(|x| !x.1).map(|x| x.0).collect();
-        for &f in &fwd {
+    crate::sort::sort(&mut uses);
+    let mut uf = UnionFind::new(n);
+    for edge in uses.chunk_by(|x, y| x.0 == y.0) {
+        for &(_, f, _) in edge.iter().filter(|x| x.2) {
             // the one face across this edge, the other way round, that is not f's twin
-            let mut across = bwd.iter().filter(|&&g| twin[f as usize] != g);
-            if let (Some(&g), None) = (across.next(), across.next()) {
+            let mut across = edge
+                .iter()
+                .filter(|x| !x.2 && x.1 != twin[f as usize])
+                .map(|x| x.1);
+            if let (Some(g), None) = (across.next(), across.next()) {
                 uf.union(f, g);
             }
         }
     }
-    // two colours over the pieces, the twins of every pair apart (breadth first from each uncoloured piece)
-    let mut colour: HashMap<u32, bool> = HashMap::default();
-    let mut links: HashMap<u32, Vec<(u32, u32)>> = HashMap::default(); // piece -> (other piece, face)
-    for l in (0..faces.len()).filter(|&l| twin[l] != u32::MAX) {
+    // two colours over the pieces (by their root face), the twins of every pair apart, breadth first
+    let mut links: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n]; // piece -> (other piece, face)
+    for l in (0..n).filter(|&l| twin[l] != u32::MAX) {
         let (p, q) = (uf.find(l as u32), uf.find(twin[l]));
-        links.entry(p).or_default().push((q, l as u32));
+        links[p as usize].push((q, l as u32));
     }
-    let mut pieces: Vec<u32> = links.keys().copied().collect();
-    crate::sort::sort(&mut pieces);
+    let mut colour: Vec<Option<bool>> = vec![None; n];
     let mut consistent = true;
-    for &start in &pieces {
-        if colour.contains_key(&start) {
+    for start in (0..n).filter(|&p| !links[p].is_empty()) {
+        if colour[start].is_some() {
             continue;
         }
         // the piece's component of the pairing graph, coloured; then the colour with the later faces is
         // the back (false: front)
         let mut comp = vec![start];
-        colour.insert(start, false);
+        colour[start] = Some(false);
         let mut i = 0;
         while i < comp.len() {
             let p = comp[i];
             i += 1;
-            for &(q, _) in &links[&p] {
-                let want = !colour[&p];
-                match colour.get(&q) {
+            let want = colour[p] != Some(true);
+            for &(q, _) in &links[p] {
+                match colour[q as usize] {
                     None => {
-                        colour.insert(q, want);
-                        comp.push(q);
+                        colour[q as usize] = Some(want);
+                        comp.push(q as usize);
                     }
-                    Some(&c) if c != want => consistent = false,
+                    Some(c) if c != want => consistent = false,
                     Some(_) => {}
                 }
             }
         }
-        let later = comp
-            .iter()
-            .flat_map(|p| links[p].iter().map(|&(_, l)| l))
-            .filter(|&l| faces[l as usize] > faces[twin[l as usize] as usize])
-            .filter(|&l| colour[&uf.find(l)])
-            .count();
-        let pairs = comp.iter().map(|p| links[p].len()).sum::<usize>() / 2;
-        if later * 2 < pairs {
-            for p in &comp {
-                colour.entry(*p).and_modify(|c| *c = !*c);
+        let (mut later, mut pairs) = (0, 0);
+        for &p in &comp {
+            for &(_, l) in &links[p] {
+                pairs += 1;
+                let back = colour[p] == Some(true);
+                later += (back && faces[l as usize] > faces[twin[l as usize] as usize]) as usize;
+            }
+        }
+        // each pair was counted from both of its faces' pieces
+        if later * 4 < pairs {
+            for &p in &comp {
+                colour[p] = colour[p].map(|c| !c);
             }
         }
     }
-    let mut back = |l: usize| {
-        twin[l] != u32::MAX
-            && if consistent {
-                colour[&uf.find(l as u32)]
-            } else {
-                // no two-colouring (twin pieces that meet in odd cycles): each pair's later face
-                faces[l] > faces[twin[l] as usize]
-            }
-    };
     let (mut front, mut rear) = (Vec::new(), Vec::new());
     for (l, &f) in faces.iter().enumerate() {
-        if back(l) {
+        let back = twin[l] != u32::MAX
+            && if consistent {
+                colour[uf.find(l as u32) as usize] == Some(true)
+            } else {
+                // no two-colouring (twin pieces that meet in odd cycles): each pair's later face
+                f > faces[twin[l] as usize]
+            };
+        if back {
             rear.push(f);
         } else {
             front.push(f);
