@@ -246,6 +246,27 @@ fn assert_flip_and_overlap_free(what: &str, mesh: &Mesh, lay: &dreamuv::UvLayout
     assert_eq!(m.overlap, 0.0, "{what}: overlap {m:?}");
 }
 
+/// An open tube modelled two-sided (every face again in the opposite order): each side is a cylinder the
+/// learned executor opens with one strip seam, and a side's seam must not cut the other side as well.
+#[test]
+fn a_two_sided_tube_opens_into_one_island_per_side() {
+    let (p, mut t) = grid(20, 8, true, |u, v| {
+        Vec3::new((u * TAU).cos(), 2.5 * v, -(u * TAU).sin())
+    });
+    let back: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
+    t.extend(back);
+    let mesh = Mesh::from_triangles(&p, &t, None).unwrap();
+    let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+    let cut = seams::cut(&mesh, &all, &learned()).unwrap();
+    let layout = seams::cut_layout(&mesh, None, &cut);
+    let charts = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+    assert_eq!(charts.len(), 2, "{:?}", cut.slits);
+    assert_eq!(
+        check_unwrap("two-sided tube", &mesh, Method::LSCM_RECTIFY),
+        2
+    );
+}
+
 fn check_unwrap(name: &str, mesh: &Mesh, method: Method) -> usize {
     let opts = UnwrapOptions {
         method,

@@ -9,6 +9,11 @@
 //! edge inside the two-sided part, each front face pairs with the other front face, each back face with the
 //! other back face). The pieces that result are coloured in two so that the twins of every pair differ; the
 //! colour holding the later faces (the ones a modeller's "duplicate and flip" appends) is the back.
+//!
+//! The sides still share their welded vertices, so a cut inside a chart ([`super::Cut::slits`], a welded
+//! edge) opens both sides where both use that edge: a two-sided tube whose sides the executor opens along
+//! the same line gives one island per side (`tests/seams.rs`); sides opened along different lines would each
+//! be cut twice (two islands per side, each valid).
 
 use crate::mesh::UnionFind;
 use crate::Mesh;
