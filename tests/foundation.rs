@@ -232,8 +232,9 @@ fn cli_eval_json_has_the_documented_shape() {
     );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["protocol"], "A");
-    // the four GLBs, the synthetic glTF and the benchmark mesh in bench/ (folders are walked)
-    assert_eq!(j["files"], 6);
+    // the four GLBs, the synthetic glTF, the benchmark mesh in bench/ and the sail in two-sided/ (folders
+    // are walked)
+    assert_eq!(j["files"], 7);
     for m in ["gt", "lscm"] {
         for k in [
             "e_conf",
