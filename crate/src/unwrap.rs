@@ -414,10 +414,7 @@ fn new_seams(
         Ok(cut) => cut,
         Err(e) => {
             warnings.push(format!("{e}; the heuristic seams were cut instead"));
-            seams::Cut {
-                charts: seams::segment(mesh, faces, opts),
-                slits: Vec::new(),
-            }
+            seams::execute::heuristic(mesh, faces, opts)
         }
     }
 }

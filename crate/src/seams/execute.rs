@@ -24,6 +24,7 @@
 //! |---|---|
 //! | [`Cut`] | charts (face lists) plus the cuts inside them |
 //! | [`cut`] | faces → [`Cut`], by [`SeamOptions::mode`], each side of two-sided parts apart |
+//! | [`heuristic`] | the same in heuristic mode (it cannot fail) |
 //! | [`learned`] | the executor with a given [`SeamNet`] |
 //! | [`cut_layout`] | a [`Cut`] as a [`UvLayout`] split along every cut (UVs zero) |
 
@@ -51,23 +52,39 @@ pub struct Cut {
     pub slits: Vec<[u32; 2]>,
 }
 
-/// Cut `faces` (mesh face ids) into charts as `opts.mode` says: the heuristic [`segment`], or the learned
-/// seams with the shipped model ([`SeamNet::builtin`]); two-sided parts' back sides apart from their fronts
+/// Cut `faces` (mesh face ids) into charts as `opts.mode` says: the [`heuristic`] seams, or the learned seams
+/// with the shipped model ([`SeamNet::builtin`]); two-sided parts' back sides apart from their fronts
 /// ([`super::sheets`]), each side cut on its own.
 pub fn cut(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Result<Cut> {
+    match opts.mode {
+        SeamMode::Heuristic => Ok(heuristic(mesh, faces, opts)),
+        SeamMode::Learned => {
+            let net = SeamNet::builtin()?;
+            Ok(by_sheet(mesh, faces, |sheet| {
+                learned(mesh, sheet, opts, net)
+            }))
+        }
+    }
+}
+
+/// The heuristic seams ([`segment`]) of `faces`, each side of two-sided parts cut on its own: [`cut`] in
+/// heuristic mode, which cannot fail.
+pub fn heuristic(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Cut {
+    by_sheet(mesh, faces, |sheet| Cut {
+        charts: segment(mesh, sheet, opts),
+        slits: Vec::new(),
+    })
+}
+
+/// `cut_sheet` on every sheet of `faces` ([`super::sheets`]), the results together.
+fn by_sheet(mesh: &Mesh, faces: &[u32], cut_sheet: impl Fn(&[u32]) -> Cut) -> Cut {
     let mut out = Cut::default();
     for sheet in super::sheets::sheets(mesh, faces) {
-        let c = match opts.mode {
-            SeamMode::Heuristic => Cut {
-                charts: segment(mesh, &sheet, opts),
-                slits: Vec::new(),
-            },
-            SeamMode::Learned => learned(mesh, &sheet, opts, SeamNet::builtin()?),
-        };
+        let c = cut_sheet(&sheet);
         out.charts.extend(c.charts);
         out.slits.extend(c.slits);
     }
-    Ok(out)
+    out
 }
 
 /// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.
