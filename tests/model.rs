@@ -371,10 +371,19 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
     let net = Model::from_safetensors(&tr.export_weights(&HashMap::new()).unwrap(), None).unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/han_bixie.glb");
     let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
-    for method in dreamuv::Method::LEARNED {
+    let gate = dreamuv::UnwrapOptions::default().model_min_triangles;
+    assert_eq!(
+        gate, 4,
+        "the smallest chart the model flattens is its training minimum"
+    );
+    for (method, min) in dreamuv::Method::LEARNED
+        .into_iter()
+        .flat_map(|m| [(m, gate), (m, 1)])
+    {
         let opts = dreamuv::UnwrapOptions {
             method,
             samples: 2,
+            model_min_triangles: min,
             ..Default::default()
         };
         assert!(
@@ -392,17 +401,22 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
             .iter()
             .any(|(s, d, t)| *s == "flatten" && d == t && *t > 0));
         assert_eq!(out.charts.len(), 10);
-        let name = method.name();
+        let (name, classical) = (method.name(), method.classical_substitute().name());
+        // charts under the gate get the classical method of the same family; the fixture has some
+        assert!(out.charts.iter().any(|c| c.faces == 3));
         for c in &out.charts {
             assert_eq!(
                 c.method,
-                if c.faces >= 3 {
+                if c.faces < min {
+                    classical.as_str()
+                } else if c.faces >= 3 {
                     name.as_str()
                 } else {
                     c.method.as_str()
                 },
-                "chart {}: {:?}",
+                "chart {} ({} faces, gate {min}): {:?}",
                 c.id,
+                c.faces,
                 c.fallback
             );
             if let Some(v) = &c.validity {

@@ -6,7 +6,7 @@
 //! files and runs these on threads; the definitions are those of `docs/METRICS.md`.
 //!
 //! Protocol A: each edge-connected chart of the mesh's own layout (UV set 0) is one sample; charts with
-//! fewer than [`EvalOptions::min_triangles`] triangles, closed charts, non-manifold charts, charts with handles
+//! fewer than [`EvalOptions::min_triangles`] triangles (or more than [`EvalOptions::max_triangles`]), closed charts, non-manifold charts, charts with handles
 //! and charts without any UV area are skipped and counted by reason. A method flattens the chart alone (the
 //! artist's seams) and every metric, plus `artist_rmse`, is computed on the chart alone.
 //! Protocol B: the method unwraps the whole mesh ([`crate::unwrap::compare`], packing included) and the
@@ -55,6 +55,9 @@ pub struct EvalOptions {
     pub protocol: Protocol,
     /// Protocol A: smallest chart (triangles) that is a sample. Default 4.
     pub min_triangles: usize,
+    /// Protocol A: largest chart (triangles) that is a sample; larger ones are skipped as `too_large`. Default
+    /// `usize::MAX` (no bound).
+    pub max_triangles: usize,
     /// Protocol B: ignore the files' seams and cut new ones ([`crate::seams::segment`]), the setting of a user
     /// whose mesh has no UVs. Default false.
     pub reseam: bool,
@@ -68,6 +71,7 @@ impl Default for EvalOptions {
             methods: Method::CLASSICAL.to_vec(),
             protocol: Protocol::A,
             min_triangles: 4,
+            max_triangles: usize::MAX,
             reseam: false,
             seams: Default::default(),
         }
@@ -168,12 +172,16 @@ pub fn evaluate_mesh_with(
         Protocol::A => {
             let kept: Vec<&charts::Chart> = all
                 .iter()
-                .filter(|c| match skip_reason(c, opts.min_triangles) {
-                    Some(r) => {
-                        *out.skipped.entry(r.to_string()).or_default() += 1;
-                        false
+                .filter(|c| {
+                    match skip_reason(c, opts.min_triangles)
+                        .or((c.len() > opts.max_triangles).then_some("too_large"))
+                    {
+                        Some(r) => {
+                            *out.skipped.entry(r.to_string()).or_default() += 1;
+                            false
+                        }
+                        None => true,
                     }
-                    None => true,
                 })
                 .collect();
             // Each learned method flattens the kept charts as the product does (its boundary stage and the
@@ -1075,7 +1083,7 @@ mod tests {
     }
 
     #[test]
-    fn small_charts_are_skipped_and_counted() {
+    fn small_and_large_charts_are_skipped_and_counted() {
         let mesh = grid_mesh();
         let e = evaluate_mesh(
             &mesh,
@@ -1087,5 +1095,18 @@ mod tests {
         .unwrap();
         assert!(e.samples.is_empty());
         assert_eq!(e.skipped.get("too_small"), Some(&1));
+        let n = mesh.faces.len();
+        for (max, kept) in [(n - 1, false), (n, true)] {
+            let e = evaluate_mesh(
+                &mesh,
+                &EvalOptions {
+                    max_triangles: max,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(!e.samples.is_empty(), kept, "max_triangles {max} of {n}");
+            assert_eq!(e.skipped.get("too_large"), (!kept).then_some(&1));
+        }
     }
 }

@@ -152,6 +152,14 @@ pub struct UnwrapOptions {
     /// The learned method: layouts drawn per chart (seeds `seed`, `seed + 1`, ...); the flip-free one that packs
     /// best is kept. Default 1. Valid: 1..=64.
     pub samples: usize,
+    /// The learned method: the smallest chart (in triangles) the model flattens; smaller ones take the
+    /// method's classical substitute ([`Method::classical_substitute`]: `lscm` with the same boundary stage),
+    /// and their [`ChartReport::method`] says so. Default 4, the smallest chart the model is trained on
+    /// (`dreamuv train`'s charts, as protocol A's). New seams leave many quads (two triangles), which hold
+    /// about two fifths of the vertices of the dataset's large meshes: on val's charts of 1-3 triangles the
+    /// model ties `lscm+rectify` at the median (artist_rmse 0.1832 against 0.1827; `dreamuv eval --split val
+    /// --min-triangles 1 --max-triangles 3`) at its full cost per vertex. 1 runs the model on every chart.
+    pub model_min_triangles: usize,
     /// Largest number of charts unwrapped; a mesh (or a new segmentation) with more fails with
     /// [`Error::TooLarge`] before any chart is flattened. Bounds the time of confetti layouts (one island per
     /// triangle). Default 100,000.
@@ -170,6 +178,7 @@ impl Default for UnwrapOptions {
             validate: true,
             sample: SampleOptions::default(),
             samples: 1,
+            model_min_triangles: 4,
             max_charts: 100_000,
         }
     }
@@ -733,8 +742,11 @@ pub fn flatten(
     go_on(progress(Stage::Charts, charts.len(), charts.len()))?;
     let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match model {
         Some(m) if method.is_learned() => {
-            let refs: Vec<&Chart> = charts.iter().collect();
-            flatten_charts_model(
+            let taken: Vec<usize> = (0..charts.len())
+                .filter(|&i| charts[i].len() >= opts.model_min_triangles)
+                .collect();
+            let refs: Vec<&Chart> = taken.iter().map(|&i| &charts[i]).collect();
+            let out = flatten_charts_model(
                 m,
                 &refs,
                 method,
@@ -742,10 +754,12 @@ pub fn flatten(
                 &opts.sample,
                 opts.samples,
                 &mut |d, t| progress(Stage::Flatten, d, t),
-            )?
-            .into_iter()
-            .map(Some)
-            .collect()
+            )?;
+            let mut all = vec![None; charts.len()];
+            for (i, r) in taken.into_iter().zip(out) {
+                all[i] = Some(r);
+            }
+            all
         }
         None if method.is_learned() => return Err(Error::InvalidOption {
             name: "method",
@@ -781,6 +795,7 @@ pub fn flatten(
         }
         // a chart the model cannot take (not encodable) gets the classical flattener of the same family
         let mut substitute = None;
+        let mut used_instead = None;
         let (flat, prior_used) = match model_uvs[ci].take() {
             Some(Ok((uv, prior))) => (Ok(uv), prior),
             Some(Err(e)) => {
@@ -792,6 +807,12 @@ pub fn flatten(
                     }
                     Err(_) => (Err(e), false),
                 }
+            }
+            // below the model's smallest chart: the classical flattener of the same family
+            None if method.is_learned() => {
+                let classical = method.classical_substitute();
+                used_instead = Some(classical);
+                (classical.flatten_chart_with(chart, &opts.straighten), false)
             }
             None => (method.flatten_chart_with(chart, &opts.straighten), false),
         };
@@ -813,7 +834,7 @@ pub fn flatten(
                         warnings.push(format!("{e}; used {m} instead"));
                         (uv, m.name(), Some(e.to_string()))
                     }
-                    None => (uv, method.name(), note),
+                    None => (uv, used_instead.unwrap_or(method).name(), note),
                 }
             }
             Err(e) => {

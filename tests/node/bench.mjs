@@ -1,6 +1,6 @@
 // Wasm benchmark (one thread, simd128): per file, metrics() of the file's own UVs, then a whole unwrap with
-// LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps, from which the cost
-// of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
+// LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps (on every chart), from
+// which the cost of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
 // tests/node's npm deps) in the same process; then the sizes of the wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
 // and tests/fixtures/bench/*.glb (or the .glb files given as arguments, or `--data DATASET --split S --every N`
 // for every Nth file of a dataset split), with the pooled time per 10k triangles at the end. Run by
@@ -96,7 +96,9 @@ function unwrapBench() {
       rows.push({ file: name, result: `error: ${e.message}` });
       continue;
     }
-    const run = (method, steps) => () => u.unwrap(bytes, { method, sample: { steps } });
+    // the model on every chart, so that the step's cost is per vertex of the whole mesh
+    const run = (method, steps) => () =>
+      u.unwrap(bytes, { method, sample: { steps }, model_min_triangles: 1 });
     const lscm = time(run("lscm+align", 8));
     const m1 = time(run("model+rectify", 1));
     const m4 = time(run("model+rectify", 4));
@@ -134,7 +136,8 @@ async function timeAsync(prepare, f) {
  * The peer users would pick instead, in this process: xatlas (watlas through glTF-Transform's unwrap, the
  * document reduced to welded positions as tests/node/xatlas.mjs does, one atlas per file, xatlas's own pack
  * options) beside this crate's unwrap on new seams (`reseam`, parse and export included) with lscm+rectify
- * and with the default method; ms per 10k triangles.
+ * and with the default method (and, for the learned default, with the model on every chart:
+ * `model_min_triangles: 1`); ms per 10k triangles.
  */
 async function xatlasBench() {
   let gt;
@@ -153,6 +156,7 @@ async function xatlasBench() {
   const weights = shippedWeights();
   const u = new dreamuv.Unwrapper(weights ?? undefined);
   const defaultMethod = u.defaultOptions().method;
+  const learned = defaultMethod.startsWith("model");
   const rows = [];
   for (const file of files) {
     const bytes = readFileSync(file);
@@ -164,9 +168,11 @@ async function xatlasBench() {
       rows.push({ file: name, result: `error: ${e.message}` });
       continue;
     }
-    const ours = (method) => time(() => u.unwrap(bytes, { method, reseam: true }));
+    const ours = (method, more = {}) => time(() => u.unwrap(bytes, { method, reseam: true, ...more }));
     const rectify = ours("lscm+rectify");
     const chosen = ours(defaultMethod);
+    // the learned default with the model on every chart, the tiny ones too (below its training minimum)
+    const everyChart = learned ? ours(defaultMethod, { model_min_triangles: 1 }) : chosen;
     const prepare = async () => {
       const doc = await io.readBinary(new Uint8Array(bytes));
       doc.setLogger(new gt.core.Logger(gt.core.Logger.Verbosity.ERROR));
@@ -186,10 +192,11 @@ async function xatlasBench() {
       triangles: faces,
       "lscm+rectify ms": rectify.toFixed(1),
       [`${defaultMethod} ms`]: chosen.toFixed(1),
+      ...(learned ? { "model on every chart ms": everyChart.toFixed(1) } : {}),
       "xatlas ms": xatlas.toFixed(1),
       [`${defaultMethod} / xatlas`]: (chosen / xatlas).toFixed(2),
       "ms per 10k triangles (default, xatlas)": `${per10k(chosen)}, ${per10k(xatlas)}`,
-      ms: { rectify, chosen, xatlas },
+      ms: { rectify, chosen, everyChart, xatlas },
     });
   }
   console.log("New seams, same process, best of runs: this crate (parse to GLB) beside xatlas (its unwrap transform):");
@@ -201,7 +208,8 @@ async function xatlasBench() {
     const pooled = (k) => (sum((r) => r.ms[k]) / (tris / 1e4)).toFixed(0);
     const ratios = timed.map((r) => r.ms.chosen / r.ms.xatlas).sort((a, b) => a - b);
     console.log(`pooled over ${timed.length} files (${tris} triangles), ms per 10k triangles: lscm+rectify ${pooled("rectify")}, ` +
-      `${defaultMethod} ${pooled("chosen")}, xatlas ${pooled("xatlas")}; ${defaultMethod} / xatlas ` +
+      `${defaultMethod} ${pooled("chosen")}${learned ? ` (the model on every chart ${pooled("everyChart")})` : ""}, ` +
+      `xatlas ${pooled("xatlas")}; ${defaultMethod} / xatlas ` +
       `${(sum((r) => r.ms.chosen) / sum((r) => r.ms.xatlas)).toFixed(2)} pooled, ` +
       `${ratios[Math.floor(ratios.length / 2)].toFixed(2)} per file (median)`);
   }

@@ -77,6 +77,13 @@ pub struct EvalArgs {
     /// heuristic), as rows `method@MODE-seams` (repeatable), beside the rows on --seams.
     #[arg(long = "also-seams", value_name = "MODE")]
     also_seams: Vec<dreamuv::seams::SeamMode>,
+    /// Protocol A: smallest chart that is a sample, in triangles (smaller ones are skipped as `too_small`).
+    #[arg(long, default_value_t = EvalOptions::default().min_triangles)]
+    min_triangles: usize,
+    /// Protocol A: largest chart that is a sample, in triangles (larger ones are skipped as `too_large`);
+    /// default: no bound.
+    #[arg(long)]
+    max_triangles: Option<usize>,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -250,7 +257,8 @@ impl EvalArgs {
             protocol,
             reseam: self.reseam,
             seams: self.seams.options(),
-            ..Default::default()
+            min_triangles: self.min_triangles,
+            max_triangles: self.max_triangles.unwrap_or(usize::MAX),
         };
         let threads = self
             .threads

@@ -61,6 +61,10 @@ pub struct UnwrapArgs {
     /// Layouts drawn per chart by the model; the flip-free one that packs best is kept.
     #[arg(long, default_value_t = 1)]
     samples: usize,
+    /// The smallest chart (triangles) the model flattens; smaller ones get `lscm` with the method's boundary
+    /// stage (1: the model flattens every chart).
+    #[arg(long, default_value_t = UnwrapOptions::default().model_min_triangles)]
+    model_min_triangles: usize,
     /// Ignore the file's seams and cut new ones (a mesh without UVs always gets new seams).
     #[arg(long)]
     reseam: bool,
@@ -127,6 +131,7 @@ impl UnwrapArgs {
             },
             sample: self.model.sample_options(),
             samples: self.samples,
+            model_min_triangles: self.model_min_triangles,
             max_charts: self.limits.max_charts,
             ..opts
         };
