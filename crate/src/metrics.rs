@@ -265,6 +265,28 @@ impl Prepared {
 
     /// `[E_conf, E_iso]` of every face (NaN for invalid ones), length `n`.
     /// E_conf and E_iso of the paired faces where both are finite, with their 3D areas as weights.
+    /// UV area over the area of the UVs' bounding box, over the faces with usable UVs (`NaN` for an empty or
+    /// degenerate box): [`Metrics::pack`].
+    fn pack(&self) -> f64 {
+        let mut area = 0.0;
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for (f, t) in self.t2.iter().enumerate() {
+            let Some(t) = t else { continue };
+            area += self.auv[f].abs();
+            for p in t {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        let box_area = (hi - lo).x * (hi - lo).y;
+        if box_area > 0.0 && box_area.is_finite() {
+            area / box_area
+        } else {
+            f64::NAN
+        }
+    }
+
     fn distortion_samples(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let (mut conf, mut iso, mut w) = (Vec::new(), Vec::new(), Vec::new());
         for (f, d) in self.distortion().iter().enumerate().take(self.paired()) {
@@ -312,6 +334,19 @@ pub fn mean_distortion(
 ) -> [f64; 2] {
     let (conf, iso, w) = Prepared::new(positions, faces, uv, uv_faces).distortion_samples();
     [mean_weighted(&conf, &w), mean_weighted(&iso, &w)]
+}
+
+/// `[E_conf, pack]` of a layout, the values [`evaluate`] reports, without the rest of its work (overlap,
+/// islands, boundary chains): how the learned sampler scores each sample.
+pub fn e_conf_and_pack(
+    positions: &[Vec3],
+    faces: &[[u32; 3]],
+    uv: &[Vec2],
+    uv_faces: &[[u32; 3]],
+) -> [f64; 2] {
+    let prep = Prepared::new(positions, faces, uv, uv_faces);
+    let (conf, _, w) = prep.distortion_samples();
+    [mean_weighted(&conf, &w), prep.pack()]
 }
 
 /// Island id of every UV face (`0..count`, in order of first face) and the number of islands.
@@ -412,18 +447,7 @@ pub fn evaluate(
     let tris: Vec<[DVec2; 3]> = good.iter().filter_map(|&f| prep.t2[f]).collect();
     out.overlap = overlap::overlap_of(&tris);
 
-    let mut lo = DVec2::splat(f64::INFINITY);
-    let mut hi = DVec2::splat(f64::NEG_INFINITY);
-    for t in tris.iter().flatten() {
-        lo = lo.min(*t);
-        hi = hi.max(*t);
-    }
-    let box_area = (hi - lo).x * (hi - lo).y;
-    out.pack = if box_area > 0.0 && box_area.is_finite() {
-        out.area_uv / box_area
-    } else {
-        f64::NAN
-    };
+    out.pack = prep.pack();
 
     let uvd: Vec<DVec2> = uv.iter().map(|p| p.as_dvec2()).collect();
     let good_faces: Vec<[u32; 3]> = good.iter().map(|&f| uv_faces[f]).collect();

@@ -292,9 +292,10 @@ pub fn flatten_charts_model(
             let valid = patch
                 .and_then(|p| post::finalize(&p, &mut uv, &FinalizeOptions::INTERIOR_ONLY))
                 .is_ok_and(|r| r.after.is_valid());
-            let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
-            let valid = acceptable(valid, m.e_conf, bound);
-            let score = m.pack.min(1.0) - if valid { 0.0 } else { 10.0 };
+            let [e_conf, pack] =
+                metrics::e_conf_and_pack(&c.positions, &c.triangles, &uv, &c.triangles);
+            let valid = acceptable(valid, e_conf, bound);
+            let score = pack.min(1.0) - if valid { 0.0 } else { 10.0 };
             Some((score, uv))
         };
     for k in 0..samples {

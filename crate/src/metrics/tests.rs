@@ -137,6 +137,13 @@ fn means_medians_and_maxima_are_area_weighted() {
     assert_close!(m.e_iso_median, 2.0 * k);
     assert_close!(m.e_iso_max, 2.0 * k);
     assert_eq!(m.islands, 2);
+    // the sampler's score is the same E_conf and pack, bit for bit
+    let [e_conf, pack] = e_conf_and_pack(&p, &f, &uv, &f);
+    assert_eq!(
+        (e_conf.to_bits(), pack.to_bits()),
+        (m.e_conf.to_bits(), m.pack.to_bits())
+    );
+    assert_close!(pack, (4.0 + 0.5) / (11.0 * 2.0));
 }
 
 #[test]
@@ -321,6 +328,11 @@ fn degenerate_faces_are_counted_and_excluded() {
     assert_close!(d[0][0], 1.0);
     // the degenerate UV face is not counted as flipped either way
     assert_eq!(m.flipped_faces, 0);
+    let [e_conf, pack] = e_conf_and_pack(&p, &f, &uv, &fuv);
+    assert_eq!(
+        (e_conf.to_bits(), pack.to_bits()),
+        (m.e_conf.to_bits(), m.pack.to_bits())
+    );
 }
 
 #[test]
