@@ -8,6 +8,8 @@ export interface UnwrapOptions {
   seams?: Record<string, unknown>;
   sample?: { steps?: number; seed?: number; temperature?: number };
   samples?: number;
+  /** The learned methods: the smallest chart (triangles) the model flattens, 4 by default; smaller ones get LSCM. */
+  model_min_triangles?: number;
   max_charts?: number;
   /** An unwrapper made with model weights (`new Unwrapper(await loadWeights())`) for the learned methods. */
   unwrapper?: Unwrapper;
