@@ -59,25 +59,11 @@ if (files.length === 0) {
     rows.push({ file: name, KiB: kib, "ms/file": ms.toFixed(2), runs, result });
   }
   console.table(rows);
-  unwrapBench();
+  await unwrapBench();
   await xatlasBench();
 }
 
-/** Best-of-runs wall time (ms) of `f`, at least MIN_RUNS runs and MIN_MS. */
-function time(f) {
-  let best = Infinity;
-  let runs = 0;
-  const t0 = performance.now();
-  while (runs < MIN_RUNS || (runs < MAX_RUNS && performance.now() - t0 < MIN_MS)) {
-    const t = performance.now();
-    f();
-    best = Math.min(best, performance.now() - t);
-    runs += 1;
-  }
-  return best;
-}
-
-function unwrapBench() {
+async function unwrapBench() {
   const weights = shippedWeights();
   if (!weights) {
     console.log("www/pkg/default.safetensors missing: no model benchmark");
@@ -97,11 +83,14 @@ function unwrapBench() {
       continue;
     }
     // the model on every chart, so that the step's cost is per vertex of the whole mesh
-    const run = (method, steps) => () =>
-      u.unwrap(bytes, { method, sample: { steps }, model_min_triangles: 1 });
-    const lscm = time(run("lscm+align", 8));
-    const m1 = time(run("model+rectify", 1));
-    const m4 = time(run("model+rectify", 4));
+    const run = (method, steps) => ({
+      run: () => u.unwrap(bytes, { method, sample: { steps }, model_min_triangles: 1 }),
+    });
+    const [lscm, m1, m4] = await timeInTurn([
+      run("lscm+align", 8),
+      run("model+rectify", 1),
+      run("model+rectify", 4),
+    ]);
     const perStep = (m4 - m1) / 3 / (verts / 1000);
     rows.push({
       file: name,
@@ -117,17 +106,24 @@ function unwrapBench() {
   console.table(rows);
 }
 
-/** Best-of-runs wall time (ms) of the async `f(prepared)`, `prepare()` outside the timing. */
-async function timeAsync(prepare, f) {
-  let best = Infinity;
-  let runs = 0;
+/**
+ * Best-of-runs wall time (ms) of each of `fs` (`{ run, prepare? }`: `run(prepare())`, either may be async,
+ * `prepare` outside the timing), timed in turn, one run of each per round, so that a machine whose speed
+ * drifts during the bench slows them alike: at least MIN_RUNS rounds, then until MIN_MS per function have
+ * passed or MAX_RUNS rounds.
+ */
+async function timeInTurn(fs) {
+  const best = fs.map(() => Infinity);
   const t0 = performance.now();
-  while (runs < MIN_RUNS || (runs < MAX_RUNS && performance.now() - t0 < MIN_MS)) {
-    const x = await prepare();
-    const t = performance.now();
-    await f(x);
-    best = Math.min(best, performance.now() - t);
-    runs += 1;
+  const more = (round) =>
+    round < MIN_RUNS || (round < MAX_RUNS && performance.now() - t0 < MIN_MS * fs.length);
+  for (let round = 0; more(round); round++) {
+    for (const [i, { run, prepare }] of fs.entries()) {
+      const x = prepare ? await prepare() : undefined;
+      const t = performance.now();
+      await run(x);
+      best[i] = Math.min(best[i], performance.now() - t);
+    }
   }
   return best;
 }
@@ -168,11 +164,9 @@ async function xatlasBench() {
       rows.push({ file: name, result: `error: ${e.message}` });
       continue;
     }
-    const ours = (method, more = {}) => time(() => u.unwrap(bytes, { method, reseam: true, ...more }));
-    const rectify = ours("lscm+rectify");
-    const chosen = ours(defaultMethod);
-    // the learned default with the model on every chart, the tiny ones too (below its training minimum)
-    const everyChart = learned ? ours(defaultMethod, { model_min_triangles: 1 }) : chosen;
+    const ours = (method, more = {}) => ({
+      run: () => u.unwrap(bytes, { method, reseam: true, ...more }),
+    });
     const prepare = async () => {
       const doc = await io.readBinary(new Uint8Array(bytes));
       doc.setLogger(new gt.core.Logger(gt.core.Logger.Verbosity.ERROR));
@@ -184,8 +178,18 @@ async function xatlasBench() {
       await doc.transform(gt.functions.weld());
       return doc;
     };
-    const xatlas = await timeAsync(prepare, (doc) =>
-      doc.transform(gt.functions.unwrap({ watlas: gt.watlas, overwrite: true, groupBy: "scene" })));
+    const xatlasRun = {
+      prepare,
+      run: (doc) =>
+        doc.transform(gt.functions.unwrap({ watlas: gt.watlas, overwrite: true, groupBy: "scene" })),
+    };
+    // the learned default also with the model on every chart, the tiny ones too (below its training minimum)
+    const [rectify, chosen, everyChart, xatlas] = await timeInTurn([
+      ours("lscm+rectify"),
+      ours(defaultMethod),
+      learned ? ours(defaultMethod, { model_min_triangles: 1 }) : { run: () => {} },
+      xatlasRun,
+    ]);
     const per10k = (ms) => (ms / (faces / 1e4)).toFixed(0);
     rows.push({
       file: name,
