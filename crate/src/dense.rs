@@ -281,37 +281,40 @@ mod kernel {
     ) {
         let mut r = 0;
         while r + ROWS <= rows {
-            let xs: [&[f32]; ROWS] = std::array::from_fn(|k| &x[(r + k) * inp..][..inp]);
-            for (p, panel) in w.chunks_exact(inp * PANEL).enumerate() {
-                let mut acc = [[F4::splat(0.0); 2]; ROWS];
-                for (i, wi) in panel.chunks_exact(PANEL).enumerate() {
-                    let (w0, w1) = (F4::load(wi), F4::load(&wi[4..]));
-                    for k in 0..ROWS {
-                        // SAFETY: `i < inp` (the panel holds `inp` chunks) and every `xs[k]` holds `inp`
-                        // values
-                        let xk = F4::splat(unsafe { *xs[k].get_unchecked(i) });
-                        acc[k][0] = acc[k][0].mul_add(xk, w0);
-                        acc[k][1] = acc[k][1].mul_add(xk, w1);
-                    }
-                }
-                for (k, a) in acc.iter().enumerate() {
-                    store(a, &mut y[(r + k) * out..][..out], p * PANEL);
-                }
-            }
+            block::<ROWS>(x, r, inp, w, out, y);
             r += ROWS;
         }
-        for (xr, yr) in x[r * inp..]
-            .chunks_exact(inp)
-            .zip(y[r * out..].chunks_exact_mut(out))
-        {
-            for (p, panel) in w.chunks_exact(inp * PANEL).enumerate() {
-                let mut acc = [F4::splat(0.0); 2];
-                for (wi, &xi) in panel.chunks_exact(PANEL).zip(xr) {
-                    let xv = F4::splat(xi);
-                    acc[0] = acc[0].mul_add(xv, F4::load(wi));
-                    acc[1] = acc[1].mul_add(xv, F4::load(&wi[4..]));
+        while r < rows {
+            block::<1>(x, r, inp, w, out, y);
+            r += 1;
+        }
+    }
+
+    /// Rows `r .. r + R` of [`blocked`]'s product: per panel, `R × 2` accumulators over the whole inner
+    /// dimension.
+    #[inline(always)]
+    fn block<const R: usize>(
+        x: &[f32],
+        r: usize,
+        inp: usize,
+        w: &[f32],
+        out: usize,
+        y: &mut [f32],
+    ) {
+        let xs: [&[f32]; R] = std::array::from_fn(|k| &x[(r + k) * inp..][..inp]);
+        for (p, panel) in w.chunks_exact(inp * PANEL).enumerate() {
+            let mut acc = [[F4::splat(0.0); 2]; R];
+            for (i, wi) in panel.chunks_exact(PANEL).enumerate() {
+                let (w0, w1) = (F4::load(wi), F4::load(&wi[4..]));
+                for k in 0..R {
+                    // SAFETY: `i < inp` (the panel holds `inp` chunks) and every `xs[k]` holds `inp` values
+                    let xk = F4::splat(unsafe { *xs[k].get_unchecked(i) });
+                    acc[k][0] = acc[k][0].mul_add(xk, w0);
+                    acc[k][1] = acc[k][1].mul_add(xk, w1);
                 }
-                store(&acc, yr, p * PANEL);
+            }
+            for (k, a) in acc.iter().enumerate() {
+                store(a, &mut y[(r + k) * out..][..out], p * PANEL);
             }
         }
     }
