@@ -446,6 +446,27 @@ fn the_model_method_unwraps_a_real_mesh_into_a_valid_packed_layout() {
         .unwrap();
         assert_eq!(out.layout, again.layout, "deterministic for a seed");
     }
+    // a mesh of two-triangle charts only: no chart reaches the model, and the flatten stage counts charts
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/acacia_bush_small_1.glb");
+    let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+    let opts = dreamuv::UnwrapOptions {
+        method: dreamuv::Method::MODEL_RECTIFY,
+        ..Default::default()
+    };
+    let mut flatten = Vec::new();
+    let out = dreamuv::unwrap::unwrap_mesh_with(&asset.mesh, &opts, Some(&net), &mut |s, d, t| {
+        if s.name() == "flatten" {
+            flatten.push((d, t));
+        }
+        dreamuv::unwrap::Control::Continue
+    })
+    .unwrap();
+    assert!(out
+        .charts
+        .iter()
+        .all(|c| c.faces < gate && c.method == "lscm+rectify"));
+    assert_eq!(flatten.last(), Some(&(out.charts.len(), out.charts.len())));
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -741,12 +741,15 @@ pub fn flatten(
         });
     }
     go_on(progress(Stage::Charts, charts.len(), charts.len()))?;
+    // the flatten stage's progress counts the model's Euler steps when it flattens any chart, else charts
+    let mut model_steps = false;
     let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match model {
         Some(m) if method.is_learned() => {
             let taken: Vec<usize> = (0..charts.len())
                 .filter(|&i| charts[i].len() >= opts.model_min_triangles)
                 .collect();
             let refs: Vec<&Chart> = taken.iter().map(|&i| &charts[i]).collect();
+            model_steps = !refs.is_empty();
             let out = flatten_charts_model(
                 m,
                 &refs,
@@ -817,7 +820,7 @@ pub fn flatten(
             }
             None => (method.flatten_chart_with(chart, &opts.straighten), false),
         };
-        if !method.is_learned() {
+        if !model_steps {
             go_on(progress(Stage::Flatten, ci + 1, charts.len()))?;
         }
         let (uv, method_used, fallback) = match flat {

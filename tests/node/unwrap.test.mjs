@@ -52,6 +52,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     validate: true,
     sample: { steps: 2, seed: 0, temperature: null },
     samples: 1,
+    model_min_triangles: 4,
     max_charts: 100000,
     // the browser's input caps (LoadOptions::BROWSER) and where the new UVs go
     load: { max_triangles: 500000, max_vertices: 1500000, max_bytes: 256 * 2 ** 20 },
@@ -102,7 +103,13 @@ test("the shipped model unwraps every fixture with both learned methods", () => 
     for (const file of fixtures) {
       const stages = [];
       const out = u.unwrap(read(file), { method, sample: { steps: 4, seed: 3 } }, (p) => stages.push(p.stage));
-      assert.ok(out.charts.some((c) => c.method === method), `${method} ${path.basename(file)}`);
+      // charts under the model's smallest (4 triangles by default) get the classical method of the family
+      const classical = method.replace("model", "lscm+align").replace("align+rectify", "rectify");
+      for (const c of out.charts.filter((c) => !c.fallback && c.method !== "point")) {
+        assert.equal(c.method, c.faces >= 4 ? method : classical, `${method} ${path.basename(file)} chart ${c.id}`);
+      }
+      const every = u.unwrap(read(file), { method, sample: { steps: 4, seed: 3 }, model_min_triangles: 1 });
+      assert.ok(every.charts.some((c) => c.method === method), `${method} ${path.basename(file)}, every chart`);
       assert.ok(out.uv.every((x) => x >= 0 && x <= 1));
       assert.ok(stages.includes("flatten"));
       const again = u.unwrap(read(file), { method, sample: { steps: 4, seed: 3 } });
