@@ -155,8 +155,9 @@ pub struct UnwrapOptions {
     /// The learned method: the smallest chart (in triangles) the model flattens; smaller ones take the
     /// method's classical substitute ([`Method::classical_substitute`]: `lscm` with the same boundary stage),
     /// and their [`ChartReport::method`] says so. Default 4, the smallest chart the model is trained on
-    /// (`dreamuv train`'s charts, as protocol A's). New seams leave many quads (two triangles), which hold
-    /// about two fifths of the vertices of the dataset's large meshes: on val's charts of 1-3 triangles the
+    /// (`dreamuv train`'s charts, as protocol A's). New seams leave many quads (two triangles): charts of 1-3
+    /// triangles hold 45% of the chart vertices of the Node bench's 49 test meshes (README, "Browser API").
+    /// On val's charts of 1-3 triangles the
     /// model ties `lscm+rectify` at the median (artist_rmse 0.1832 against 0.1827; `dreamuv eval --split val
     /// --min-triangles 1 --max-triangles 3`) at its full cost per vertex. 1 runs the model on every chart.
     pub model_min_triangles: usize,
