@@ -742,15 +742,12 @@ pub fn flatten(
         });
     }
     go_on(progress(Stage::Charts, charts.len(), charts.len()))?;
-    // the flatten stage's progress counts the model's Euler steps when it flattens any chart, else charts
-    let mut model_steps = false;
     let mut model_uvs: Vec<Option<Result<(Vec<Vec2>, bool)>>> = match model {
         Some(m) if method.is_learned() => {
             let taken: Vec<usize> = (0..charts.len())
                 .filter(|&i| charts[i].len() >= opts.model_min_triangles)
                 .collect();
             let refs: Vec<&Chart> = taken.iter().map(|&i| &charts[i]).collect();
-            model_steps = !refs.is_empty();
             let out = flatten_charts_model(
                 m,
                 &refs,
@@ -777,6 +774,8 @@ pub fn flatten(
         }),
         _ => vec![None; charts.len()],
     };
+    // the flatten stage's progress counts the model's Euler steps when it flattens any chart, else charts
+    let model_steps = model_uvs.iter().any(Option::is_some);
     let mut reports = Vec::with_capacity(charts.len());
     let mut uvs = Vec::with_capacity(charts.len());
     for (ci, chart) in charts.iter().enumerate() {
@@ -800,26 +799,32 @@ pub fn flatten(
         }
         // a chart the model cannot take (not encodable) gets the classical flattener of the same family
         let mut substitute = None;
-        let mut used_instead = None;
-        let (flat, prior_used) = match model_uvs[ci].take() {
-            Some(Ok((uv, prior))) => (Ok(uv), prior),
+        let (flat, prior_used, used) = match model_uvs[ci].take() {
+            Some(Ok((uv, prior))) => (Ok(uv), prior, method),
             Some(Err(e)) => {
                 let classical = method.classical_substitute();
                 match classical.flatten_chart(chart) {
                     Ok(uv) => {
-                        substitute = Some((e, classical));
-                        (Ok(uv), false)
+                        substitute = Some(e);
+                        (Ok(uv), false, classical)
                     }
-                    Err(_) => (Err(e), false),
+                    Err(_) => (Err(e), false, method),
                 }
             }
             // below the model's smallest chart: the classical flattener of the same family
             None if method.is_learned() => {
                 let classical = method.classical_substitute();
-                used_instead = Some(classical);
-                (classical.flatten_chart_with(chart, &opts.straighten), false)
+                (
+                    classical.flatten_chart_with(chart, &opts.straighten),
+                    false,
+                    classical,
+                )
             }
-            None => (method.flatten_chart_with(chart, &opts.straighten), false),
+            None => (
+                method.flatten_chart_with(chart, &opts.straighten),
+                false,
+                method,
+            ),
         };
         if !model_steps {
             go_on(progress(Stage::Flatten, ci + 1, charts.len()))?;
@@ -835,11 +840,11 @@ pub fn flatten(
                     why
                 });
                 match substitute {
-                    Some((e, m)) => {
-                        warnings.push(format!("{e}; used {m} instead"));
-                        (uv, m.name(), Some(e.to_string()))
+                    Some(e) => {
+                        warnings.push(format!("{e}; used {used} instead"));
+                        (uv, used.name(), Some(e.to_string()))
                     }
-                    None => (uv, used_instead.unwrap_or(method).name(), note),
+                    None => (uv, used.name(), note),
                 }
             }
             Err(e) => {

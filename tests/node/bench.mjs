@@ -184,11 +184,12 @@ async function xatlasBench() {
         doc.transform(gt.functions.unwrap({ watlas: gt.watlas, overwrite: true, groupBy: "scene" })),
     };
     // the learned default also with the model on every chart, the tiny ones too (below its training minimum)
-    const [rectify, chosen, everyChart, xatlas] = await timeInTurn([
+    const every = learned ? [ours(defaultMethod, { model_min_triangles: 1 })] : [];
+    const [rectify, chosen, xatlas, everyChart] = await timeInTurn([
       ours("lscm+rectify"),
       ours(defaultMethod),
-      learned ? ours(defaultMethod, { model_min_triangles: 1 }) : { run: () => {} },
       xatlasRun,
+      ...every,
     ]);
     const per10k = (ms) => (ms / (faces / 1e4)).toFixed(0);
     rows.push({
