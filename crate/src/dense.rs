@@ -1,10 +1,10 @@
 //! Dense layers on plain row-major `f32` slices: the matrix product both forward-only inference paths (the
-//! flow model's [`crate::learned::Fused`] and the seam model's [`crate::seams::SeamNet`]) run on. Natively
-//! with the `learned` feature it goes through `gemm` (the kernels candle uses: AVX2/FMA); in wasm, and
-//! natively without `learned`, through [`blocked`], a register-blocked kernel over the weights in panels of
-//! eight outputs (simd128 in wasm: four rows by eight outputs held in eight vector registers, each panel read
-//! front to back with no bounds check), a few kilobytes of the
-//! browser engine where `gemm` weighs a hundred.
+//! flow model's [`crate::learned::Fused`] and the edge networks of [`crate::gnn`]: the seam and boundary
+//! models) run on. Natively with the `learned` feature it goes through `gemm` (the kernels candle uses:
+//! AVX2/FMA), but for the edge networks' products of few rows; in wasm, and natively without `learned`,
+//! through [`blocked`], a register-blocked kernel over the weights in panels of eight outputs (simd128 in
+//! wasm: four rows by eight outputs held in eight vector registers, each panel read front to back with no
+//! bounds check), a few kilobytes of the browser engine where `gemm` weighs a hundred.
 
 /// The tensor `name` of a safetensors file as `f32` (stored as f16, f32, or int8 with a scale per row),
 /// checked to have `shape` and only finite values: how every forward-only path reads its weights. An int8
@@ -118,11 +118,19 @@ pub(crate) fn max(a: f32, b: f32) -> f32 {
     }
 }
 
+/// With gemm, small products ([`Dense::apply_into`]) of fewer rows than this go through [`blocked`], where
+/// gemm's packing and dispatch cost more than the product (the boundary model on a small chart).
+#[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+const GEMM_MIN_ROWS: usize = 32;
+
 /// One linear layer, `y = x Wᵀ + b`, `W` as the training side stores it (`[out, in]`, row-major).
 #[derive(Debug, Clone)]
 pub(crate) struct Dense {
     /// `[out, in]` with gemm, panels ([`kernel::panels`]) for [`blocked`].
     w: Vec<f32>,
+    /// With gemm, the panels too, for small products ([`GEMM_MIN_ROWS`]).
+    #[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+    panels: Vec<f32>,
     b: Option<Vec<f32>>,
     pub(crate) inp: usize,
     pub(crate) out: usize,
@@ -134,26 +142,50 @@ impl Dense {
         debug_assert_eq!(w.len(), inp * out);
         #[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
         let w = kernel::panels(&w, inp, out);
-        Dense { w, b, inp, out }
+        Dense {
+            #[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
+            panels: kernel::panels(&w, inp, out),
+            w,
+            b,
+            inp,
+            out,
+        }
     }
 
     /// `x`: `[rows, inp]` → `[rows, out]`.
     pub(crate) fn apply(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let mut y = Vec::new();
+        self.write(x, rows, &mut y, false);
+        y
+    }
+
+    /// [`Dense::apply`] into `y` (resized to `[rows, out]`; what it held is overwritten), for a caller running
+    /// many small products (the edge networks on one chart's boundary): one buffer serves them all, and with
+    /// gemm, products of fewer than [`GEMM_MIN_ROWS`] rows go through [`blocked`] instead. (The flow model
+    /// keeps [`Dense::apply`]: its products are large but for the per-chart ones, which cost nothing.)
+    pub(crate) fn apply_into(&self, x: &[f32], rows: usize, y: &mut Vec<f32>) {
+        self.write(x, rows, y, true);
+    }
+
+    fn write(&self, x: &[f32], rows: usize, y: &mut Vec<f32>, small: bool) {
         debug_assert_eq!(x.len(), rows * self.inp);
-        let mut y = vec![0f32; rows * self.out];
+        y.clear();
+        y.resize(rows * self.out, 0.0);
         if rows > 0 && self.inp > 0 && self.out > 0 {
-            self.product(x, rows, &mut y);
+            self.product(x, rows, y, small);
         }
         if let Some(b) = &self.b {
             for row in y.chunks_exact_mut(self.out.max(1)) {
                 row.iter_mut().zip(b).for_each(|(v, b)| *v += b);
             }
         }
-        y
     }
 
     #[cfg(all(feature = "learned", not(target_arch = "wasm32")))]
-    fn product(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+    fn product(&self, x: &[f32], rows: usize, y: &mut [f32], small: bool) {
+        if small && rows < GEMM_MIN_ROWS {
+            return blocked(x, rows, self.inp, &self.panels, self.out, y);
+        }
         // SAFETY: the pointers cover `rows × inp` (x), `out × inp` (w) and `rows × out` (y) elements, and
         // the strides below index inside them: x and y row-major, w read as its transpose.
         unsafe {
@@ -182,16 +214,12 @@ impl Dense {
     }
 
     #[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
-    fn product(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+    fn product(&self, x: &[f32], rows: usize, y: &mut [f32], _small: bool) {
         blocked(x, rows, self.inp, &self.w, self.out, y);
     }
 }
 
-/// The kernel of the builds without `gemm` (natively it is compiled for the tests either way).
-#[cfg_attr(
-    all(feature = "learned", not(target_arch = "wasm32")),
-    allow(dead_code)
-)]
+/// The kernel of the builds without `gemm`, and of small products with it.
 mod kernel {
     /// Four `f32` lanes: wasm's `v128` where the build has simd128, else an array the compiler vectorises.
     #[derive(Clone, Copy)]
@@ -334,7 +362,6 @@ mod kernel {
         }
     }
 }
-#[cfg(not(all(feature = "learned", not(target_arch = "wasm32"))))]
 use kernel::blocked;
 
 #[cfg(test)]
@@ -456,6 +483,28 @@ mod tests {
         assert_eq!(y, vec![10. - 2., 20. - 2., 10. + 4., 20. + 13.]);
         // no rows, no bias
         assert!(Dense::new(vec![0.; 6], None, 3, 2).apply(&[], 0).is_empty());
+    }
+
+    /// A small product into a reused buffer (the blocked kernel below gemm's row count, natively) is the
+    /// product [`Dense::apply`] gives, on either side of that count, whatever the buffer held.
+    #[test]
+    fn small_products_into_a_buffer_are_the_product() {
+        let mut rng = crate::learned::Rng::new(2);
+        let mut next = move || rng.uniform() - 0.5;
+        let (inp, out) = (30, 16);
+        let w: Vec<f32> = (0..inp * out).map(|_| next()).collect();
+        let b: Vec<f32> = (0..out).map(|_| next()).collect();
+        let d = Dense::new(w, Some(b), inp, out);
+        let mut y = vec![f32::NAN; 7];
+        for rows in [1, 5, 31, 32, 33, 70] {
+            let x: Vec<f32> = (0..rows * inp).map(|_| next()).collect();
+            d.apply_into(&x, rows, &mut y);
+            let want = d.apply(&x, rows);
+            assert_eq!(y.len(), want.len());
+            for (g, w) in y.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-5, "{rows} rows: {g} vs {w}");
+            }
+        }
     }
 
     /// The blocked kernel against the plain triple loop on shapes around its block sizes (rows around 4,

@@ -69,6 +69,9 @@ use crate::{Error, Result};
 /// At most this many boundary crossings are counted (the count is "at least" beyond it).
 pub const MAX_CROSSINGS: usize = 10_000;
 
+/// Boundaries of at most this many segments are tested pair by pair; longer ones through a grid of cells.
+const SMALL_LOOPS: usize = 32;
+
 /// Ring radii of the local interior re-solve, before the whole interior is tried.
 const RINGS: [usize; 4] = [1, 2, 4, 8];
 
@@ -286,8 +289,14 @@ fn folds_back(a: Vec2, b: Vec2, c: Vec2) -> bool {
 ///
 /// Consecutive boundary vertices at the same point (a zero-length edge, e.g. from a zero-length 3D edge)
 /// are merged first: such an edge covers nothing. A loop that collapses to fewer than three points counts as
-/// one crossing.
+/// one crossing. Pairs of segments are tested whose boxes meet: all pairs for up to [`SMALL_LOOPS`]
+/// segments, else through a grid of cells (each pair in the cell holding its boxes' intersection's corner).
 fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
+    count_crossings_with(uv, loops, SMALL_LOOPS)
+}
+
+/// [`count_crossings`], pair by pair up to `small` segments.
+fn count_crossings_with(uv: &[Vec2], loops: &[Vec<u32>], small: usize) -> usize {
     let mut crossings = 0usize;
     let mut reduced: Vec<Vec<Vec2>> = Vec::with_capacity(loops.len());
     for lp in loops {
@@ -333,6 +342,35 @@ fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
         lo = [lo[0].min(l[0]), lo[1].min(l[1])];
         hi = [hi[0].max(h[0]), hi[1].max(h[1])];
     }
+    let adjacent = |p: usize, q: usize| {
+        let (lp, ip, lq, iq) = (segs[p].0, segs[p].1, segs[q].0, segs[q].1);
+        if lp != lq {
+            return false;
+        }
+        let n = reduced[lp].len();
+        (ip + 1) % n == iq || (iq + 1) % n == ip
+    };
+    let disjoint = |p: usize, q: usize| {
+        let ((pl, ph), (ql, qh)) = (bbox(p), bbox(q));
+        pl[0].max(ql[0]) > ph[0].min(qh[0]) || pl[1].max(ql[1]) > ph[1].min(qh[1])
+    };
+    if segs.len() <= small {
+        // few segments (most charts): every pair once, without the grid
+        for p in 0..segs.len() {
+            for q in p + 1..segs.len() {
+                if disjoint(p, q) || adjacent(p, q) {
+                    continue;
+                }
+                if segments_touch(segs[p].2, segs[p].3, segs[q].2, segs[q].3) {
+                    crossings += 1;
+                    if crossings >= MAX_CROSSINGS {
+                        return crossings;
+                    }
+                }
+            }
+        }
+        return crossings;
+    }
     let g = ((segs.len() as f64).sqrt().ceil() as i64).clamp(1, 1024);
     let size = [0, 1].map(|a| {
         let s = (hi[a] - lo[a]) / g as f64;
@@ -355,14 +393,6 @@ fn count_crossings(uv: &[Vec2], loops: &[Vec<u32>]) -> usize {
             }
         }
     }
-    let adjacent = |p: usize, q: usize| {
-        let (lp, ip, lq, iq) = (segs[p].0, segs[p].1, segs[q].0, segs[q].1);
-        if lp != lq {
-            return false;
-        }
-        let n = reduced[lp].len();
-        (ip + 1) % n == iq || (iq + 1) % n == ip
-    };
     for (ci, list) in cells.iter().enumerate() {
         let (cx, cy) = (ci as i64 % g, ci as i64 / g);
         for x in 0..list.len() {
@@ -789,6 +819,53 @@ mod tests {
         assert_eq!(r.repair, Repair::FellBackToDisk);
         assert!(r.after.is_valid());
         assert!(mirrored(&uv, &t));
+    }
+
+    #[test]
+    fn crossings_pair_by_pair_and_through_the_grid_agree() {
+        // random star-ish loops (some self-crossing, on a coarse lattice so that points and segments touch
+        // and overlap), as one loop and as two, counted both ways
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut crossing = 0;
+        for case in 0..400 {
+            let n = 3 + case % 60;
+            let uv: Vec<Vec2> = (0..n)
+                .map(|_| Vec2::new((next() % 9) as f32, (next() % 9) as f32))
+                .collect();
+            let all: Vec<u32> = (0..n as u32).collect();
+            let (a, b) = all.split_at(n / 2);
+            for loops in [vec![all.clone()], vec![a.to_vec(), b.to_vec()]] {
+                let grid = count_crossings_with(&uv, &loops, 0);
+                assert_eq!(
+                    count_crossings_with(&uv, &loops, usize::MAX),
+                    grid,
+                    "{uv:?} {loops:?}"
+                );
+                crossing += usize::from(grid > 0);
+            }
+        }
+        assert!(crossing > 100, "the cases cross ({crossing})");
+        // and simple loops cross nowhere either way
+        let square: Vec<Vec2> = (0..40)
+            .map(|i| {
+                let t = i as f32 / 10.0;
+                match i / 10 {
+                    0 => Vec2::new(t, 0.0),
+                    1 => Vec2::new(1.0, t - 1.0),
+                    2 => Vec2::new(3.0 - t, 1.0),
+                    _ => Vec2::new(0.0, 4.0 - t),
+                }
+            })
+            .collect();
+        let lp = vec![(0..40).collect::<Vec<u32>>()];
+        assert_eq!(count_crossings_with(&square, &lp, 0), 0);
+        assert_eq!(count_crossings_with(&square, &lp, usize::MAX), 0);
     }
 
     #[test]

@@ -56,13 +56,12 @@ impl Default for NetConfig {
     }
 }
 
-/// `x` through `d`, optionally ReLU'd.
-fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
-    let mut y = d.apply(x, rows);
+/// `x` through `d` into `y`, optionally ReLU'd.
+fn apply(d: &Dense, x: &[f32], rows: usize, relu: bool, y: &mut Vec<f32>) {
+    d.apply_into(x, rows, y);
     if relu {
         y.iter_mut().for_each(|v| *v = crate::dense::relu(*v));
     }
-    y
 }
 
 /// The weights `bytes` (safetensors, as the trainers write them) with every matrix stored as int8, one f32
@@ -175,8 +174,14 @@ impl EdgeNet {
         if n == 0 {
             return Some(Vec::new());
         }
-        let zeros = vec![0u32; n];
-        let group = groups.unwrap_or(&zeros);
+        let zeros;
+        let group = match groups {
+            Some(g) => g,
+            None => {
+                zeros = vec![0u32; n];
+                &zeros
+            }
+        };
         if group.len() != n {
             return None;
         }
@@ -184,23 +189,25 @@ impl EdgeNet {
         if n_groups > n {
             return None;
         }
-        let x: Vec<f32> = x
-            .chunks_exact(f)
-            .flat_map(|r| {
-                r.iter()
-                    .zip(self.mean.iter().zip(&self.std))
-                    .map(|(v, (m, s))| (v - m) / s)
-            })
-            .collect();
+        let mut x: Vec<f32> = x.to_vec();
+        for r in x.chunks_exact_mut(f) {
+            for (v, (m, s)) in r.iter_mut().zip(self.mean.iter().zip(&self.std)) {
+                *v = (*v - m) / s;
+            }
+        }
         let h_w = self.config.hidden;
-        let mut h = apply(&self.enc[1], &apply(&self.enc[0], &x, n, true), n, false);
+        // the layers write into buffers reused from layer to layer (`x` once the encoder has read it)
+        let (mut h, mut tmp) = (Vec::new(), Vec::new());
+        apply(&self.enc[0], &x, n, true, &mut tmp);
+        apply(&self.enc[1], &tmp, n, false, &mut h);
         let mut m = vec![0f32; n * 4 * h_w];
         let mut size = vec![0f32; n_groups];
         for &g in group {
             size[g as usize] += 1.0;
         }
+        let mut global = vec![0f32; n_groups * h_w];
         for [a, b] in &self.rounds {
-            let mut global = vec![0f32; n_groups * h_w];
+            global.fill(0.0);
             for (r, &g) in h.chunks_exact(h_w).zip(group) {
                 let gl = &mut global[g as usize * h_w..(g as usize + 1) * h_w];
                 for (s, v) in gl.iter_mut().zip(r) {
@@ -237,17 +244,18 @@ impl EdgeNet {
                 let g = group[e] as usize;
                 glob.copy_from_slice(&global[g * h_w..(g + 1) * h_w]);
             }
-            let d = apply(b, &apply(a, &m, n, true), n, false);
-            for (v, dv) in h.iter_mut().zip(d) {
+            apply(a, &m, n, true, &mut tmp);
+            apply(b, &tmp, n, false, &mut x);
+            for (v, dv) in h.iter_mut().zip(&x) {
                 *v += dv;
             }
         }
-        let logits = apply(&self.head[1], &apply(&self.head[0], &h, n, true), n, false);
-        Some(
-            logits
-                .into_iter()
-                .map(|z| 1.0 / (1.0 + (-z).exp()))
-                .collect(),
-        )
+        apply(&self.head[0], &h, n, true, &mut tmp);
+        let mut logits = Vec::with_capacity(n);
+        apply(&self.head[1], &tmp, n, false, &mut logits);
+        logits
+            .iter_mut()
+            .for_each(|z| *z = 1.0 / (1.0 + (-*z).exp()));
+        Some(logits)
     }
 }

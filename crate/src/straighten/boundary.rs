@@ -52,13 +52,14 @@ pub const FEATURE_NAMES: [&str; FEATURES] = [
     "chain_edges",
 ];
 
-/// Deviation of direction `d` from the nearest axis, in degrees (0 to 45); 45 for a zero vector.
+/// Deviation of direction `d` from the nearest axis, in degrees (0 to 45); 45 for a zero vector. The angle
+/// of the shorter component over the longer (one arctangent, no angle reduction).
 pub fn axis_deviation(d: DVec2) -> f64 {
     if !(d.length_squared() > 0.0) || !d.is_finite() {
         return 45.0;
     }
-    let a = d.y.atan2(d.x).to_degrees().rem_euclid(90.0);
-    a.min(90.0 - a)
+    let (x, y) = (d.x.abs(), d.y.abs());
+    (x.min(y) / x.max(y)).atan().to_degrees()
 }
 
 /// The boundary of one chart as a graph.
