@@ -803,7 +803,7 @@ pub fn flatten(
             Some(Ok((uv, prior))) => (Ok(uv), prior, method),
             Some(Err(e)) => {
                 let classical = method.classical_substitute();
-                match classical.flatten_chart(chart) {
+                match classical.flatten_chart_with(chart, &opts.straighten) {
                     Ok(uv) => {
                         substitute = Some(e);
                         (Ok(uv), false, classical)
