@@ -332,29 +332,38 @@ pub fn local_frame(a: DVec3, b: DVec3, c: DVec3) -> (DVec2, DVec2) {
 /// left), or an error naming the first non-manifold edge (used by more than two faces, or twice in the same
 /// direction) or a boundary vertex where several loops touch.
 pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Vec<u32>>, String> {
-    let mut uses: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(tris.len() * 3);
+    // every directed edge as (lower vertex, upper vertex, whether it runs upwards), sorted: the uses of
+    // one undirected edge are then adjacent
+    let mut uses: Vec<(u32, u32, bool)> = Vec::with_capacity(tris.len() * 3);
     for t in tris {
         if t.iter().any(|&v| v as usize >= n) {
             return Err(format!("triangle {t:?} indexes past {n} vertices"));
         }
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a == b {
-                continue;
-            }
-            let key = (a.min(b), a.max(b));
-            let e = uses.entry(key).or_insert((0, 0));
-            if a < b {
-                e.0 += 1;
-            } else {
-                e.1 += 1;
+            if a != b {
+                uses.push((a.min(b), a.max(b), a < b));
             }
         }
     }
-    let mut next: HashMap<u32, u32> = HashMap::new();
-    let mut keys: Vec<_> = uses.iter().collect();
-    crate::sort::sort_by_key(&mut keys, |(k, _)| **k);
-    for (&(lo, hi), &(fwd, bwd)) in keys {
+    crate::sort::sort(&mut uses);
+    // per boundary vertex, the next one along its loop (NONE: not on the boundary)
+    const NONE: u32 = u32::MAX;
+    let mut next = vec![NONE; n];
+    let mut i = 0;
+    while i < uses.len() {
+        let (lo, hi, _) = uses[i];
+        let mut j = i;
+        let (mut fwd, mut bwd) = (0u32, 0u32);
+        while j < uses.len() && (uses[j].0, uses[j].1) == (lo, hi) {
+            if uses[j].2 {
+                fwd += 1;
+            } else {
+                bwd += 1;
+            }
+            j += 1;
+        }
+        i = j;
         if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
             return Err(format!(
                 "non-manifold edge ({lo}, {hi}): used {fwd}+{bwd} times"
@@ -362,32 +371,32 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
         }
         if fwd + bwd == 1 {
             let (a, b) = if fwd == 1 { (lo, hi) } else { (hi, lo) };
-            if next.insert(a, b).is_some() {
+            if next[a as usize] != NONE {
                 return Err(format!(
                     "non-manifold boundary vertex {a}: several boundary loops touch"
                 ));
             }
+            next[a as usize] = b;
         }
     }
-    let mut starts: Vec<u32> = next.keys().copied().collect();
-    crate::sort::sort(&mut starts);
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = vec![false; n];
     let mut loops = Vec::new();
-    for s in starts {
-        if seen.contains(&s) {
+    for s in 0..n as u32 {
+        if next[s as usize] == NONE || seen[s as usize] {
             continue;
         }
         let mut lp = vec![s];
-        seen.insert(s);
+        seen[s as usize] = true;
         let mut v = s;
         loop {
-            let Some(&w) = next.get(&v) else {
+            let w = next[v as usize];
+            if w == NONE {
                 return Err(format!("open boundary at vertex {v}"));
-            };
+            }
             if w == s {
                 break;
             }
-            if !seen.insert(w) {
+            if std::mem::replace(&mut seen[w as usize], true) {
                 return Err(format!("boundary vertex {w} is visited twice"));
             }
             lp.push(w);
