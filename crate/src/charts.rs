@@ -31,7 +31,7 @@
 //! assert_eq!(cs[0].topology, charts::Topology::Disk);
 //! ```
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -360,7 +360,7 @@ pub fn components(faces: &[[u32; 3]], conn: Connectivity) -> Vec<u32> {
     let mut dsu = UnionFind::new(faces.len());
     match conn {
         Connectivity::Vertex => {
-            let mut first: HashMap<u32, u32> = HashMap::new();
+            let mut first: FxHashMap<u32, u32> = FxHashMap::default();
             for (f, t) in faces.iter().enumerate() {
                 for &v in t {
                     match first.get(&v) {
@@ -373,7 +373,7 @@ pub fn components(faces: &[[u32; 3]], conn: Connectivity) -> Vec<u32> {
             }
         }
         Connectivity::Edge => {
-            let mut first: HashMap<(u32, u32), u32> = HashMap::new();
+            let mut first: FxHashMap<(u32, u32), u32> = FxHashMap::default();
             for (f, t) in faces.iter().enumerate() {
                 for k in 0..3 {
                     let (a, b) = (t[k], t[(k + 1) % 3]);
@@ -390,7 +390,7 @@ pub fn components(faces: &[[u32; 3]], conn: Connectivity) -> Vec<u32> {
             }
         }
     }
-    let mut ids: HashMap<u32, u32> = HashMap::new();
+    let mut ids: FxHashMap<u32, u32> = FxHashMap::default();
     (0..faces.len() as u32)
         .map(|f| {
             let r = dsu.find(f);
@@ -450,7 +450,7 @@ pub fn build_chart(mesh: &Mesh, layout: &UvLayout, id: usize, faces: Vec<u32>) -
 /// appearance. Returns the local triangles and, per local vertex, where it first appears (face position in
 /// the input, corner).
 fn renumber(faces: impl Iterator<Item = [u32; 3]>) -> (Vec<[u32; 3]>, Vec<(usize, usize)>) {
-    let mut local: HashMap<u32, u32> = HashMap::new();
+    let mut local: FxHashMap<u32, u32> = FxHashMap::default();
     let mut first = Vec::new();
     let tris = faces
         .enumerate()
