@@ -325,6 +325,28 @@ pub fn local_frame(a: DVec3, b: DVec3, c: DVec3) -> (DVec2, DVec2) {
     )
 }
 
+/// One use of an undirected edge by a face: the edge's vertices `[lower, upper]`, the face (as the caller
+/// numbers it), and whether the face runs along it from the lower vertex to the upper.
+pub(crate) type EdgeUse = ([u32; 2], u32, bool);
+
+/// Every use of an edge by the triangles `tris` (numbered in order), sorted by edge, then face, then
+/// direction, so that the uses of one edge are adjacent (`chunk_by` on the edge). A triangle's edge between
+/// a repeated vertex and itself is left out.
+pub(crate) fn edge_uses(tris: impl IntoIterator<Item = [u32; 3]>) -> Vec<EdgeUse> {
+    let tris = tris.into_iter();
+    let mut uses = Vec::with_capacity(tris.size_hint().0 * 3);
+    for (f, t) in tris.enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a != b {
+                uses.push(([a.min(b), a.max(b)], f as u32, a < b));
+            }
+        }
+    }
+    crate::sort::sort(&mut uses);
+    uses
+}
+
 /// Topology of a triangle set over `n` vertices: the boundary loops, following each face's winding.
 ///
 /// A boundary edge is a directed edge `(a, b)` of some face whose twin `(b, a)` appears in no face and which
@@ -332,38 +354,16 @@ pub fn local_frame(a: DVec3, b: DVec3, c: DVec3) -> (DVec2, DVec2) {
 /// left), or an error naming the first non-manifold edge (used by more than two faces, or twice in the same
 /// direction) or a boundary vertex where several loops touch.
 pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Vec<u32>>, String> {
-    // every directed edge as (lower vertex, upper vertex, whether it runs upwards), sorted: the uses of
-    // one undirected edge are then adjacent
-    let mut uses: Vec<(u32, u32, bool)> = Vec::with_capacity(tris.len() * 3);
-    for t in tris {
-        if t.iter().any(|&v| v as usize >= n) {
-            return Err(format!("triangle {t:?} indexes past {n} vertices"));
-        }
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a != b {
-                uses.push((a.min(b), a.max(b), a < b));
-            }
-        }
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+        return Err(format!("triangle {t:?} indexes past {n} vertices"));
     }
-    crate::sort::sort(&mut uses);
     // per boundary vertex, the next one along its loop (NONE: not on the boundary)
     const NONE: u32 = u32::MAX;
     let mut next = vec![NONE; n];
-    let mut i = 0;
-    while i < uses.len() {
-        let (lo, hi, _) = uses[i];
-        let mut j = i;
-        let (mut fwd, mut bwd) = (0u32, 0u32);
-        while j < uses.len() && (uses[j].0, uses[j].1) == (lo, hi) {
-            if uses[j].2 {
-                fwd += 1;
-            } else {
-                bwd += 1;
-            }
-            j += 1;
-        }
-        i = j;
+    for edge in edge_uses(tris.iter().copied()).chunk_by(|x, y| x.0 == y.0) {
+        let [lo, hi] = edge[0].0;
+        let fwd = edge.iter().filter(|u| u.2).count();
+        let bwd = edge.len() - fwd;
         if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
             return Err(format!(
                 "non-manifold edge ({lo}, {hi}): used {fwd}+{bwd} times"
@@ -410,6 +410,31 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edge_uses_are_grouped_by_edge_in_face_order() {
+        // a quad, then a triangle repeating a vertex
+        let uses = edge_uses([[0, 1, 2], [0, 2, 3], [3, 3, 1]]);
+        let edges: Vec<[u32; 2]> = uses.iter().map(|u| u.0).collect();
+        assert_eq!(
+            edges,
+            vec![
+                [0, 1],
+                [0, 2],
+                [0, 2],
+                [0, 3],
+                [1, 2],
+                [1, 3],
+                [1, 3],
+                [2, 3]
+            ]
+        );
+        // the diagonal: face 0 runs 2 -> 0 (down), face 1 runs 0 -> 2 (up)
+        assert_eq!(&uses[1..3], &[([0, 2], 0, false), ([0, 2], 1, true)]);
+        // the repeated vertex's edge (3, 3) is left out; its other two both join 3 and 1
+        assert_eq!(&uses[5..7], &[([1, 3], 2, false), ([1, 3], 2, true)]);
+        assert_eq!(uses.chunk_by(|x, y| x.0 == y.0).count(), 6);
+    }
 
     #[test]
     fn boundary_of_a_quad_and_an_annulus() {

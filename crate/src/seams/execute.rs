@@ -439,33 +439,20 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
     for members in &cut.charts {
         // corners of the chart's faces, joined across the chart's uncut edges: those exactly two of its faces
         // use, once each way (never across an edge the chart's faces use otherwise)
-        let mut uses: HashMap<[u32; 2], Vec<(usize, bool)>> = HashMap::default();
-        for (i, &f) in members.iter().enumerate() {
-            let t = mesh.faces[f as usize];
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                if a != b {
-                    uses.entry([a.min(b), a.max(b)])
-                        .or_default()
-                        .push((i, a < b));
-                }
-            }
-        }
+        let uses = crate::mesh::edge_uses(members.iter().map(|&f| mesh.faces[f as usize]));
         let mut uf = UnionFind::new(members.len() * 3);
-        let mut keys: Vec<&[u32; 2]> = uses.keys().collect();
-        crate::sort::sort(&mut keys);
-        for key in keys {
-            let (&[(i, fi), (j, fj)], false) = (uses[key].as_slice(), slits.contains(key)) else {
+        for edge in uses.chunk_by(|x, y| x.0 == y.0) {
+            let (&[(key, i, fi), (_, j, fj)], false) = (edge, slits.contains(&edge[0].0)) else {
                 continue;
             };
             if fi == fj || i == j {
                 continue;
             }
-            let corner = |x: usize, v: u32| {
-                let t = mesh.faces[members[x] as usize];
-                (x * 3 + t.iter().position(|&w| w == v).unwrap_or(0)) as u32
+            let corner = |x: u32, v: u32| {
+                let t = mesh.faces[members[x as usize] as usize];
+                x * 3 + t.iter().position(|&w| w == v).unwrap_or(0) as u32
             };
-            for v in *key {
+            for v in key {
                 uf.union(corner(i, v), corner(j, v));
             }
         }

@@ -60,15 +60,11 @@ pub fn sheets(mesh: &Mesh, faces: &[u32]) -> Vec<Vec<u32>> {
         return vec![faces.to_vec()];
     }
     // the sides: twin faces joined across edges they use in opposite directions, twins never
-    let mut uses: Vec<([u32; 2], u32, bool)> = Vec::new();
-    for l in (0..n).filter(|&l| twin[l] != u32::MAX) {
-        let t = tri(l);
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            uses.push(([a.min(b), a.max(b)], l as u32, a < b));
-        }
-    }
-    crate::sort::sort(&mut uses);
+    let paired: Vec<u32> = (0..n as u32)
+        .filter(|&l| twin[l as usize] != u32::MAX)
+        .collect();
+    let mut uses = crate::mesh::edge_uses(paired.iter().map(|&l| tri(l as usize)));
+    uses.iter_mut().for_each(|u| u.1 = paired[u.1 as usize]);
     let mut uf = UnionFind::new(n);
     for edge in uses.chunk_by(|x, y| x.0 == y.0) {
         for &(_, f, _) in edge.iter().filter(|x| x.2) {
