@@ -216,6 +216,37 @@ fn dreamuv(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
+fn cli_bench_charts_times_every_method_beside_the_baseline() {
+    let dir = fixtures();
+    let out = dreamuv(&["bench", "--charts", "--reps", "1", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    // one row per method and size bucket that has charts; the baseline's own first, at ratio 1
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.starts_with("| lscm+"))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    for m in ["lscm+align", "lscm+rectify", "lscm+straighten"] {
+        let all = rows
+            .iter()
+            .find(|r| r[1] == m && r[3] == "all")
+            .unwrap_or_else(|| panic!("no row for {m} in\n{text}"));
+        let charts: usize = all[2].parse().unwrap();
+        let us: f64 = all[4].parse().unwrap();
+        assert!(charts > 0 && us > 0.0, "{all:?}");
+        if m == "lscm+align" {
+            assert_eq!((all[5], all[8]), ("1.00", "1.00"), "{all:?}");
+        }
+    }
+    assert_eq!(rows[0][1], "lscm+align", "{text}");
+}
+
+#[test]
 fn cli_eval_json_has_the_documented_shape() {
     let dir = fixtures();
     let out = dreamuv(&[

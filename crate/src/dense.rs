@@ -161,7 +161,7 @@ impl Dense {
 
     /// [`Dense::apply`] into `y` (resized to `[rows, out]`; what it held is overwritten), for a caller running
     /// many small products (the edge networks on one chart's boundary): one buffer serves them all, and with
-    /// gemm, products of fewer than [`GEMM_MIN_ROWS`] rows go through [`blocked`] instead. (The flow model
+    /// gemm, products of fewer than 32 rows (`GEMM_MIN_ROWS`) go through [`blocked`] instead. (The flow model
     /// keeps [`Dense::apply`]: its products are large but for the per-chart ones, which cost nothing.)
     pub(crate) fn apply_into(&self, x: &[f32], rows: usize, y: &mut Vec<f32>) {
         self.write(x, rows, y, true);

@@ -259,7 +259,8 @@ impl BenchArgs {
             ("16-39", 16, 40),
             (">=40", 40, usize::MAX),
         ];
-        for (k, m) in methods.iter().enumerate().skip(1) {
+        // the baseline's own time first (its ratios are 1), so that a change to it shows beside the others'
+        for (k, m) in methods.iter().enumerate() {
             for (name, lo, hi) in buckets {
                 let sel: Vec<&(usize, [f64; 3])> =
                     rows.iter().filter(|r| (lo..hi).contains(&r.0)).collect();
