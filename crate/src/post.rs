@@ -336,32 +336,25 @@ fn count_crossings_with(uv: &[Vec2], loops: &[Vec<u32>], small: usize) -> usize 
         let (a, b) = (a.as_dvec2(), b.as_dvec2());
         ([a.x.min(b.x), a.y.min(b.y)], [a.x.max(b.x), a.y.max(b.y)])
     };
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for k in 0..segs.len() {
-        let (l, h) = bbox(k);
-        lo = [lo[0].min(l[0]), lo[1].min(l[1])];
-        hi = [hi[0].max(h[0]), hi[1].max(h[1])];
-    }
-    let adjacent = |p: usize, q: usize| {
-        let (lp, ip, lq, iq) = (segs[p].0, segs[p].1, segs[q].0, segs[q].1);
-        if lp != lq {
-            return false;
-        }
-        let n = reduced[lp].len();
-        (ip + 1) % n == iq || (iq + 1) % n == ip
-    };
-    let disjoint = |p: usize, q: usize| {
+    // where the boxes of two segments meet, the corner of their intersection (the pair's home cell below)
+    let meet = |p: usize, q: usize| {
         let ((pl, ph), (ql, qh)) = (bbox(p), bbox(q));
-        pl[0].max(ql[0]) > ph[0].min(qh[0]) || pl[1].max(ql[1]) > ph[1].min(qh[1])
+        let il = [pl[0].max(ql[0]), pl[1].max(ql[1])];
+        let ih = [ph[0].min(qh[0]), ph[1].min(qh[1])];
+        (il[0] <= ih[0] && il[1] <= ih[1]).then_some(il)
+    };
+    // two segments that are not neighbours along their loop and touch
+    let crosses = |p: usize, q: usize| {
+        let (lp, ip, lq, iq) = (segs[p].0, segs[p].1, segs[q].0, segs[q].1);
+        let n = reduced[lp].len();
+        let adjacent = lp == lq && ((ip + 1) % n == iq || (iq + 1) % n == ip);
+        !adjacent && segments_touch(segs[p].2, segs[p].3, segs[q].2, segs[q].3)
     };
     if segs.len() <= small {
         // few segments (most charts): every pair once, without the grid
         for p in 0..segs.len() {
             for q in p + 1..segs.len() {
-                if disjoint(p, q) || adjacent(p, q) {
-                    continue;
-                }
-                if segments_touch(segs[p].2, segs[p].3, segs[q].2, segs[q].3) {
+                if meet(p, q).is_some() && crosses(p, q) {
                     crossings += 1;
                     if crossings >= MAX_CROSSINGS {
                         return crossings;
@@ -370,6 +363,12 @@ fn count_crossings_with(uv: &[Vec2], loops: &[Vec<u32>], small: usize) -> usize 
             }
         }
         return crossings;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for k in 0..segs.len() {
+        let (l, h) = bbox(k);
+        lo = [lo[0].min(l[0]), lo[1].min(l[1])];
+        hi = [hi[0].max(h[0]), hi[1].max(h[1])];
     }
     let g = ((segs.len() as f64).sqrt().ceil() as i64).clamp(1, 1024);
     let size = [0, 1].map(|a| {
@@ -398,13 +397,7 @@ fn count_crossings_with(uv: &[Vec2], loops: &[Vec<u32>], small: usize) -> usize 
         for x in 0..list.len() {
             for y in x + 1..list.len() {
                 let (p, q) = (list[x] as usize, list[y] as usize);
-                let ((pl, ph), (ql, qh)) = (bbox(p), bbox(q));
-                let il = [pl[0].max(ql[0]), pl[1].max(ql[1])];
-                let ih = [ph[0].min(qh[0]), ph[1].min(qh[1])];
-                if il[0] > ih[0] || il[1] > ih[1] || cell(il) != [cx, cy] || adjacent(p, q) {
-                    continue;
-                }
-                if segments_touch(segs[p].2, segs[p].3, segs[q].2, segs[q].3) {
+                if meet(p, q).is_some_and(|il| cell(il) == [cx, cy]) && crosses(p, q) {
                     crossings += 1;
                     if crossings >= MAX_CROSSINGS {
                         return crossings;
