@@ -690,3 +690,56 @@ fn sampling_through_the_candle_graph_and_the_fused_path_agree() {
         }
     }
 }
+
+/// One unwrap's charts and sampling batches run on rayon's pool (`dreamuv::par`): the layout, the reports
+/// and the warnings are the same on one thread and on several, for the default method with the shipped
+/// weights on the 10k-vertex temple (several sampling batches), on its own seams and on new ones.
+#[test]
+fn an_unwrap_is_the_same_on_one_thread_and_on_several() {
+    let bytes =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/default.safetensors"))
+            .unwrap();
+    let model = Model::from_safetensors(&bytes, None).unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/bench/rome_vesta.glb");
+    let asset = dreamuv::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+    for reseam in [false, true] {
+        let opts = dreamuv::UnwrapOptions {
+            method: dreamuv::Method::MODEL_RECTIFY,
+            reseam,
+            ..Default::default()
+        };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                assert_eq!(dreamuv::par::threads(), threads);
+                let mut flatten_reports = 0;
+                let out = dreamuv::unwrap::unwrap_mesh_with(
+                    &asset.mesh,
+                    &opts,
+                    Some(&model),
+                    &mut |s, _, _| {
+                        flatten_reports += usize::from(s == dreamuv::unwrap::Stage::Flatten);
+                        dreamuv::unwrap::Control::Continue
+                    },
+                )
+                .unwrap();
+                (out, flatten_reports)
+            })
+        };
+        let ((one, reports_one), (three, reports_three)) = (run(1), run(3));
+        assert!(one.charts.len() > 100, "{} charts", one.charts.len());
+        assert_eq!(
+            one.layout.uv, three.layout.uv,
+            "reseam {reseam}: the layouts differ"
+        );
+        assert_eq!(one.charts, three.charts);
+        assert_eq!(one.warnings, three.warnings);
+        assert!(
+            reports_one >= 2 && reports_three >= 2,
+            "{reports_one} and {reports_three} flatten reports"
+        );
+    }
+}

@@ -17,6 +17,7 @@
 //! | the small edge-graph network of the seam and boundary models (training: native, `train`) | [`gnn`] | [`gnn::EdgeNet`], `gnn::train::train` |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | what a method is: flattener, align, rectify or straighten | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
+//! | independent work (charts, sampling batches) on several threads (feature `parallel`) | [`par`] | [`par::map`], [`par::enable`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | unwrap plain arrays (positions, indices) into new UVs, indices and a vertex map | [`indexed`] | [`indexed::unwrap_arrays`], [`indexed::split`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |
@@ -34,8 +35,9 @@
 //! Cargo features: `learned` (the flow model's inference: the fused path, no candle; what the browser engine
 //! builds), `train` (on top of it, candle: the networks that train, the losses, the trainers of the flow, seam
 //! and boundary models), `render` (layout images: tiny-skia), `gltf` (glTF / GLB import and export, [`io`],
-//! and the protocols over files, `eval`) and `cli` (the `dreamuv` binary, with `train` and `gltf`: clap,
-//! indicatif, rayon, walkdir), all on by default; `default-features = false` leaves the classical pipeline on
+//! and the protocols over files, `eval`), `parallel` (one unwrap's charts and sampling batches on rayon's
+//! pool, [`par`]) and `cli` (the `dreamuv` binary, with `train`, `gltf` and `parallel`: clap, indicatif,
+//! walkdir), all on by default; `default-features = false` leaves the classical pipeline on
 //! plain arrays alone ([`indexed`]: seams, flatteners, rectify, straighten, validity, packing, metrics; the seam
 //! and boundary models run without candle), which is what the browser's lean engine builds with `learned`.
 //!
@@ -67,6 +69,7 @@ mod mesh;
 pub mod method;
 pub mod metrics;
 pub mod pack;
+pub mod par;
 pub mod post;
 pub mod rectify;
 #[cfg(feature = "render")]

@@ -72,6 +72,7 @@ use crate::learned::{Model, SampleOptions};
 pub use crate::method::{rectify_or_keep, Flattener, Method};
 use crate::metrics::Metrics;
 use crate::pack::{self, PackOptions};
+use crate::par;
 use crate::post::{self, FinalizeOptions, FinalizeReport, Repair};
 use crate::seams::{self, SeamOptions};
 use crate::straighten::StraightenOptions;
@@ -250,27 +251,24 @@ pub fn flatten_charts_model(
     samples: usize,
     progress: &mut dyn FnMut(usize, usize) -> Control,
 ) -> Result<Vec<Result<(Vec<Vec2>, bool)>>> {
-    let encoded: Vec<Result<ChartGraph>> = charts
-        .iter()
-        .map(|c| {
-            if !c.is_flattenable() {
-                return Err(Error::Chart {
-                    chart: c.id,
-                    reason: format!("cannot be flattened: {:?}", c.topology),
-                });
-            }
-            c.patch().and_then(|p| model.config().encode(&p))
-        })
-        .collect();
+    let encoded: Vec<Result<ChartGraph>> = par::map(charts.to_vec(), |c| {
+        if !c.is_flattenable() {
+            return Err(Error::Chart {
+                chart: c.id,
+                reason: format!("cannot be flattened: {:?}", c.topology),
+            });
+        }
+        c.patch().and_then(|p| model.config().encode(&p))
+    });
     let mut best: Vec<Option<(f64, Vec<Vec2>)>> = vec![None; charts.len()];
     let mut errors: Vec<Option<Error>> =
         encoded.iter().map(|e| e.as_ref().err().cloned()).collect();
     let ok: Vec<usize> = (0..charts.len()).filter(|&i| encoded[i].is_ok()).collect();
     let groups = learned::batches(&ok, |i| charts[i].positions.len(), MODEL_BATCH_VERTICES);
     let samples = samples.clamp(1, 64);
-    let total = groups.len() * samples * sample.steps.clamp(1, 256);
+    let steps = sample.steps.clamp(1, 256);
+    let total = groups.len() * samples * steps;
     let mut done = 0;
-    let mut control = Control::Continue;
     // Aligned (and rectified) 3D-scale layout of a normalised one, with flips repaired inside a kept
     // boundary; scored flip-free (and, for a sample, of bounded distortion) first, then by pack.
     let finish =
@@ -299,6 +297,9 @@ pub fn flatten_charts_model(
             let score = pack.min(1.0) - if valid { 0.0 } else { 10.0 };
             Some((score, uv))
         };
+    // the batches in waves on the threads there are (one at a time on one); progress and cancellation
+    // between batches, the best sample per chart kept in batch order
+    let wave = par::threads();
     for k in 0..samples {
         // Automatic temperature: the first sample is the model's most likely layout, the others explore.
         let temperature = match (sample.temperature, k) {
@@ -310,30 +311,37 @@ pub fn flatten_charts_model(
             temperature,
             ..sample.clone()
         };
-        for group in &groups {
-            let graphs: Vec<&ChartGraph> = group
-                .iter()
-                .filter_map(|&i| encoded[i].as_ref().ok())
-                .collect();
-            let out = model.sample(&graphs, &opts, &mut |_, _| {
-                done += 1;
-                if control == Control::Continue {
-                    control = progress(done, total);
-                }
-            });
-            go_on(control)?;
-            match out {
-                Err(e) => group.iter().for_each(|&i| errors[i] = Some(e.clone())),
-                Ok(out) => {
-                    for (&i, uv) in group.iter().zip(out) {
-                        let Ok(g) = &encoded[i] else { continue };
-                        if let Some((score, uv)) = finish(charts[i], g, &uv, MAX_SAMPLE_E_CONF) {
+        for batch in groups.chunks(wave) {
+            let outs: Vec<Result<Vec<Option<(f64, Vec<Vec2>)>>>> =
+                par::map(batch.iter().collect(), |group: &Vec<usize>| {
+                    let graphs: Vec<&ChartGraph> = group
+                        .iter()
+                        .filter_map(|&i| encoded[i].as_ref().ok())
+                        .collect();
+                    let uvs = model.sample(&graphs, &opts, &mut |_, _| {})?;
+                    Ok(group
+                        .iter()
+                        .zip(uvs)
+                        .map(|(&i, uv)| {
+                            let g = encoded[i].as_ref().ok()?;
+                            finish(charts[i], g, &uv, MAX_SAMPLE_E_CONF)
+                        })
+                        .collect::<Vec<_>>())
+                });
+            for (group, out) in batch.iter().zip(outs) {
+                match out {
+                    Err(e) => group.iter().for_each(|&i| errors[i] = Some(e.clone())),
+                    Ok(found) => {
+                        for (&i, found) in group.iter().zip(found) {
+                            let Some((score, uv)) = found else { continue };
                             if best[i].as_ref().is_none_or(|(s, _)| score > *s) {
                                 best[i] = Some((score, uv));
                             }
                         }
                     }
                 }
+                done += steps;
+                go_on(progress(done, total))?;
             }
         }
     }
@@ -716,6 +724,100 @@ pub fn unwrap_mesh_with(
     Ok(out)
 }
 
+/// One chart of [`flatten`]: its UVs (the model's `model_uv` when it took the chart, else `method`'s
+/// classical flattener, a planar projection when that fails), validated when `opts.validate`, oriented; its
+/// report and its warnings.
+fn flatten_one(
+    chart: &Chart,
+    model_uv: Option<Result<(Vec<Vec2>, bool)>>,
+    method: Method,
+    opts: &UnwrapOptions,
+) -> (ChartReport, Vec<Vec2>, Vec<String>) {
+    let mut warnings = Vec::new();
+    let mut validity = None;
+    // a chart of triangles that each repeat a vertex has no area to flatten: its UVs are one point
+    if !method.is_source() && chart.triangles.iter().all(crate::mesh::repeats_vertex) {
+        warnings.push(format!(
+            "chart {}: {} degenerate triangle(s) (a repeated vertex), mapped to a point",
+            chart.id,
+            chart.len()
+        ));
+        let report = ChartReport {
+            id: chart.id,
+            faces: chart.len(),
+            method: "point".to_string(),
+            fallback: None,
+            validity: None,
+        };
+        return (report, vec![Vec2::ZERO; chart.positions.len()], warnings);
+    }
+    // a chart the model cannot take (not encodable) gets the classical flattener of the same family
+    let mut substitute = None;
+    let (flat, prior_used, used) = match model_uv {
+        Some(Ok((uv, prior))) => (Ok(uv), prior, method),
+        Some(Err(e)) => {
+            let classical = method.classical_substitute();
+            match classical.flatten_chart_with(chart, &opts.straighten) {
+                Ok(uv) => {
+                    substitute = Some(e);
+                    (Ok(uv), false, classical)
+                }
+                Err(_) => (Err(e), false, method),
+            }
+        }
+        // below the model's smallest chart: the classical flattener of the same family
+        None if method.is_learned() => {
+            let classical = method.classical_substitute();
+            (
+                classical.flatten_chart_with(chart, &opts.straighten),
+                false,
+                classical,
+            )
+        }
+        None => (
+            method.flatten_chart_with(chart, &opts.straighten),
+            false,
+            method,
+        ),
+    };
+    let (mut uv, method_used, fallback) = match flat {
+        Ok(mut uv) => {
+            if opts.validate && !method.is_source() {
+                validity = validate_chart(chart, &mut uv, &mut warnings);
+            }
+            let note = prior_used.then(|| {
+                let why = "no valid model sample: its LSCM prior was used".to_string();
+                warnings.push(format!("chart {}: {why}", chart.id));
+                why
+            });
+            match substitute {
+                Some(e) => {
+                    warnings.push(format!("{e}; used {used} instead"));
+                    (uv, used.name(), Some(e.to_string()))
+                }
+                None => (uv, used.name(), note),
+            }
+        }
+        Err(e) => {
+            let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);
+            classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
+            warnings.push(format!("{e}; used a planar projection instead"));
+            (uv, "planar".to_string(), Some(e.to_string()))
+        }
+    };
+    if !method.is_source() {
+        orient_positive(&mut uv, &chart.triangles);
+    }
+    let report = ChartReport {
+        id: chart.id,
+        faces: chart.len(),
+        method: method_used,
+        fallback,
+        validity,
+    };
+    (report, uv, warnings)
+}
+
 /// The pipeline up to packing: the charts ([`mesh_charts`]), each flattened with `opts.method` (a learned
 /// method needs `model`), with its fallbacks and validity repairs.
 pub fn flatten(
@@ -778,94 +880,30 @@ pub fn flatten(
     let model_steps = model_uvs.iter().any(Option::is_some);
     let mut reports = Vec::with_capacity(charts.len());
     let mut uvs = Vec::with_capacity(charts.len());
-    for (ci, chart) in charts.iter().enumerate() {
-        let mut validity = None;
-        // a chart of triangles that each repeat a vertex has no area to flatten: its UVs are one point
-        if !method.is_source() && chart.triangles.iter().all(crate::mesh::repeats_vertex) {
-            warnings.push(format!(
-                "chart {}: {} degenerate triangle(s) (a repeated vertex), mapped to a point",
-                chart.id,
-                chart.len()
-            ));
-            reports.push(ChartReport {
-                id: chart.id,
-                faces: chart.len(),
-                method: "point".to_string(),
-                fallback: None,
-                validity: None,
-            });
-            uvs.push(vec![Vec2::ZERO; chart.positions.len()]);
-            continue;
+    // the charts in waves on the threads there are (one chart at a time on one): progress and cancellation
+    // between waves, each chart's warnings in chart order
+    let wave = if par::threads() > 1 {
+        8 * par::threads()
+    } else {
+        1
+    };
+    let mut next = 0;
+    while next < charts.len() {
+        let end = (next + wave).min(charts.len());
+        let items: Vec<(&Chart, Option<Result<(Vec<Vec2>, bool)>>)> = (next..end)
+            .map(|ci| (&charts[ci], model_uvs[ci].take()))
+            .collect();
+        for (report, uv, notes) in par::map(items, |(chart, model_uv)| {
+            flatten_one(chart, model_uv, method, opts)
+        }) {
+            warnings.extend(notes);
+            reports.push(report);
+            uvs.push(uv);
+            if !model_steps {
+                go_on(progress(Stage::Flatten, uvs.len(), charts.len()))?;
+            }
         }
-        // a chart the model cannot take (not encodable) gets the classical flattener of the same family
-        let mut substitute = None;
-        let (flat, prior_used, used) = match model_uvs[ci].take() {
-            Some(Ok((uv, prior))) => (Ok(uv), prior, method),
-            Some(Err(e)) => {
-                let classical = method.classical_substitute();
-                match classical.flatten_chart_with(chart, &opts.straighten) {
-                    Ok(uv) => {
-                        substitute = Some(e);
-                        (Ok(uv), false, classical)
-                    }
-                    Err(_) => (Err(e), false, method),
-                }
-            }
-            // below the model's smallest chart: the classical flattener of the same family
-            None if method.is_learned() => {
-                let classical = method.classical_substitute();
-                (
-                    classical.flatten_chart_with(chart, &opts.straighten),
-                    false,
-                    classical,
-                )
-            }
-            None => (
-                method.flatten_chart_with(chart, &opts.straighten),
-                false,
-                method,
-            ),
-        };
-        if !model_steps {
-            go_on(progress(Stage::Flatten, ci + 1, charts.len()))?;
-        }
-        let (uv, method_used, fallback) = match flat {
-            Ok(mut uv) => {
-                if opts.validate && !method.is_source() {
-                    validity = validate_chart(chart, &mut uv, &mut warnings);
-                }
-                let note = prior_used.then(|| {
-                    let why = "no valid model sample: its LSCM prior was used".to_string();
-                    warnings.push(format!("chart {}: {why}", chart.id));
-                    why
-                });
-                match substitute {
-                    Some(e) => {
-                        warnings.push(format!("{e}; used {used} instead"));
-                        (uv, used.name(), Some(e.to_string()))
-                    }
-                    None => (uv, used.name(), note),
-                }
-            }
-            Err(e) => {
-                let mut uv = classic::planar_projection(&chart.positions, &chart.triangles);
-                classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-                warnings.push(format!("{e}; used a planar projection instead"));
-                (uv, "planar".to_string(), Some(e.to_string()))
-            }
-        };
-        let mut uv = uv;
-        if !method.is_source() {
-            orient_positive(&mut uv, &chart.triangles);
-        }
-        reports.push(ChartReport {
-            id: chart.id,
-            faces: chart.len(),
-            method: method_used,
-            fallback,
-            validity,
-        });
-        uvs.push(uv);
+        next = end;
     }
     Ok(Flattened {
         faces: mesh.faces.len(),

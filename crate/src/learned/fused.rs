@@ -72,14 +72,18 @@ pub(crate) fn exp(x: f32) -> f32 {
     // adding and subtracting 1.5 * 2^23 rounds to the nearest integer (ties to even) for |v| < 2^22
     const ROUND: f32 = 12_582_912.0;
     let x = x.clamp(-87.0, 88.0);
-    let k = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    // `shifted` is 1.5 * 2^23 + k, so its bits are those of 1.5 * 2^23 plus k: the integer k without a
+    // float-to-integer conversion (whose saturating semantics keep x86 loops scalar)
+    let shifted = x * std::f32::consts::LOG2_E + ROUND;
+    let k = shifted - ROUND;
     let r = x - k * LN2_HI - k * LN2_LO;
     let p = 1.0
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r / 5040.0))))));
-    p * f32::from_bits(((k as i32 + 127) as u32) << 23)
+    let k_int = shifted.to_bits().wrapping_sub(ROUND.to_bits());
+    p * f32::from_bits(k_int.wrapping_add(127) << 23)
 }
 
 /// The error function in f32 (Abramowitz and Stegun 7.1.26: `1 - poly(t) e^{-x^2}`, `t = 1 / (1 + p|x|)`,
@@ -105,6 +109,48 @@ fn norm_row(x: &[f32], out: &mut [f32]) {
     out.iter_mut()
         .zip(x)
         .for_each(|(o, v)| *o = (v - mean) * inv);
+}
+
+/// Neighbour slots whose attention logits are summed side by side.
+const SLOTS: usize = 8;
+
+/// Rows side by side in [`norm_rows`].
+const ROWS: usize = 8;
+
+/// [`norm_row`] of every `w`-wide row of `x` into `out`, with the same arithmetic: each row's sums still run
+/// in order (from -0.0, as `Iterator::sum`), but [`ROWS`] rows at a time, so that the additions form
+/// independent chains the processor overlaps instead of one chain of `w` dependent additions.
+fn norm_rows(x: &[f32], out: &mut [f32], w: usize) {
+    let n = x.len() / w;
+    let full = n / ROWS * ROWS;
+    for v in (0..full).step_by(ROWS) {
+        let x = &x[v * w..(v + ROWS) * w];
+        let mut sum = [-0.0f32; ROWS];
+        for j in 0..w {
+            for (i, s) in sum.iter_mut().enumerate() {
+                *s += x[i * w + j];
+            }
+        }
+        let mean = sum.map(|s| s / w as f32);
+        let mut var = [-0.0f32; ROWS];
+        for j in 0..w {
+            for (i, s) in var.iter_mut().enumerate() {
+                let d = x[i * w + j] - mean[i];
+                *s += d * d;
+            }
+        }
+        let out = &mut out[v * w..(v + ROWS) * w];
+        for i in 0..ROWS {
+            let inv = 1.0 / (var[i] / w as f32 + 1e-5).sqrt();
+            out[i * w..(i + 1) * w]
+                .iter_mut()
+                .zip(&x[i * w..(i + 1) * w])
+                .for_each(|(o, v)| *o = (v - mean[i]) * inv);
+        }
+    }
+    for v in full..n {
+        norm_row(&x[v * w..(v + 1) * w], &mut out[v * w..(v + 1) * w]);
+    }
 }
 
 impl Fused {
@@ -215,9 +261,9 @@ impl Fused {
     fn ada(&self, h: &[f32], m: &[f32], d: &BatchData, i: usize) -> Vec<f32> {
         let w = self.cfg.width;
         let mut out = vec![0f32; h.len()];
+        norm_rows(h, &mut out, w);
         for v in 0..d.n {
             let row = &mut out[v * w..(v + 1) * w];
-            norm_row(&h[v * w..(v + 1) * w], row);
             let mc = &m[d.chart[v] as usize * 6 * w..][..6 * w];
             let (scale, shift) = (&mc[2 * i * w..][..w], &mc[(2 * i + 1) * w..][..w]);
             for j in 0..w {
@@ -266,11 +312,24 @@ impl Fused {
             let q = &qkv[v * 3 * w..][..w];
             for h in 0..heads {
                 let qh = &q[h * dh..(h + 1) * dh];
+                // the slots' dot products [`SLOTS`] at a time, side by side, each summed in order (from
+                // -0.0, as `Iterator::sum`): independent chains in registers instead of one
+                for first in (0..k).step_by(SLOTS) {
+                    let m = SLOTS.min(k - first);
+                    let keys: [&[f32]; SLOTS] = std::array::from_fn(|i| {
+                        let nb = d.nbr[v * k + first + i.min(m - 1)] as usize;
+                        &qkv[nb * 3 * w + w + h * dh..][..dh]
+                    });
+                    let mut dot = [-0.0f32; SLOTS];
+                    for (j, &qj) in qh.iter().enumerate() {
+                        for i in 0..SLOTS {
+                            dot[i] += keys[i][j] * qj;
+                        }
+                    }
+                    logit[first..first + m].copy_from_slice(&dot[..m]);
+                }
                 for s in 0..k {
-                    let nb = d.nbr[v * k + s] as usize;
-                    let kh = &qkv[nb * 3 * w + w + h * dh..][..dh];
-                    let dot: f32 = kh.iter().zip(qh).map(|(a, b)| a * b).sum();
-                    logit[s] = dot * scale + (d.mask[v * k + s] - 1.0) * 1e4;
+                    logit[s] = logit[s] * scale + (d.mask[v * k + s] - 1.0) * 1e4;
                 }
                 let shift = logit.iter().copied().fold(f32::NEG_INFINITY, max);
                 let mut den = 0f32;
@@ -359,15 +418,15 @@ impl VelocityField for Fused {
             num[ch * w..(ch + 1) * w].iter_mut().for_each(|p| *p /= dd);
         }
         let fuse = self.pool_fuse.apply(&num, charts);
-        let mut hn = vec![0f32; n * w];
         for v in 0..n {
             let ch = d.chart[v] as usize;
-            let row = &mut h[v * w..(v + 1) * w];
-            row.iter_mut()
+            h[v * w..(v + 1) * w]
+                .iter_mut()
                 .zip(&fuse[ch * w..(ch + 1) * w])
                 .for_each(|(h, f)| *h += f);
-            norm_row(row, &mut hn[v * w..(v + 1) * w]);
         }
+        let mut hn = vec![0f32; n * w];
+        norm_rows(&h, &mut hn, w);
         let skip = self.skip.apply(&c, charts);
         let mut vel = self.head.apply(&hn, n);
         let mut mean = vec![0f32; charts * 2];
@@ -390,7 +449,27 @@ impl VelocityField for Fused {
 
 #[cfg(test)]
 mod tests {
-    use super::{erf, exp};
+    use super::{erf, exp, norm_row, norm_rows, ROWS};
+
+    #[test]
+    fn rows_normalised_side_by_side_are_bit_for_bit_those_normalised_one_by_one() {
+        let w = 64;
+        // 2 * ROWS + 3 rows: full groups and a tail; values of mixed sign and scale, a row of -0.0
+        let n = 2 * ROWS + 3;
+        let mut x: Vec<f32> = (0..n * w)
+            .map(|i| ((i * 2_654_435_761) % 1_000_003) as f32 / 1_000_003.0 - 0.5)
+            .map(|v| v * (1.0 + 100.0 * v * v))
+            .collect();
+        x[3 * w..4 * w].fill(-0.0);
+        let mut side = vec![0f32; n * w];
+        norm_rows(&x, &mut side, w);
+        let mut one = vec![0f32; n * w];
+        for v in 0..n {
+            norm_row(&x[v * w..(v + 1) * w], &mut one[v * w..(v + 1) * w]);
+        }
+        let bits = |a: &[f32]| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&side), bits(&one));
+    }
 
     #[test]
     fn exp_and_erf_follow_the_library_functions() {
