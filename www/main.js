@@ -233,7 +233,7 @@ function showResult(msg) {
   setImage("layout", "layout-empty", msg.png);
   const seed = LEARNED.has(msg.method) ? ` (seed ${msg.seed})` : "";
   $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}${seed}`;
-  $("download-glb").disabled = false;
+  $("download-glb").disabled = !msg.glb; // a "result" gets its GLB with the "details" after it
   $("download-png").disabled = false;
   showWarnings([...(state.notes ?? []), ...msg.warnings]);
   showCharts(msg);
@@ -410,6 +410,18 @@ function onMessage(msg) {
       state.lastUnwrap = msg; // the layout the engine keeps (what "repack" packs again)
       showResult(msg);
       break;
+    case "details": {
+      // the GLB and the metrics of the last "result", made after its layout was shown
+      const r = state.lastUnwrap;
+      if (!r) break;
+      r.glb = msg.glb;
+      r.metrics = msg.metrics;
+      if (state.result === r) {
+        $("download-glb").disabled = false;
+        upsertRow(r);
+      }
+      break;
+    }
     case "candidates":
       state.lastUnwrap = msg.list[msg.list.length - 1];
       showCandidates(msg.list);
@@ -422,7 +434,8 @@ function onMessage(msg) {
     case "done": {
       const ms = performance.now() - state.t0;
       const r = state.result;
-      const summary = r ? `, ${r.faces} triangles, ${plural(r.charts.length, "chart")}, pack ${fmt(r.metrics.pack)}` : "";
+      const pack = r?.metrics ? `, pack ${fmt(r.metrics.pack)}` : "";
+      const summary = r ? `, ${r.faces} triangles, ${plural(r.charts.length, "chart")}${pack}` : "";
       setStatus(`${state.name}: done in ${ms.toFixed(0)} ms${summary}.`);
       $("options").disabled = false;
       $("legend").hidden = !$("heat").value;
@@ -539,7 +552,7 @@ function showTable() {
 function upsertRow(result) {
   if (!state.rows) return;
   const row = state.rows.find((r) => r.method === result.method);
-  if (row) {
+  if (row && result.metrics) {
     row.metrics = result.metrics;
     row.error = null;
   }

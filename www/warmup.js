@@ -22,8 +22,10 @@ try {
   const files = { [SAMPLE]: new Uint8Array(await res.arrayBuffer()) };
   const u = new Unwrapper(weights ?? undefined);
   const options = u.defaultOptions();
-  u.unwrap(files, options);
+  // the calls the page's engine makes for a file, in its order (www/worker.js: the layout first)
+  u.unwrap(files, { ...options, layout_only: true });
   u.renderLayout(null, render);
+  u.exportLast();
   u.renderLayout(files, render);
   u.compare(files, options);
   u.unwrap(files, { ...options, reseam: true });

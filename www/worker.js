@@ -6,7 +6,9 @@
 //             "keep": only store the files, for a worker started again after a cancel or a crash; no reply)
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
-//           { id, type: "mesh" | "own" | "table" | "result" | "candidates" | "done", ... }   (as they come)
+//           { id, type: "mesh" | "own" | "table" | "result" | "details" | "candidates" | "done", ... }   (as they
+//           come; the "result" of "load", "unwrap" and "repack" has no glb and metrics: the "details" after it
+//           bring them, so its layout shows before the GLB is written and scored)
 //           { id, type: "error", message, trap }                              (trap: the instance is broken)
 //           { type: "ready", version, defaults, renderDefaults, methods } | { type: "fatal", message }
 // Big arrays travel as transferred ArrayBuffers. "load" keeps the files, so "unwrap" and "render" reuse them.
@@ -46,7 +48,8 @@ function png(source, render) {
   return unwrapper.renderLayout(source, render).buffer;
 }
 
-/** Unwrap the loaded files; the result with its layout PNG and transferable buffers. */
+/** Unwrap the loaded files; the whole result (GLB and metrics included) with its layout PNG and the
+ * buffers to transfer. */
 function unwrapOnce(id, options, render) {
   const progress = (p) => send(id, "progress", { ...p });
   const out = unwrapper.unwrap(files, options, progress);
@@ -55,9 +58,21 @@ function unwrapOnce(id, options, render) {
   return [msg, [out.glb.buffer, out.uv.buffer, layout]];
 }
 
+/** `run(options)` (an unwrap or a repack, with `layout_only`) sent as the "result" with its layout PNG, then
+ * its GLB and metrics as the "details". */
+function sendLayoutFirst(id, options, render, run) {
+  const out = run({ ...options, layout_only: true });
+  const layout = png(null, render);
+  const msg = { ...out, seed: options.sample?.seed ?? 0, uv: out.uv.buffer, png: layout };
+  send(id, "result", msg, [out.uv.buffer, layout]);
+  send(id, "progress", { stage: "export", done: 0, total: 1 });
+  const { glb, metrics } = unwrapper.exportLast();
+  send(id, "details", { glb: glb.buffer, metrics }, [glb.buffer]);
+}
+
 function unwrapChosen(id, options, render) {
-  const [msg, transfer] = unwrapOnce(id, options, render);
-  send(id, "result", msg, transfer);
+  const progress = (p) => send(id, "progress", { ...p });
+  sendLayoutFirst(id, options, render, (o) => unwrapper.unwrap(files, o, progress));
 }
 
 function ownLayout(id, render) {
@@ -99,10 +114,7 @@ const ops = {
   // new packing options only (stack copies, pack by shape): the last unwrap's islands are packed again
   repack(id, msg) {
     const progress = (p) => send(id, "progress", { ...p });
-    const out = unwrapper.repack(msg.options, progress);
-    const layout = png(null, msg.render);
-    const body = { ...out, seed: msg.options.sample?.seed ?? 0, glb: out.glb.buffer, uv: out.uv.buffer, png: layout };
-    send(id, "result", body, [out.glb.buffer, out.uv.buffer, layout]);
+    sendLayoutFirst(id, msg.options, msg.render, (o) => unwrapper.repack(o, progress));
   },
   candidates(id, msg) {
     if (!files) throw new Error("no file loaded");

@@ -212,6 +212,31 @@ test("repack() packs the last unwrap again without flattening it again", { skip:
   assert.ok(u.renderLayout(null, { size: 64 }).length > 0);
 });
 
+test("layout_only leaves the GLB and the metrics to exportLast(), which gives what a whole unwrap gives", { skip: noFixtures }, () => {
+  const u = new dreamuv.Unwrapper();
+  assert.throws(() => u.exportLast(), /call unwrap\(\) first/);
+  const bytes = read(fixtures.find((f) => f.includes("tool_axe")) ?? fixtures[0]);
+  for (const uv_target of ["replace", "overwrite"]) {
+    const opts = { method: "lscm+rectify", uv_target };
+    const whole = new dreamuv.Unwrapper().unwrap(bytes, opts);
+    const stages = [];
+    const first = u.unwrap(bytes, { ...opts, layout_only: true }, (p) => stages.push(p.stage));
+    assert.equal(first.glb, undefined);
+    assert.equal(first.metrics, undefined);
+    assert.deepEqual(first.uv, whole.uv, uv_target);
+    assert.deepEqual(first.charts, whole.charts);
+    assert.ok(stages.includes("pack") && !stages.includes("export") && !stages.includes("metrics"), stages.join(","));
+    const later = u.exportLast();
+    assert.deepEqual(later.glb, whole.glb, `${uv_target}: the GLB`);
+    assert.deepEqual(later.metrics, whole.metrics);
+    // a repack with layout_only leaves them to exportLast too, for the repacked layout
+    const pack = { ...dreamuv.defaultOptions().pack, padding: 12 };
+    const again = u.repack({ ...opts, pack, layout_only: true });
+    assert.equal(again.glb, undefined);
+    assert.deepEqual(u.exportLast().glb, new dreamuv.Unwrapper().unwrap(bytes, { ...opts, pack }).glb);
+  }
+});
+
 test("evaluate() equals metrics() and names the missing UV set", { skip: noFixtures }, () => {
   const u = new dreamuv.Unwrapper();
   for (const file of fixtures) {
@@ -397,7 +422,7 @@ test("the lean engine unwraps arrays as the full engine does, without the glTF a
   }
   assert.deepEqual(small.methods(), full.methods());
   assert.equal(small.defaultOptions().method, full.defaultOptions().method);
-  for (const name of ["unwrap", "repack", "compare", "evaluate", "meshData", "renderLayout"]) {
+  for (const name of ["unwrap", "repack", "exportLast", "compare", "evaluate", "meshData", "renderLayout"]) {
     assert.equal(typeof small[name], "undefined", name);
     assert.equal(typeof full[name], "function", name);
   }

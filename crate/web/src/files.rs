@@ -43,6 +43,9 @@ pub fn metrics(glb_bytes: &[u8]) -> JsResult<JsValue> {
 struct ShellOptions {
     /// Where the new UVs go in the exported GLB.
     uv_target: TargetName,
+    /// Leave the GLB and the metrics out of the result (`glb` and `metrics` are `undefined`), so the layout
+    /// is back sooner; [`Unwrapper::export_last`] makes them for it afterwards. Default false.
+    layout_only: bool,
 }
 
 /// How the files are read (from the same JS object as the other options).
@@ -104,6 +107,8 @@ pub(crate) struct Last {
     pub(crate) layout: UvLayout,
     /// The flattened islands, packed again by `repack`.
     flat: unwrap::Flattened,
+    /// Where the new UVs go in its GLB.
+    target: UvTarget,
 }
 
 #[wasm_bindgen]
@@ -112,11 +117,12 @@ impl Unwrapper {
     /// and `uv_target: "replace" | "next-free" | "overwrite"`).
     ///
     /// `onProgress({ stage, done, total })` is called as the work advances; stages in order: `parse`,
-    /// `charts`, `flatten`, `pack`, `export`, `metrics`. An exception it throws aborts the unwrap and is
-    /// rethrown.
+    /// `charts`, `flatten`, `pack`, `export`, `metrics` (the last two not with `layout_only`). An exception
+    /// it throws aborts the unwrap and is rethrown.
     ///
     /// Returns `{ glb: Uint8Array, uv: Float32Array (6 per face, v up), charts: [{ id, faces, method,
-    /// fallback }], metrics, warnings: [string], method, faces }`.
+    /// fallback }], metrics, warnings: [string], method, faces }`; with `options.layout_only`, `glb` and
+    /// `metrics` are left out (`exportLast()` makes them).
     pub fn unwrap(
         &mut self,
         files: &JsValue,
@@ -172,8 +178,8 @@ impl Unwrapper {
 }
 
 impl Unwrapper {
-    /// Pack `flat`, export the GLB, score the layout, keep it as the last result, and build the object
-    /// `unwrap` and `repack` return.
+    /// Pack `flat`, export the GLB and score the layout (unless `shell.layout_only`), keep it as the last
+    /// result, and build the object `unwrap` and `repack` return.
     fn finish(
         &mut self,
         asset: Asset,
@@ -191,33 +197,71 @@ impl Unwrapper {
             TargetName::NextFree => UvTarget::NextFree,
             TargetName::Overwrite => UvTarget::Overwrite,
         };
-        progress.report("export", 0, 1)?;
-        let glb =
-            io::export_glb(&asset, &out.layout, &ExportOptions { target }).map_err(js_error)?;
-        progress.report("export", 1, 1)?;
-        progress.report("metrics", 0, 1)?;
-        let mesh = &asset.mesh;
-        let m = dreamuv::metrics::evaluate(
-            &mesh.positions,
-            &mesh.faces,
-            &out.layout.uv,
-            &out.layout.faces,
-        );
-        progress.report("metrics", 1, 1)?;
-
         let result = Object::new();
-        set(&result, "glb", &Uint8Array::from(glb.as_slice()).into())?;
+        if !shell.layout_only {
+            progress.report("export", 0, 1)?;
+            let glb = export(&asset, &out.layout, target)?;
+            progress.report("export", 1, 1)?;
+            progress.report("metrics", 0, 1)?;
+            let metrics = score(&asset, &out.layout)?;
+            progress.report("metrics", 1, 1)?;
+            set(&result, "glb", &glb)?;
+            set(&result, "metrics", &metrics)?;
+        }
         set(&result, "uv", &corner_uvs(&out.layout).into())?;
         set(&result, "charts", &to_js(&out.charts)?)?;
-        set(&result, "metrics", &to_js(&m)?)?;
         set(&result, "warnings", &to_js(&warnings)?)?;
         set(&result, "method", &JsValue::from_str(&flat.method().name()))?;
-        set(&result, "faces", &JsValue::from(mesh.faces.len() as u32))?;
+        set(
+            &result,
+            "faces",
+            &JsValue::from(asset.mesh.faces.len() as u32),
+        )?;
         self.last = Some(Last {
             layout: out.layout,
             asset,
             flat,
+            target,
         });
+        Ok(result.into())
+    }
+}
+
+/// The GLB of `asset` with `layout` as its new UVs, as bytes for JS.
+fn export(asset: &Asset, layout: &UvLayout, target: UvTarget) -> JsResult<JsValue> {
+    let glb = io::export_glb(asset, layout, &ExportOptions { target }).map_err(js_error)?;
+    Ok(Uint8Array::from(glb.as_slice()).into())
+}
+
+/// The metrics of `layout` on `asset`'s mesh, as a JS object.
+fn score(asset: &Asset, layout: &UvLayout) -> JsResult<JsValue> {
+    let mesh = &asset.mesh;
+    to_js(&dreamuv::metrics::evaluate(
+        &mesh.positions,
+        &mesh.faces,
+        &layout.uv,
+        &layout.faces,
+    ))
+}
+
+#[wasm_bindgen]
+impl Unwrapper {
+    /// The GLB and the metrics of the last [`Unwrapper::unwrap`] or [`Unwrapper::repack`] result, as that
+    /// call returns them without `layout_only`: `{ glb: Uint8Array, metrics }`. A page shows the layout
+    /// first and makes these after it. Throws when nothing was unwrapped yet.
+    #[wasm_bindgen(js_name = exportLast)]
+    pub fn export_last(&self) -> JsResult<JsValue> {
+        let last = self
+            .last
+            .as_ref()
+            .ok_or_else(|| error_value("nothing to export: call unwrap() first"))?;
+        let result = Object::new();
+        set(
+            &result,
+            "glb",
+            &export(&last.asset, &last.layout, last.target)?,
+        )?;
+        set(&result, "metrics", &score(&last.asset, &last.layout)?)?;
         Ok(result.into())
     }
 }
