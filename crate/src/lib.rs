@@ -17,7 +17,7 @@
 //! | the small edge-graph network of the seam and boundary models (training: native, `train`) | [`gnn`] | [`gnn::EdgeNet`], `gnn::train::train` |
 //! | no flips, no self-overlap | [`post`] | [`post::finalize`], [`post::check`], [`post::disk_map`] |
 //! | what a method is: flattener, align, rectify or straighten | [`method`] | [`Method`], [`Flattener`], [`Method::flatten_chart`] |
-//! | independent work (charts, sampling batches) on several threads (feature `parallel`) | [`par`] | [`par::map`], [`par::enable`] |
+//! | independent work (charts, sampling batches) on several threads (feature `parallel`) | [`par`] | [`par::map`], [`par::threads`] |
 //! | unwrap a whole mesh: the pipeline's stages, progress, cancellation | [`unwrap`] | [`UnwrapOptions`], [`unwrap::flatten`], [`unwrap::Flattened::pack`], [`unwrap::unwrap_mesh`], [`unwrap::compare`] |
 //! | unwrap plain arrays (positions, indices) into new UVs, indices and a vertex map | [`indexed`] | [`indexed::unwrap_arrays`], [`indexed::split`] |
 //! | score a layout | [`metrics`] | [`Metrics`], [`metrics::evaluate`] |

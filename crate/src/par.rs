@@ -1,49 +1,33 @@
 //! Data parallelism over independent items (the charts of a mesh, the model's sampling batches): with the
-//! `parallel` feature, on rayon's pool where there is one; otherwise a plain loop on the calling thread.
+//! `parallel` feature, on rayon's pool; otherwise a plain loop on the calling thread.
 //! Results come back in the items' order and are the same whichever thread computed them: each item's work is
 //! its own, and nothing is summed across items.
 //!
-//! Natively the pool is rayon's (the global one, or the one a caller `install`s). In wasm, threads exist
-//! only where the shell has built a pool (wasm-bindgen-rayon's `initThreadPool`, in a cross-origin isolated
-//! page) and said so with [`enable`]; until then the work runs on the calling thread, so a threaded build
-//! without a pool still works.
+//! The pool is rayon's: the global one, or the one a caller `install`s (`RAYON_NUM_THREADS` sets the global
+//! one's size). Native builds only: in wasm (which has no threads here) the work always runs on the calling
+//! thread, with or without the feature.
 //!
 //! | item | what |
 //! |---|---|
 //! | [`map`] | `f` over owned items, in order |
-//! | [`threads`] | how many threads [`map`] spreads over now (1 without a pool) |
-//! | [`enable`] | turn the pool on or off (wasm: after the shell built it) |
+//! | [`threads`] | how many threads [`map`] spreads over now (1 without the feature, and in wasm) |
 
-#[cfg(feature = "parallel")]
-use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Whether [`map`] may use rayon's pool: natively from the start, in wasm once the shell built a pool.
-#[cfg(feature = "parallel")]
-static ENABLED: AtomicBool = AtomicBool::new(!cfg!(target_arch = "wasm32"));
-
-/// Let [`map`] use rayon's pool (`true`) or keep to the calling thread (`false`). In wasm, call it with
-/// `true` only once the pool exists (rayon cannot start threads of its own there). Without the `parallel`
-/// feature it does nothing.
-pub fn enable(on: bool) {
-    #[cfg(feature = "parallel")]
-    ENABLED.store(on, Ordering::Relaxed);
-    #[cfg(not(feature = "parallel"))]
-    let _ = on;
+/// The threads [`map`] spreads its items over now: the current rayon pool's size.
+#[cfg(all(feature = "parallel", not(target_arch = "wasm32")))]
+pub fn threads() -> usize {
+    rayon::current_num_threads()
 }
 
-/// The threads [`map`] spreads its items over now: the current rayon pool's size, or 1.
+/// The threads [`map`] spreads its items over: 1 (a build without the `parallel` feature, or wasm).
+#[cfg(not(all(feature = "parallel", not(target_arch = "wasm32"))))]
 pub fn threads() -> usize {
-    #[cfg(feature = "parallel")]
-    if ENABLED.load(Ordering::Relaxed) {
-        return rayon::current_num_threads();
-    }
     1
 }
 
 /// `f` applied to every item, the results in the items' order; on rayon's pool when [`threads`] is above 1
 /// and there is more than one item.
 pub fn map<T: Send, R: Send>(items: Vec<T>, f: impl Fn(T) -> R + Sync + Send) -> Vec<R> {
-    #[cfg(feature = "parallel")]
+    #[cfg(all(feature = "parallel", not(target_arch = "wasm32")))]
     if items.len() > 1 && threads() > 1 {
         use rayon::prelude::*;
         return items.into_par_iter().map(f).collect();
@@ -63,7 +47,7 @@ mod tests {
         assert!(map(Vec::<u8>::new(), |x| x).is_empty());
     }
 
-    #[cfg(feature = "parallel")]
+    #[cfg(all(feature = "parallel", not(target_arch = "wasm32")))]
     #[test]
     fn a_pool_of_several_threads_spreads_the_items() {
         let pool = rayon::ThreadPoolBuilder::new()

@@ -887,11 +887,10 @@ pub fn flatten(
     } else {
         1
     };
-    let mut next = 0;
-    while next < charts.len() {
-        let end = (next + wave).min(charts.len());
-        let items: Vec<(&Chart, Option<Result<(Vec<Vec2>, bool)>>)> = (next..end)
-            .map(|ci| (&charts[ci], model_uvs[ci].take()))
+    for (in_wave, model_uvs) in charts.chunks(wave).zip(model_uvs.chunks_mut(wave)) {
+        let items: Vec<_> = in_wave
+            .iter()
+            .zip(model_uvs.iter_mut().map(Option::take))
             .collect();
         for (report, uv, notes) in par::map(items, |(chart, model_uv)| {
             flatten_one(chart, model_uv, method, opts)
@@ -903,7 +902,6 @@ pub fn flatten(
                 go_on(progress(Stage::Flatten, uvs.len(), charts.len()))?;
             }
         }
-        next = end;
     }
     Ok(Flattened {
         faces: mesh.faces.len(),

@@ -160,7 +160,8 @@ impl Unwrapper {
 
     /// Pack the last [`Unwrapper::unwrap`] result again with `options.pack` (padding, resolution, rotate, shapes,
     /// stack) and `options.uv_target`, without flattening again; returns what `unwrap` returns.
-    /// `onProgress` sees the stages `pack`, `export`, `metrics`. Throws when nothing was unwrapped yet.
+    /// `onProgress` sees the stages `pack`, `export`, `metrics` (the last two not with `layout_only`). Throws
+    /// when nothing was unwrapped yet.
     pub fn repack(
         &mut self,
         options: &JsValue,
@@ -174,6 +175,25 @@ impl Unwrapper {
             .take()
             .ok_or_else(|| error_value("nothing to pack again: call unwrap() first"))?;
         self.finish(last.asset, last.flat, &opts.pack, shell, &progress)
+    }
+
+    /// The GLB and the metrics of the last [`Unwrapper::unwrap`] or [`Unwrapper::repack`] result, as that
+    /// call returns them without `layout_only`: `{ glb: Uint8Array, metrics }`. A page shows the layout
+    /// first and makes these after it. Throws when nothing was unwrapped yet.
+    #[wasm_bindgen(js_name = exportLast)]
+    pub fn export_last(&self) -> JsResult<JsValue> {
+        let last = self
+            .last
+            .as_ref()
+            .ok_or_else(|| error_value("nothing to export: call unwrap() first"))?;
+        let result = Object::new();
+        set(
+            &result,
+            "glb",
+            &export(&last.asset, &last.layout, last.target)?,
+        )?;
+        set(&result, "metrics", &score(&last.asset, &last.layout)?)?;
+        Ok(result.into())
     }
 }
 
@@ -242,28 +262,6 @@ fn score(asset: &Asset, layout: &UvLayout) -> JsResult<JsValue> {
         &layout.uv,
         &layout.faces,
     ))
-}
-
-#[wasm_bindgen]
-impl Unwrapper {
-    /// The GLB and the metrics of the last [`Unwrapper::unwrap`] or [`Unwrapper::repack`] result, as that
-    /// call returns them without `layout_only`: `{ glb: Uint8Array, metrics }`. A page shows the layout
-    /// first and makes these after it. Throws when nothing was unwrapped yet.
-    #[wasm_bindgen(js_name = exportLast)]
-    pub fn export_last(&self) -> JsResult<JsValue> {
-        let last = self
-            .last
-            .as_ref()
-            .ok_or_else(|| error_value("nothing to export: call unwrap() first"))?;
-        let result = Object::new();
-        set(
-            &result,
-            "glb",
-            &export(&last.asset, &last.layout, last.target)?,
-        )?;
-        set(&result, "metrics", &score(&last.asset, &last.layout)?)?;
-        Ok(result.into())
-    }
 }
 
 #[wasm_bindgen]
