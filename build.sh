@@ -200,9 +200,11 @@ ensure_wasm_opt() {
     return 0
 }
 
-# wasm-opt a module in place (-O LEVEL): the features rustc enables by default for wasm32, plus simd128.
+# wasm_opt LEVEL MODULE [FLAGS...]: wasm-opt a module in place (-O LEVEL and the further flags), with the
+# features rustc enables by default for wasm32, plus simd128.
 wasm_opt() {
     local level="$1" bg="$2" t0
+    shift 2
     [ "${DREAMUV_WASM_OPT:-1}" != 0 ] || return 0
     ensure_wasm_opt
     if [ -z "$WASM_OPT" ]; then
@@ -211,7 +213,7 @@ wasm_opt() {
     fi
     t0="$(now)"
     if run "$WASM_OPT" "$level" --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int \
-        --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
+        --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue "$@" \
         -o "$bg.opt" "$bg" 2>"$bg.opt.log"; then
         say "wasm-opt $level: $(basename "$bg") $(($(wc -c <"$bg") / 1024)) -> $(($(wc -c <"$bg.opt") / 1024)) KiB in $(($(now) - t0)) s"
         mv "$bg.opt" "$bg"
@@ -267,9 +269,16 @@ cmd_wasm() {
         run "$WASM_BINDGEN" --target web --out-dir "$PKG_DIR" --out-name "$name" "$wasm"
     done
     # the engines are hot: -O3 (binaryen 132: 10% smaller than built and no slower; -Os/-Oz are 2% smaller
-    # still, but the model's unwraps run up to 1.2x slower in Node)
-    wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm"
-    wasm_opt -O3 "$PKG_DIR/dreamuv_lean_bg.wasm"
+    # still, but the model's unwraps run up to 1.2x slower in Node). Functions of one caller are inlined only
+    # when small (300 nodes): a browser runs a module's functions with a baseline compiler first and compiles
+    # a busy one again with its optimiser, used from that function's next call on. Inlining every one-caller
+    # function made pipeline stages of 27-46 KB (the glTF reader, a mesh's flattening, the packer), run once
+    # per unwrap: slow to the end of that call, and each a 100-300 ms optimising compile on a second core
+    # (Node, the temple, the first unwrap of a process, medians of 9: 935 against 770 ms; later unwraps no
+    # slower; 7 KB more)
+    local one_caller=--one-caller-inline-max-function-size=300
+    wasm_opt -O3 "$PKG_DIR/dreamuv_bg.wasm" "$one_caller"
+    wasm_opt -O3 "$PKG_DIR/dreamuv_lean_bg.wasm" "$one_caller"
     # the viewer is not hot: smaller beats faster
     wasm_opt -Oz "$PKG_DIR/dreamuv_viewer_bg.wasm"
     # the shipped model, fetched by the page's worker

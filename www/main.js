@@ -68,12 +68,12 @@ function showWarnings(list) {
   ul.hidden = list.length === 0;
 }
 
-function setImage(imgId, emptyId, buffer, emptyText) {
+function setImage(imgId, emptyId, buffer, emptyText, type = "image/png") {
   const img = $(imgId);
   if (state.urls[imgId]) URL.revokeObjectURL(state.urls[imgId]);
   state.urls[imgId] = null;
   if (buffer) {
-    const url = URL.createObjectURL(new Blob([buffer], { type: "image/png" }));
+    const url = URL.createObjectURL(new Blob([buffer], { type }));
     state.urls[imgId] = url;
     img.src = url;
   }
@@ -230,11 +230,13 @@ function showResult(msg) {
   msg.islands = islandsOf(msg.uvArray);
   state.pinned = null;
   state.hovered = undefined;
-  setImage("layout", "layout-empty", msg.png);
+  // a "result" shows its layout as a BMP and gets its GLB and PNG with the "details" after it
+  if (msg.png) setImage("layout", "layout-empty", msg.png);
+  else setImage("layout", "layout-empty", msg.image, undefined, "image/bmp");
   const seed = LEARNED.has(msg.method) ? ` (seed ${msg.seed})` : "";
   $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}${seed}`;
-  $("download-glb").disabled = !msg.glb; // a "result" gets its GLB with the "details" after it
-  $("download-png").disabled = false;
+  $("download-glb").disabled = !msg.glb;
+  $("download-png").disabled = !msg.png;
   showWarnings([...(state.notes ?? []), ...msg.warnings]);
   showCharts(msg);
   upsertRow(msg);
@@ -416,8 +418,10 @@ function onMessage(msg) {
       if (!r) break;
       r.glb = msg.glb;
       r.metrics = msg.metrics;
+      r.png = msg.png;
       if (state.result === r) {
         $("download-glb").disabled = false;
+        $("download-png").disabled = false;
         upsertRow(r);
       }
       break;

@@ -24,8 +24,9 @@ try {
   const options = u.defaultOptions();
   // the calls the page's engine makes for a file, in its order (www/worker.js: the layout first)
   u.unwrap(files, { ...options, layout_only: true });
-  u.renderLayout(null, render);
+  u.renderLayoutRgba(null, render);
   u.exportLast();
+  u.renderLayout(null, render);
   u.renderLayout(files, render);
   u.compare(files, options);
   u.unwrap(files, { ...options, reseam: true });

@@ -12,7 +12,9 @@
 
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
-use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+use tiny_skia::{
+    Color, FillRule, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke, Transform,
+};
 
 use crate::charts::{components, Connectivity};
 use crate::mesh::signed_area_2d;
@@ -324,64 +326,34 @@ pub fn render_png(
 /// `png` crate and its inflaters in the engine. Each row takes the filter whose output has the smallest sum
 /// of absolute values (PNG's adaptive heuristic), and the filtered rows are deflated by `miniz_oxide` at
 /// level 2: on layout images within 5-7% of level 6's size, the deflate in about half its time.
+///
+/// The work goes row by row and the deflate chunk by chunk, each through a function of its own: a browser
+/// runs the first image with its baseline compiler and switches to optimised code only at a function's next
+/// call, so one loop over the whole image would run slow to its end.
 fn encode_png(pm: &Pixmap) -> Vec<u8> {
     const BPP: usize = 4;
     let (w, h) = (pm.width() as usize, pm.height() as usize);
     let stride = BPP * w;
     let mut rgba = vec![0u8; stride * h];
-    for (px, out) in pm.pixels().iter().zip(rgba.chunks_exact_mut(BPP)) {
-        let c = px.demultiply();
-        out.copy_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
-    }
     let zero = vec![0u8; stride];
     let mut raw = Vec::with_capacity(h * (stride + 1));
     let mut trial = vec![0u8; stride];
     let mut best = vec![0u8; stride];
     for y in 0..h {
-        let row = &rgba[y * stride..(y + 1) * stride];
+        let (above, rest) = rgba.split_at_mut(y * stride);
         let up = if y > 0 {
-            &rgba[(y - 1) * stride..y * stride]
+            &above[(y - 1) * stride..]
         } else {
             &zero[..]
         };
-        let mut best_kind = 0u8;
-        let mut best_sum = u64::MAX;
-        for kind in 0..5u8 {
-            let left = |i: usize| if i >= BPP { row[i - BPP] } else { 0 };
-            let corner = |i: usize| if i >= BPP { up[i - BPP] } else { 0 };
-            match kind {
-                0 => trial.copy_from_slice(row),
-                1 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(left(i))),
-                2 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(up[i])),
-                3 => (0..stride).for_each(|i| {
-                    trial[i] = row[i].wrapping_sub(((left(i) as u16 + up[i] as u16) / 2) as u8)
-                }),
-                _ => (0..stride).for_each(|i| {
-                    let (a, b, c) = (left(i), up[i], corner(i));
-                    let p = a as i16 + b as i16 - c as i16;
-                    let (pa, pb, pc) = (
-                        (p - a as i16).abs(),
-                        (p - b as i16).abs(),
-                        (p - c as i16).abs(),
-                    );
-                    let pred = if pa <= pb && pa <= pc {
-                        a
-                    } else if pb <= pc {
-                        b
-                    } else {
-                        c
-                    };
-                    trial[i] = row[i].wrapping_sub(pred);
-                }),
-            }
-            let sum: u64 = trial.iter().map(|&v| (v as i8).unsigned_abs() as u64).sum();
-            if sum < best_sum {
-                best_sum = sum;
-                best_kind = kind;
-                std::mem::swap(&mut best, &mut trial);
-            }
-        }
-        raw.push(best_kind);
+        let pixels = &pm.pixels()[y * w..(y + 1) * w];
+        raw.push(filter_row(
+            pixels,
+            &mut rest[..stride],
+            up,
+            &mut trial,
+            &mut best,
+        ));
         raw.extend_from_slice(&best);
     }
     let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
@@ -390,13 +362,100 @@ fn encode_png(pm: &Pixmap) -> Vec<u8> {
     ihdr.extend((h as u32).to_be_bytes());
     ihdr.extend([8, 6, 0, 0, 0]); // 8 bits, RGBA, deflate, adaptive filtering, no interlace
     chunk(&mut png, b"IHDR", &ihdr);
-    chunk(
-        &mut png,
-        b"IDAT",
-        &miniz_oxide::deflate::compress_to_vec_zlib(&raw, 2),
-    );
+    chunk(&mut png, b"IDAT", &deflate_zlib(&raw, 2));
     chunk(&mut png, b"IEND", &[]);
     png
+}
+
+/// One row of premultiplied `pixels` as straight RGBA bytes in `row`, then PNG's filter for it (`up` is the
+/// row above, zeros for the first): the filter type whose output has the smallest sum of absolute values,
+/// that output in `best` (`trial` is scratch).
+#[inline(never)]
+fn filter_row(
+    pixels: &[PremultipliedColorU8],
+    row: &mut [u8],
+    up: &[u8],
+    trial: &mut Vec<u8>,
+    best: &mut Vec<u8>,
+) -> u8 {
+    const BPP: usize = 4;
+    for (px, out) in pixels.iter().zip(row.chunks_exact_mut(BPP)) {
+        let c = px.demultiply();
+        out.copy_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
+    }
+    let row = &*row;
+    let stride = row.len();
+    let mut best_kind = 0u8;
+    let mut best_sum = u64::MAX;
+    for kind in 0..5u8 {
+        let left = |i: usize| if i >= BPP { row[i - BPP] } else { 0 };
+        let corner = |i: usize| if i >= BPP { up[i - BPP] } else { 0 };
+        match kind {
+            0 => trial.copy_from_slice(row),
+            1 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(left(i))),
+            2 => (0..stride).for_each(|i| trial[i] = row[i].wrapping_sub(up[i])),
+            3 => (0..stride).for_each(|i| {
+                trial[i] = row[i].wrapping_sub(((left(i) as u16 + up[i] as u16) / 2) as u8)
+            }),
+            _ => (0..stride).for_each(|i| {
+                let (a, b, c) = (left(i), up[i], corner(i));
+                let p = a as i16 + b as i16 - c as i16;
+                let (pa, pb, pc) = (
+                    (p - a as i16).abs(),
+                    (p - b as i16).abs(),
+                    (p - c as i16).abs(),
+                );
+                let pred = if pa <= pb && pa <= pc {
+                    a
+                } else if pb <= pc {
+                    b
+                } else {
+                    c
+                };
+                trial[i] = row[i].wrapping_sub(pred);
+            }),
+        }
+        let sum: u64 = trial.iter().map(|&v| (v as i8).unsigned_abs() as u64).sum();
+        if sum < best_sum {
+            best_sum = sum;
+            best_kind = kind;
+            std::mem::swap(best, trial);
+        }
+    }
+    best_kind
+}
+
+/// Input bytes per call of the deflate (see [`encode_png`]).
+const DEFLATE_CHUNK: usize = 1 << 16;
+
+/// `input` as a zlib stream at `level`: the bytes `miniz_oxide::deflate::compress_to_vec_zlib` writes, the
+/// input given to the compressor [`DEFLATE_CHUNK`] bytes at a time.
+fn deflate_zlib(input: &[u8], level: u8) -> Vec<u8> {
+    use miniz_oxide::deflate::core::{
+        compress, create_comp_flags_from_zip_params, CompressorOxide, TDEFLFlush, TDEFLStatus,
+    };
+    let mut compressor =
+        CompressorOxide::new(create_comp_flags_from_zip_params(level.into(), 1, 0));
+    let mut out = Vec::with_capacity(input.len() / 8);
+    let mut buf = vec![0u8; DEFLATE_CHUNK];
+    let mut rest = input;
+    loop {
+        let take = rest.len().min(DEFLATE_CHUNK);
+        let flush = if take == rest.len() {
+            TDEFLFlush::Finish
+        } else {
+            TDEFLFlush::None
+        };
+        let (status, used, wrote) = compress(&mut compressor, &rest[..take], &mut buf, flush);
+        out.extend_from_slice(&buf[..wrote]);
+        rest = &rest[used..];
+        // Okay: more to give or to take out; Done: the stream is finished (the other statuses are for
+        // bad parameters and output callbacks, which this call has not)
+        if status != TDEFLStatus::Okay {
+            break;
+        }
+    }
+    out
 }
 
 /// Append one PNG chunk: length, type, data, CRC-32 of type and data.
@@ -452,6 +511,32 @@ mod tests {
     fn pixel(pm: &Pixmap, x: u32, y: u32) -> [u8; 4] {
         let p = pm.pixel(x, y).unwrap();
         [p.red(), p.green(), p.blue(), p.alpha()]
+    }
+
+    #[test]
+    fn the_deflate_in_chunks_writes_the_bytes_of_the_deflate_in_one_call() {
+        // an image-like input of several chunks: flat runs, a gradient, noise, and a short tail
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 56) as u8
+        };
+        let mut input = vec![0u8; 3 * super::DEFLATE_CHUNK + 1234];
+        for (i, b) in input.iter_mut().enumerate() {
+            *b = match (i / 5000) % 3 {
+                0 => 7,
+                1 => (i % 251) as u8,
+                _ => noise(),
+            };
+        }
+        for level in [1, 2, 6] {
+            let one = miniz_oxide::deflate::compress_to_vec_zlib(&input, level);
+            assert_eq!(super::deflate_zlib(&input, level), one, "level {level}");
+        }
+        let empty = miniz_oxide::deflate::compress_to_vec_zlib(&[], 2);
+        assert_eq!(super::deflate_zlib(&[], 2), empty);
     }
 
     #[test]

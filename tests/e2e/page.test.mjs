@@ -239,6 +239,23 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   const pngPath = path.join(outDir, pngDownload.suggestedFilename());
   await pngDownload.saveAs(pngPath);
   assert.equal(readFileSync(pngPath).subarray(1, 4).toString(), "PNG");
+  // the layout shown (a BMP, drawn before the PNG was encoded) and the downloaded PNG are the same pixels
+  const png = readFileSync(pngPath).toString("base64");
+  const samePixels = await page.evaluate(async (b64) => {
+    const shown = document.getElementById("layout");
+    const saved = new Image();
+    saved.src = `data:image/png;base64,${b64}`;
+    await Promise.all([shown.decode(), saved.decode()]);
+    const read = (img) => {
+      const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
+      c.getContext("2d").drawImage(img, 0, 0);
+      return c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    };
+    const [a, b] = [read(shown), read(saved)];
+    const magic = new Uint8Array(await (await fetch(shown.src)).arrayBuffer(), 0, 2);
+    return { shown: String.fromCharCode(...magic), pixels: a.length, equal: a.length === b.length && a.every((v, i) => v === b[i]) };
+  }, png);
+  assert.deepEqual(samePixels, { shown: "BM", pixels: 768 * 768 * 4, equal: true });
 
   // the model is generative: "Sample again" draws another layout (next seed), and the candidate strip offers
   // several to pick from; picking one makes it the result

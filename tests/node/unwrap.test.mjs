@@ -307,6 +307,34 @@ test("a .gltf with an external .bin loads from a Map or an object of files", () 
   assert.throws(() => u.unwrap(42), /files must be a Uint8Array/);
 });
 
+test("the last file parsed is used again only for the same bytes and load options", () => {
+  const u = new dreamuv.Unwrapper();
+  const topZ = (mesh) => Math.max(...mesh.positions.filter((_, i) => i % 3 === 2));
+  // z of the cube's top four vertices (4..7) in a buffer of positions at `at`
+  const lower = (bytes, at) => {
+    const dv = new DataView(bytes.buffer, bytes.byteOffset);
+    for (const v of [4, 5, 6, 7]) dv.setFloat32(at + (3 * v + 2) * 4, 0.5, true);
+  };
+  const glb = cubeGlb();
+  assert.equal(topZ(u.meshData(glb)), 1);
+  assert.equal(u.unwrap(glb).faces, 12);
+  // the same array with its content changed in place is parsed again
+  const binAt = 20 + new DataView(glb.buffer).getUint32(12, true) + 8;
+  lower(glb, binAt);
+  assert.equal(topZ(u.meshData(glb)), 0.5);
+  // other caps are applied to the same bytes
+  assert.throws(() => u.meshData(glb, { load: { max_triangles: 4 } }), /max_triangles/);
+  assert.equal(u.meshData(glb, { load: { max_triangles: 12 } }).faces, 12);
+  // a map of files: a buffer changed in place, or another main file, is read again
+  const { json, bin } = cubeGltf("cube.bin");
+  const files = { "cube.gltf": new TextEncoder().encode(JSON.stringify(json)), "cube.bin": bin };
+  assert.equal(topZ(u.meshData(files)), 1);
+  lower(bin, 0);
+  assert.equal(topZ(u.meshData(files)), 0.5);
+  assert.equal(topZ(u.meshData({ ...files, "b.glb": cubeGlb() }, { main: "b.glb" })), 1);
+  assert.throws(() => u.meshData({ ...files, "b.glb": cubeGlb() }, { main: "c.glb" }), /c\.glb/);
+});
+
 test("external textures among the files are embedded in the exported GLB", () => {
   const u = new dreamuv.Unwrapper();
   const { json, bin } = cubeGltf("cube.bin");

@@ -273,7 +273,10 @@ impl Fused {
         out
     }
 
-    /// EdgeConv: masked mean over neighbours of `relu((A - B) x_i + a + B x_j)`, then the projection.
+    /// EdgeConv: masked mean over neighbours of `relu((A - B) x_i + a + B x_j)`, then the projection. Never
+    /// inlined (nor is [`Fused::attention`]): each runs once per block and step, and a browser's wasm engine
+    /// uses the optimised code of a function from its next call on.
+    #[inline(never)]
     fn edge(&self, b: &Block, x: &[f32], d: &BatchData) -> Vec<f32> {
         let (w, k) = (self.cfg.width, d.k);
         let bx = b.edge_b.apply(x, d.n);
@@ -301,6 +304,7 @@ impl Fused {
     }
 
     /// Multi-head attention of each vertex over its neighbour slots (masked softmax), then the projection.
+    #[inline(never)]
     fn attention(&self, b: &Block, x: &[f32], d: &BatchData) -> Vec<f32> {
         let (w, k, heads) = (self.cfg.width, d.k, self.cfg.heads);
         let dh = w / heads;

@@ -120,7 +120,9 @@ const ORDERS: usize = 4;
 /// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
 /// `rotate` and that fits lower. Returns the offsets, which islands were turned, and the square extent (the
 /// larger side of the bounding box); `None` as soon as the extent reaches `bound`, the best extent so far (it
-/// only grows, so the placement cannot end below it).
+/// only grows, so the placement cannot end below it). Never inlined: it runs many times per packing, and a
+/// browser's wasm engine uses the optimised code of a function from its next call on.
+#[inline(never)]
 fn skyline(
     order: &[usize],
     sizes: &[Vec2],

@@ -3,7 +3,9 @@
 //! `compare`, `evaluate`, `meshData` and `metrics(bytes)`. The lean engine (`--no-default-features`) leaves
 //! it out and takes plain arrays only (`unwrapArrays`).
 
+use std::cell::RefCell;
 use std::collections::HashMap;
+use std::rc::Rc;
 
 use js_sys::{Array, Float32Array, Function, Object, Reflect, Uint32Array, Uint8Array};
 use serde::{Deserialize, Serialize};
@@ -101,7 +103,7 @@ struct CompareRow {
 
 /// The last unwrap, kept for `renderLayout(null, ...)`.
 pub(crate) struct Last {
-    pub(crate) asset: Asset,
+    pub(crate) asset: Rc<Asset>,
     /// What `renderLayout(null)` draws.
     #[cfg_attr(not(feature = "render"), allow(dead_code))]
     pub(crate) layout: UvLayout,
@@ -138,7 +140,7 @@ impl Unwrapper {
             ));
         }
         progress.report("parse", 0, 1)?;
-        let asset = load_asset(files, options)?;
+        let asset = self.asset(files, options)?;
         progress.report("parse", 1, 1)?;
         // a progress callback that throws stops the unwrap; its exception is rethrown
         let mut thrown: Option<JsValue> = None;
@@ -202,7 +204,7 @@ impl Unwrapper {
     /// result, and build the object `unwrap` and `repack` return.
     fn finish(
         &mut self,
-        asset: Asset,
+        asset: Rc<Asset>,
         flat: unwrap::Flattened,
         pack: &dreamuv::pack::PackOptions,
         shell: ShellOptions,
@@ -279,7 +281,7 @@ impl Unwrapper {
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
         let base: UnwrapOptions = from_js_or_default(options, "options")?;
-        let asset = load_asset(files, options)?;
+        let asset = self.asset(files, options)?;
         let mesh = &asset.mesh;
         let methods = self.available();
         let total = methods.len() as u32;
@@ -331,7 +333,7 @@ impl Unwrapper {
     /// Metrics of the file's own UV set `options.uv_set` (default 0). Throws when the file has no such set.
     pub fn evaluate(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
         let src: SourceOptions = from_js_or_default(options, "options")?;
-        let asset = load_asset(files, options)?;
+        let asset = self.asset(files, options)?;
         let mesh = &asset.mesh;
         let layout = mesh.uv_layout(src.uv_set).map_err(js_error)?;
         to_js(&dreamuv::metrics::evaluate(
@@ -347,7 +349,7 @@ impl Unwrapper {
     /// face, the file's TEXCOORD_0, v up) or null, faces, primitives, warnings }`.
     #[wasm_bindgen(js_name = meshData)]
     pub fn mesh_data(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
-        let asset = load_asset(files, options)?;
+        let asset = self.asset(files, options)?;
         let mesh = &asset.mesh;
         let positions: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
         let indices: Vec<u32> = mesh.faces.iter().flatten().copied().collect();
@@ -393,18 +395,75 @@ impl Unwrapper {
     }
 }
 
-/// Load the model from a `Uint8Array` / `ArrayBuffer`, or from a `Map` / object of named files, with the caps
-/// and the main file of `options` ([`InputOptions`]). Bytes over `load.max_bytes` are refused before they are
-/// copied into wasm memory.
-pub(crate) fn load_asset(files: &JsValue, options: &JsValue) -> JsResult<Asset> {
-    let input: InputOptions = from_js_or_default(options, "options")?;
-    let opts = input.load;
-    if let Some(bytes) = as_bytes(files, &opts)? {
-        return io::load(&bytes, &opts).map_err(js_error);
+/// The bytes a file call was given: one file, or a map of named files.
+#[derive(PartialEq)]
+enum Input {
+    Bytes(Vec<u8>),
+    Files(HashMap<String, Vec<u8>>),
+}
+
+impl Input {
+    fn len(&self) -> usize {
+        match self {
+            Input::Bytes(b) => b.len(),
+            Input::Files(m) => m.values().map(Vec::len).sum(),
+        }
     }
-    let map = read_file_map(files, &opts)?;
-    let main = io::main_file(&map, input.main.as_deref()).map_err(js_error)?;
-    io::load_files(main, &map, &opts).map_err(js_error)
+}
+
+/// Inputs up to this many bytes are kept with their parsed asset (a larger one is parsed on every call, so
+/// its bytes are not held twice).
+const CACHED_BYTES: usize = 64 << 20;
+
+/// The last file parsed, with the bytes and options it was parsed from: the calls a page makes on one file
+/// (`meshData`, `unwrap`, `renderLayout(files)`, `compare`, `evaluate`) parse it once. A call reuses it only
+/// when its bytes (every file's name and content) and its `main` and `load` options are equal to those.
+#[derive(Default)]
+pub(crate) struct ParseCache(RefCell<Option<Parsed>>);
+
+struct Parsed {
+    input: Input,
+    main: Option<String>,
+    load: LoadOptions,
+    asset: Rc<Asset>,
+}
+
+impl Unwrapper {
+    /// The model in `files` (a `Uint8Array` / `ArrayBuffer`, or a `Map` / object of named files) with the caps
+    /// and the main file of `options` ([`InputOptions`]): the last one parsed when the input and those options
+    /// are the same ([`ParseCache`]), else parsed now. Bytes over `load.max_bytes` are refused before they
+    /// are copied into wasm memory.
+    pub(crate) fn asset(&self, files: &JsValue, options: &JsValue) -> JsResult<Rc<Asset>> {
+        let InputOptions { main, load } = from_js_or_default(options, "options")?;
+        let input = match as_bytes(files, &load)? {
+            Some(bytes) => Input::Bytes(bytes),
+            None => Input::Files(read_file_map(files, &load)?),
+        };
+        if let Some(p) = &*self.parsed.0.borrow() {
+            if p.input == input && p.main == main && p.load == load {
+                return Ok(p.asset.clone());
+            }
+        }
+        // the old asset goes before the new one is parsed
+        self.parsed.0.replace(None);
+        let asset = Rc::new(
+            match &input {
+                Input::Bytes(bytes) => io::load(bytes, &load),
+                Input::Files(map) => io::main_file(map, main.as_deref())
+                    .and_then(|name| io::load_files(name, map, &load)),
+            }
+            .map_err(js_error)?,
+        );
+        if input.len() <= CACHED_BYTES {
+            self.parsed.0.replace(Some(Parsed {
+                input,
+                main,
+                load,
+                asset: asset.clone(),
+            }));
+        }
+        Ok(asset)
+    }
 }
 
 /// A `Uint8Array` / `ArrayBuffer` as a view (nothing copied yet); `None` for anything else.

@@ -127,6 +127,8 @@ pub struct Unwrapper {
     model: Option<dreamuv::learned::Model>,
     #[cfg(feature = "gltf")]
     last: Option<files::Last>,
+    #[cfg(feature = "gltf")]
+    parsed: files::ParseCache,
 }
 
 #[wasm_bindgen]
@@ -144,6 +146,8 @@ impl Unwrapper {
             model,
             #[cfg(feature = "gltf")]
             last: None,
+            #[cfg(feature = "gltf")]
+            parsed: Default::default(),
         })
     }
 

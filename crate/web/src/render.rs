@@ -9,7 +9,7 @@ use dreamuv::io::Asset;
 use dreamuv::render::{self, RenderOptions};
 use dreamuv::UvLayout;
 
-use super::files::{load_asset, SourceOptions};
+use super::files::SourceOptions;
 use super::{error_value, from_js_or_default, js_error, set, to_js, JsResult, Unwrapper};
 
 /// `RenderOptions::default()` as a plain object.
@@ -86,7 +86,7 @@ impl Unwrapper {
             })?;
             draw(&last.asset, &last.layout, &render).map_err(js_error)
         } else {
-            let asset = load_asset(files, options)?;
+            let asset = self.asset(files, options)?;
             let layout = asset.mesh.uv_layout(src.uv_set).map_err(js_error)?;
             draw(&asset, &layout, &render).map_err(js_error)
         }
