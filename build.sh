@@ -570,14 +570,20 @@ except KeyboardInterrupt:
 '
 
 cmd_serve() {
-    local port="${1:-8080}"
+    local port="${1:-8080}" dir="${2:-}"
     [[ "$port" =~ ^[0-9]+$ ]] || die "port must be a number: $port"
+    have python3 || die "python3 is needed to serve www/ (or serve the folder with any static server)"
+    if [ -n "$dir" ]; then
+        # another build of the page (a copy of www/ from another commit, for benchmarks), served as it is
+        [ -f "$dir/index.html" ] && [ -f "$dir/pkg/dreamuv_bg.wasm" ] || die "$dir holds no built page (index.html, pkg/)"
+        say "demo ($dir): http://127.0.0.1:$port/"
+        exec python3 -c "$SERVE_PY" "$port" "$dir"
+    fi
     if [ ! -f "$PKG_DIR/dreamuv.js" ] || [ ! -f "$PKG_DIR/dreamuv_bg.wasm" ]; then
         say "www/pkg is missing: building it"
         cmd_wasm
     fi
     [ -f "$VENDOR_DIR/codecs.js" ] || cmd_codecs
-    have python3 || die "python3 is needed to serve www/ (or serve the folder with any static server)"
     say "demo: http://127.0.0.1:$port/"
     exec python3 -c "$SERVE_PY" "$port" "$ROOT/www"
 }
@@ -726,6 +732,7 @@ usage: ./build.sh [command] [args]
                    mirrored island or overlap in the written files, counts printed (tests/seams.rs, ignored by
                    default; \$DREAMUV_DATASET, \$DREAMUV_SWEEP_SPLIT=test for one split; tens of minutes)
   serve [port]     build www/pkg if missing, then serve www/ at http://127.0.0.1:PORT/ (default 8080)
+                   (serve PORT DIR: another built copy of www/ instead, as it is)
   bench [args]     target/release/dreamuv bench [args], then, when www/pkg is built, the wasm benchmark
                    (tests/node/bench.mjs) and the page in headless Chromium (tests/e2e/bench.mjs: wasm size,
                    time to the first result per sample)

@@ -2,7 +2,9 @@
 // picking each built-in sample (and dropping each file of FILES, the 10k-vertex temple) to its first layout
 // (the default method's, shown before the other methods are scored) and to the filled comparison table, in
 // headless Chromium; picked as soon as the page is ready, and again once the page's engine warm-up
-// (www/warmup.js) has finished. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs]`.
+// (www/warmup.js) has finished. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs] [--www DIR]...`:
+// each --www DIR (a built copy of www/, e.g. from another commit after its `./build.sh wasm`) is measured
+// beside the repository's www/, the pages taking turns run by run, so a noisy machine slows them alike.
 import { spawn } from "node:child_process";
 import { readFileSync, statSync } from "node:fs";
 import net from "node:net";
@@ -14,7 +16,9 @@ import { chromium } from "playwright-core";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
-const runs = Math.max(1, Number(process.argv[2] ?? 3));
+const args = process.argv.slice(2);
+const others = args.flatMap((a, i) => (args[i - 1] === "--www" ? [path.resolve(a)] : []));
+const runs = Math.max(1, Number(args.find((a, i) => /^\d+$/.test(a) && args[i - 1] !== "--www") ?? 3));
 // meshes opened from disk like a user's file, beside the built-in samples
 const FILES = [path.join(root, "tests/fixtures/bench/rome_vesta.glb")];
 const ARGS = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
@@ -28,30 +32,41 @@ for (const name of ["dreamuv_bg.wasm", "dreamuv_viewer_bg.wasm"]) {
   console.log(`wasm size: ${(raw / 1024).toFixed(1)} KiB raw, ${(gz / 1024).toFixed(1)} KiB gzip (www/pkg/${name})`);
 }
 
-const port = await new Promise((resolve) => {
+const freePort = () => new Promise((resolve) => {
   const s = net.createServer().listen(0, "127.0.0.1", () => {
     const { port } = s.address();
     s.close(() => resolve(port));
   });
 });
-const server = spawn(path.join(root, "build.sh"), ["serve", String(port)], { cwd: root, detached: true, stdio: "ignore" });
-const stop = () => {
-  try {
-    process.kill(-server.pid, "SIGTERM");
-  } catch {
-    /* already gone */
+const servers = [];
+process.on("exit", () => {
+  for (const server of servers) {
+    try {
+      process.kill(-server.pid, "SIGTERM");
+    } catch {
+      /* already gone */
+    }
   }
-};
-process.on("exit", stop);
-const base = `http://127.0.0.1:${port}/`;
-for (let i = 0; ; i++) {
-  try {
-    if ((await fetch(base)).ok) break;
-  } catch {
-    if (i > 200) throw new Error(`no server at ${base}`);
+});
+/** Serve `dir` (null: the repository's www/) and wait until it answers; its base URL. */
+async function serve(dir) {
+  const port = await freePort();
+  const server = spawn(path.join(root, "build.sh"), ["serve", String(port), ...(dir ? [dir] : [])], { cwd: root, detached: true, stdio: "ignore" });
+  servers.push(server);
+  const base = `http://127.0.0.1:${port}/`;
+  for (let i = 0; ; i++) {
+    try {
+      if ((await fetch(base)).ok) break;
+    } catch {
+      if (i > 200) throw new Error(`no server at ${base}`);
+    }
+    await new Promise((r) => setTimeout(r, 100));
   }
-  await new Promise((r) => setTimeout(r, 100));
+  return base;
 }
+const pages = [{ name: "www", base: await serve(null) }];
+for (const dir of others) pages.push({ name: path.relative(process.cwd(), dir) || dir, base: await serve(dir) });
+const base = pages[0].base;
 
 const browser = await chromium.launch({ executablePath, headless: true, args: ARGS });
 console.log(`${browser.version()}, headless, ${runs} run(s) per sample, each in a fresh browser context (cold cache)`);
@@ -106,57 +121,58 @@ const samples = await (async () => {
 })();
 
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
-const rows = [];
-const readyTimes = [];
-const viewTimes = [];
-let backend = "";
-const warmTimes = [];
+for (const p of pages) Object.assign(p, { rows: [], readyTimes: [], viewTimes: [], warmTimes: [], backend: "" });
 for (const sample of samples) {
-  const first = [];
-  const again = [];
-  const layouts = [];
-  const warmed = [];
-  let status = "";
+  const per = pages.map(() => ({ first: [], again: [], layouts: [], warmed: [], status: "" }));
   for (let r = 0; r < runs; r++) {
-    // picked as soon as the page is ready (the engine's code not yet optimised), and, in another fresh
-    // context, once the page's warm-up has finished (as for a user who takes a moment to pick a file)
-    for (const wait of [false, true]) {
-      const ctx = await browser.newContext();
-      const page = await ctx.newPage();
-      const t0 = Date.now();
-      await page.goto(base);
-      await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
-      readyTimes.push(Date.now() - t0);
-      await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent), null, { timeout: 60_000 });
-      viewTimes.push(Date.now() - t0);
-      if (wait) {
-        await page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: 60_000 });
-        warmTimes.push(Date.now() - t0);
-        warmed.push((await timeUntilDone(page, sample)).layout);
-      } else {
-        backend = await page.locator("#view-backend").textContent();
-        const a = await timeUntilDone(page, sample);
-        const b = await timeUntilDone(page, sample);
-        first.push(a.ms);
-        again.push(b.ms);
-        layouts.push(a.layout);
-        status = b.status;
+    // the pages in turn; each picked as soon as it is ready (the engine's code not yet optimised), and, in
+    // another fresh context, once its warm-up has finished (as for a user who takes a moment to pick a file)
+    for (const [k, p] of pages.entries()) {
+      const m = per[k];
+      for (const wait of [false, true]) {
+        const ctx = await browser.newContext();
+        const page = await ctx.newPage();
+        const t0 = Date.now();
+        await page.goto(p.base);
+        await page.waitForFunction(() => /^Ready/.test(document.getElementById("status").textContent), null, { timeout: 60_000 });
+        p.readyTimes.push(Date.now() - t0);
+        await page.waitForFunction(() => /drawn with/.test(document.getElementById("view-backend").textContent), null, { timeout: 60_000 });
+        p.viewTimes.push(Date.now() - t0);
+        if (wait) {
+          await page.waitForFunction(() => !["waiting", "running"].includes(document.documentElement.dataset.warm), null, { timeout: 60_000 });
+          p.warmTimes.push(Date.now() - t0);
+          m.warmed.push((await timeUntilDone(page, sample)).layout);
+        } else {
+          p.backend = await page.locator("#view-backend").textContent();
+          const a = await timeUntilDone(page, sample);
+          const b = await timeUntilDone(page, sample);
+          m.first.push(a.ms);
+          m.again.push(b.ms);
+          m.layouts.push(a.layout);
+          m.status = b.status;
+        }
+        await ctx.close();
       }
-      await ctx.close();
     }
   }
-  rows.push({
-    sample: sample.includes("/") ? path.relative(root, sample) : sample,
-    "first layout, ms (median)": median(layouts).toFixed(0),
-    "after the warm-up": median(warmed).toFixed(0),
-    "with the table, ms (median)": median(first).toFixed(0),
-    "again, ms (median)": median(again).toFixed(0),
-    result: status.replace(/^.*?: done in \d+ ms, /, ""),
-  });
+  for (const [k, p] of pages.entries()) {
+    const m = per[k];
+    p.rows.push({
+      sample: sample.includes("/") ? path.relative(root, sample) : sample,
+      "first layout, ms (median)": median(m.layouts).toFixed(0),
+      "after the warm-up": median(m.warmed).toFixed(0),
+      "with the table, ms (median)": median(m.first).toFixed(0),
+      "again, ms (median)": median(m.again).toFixed(0),
+      result: m.status.replace(/^.*?: done in \d+ ms, /, ""),
+    });
+  }
 }
-console.log(`page load to engine ready: ${median(readyTimes).toFixed(0)} ms (median of ${readyTimes.length})`);
-console.log(`page load to 3D view ready (${backend}): ${median(viewTimes).toFixed(0)} ms`);
-console.log(`page load to the end of the engine's warm-up: ${median(warmTimes).toFixed(0)} ms`);
-console.table(rows);
+for (const p of pages) {
+  if (pages.length > 1) console.log(`\n${p.name}:`);
+  console.log(`page load to engine ready: ${median(p.readyTimes).toFixed(0)} ms (median of ${p.readyTimes.length})`);
+  console.log(`page load to 3D view ready (${p.backend}): ${median(p.viewTimes).toFixed(0)} ms`);
+  console.log(`page load to the end of the engine's warm-up: ${median(p.warmTimes).toFixed(0)} ms`);
+  console.table(p.rows);
+}
 await browser.close();
-stop();
+process.exit(0);
