@@ -1,7 +1,8 @@
 //! The engine's glTF side (feature `gltf`, on by default): files in (`.glb`, `.gltf` with its buffers and
 //! textures, as bytes or a map of named files), a GLB out, and what works on a file: `unwrap`, `repack`,
-//! `compare`, `evaluate`, `meshData` and `metrics(bytes)`. The lean engine (`--no-default-features`) leaves
-//! it out and takes plain arrays only (`unwrapArrays`).
+//! `compare`, `evaluate`, `meshData` and `metrics(bytes)`; an `Unwrapper`'s calls on the same bytes parse
+//! them once ([`ParseCache`]). The lean engine (`--no-default-features`) leaves it out and takes plain arrays
+//! only (`unwrapArrays`).
 
 use std::cell::RefCell;
 use std::collections::HashMap;
