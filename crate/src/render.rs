@@ -1,7 +1,8 @@
 //! Drawing a UV layout as an image (tiny-skia): islands filled, seams, flipped triangles in red, and an
 //! optional distortion heat map or checker.
 //!
-//! [`render_layout`] returns a [`tiny_skia::Pixmap`] (premultiplied RGBA), [`render_png`] the PNG bytes (8-bit RGBA).
+//! [`render_layout`] returns a [`Pixmap`] (tiny-skia's, premultiplied RGBA), [`render_png`] the PNG bytes (8-bit
+//! RGBA); [`encode_png`] and [`straight_rgba`] turn a drawn pixmap into either.
 //! The view covers `[0,1]²` (v up, so the image's top is v = 1), widened to the layout's bounds if islands lie
 //! outside. Colours: each island (faces sharing a UV vertex) gets its own pastel colour; a triangle whose
 //! orientation disagrees with its island's majority is red; seams (UV edges used by one face) are dark lines.
@@ -13,8 +14,10 @@
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use tiny_skia::{
-    Color, FillRule, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke, Transform,
+    Color, FillRule, Paint, PathBuilder, PremultipliedColorU8, Rect, Stroke, Transform,
 };
+
+pub use tiny_skia::Pixmap;
 
 use crate::charts::{components, Connectivity};
 use crate::mesh::signed_area_2d;
@@ -330,7 +333,7 @@ pub fn render_png(
 /// The work goes row by row and the deflate chunk by chunk, each through a function of its own: a browser
 /// runs the first image with its baseline compiler and switches to optimised code only at a function's next
 /// call, so one loop over the whole image would run slow to its end.
-fn encode_png(pm: &Pixmap) -> Vec<u8> {
+pub fn encode_png(pm: &Pixmap) -> Vec<u8> {
     const BPP: usize = 4;
     let (w, h) = (pm.width() as usize, pm.height() as usize);
     let stride = BPP * w;
@@ -367,6 +370,21 @@ fn encode_png(pm: &Pixmap) -> Vec<u8> {
     png
 }
 
+/// A pixmap's pixels as straight (not premultiplied) RGBA bytes, row after row.
+pub fn straight_rgba(pm: &Pixmap) -> Vec<u8> {
+    let mut out = vec![0u8; pm.data().len()];
+    demultiply(pm.pixels(), &mut out);
+    out
+}
+
+/// Premultiplied `pixels` as straight RGBA bytes in `out` (4 per pixel).
+fn demultiply(pixels: &[PremultipliedColorU8], out: &mut [u8]) {
+    for (px, out) in pixels.iter().zip(out.chunks_exact_mut(4)) {
+        let c = px.demultiply();
+        out.copy_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
+    }
+}
+
 /// One row of premultiplied `pixels` as straight RGBA bytes in `row`, then PNG's filter for it (`up` is the
 /// row above, zeros for the first): the filter type whose output has the smallest sum of absolute values,
 /// that output in `best` (`trial` is scratch).
@@ -379,10 +397,7 @@ fn filter_row(
     best: &mut Vec<u8>,
 ) -> u8 {
     const BPP: usize = 4;
-    for (px, out) in pixels.iter().zip(row.chunks_exact_mut(BPP)) {
-        let c = px.demultiply();
-        out.copy_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
-    }
+    demultiply(pixels, row);
     let row = &*row;
     let stride = row.len();
     let mut best_kind = 0u8;

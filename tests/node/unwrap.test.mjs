@@ -269,6 +269,28 @@ test("renderLayout(): PNG of the file's own UVs and of the last unwrap; RGBA is 
   assert.ok(colours.size > 8, `only ${colours.size} colours: the layout looks blank`);
   assert.throws(() => u.renderLayout(null, { size: 4 }), /invalid option size/);
   assert.throws(() => u.renderLayout(null, { heat: "rainbow" }), /invalid render options/);
+
+  // the last result's drawing is kept per options: the same options draw the same, others and a new
+  // result draw anew, as a fresh unwrapper would
+  const eq = (a, b) => a.length === b.length && a.every((v, i) => v === b[i]);
+  const drawn = u.renderLayout(null, { size: 96 });
+  assert.ok(eq(u.renderLayoutRgba(null, { size: 96 }).data, img.data));
+  assert.ok(eq(u.renderLayout(null, { size: 96 }), drawn));
+  assert.ok(!eq(u.renderLayout(null, { size: 96, highlight: 0 }), drawn));
+  assert.ok(eq(u.renderLayout(null, { size: 96 }), drawn));
+  const other = read(fixtures[1]);
+  u.unwrap(other);
+  const fresh = new dreamuv.Unwrapper();
+  fresh.unwrap(other);
+  const again = u.renderLayout(null, { size: 96 });
+  assert.ok(!eq(again, drawn), "a new result drew the last one's layout");
+  assert.ok(eq(again, fresh.renderLayout(null, { size: 96 })));
+  const before = u.renderLayoutRgba(null, { size: 96 }).data;
+  u.repack({ pack: { rotate: false, padding: 12 } });
+  fresh.repack({ pack: { rotate: false, padding: 12 } });
+  const repacked = u.renderLayoutRgba(null, { size: 96 }).data;
+  assert.ok(!eq(repacked, before), "a repack drew the layout before it");
+  assert.ok(eq(repacked, fresh.renderLayoutRgba(null, { size: 96 }).data));
 });
 
 test("meshData() gives positions, indices, per-corner normals and UVs", { skip: noFixtures }, () => {

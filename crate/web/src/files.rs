@@ -112,6 +112,10 @@ pub(crate) struct Last {
     flat: unwrap::Flattened,
     /// Where the new UVs go in its GLB.
     target: UvTarget,
+    /// Its layout as `renderLayout*(null)` last drew it, with the options it was drawn with.
+    #[cfg(feature = "render")]
+    pub(crate) drawn:
+        RefCell<Option<(dreamuv::render::RenderOptions, Rc<dreamuv::render::Pixmap>)>>,
 }
 
 #[wasm_bindgen]
@@ -245,6 +249,8 @@ impl Unwrapper {
             asset,
             flat,
             target,
+            #[cfg(feature = "render")]
+            drawn: RefCell::new(None),
         });
         Ok(result.into())
     }

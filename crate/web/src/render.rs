@@ -4,9 +4,10 @@
 use js_sys::{Object, Uint8Array};
 use wasm_bindgen::prelude::*;
 
-use dreamuv::glam::{Vec2, Vec3};
+use std::rc::Rc;
+
 use dreamuv::io::Asset;
-use dreamuv::render::{self, RenderOptions};
+use dreamuv::render::{self, Pixmap, RenderOptions};
 use dreamuv::UvLayout;
 
 use super::files::SourceOptions;
@@ -25,7 +26,7 @@ impl Unwrapper {
     /// (`size`, `heat: "conformal" | "isometric"`, `heat_max`, `checker`, `seams`, `highlight`).
     #[wasm_bindgen(js_name = renderLayout)]
     pub fn render_layout(&self, files: &JsValue, options: &JsValue) -> JsResult<Uint8Array> {
-        let png = self.with_layout(files, options, render::render_png)?;
+        let png = render::encode_png(&*self.pixmap(files, options)?);
         Ok(Uint8Array::from(png.as_slice()))
     }
 
@@ -33,62 +34,60 @@ impl Unwrapper {
     /// for `new ImageData(data, width, height)`.
     #[wasm_bindgen(js_name = renderLayoutRgba)]
     pub fn render_layout_rgba(&self, files: &JsValue, options: &JsValue) -> JsResult<JsValue> {
-        let pm = self.with_layout(files, options, render::render_layout)?;
-        let mut data = Vec::with_capacity(pm.data().len());
-        for p in pm.pixels() {
-            let c = p.demultiply();
-            data.extend_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
-        }
+        let pm = self.pixmap(files, options)?;
         let out = Object::new();
         set(&out, "width", &JsValue::from(pm.width()))?;
         set(&out, "height", &JsValue::from(pm.height()))?;
         set(
             &out,
             "data",
-            &js_sys::Uint8ClampedArray::from(data.as_slice()).into(),
+            &js_sys::Uint8ClampedArray::from(render::straight_rgba(&pm).as_slice()).into(),
         )?;
         Ok(out.into())
     }
 }
 
+/// The last result's layout is kept drawn at sizes up to this (a 2048² pixmap is 16 MiB), so that drawing it
+/// again with the same options (the page's BMP, then its PNG) does not draw it twice.
+const KEPT_SIZE: u32 = 2048;
+
 impl Unwrapper {
-    /// Run `draw` (a `render` function: positions, faces, UVs, UV faces, options) on the layout
-    /// `renderLayout*` asks for.
-    fn with_layout<T>(
-        &self,
-        files: &JsValue,
-        options: &JsValue,
-        draw: impl FnOnce(
-            &[Vec3],
-            &[[u32; 3]],
-            &[Vec2],
-            &[[u32; 3]],
-            &RenderOptions,
-        ) -> dreamuv::Result<T>,
-    ) -> JsResult<T> {
-        let draw = |asset: &Asset, layout: &UvLayout, opts: &RenderOptions| {
+    /// The layout `renderLayout*` asks for, drawn: the file's own UV set, drawn now, or the last unwrap's
+    /// layout, drawn unless it was last drawn with the same options (then that pixmap, kept with the result).
+    fn pixmap(&self, files: &JsValue, options: &JsValue) -> JsResult<Rc<Pixmap>> {
+        let render: RenderOptions = from_js_or_default(options, "render options")?;
+        let src: SourceOptions = from_js_or_default(options, "render options")?;
+        let draw = |asset: &Asset, layout: &UvLayout| {
             let mesh = &asset.mesh;
-            draw(
+            render::render_layout(
                 &mesh.positions,
                 &mesh.faces,
                 &layout.uv,
                 &layout.faces,
-                opts,
+                &render,
             )
+            .map(Rc::new)
+            .map_err(js_error)
         };
-        let render: RenderOptions = from_js_or_default(options, "render options")?;
-        let src: SourceOptions = from_js_or_default(options, "render options")?;
         if files.is_null() || files.is_undefined() {
             let last = self.last.as_ref().ok_or_else(|| {
                 error_value(
                     "nothing to draw: call unwrap() first, or pass the file to draw its own UVs",
                 )
             })?;
-            draw(&last.asset, &last.layout, &render).map_err(js_error)
+            if let Some((opts, pm)) = &*last.drawn.borrow() {
+                if *opts == render {
+                    return Ok(pm.clone());
+                }
+            }
+            let pm = draw(&last.asset, &last.layout)?;
+            let kept = (render.size <= KEPT_SIZE).then(|| (render.clone(), pm.clone()));
+            last.drawn.replace(kept);
+            Ok(pm)
         } else {
             let asset = self.asset(files, options)?;
             let layout = asset.mesh.uv_layout(src.uv_set).map_err(js_error)?;
-            draw(&asset, &layout, &render).map_err(js_error)
+            draw(&asset, &layout)
         }
     }
 }
