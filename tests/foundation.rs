@@ -103,6 +103,21 @@ fn protocol_a_on_real_charts() {
                     s.artist_rmse
                 );
             }
+            // the distance once the chart has the artist's proportions: never more than without, none for
+            // the artist's own layout
+            assert!(
+                s.artist_rmse_stretched <= s.artist_rmse + 1e-12
+                    && s.artist_rmse_stretched >= 0.0
+                    && s.artist_aspect >= 1.0,
+                "{file} {}: stretched {} aspect {} rmse {}",
+                s.method,
+                s.artist_rmse_stretched,
+                s.artist_aspect,
+                s.artist_rmse
+            );
+            if s.method == Method::GT {
+                assert!(s.artist_rmse_stretched < 1e-6 && s.artist_aspect < 1.0 + 1e-3);
+            }
         }
         results.push((file.to_string(), Ok(e)));
     }
@@ -116,6 +131,10 @@ fn protocol_a_on_real_charts() {
         get("lscm", "e_conf_median")
     );
     assert!(get("lscm+align", "pack_median") > get("lscm", "pack_median"));
+    assert!(
+        get("lscm+align", "artist_rmse_stretched_median") < get("lscm+align", "artist_rmse_median")
+    );
+    assert!(get("lscm+align", "artist_aspect_median") > 1.0);
     assert!((get("lscm+align", "e_conf_median") - get("lscm", "e_conf_median")).abs() < 1e-5);
     assert_eq!(
         get("harmonic", "share_overlap"),

@@ -93,6 +93,14 @@ pub struct Sample {
     pub metrics: Metrics,
     /// Protocol A: distance to the artist's layout (METRICS.md); NaN in protocol B.
     pub artist_rmse: f64,
+    /// Protocol A: [`metrics::artist_rmse_stretched`], the distance once the layout is stretched along its axes
+    /// to the artist's proportions (a diagnostic beside METRICS.md); NaN in protocol B.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub artist_rmse_stretched: f64,
+    /// Protocol A: the factor by which that stretch changes the layout's aspect ratio, `e^(2|s|)` (1: the
+    /// method has the artist's proportions); NaN in protocol B.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub artist_aspect: f64,
     /// The method failed and a planar projection was scored instead, or a learned method had no valid
     /// sample and its LSCM prior was scored (counted in the table).
     pub fallback: bool,
@@ -118,6 +126,11 @@ pub struct Sample {
 
 fn nan() -> f64 {
     f64::NAN
+}
+
+/// A number, or NaN for JSON's `null` (what serde_json writes for NaN).
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Everything measured on one mesh.
@@ -225,6 +238,7 @@ pub fn evaluate_mesh_with(
                     };
                     let m = metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
                     let rmse = metrics::artist_rmse(&uv, &c.uv, &c.triangles);
+                    let (stretched, st) = metrics::artist_rmse_stretched(&uv, &c.uv, &c.triangles);
                     out.samples.push(Sample {
                         method,
                         chart: c.id,
@@ -232,6 +246,12 @@ pub fn evaluate_mesh_with(
                         area_3d: c.area_3d,
                         metrics: m,
                         artist_rmse: rmse,
+                        artist_rmse_stretched: stretched,
+                        artist_aspect: if stretched.is_finite() {
+                            (2.0 * st.abs()).exp()
+                        } else {
+                            f64::NAN
+                        },
                         fallback,
                         artist_folded: c.flipped_faces() > 0,
                         variant: String::new(),
@@ -277,6 +297,8 @@ pub fn evaluate_mesh_with(
                     area_3d: area,
                     metrics: scored.metrics,
                     artist_rmse: f64::NAN,
+                    artist_rmse_stretched: f64::NAN,
+                    artist_aspect: f64::NAN,
                     fallback: scored.fallbacks > 0,
                     artist_folded: false,
                     variant: String::new(),
@@ -371,6 +393,8 @@ pub fn evaluate_external(mesh: &Mesh, external: &Mesh, name: &str, ms: f64) -> R
         area_3d: mesh.area_3d(),
         metrics: m,
         artist_rmse: f64::NAN,
+        artist_rmse_stretched: f64::NAN,
+        artist_aspect: f64::NAN,
         fallback: false,
         artist_folded: false,
         variant: String::new(),
@@ -441,7 +465,7 @@ pub struct Table {
 }
 
 /// Names of the per-sample values a [`Row`] aggregates, in the order [`values`] returns them.
-const VALUE_NAMES: [&str; 15] = [
+const VALUE_NAMES: [&str; 17] = [
     "e_conf",
     "e_iso",
     "overlap",
@@ -457,10 +481,12 @@ const VALUE_NAMES: [&str; 15] = [
     "degenerate_uv",
     "ms",
     "mirrored",
+    "artist_rmse_stretched",
+    "artist_aspect",
 ];
 
 /// The per-sample values a row aggregates (see [`VALUE_NAMES`]).
-fn values(s: &Sample) -> [f64; 15] {
+fn values(s: &Sample) -> [f64; 17] {
     let m = &s.metrics;
     [
         m.e_conf,
@@ -478,6 +504,8 @@ fn values(s: &Sample) -> [f64; 15] {
         m.degenerate_uv as f64,
         s.ms,
         m.mirrored,
+        s.artist_rmse_stretched,
+        s.artist_aspect,
     ]
 }
 
@@ -590,6 +618,11 @@ fn row(samples: &[&Sample], protocol: Protocol) -> Row {
             e.insert("samples".to_string(), b.len() as f64);
             e.insert("pack".to_string(), med(|s| s.metrics.pack));
             e.insert("artist_rmse".to_string(), med(|s| s.artist_rmse));
+            e.insert(
+                "artist_rmse_stretched".to_string(),
+                med(|s| s.artist_rmse_stretched),
+            );
+            e.insert("artist_aspect".to_string(), med(|s| s.artist_aspect));
             e.insert("e_conf".to_string(), med(|s| s.metrics.e_conf));
             e.insert("s_rect".to_string(), med(|s| s.metrics.s_rect));
             e.insert(
@@ -810,6 +843,34 @@ impl Table {
                 }
                 s += "\n";
             }
+            let groups = ["<16", "16-39", ">=40", "artist flip-free >=40"];
+            s += &format!(
+                "**The artists' proportions** (medians; `stretched`: artist_rmse once each chart is stretched along its own axes to the proportions closest to the artist's, `metrics::artist_rmse_stretched`; `aspect`: the factor by which that stretch changes its aspect ratio, 1 for none)\n\n| method | artist_rmse | stretched | aspect | {} |\n|---|---|---|---|{}\n",
+                groups.map(|g| format!("stretched, {g}")).join(" | "),
+                "---|".repeat(groups.len())
+            );
+            for (m, r) in &self.rows {
+                let st = |k: &str| r.stats.get(k).map_or(f64::NAN, |v| v.0);
+                let by: Vec<String> = groups
+                    .iter()
+                    .map(|g| {
+                        fmt(r
+                            .buckets
+                            .get(*g)
+                            .and_then(|e| e.get("artist_rmse_stretched"))
+                            .copied()
+                            .unwrap_or(f64::NAN))
+                    })
+                    .collect();
+                s += &format!(
+                    "| {m} | {} | {} | {} | {} |\n",
+                    fmt(st("artist_rmse")),
+                    fmt(st("artist_rmse_stretched")),
+                    fmt(st("artist_aspect")),
+                    by.join(" | ")
+                );
+            }
+            s += "\n";
         }
         if self.protocol == Protocol::B {
             let by_size = MESH_BUCKETS.map(|b| b.0);
@@ -1033,6 +1094,8 @@ mod tests {
         v["ms"] = Value::from(1.0);
         let back: Sample = serde_json::from_value(v).unwrap();
         assert_eq!((back.seams, back.external.as_str()), (None, ""));
+        // protocol B has no stretched distance: NaN, written as null, read back as NaN
+        assert!(back.artist_rmse_stretched.is_nan() && back.artist_aspect.is_nan());
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! | [`evaluate`] → [`Metrics`] | all metrics of one layout |
 //! | [`face_distortion`] | per face `[E_conf, E_iso]`, for heat maps |
 //! | [`artist_rmse`] | protocol A: distance of a chart layout from the artist's, up to similarity and mirror |
+//! | [`artist_rmse_stretched`] | the same once the layout has the artist's proportions (its best stretch along its axes): a diagnostic |
 //! | [`island_ids`] | island (UV-vertex-connected component) of every face |
 //! | [`overlap()`], [`s_rect()`] | single metrics, for callers that need only one |
 //! | [`seam_scores`] → [`SeamScores`] | protocol B: seam precision / recall / F1 and islands ratio against the artist's layout |
@@ -61,7 +62,7 @@ mod overlap;
 mod seams;
 mod stats;
 
-pub use artist::artist_rmse;
+pub use artist::{artist_rmse, artist_rmse_stretched, MAX_LOG_STRETCH};
 pub use seams::{
     interior_edges, position_key, precision_recall_f1, seam_edges, seam_scores, EdgeKey, SeamScores,
 };

@@ -86,6 +86,85 @@ pub fn artist_rmse(method_uv: &[Vec2], artist_uv: &[Vec2], tris: &[[u32; 3]]) ->
     (ss / m.len() as f64).sqrt()
 }
 
+/// Largest stretch [`artist_rmse_stretched`] tries, as `ln` of the factor along one axis (the other gets its
+/// inverse): 1.5, a factor of 4.5 each way, 20 in the aspect ratio.
+pub const MAX_LOG_STRETCH: f64 = 1.5;
+
+/// [`artist_rmse`] once `method_uv` is stretched along its own axes by the factor that brings it closest to
+/// the artist's: `u * e^s`, `v * e^-s` (area kept), `s` in `[-MAX_LOG_STRETCH, MAX_LOG_STRETCH]`. Returns the
+/// distance and `s`.
+///
+/// What is left of the distance once a chart's proportions are the artist's: artists size a chart's two
+/// directions to the texture they paint into (texel density differs along u and v), which no flattener can
+/// know from the surface. Meaningful for layouts aligned to their box (a method with `+align`, `+rectify`,
+/// `+straighten`, the learned ones), whose axes are the chart's own. `s` comes from a grid of steps of 0.05
+/// refined by golden-section search around the best grid point (the distance need not be unimodal in `s`).
+/// `(NaN, 0)` where [`artist_rmse`] is NaN.
+///
+/// ```
+/// use dreamuv::metrics::{artist_rmse, artist_rmse_stretched};
+/// use glam::Vec2;
+/// let artist = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::new(2.0, 1.0), Vec2::new(0.0, 1.0)];
+/// let method = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]; // a square where the artist has 2:1
+/// let t = [[0, 1, 2], [0, 2, 3]];
+/// assert!(artist_rmse(&method, &artist, &t) > 0.1);
+/// let (r, s) = artist_rmse_stretched(&method, &artist, &t);
+/// assert!(r < 1e-4 && (s - 0.5 * 2f64.ln()).abs() < 1e-3);
+/// ```
+pub fn artist_rmse_stretched(
+    method_uv: &[Vec2],
+    artist_uv: &[Vec2],
+    tris: &[[u32; 3]],
+) -> (f64, f64) {
+    let mut buf = method_uv.to_vec();
+    let mut at = |s: f64| {
+        let (x, y) = (s.exp() as f32, (-s).exp() as f32);
+        for (b, p) in buf.iter_mut().zip(method_uv) {
+            *b = Vec2::new(p.x * x, p.y * y);
+        }
+        artist_rmse(&buf, artist_uv, tris)
+    };
+    let none = at(0.0);
+    if !none.is_finite() {
+        return (f64::NAN, 0.0);
+    }
+    const STEP: f64 = 0.05;
+    let steps = (MAX_LOG_STRETCH / STEP).round() as i32;
+    let (mut best, mut bs) = (none, 0.0);
+    for i in (-steps..=steps).filter(|&i| i != 0) {
+        let s = f64::from(i) * STEP;
+        let r = at(s);
+        if r < best {
+            (best, bs) = (r, s);
+        }
+    }
+    // golden-section search on [bs - STEP, bs + STEP], kept only where it improves on the grid
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (
+        (bs - STEP).max(-MAX_LOG_STRETCH),
+        (bs + STEP).min(MAX_LOG_STRETCH),
+    );
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (at(c), at(d));
+    for _ in 0..20 {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - g * (b - a);
+            fc = at(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + g * (b - a);
+            fd = at(d);
+        }
+    }
+    for (s, r) in [(c, fc), (d, fd)] {
+        if r < best {
+            (best, bs) = (r, s);
+        }
+    }
+    (best, bs)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,6 +186,35 @@ mod tests {
             }
         }
         (uv, t)
+    }
+
+    #[test]
+    fn a_stretch_along_the_axes_is_found_and_undone() {
+        let (artist, t) = grid();
+        // the artist's grid squeezed along u (and rotated: the stretch is along the method's own axes)
+        let k = 1.7f32;
+        let squeezed: Vec<Vec2> = artist.iter().map(|p| Vec2::new(p.x / k, p.y * k)).collect();
+        let (c, s) = (0.3f32.cos(), 0.3f32.sin());
+        let artist_rot: Vec<Vec2> = artist
+            .iter()
+            .map(|p| Vec2::new(c * p.x - s * p.y, s * p.x + c * p.y))
+            .collect();
+        let plain = artist_rmse(&squeezed, &artist_rot, &t);
+        let (r, st) = artist_rmse_stretched(&squeezed, &artist_rot, &t);
+        assert!(plain > 0.05, "{plain}");
+        assert!(r < 1e-4, "{r}");
+        assert!((st - f64::from(k).ln()).abs() < 1e-3, "{st}");
+        // nothing to undo: the distance stays 0 at no stretch, and it never exceeds the plain distance
+        let (r0, s0) = artist_rmse_stretched(&artist, &artist, &t);
+        assert!(r0 < 1e-6 && s0.abs() < 1e-3, "{r0} {s0}");
+        let bent: Vec<Vec2> = artist
+            .iter()
+            .map(|p| Vec2::new(p.x + 0.3 * p.y * p.y, p.y))
+            .collect();
+        assert!(artist_rmse_stretched(&bent, &artist, &t).0 <= artist_rmse(&bent, &artist, &t));
+        // no usable triangle
+        let (rn, sn) = artist_rmse_stretched(&artist, &artist, &[]);
+        assert!(rn.is_nan() && sn == 0.0);
     }
 
     #[test]
