@@ -33,6 +33,7 @@ const state = {
   name: "", // what is loaded, for messages and download names
   t0: 0,
   result: null, // last "result" message
+  painted: null, // what showResult leaves until its layout has painted (afterPaint), run by flushPainted
   mesh: null,
   ownUv: null,
   urls: {},
@@ -223,11 +224,11 @@ function exploring(opts) {
   return { ...opts, sample: { ...opts.sample, temperature: opts.sample.temperature ?? 1 } };
 }
 
-/** Show a result (an unwrap, or a candidate the user picked) as the new layout. */
+/** Show a result (an unwrap, or a candidate the user picked) as the new layout: its image and caption at
+ * once, the rest (its islands for pointing, the charts list, the table row, the 3D view's UVs) after the
+ * browser has painted them (`afterPaint`). */
 function showResult(msg) {
   state.result = msg;
-  msg.uvArray = new Float32Array(msg.uv);
-  msg.islands = islandsOf(msg.uvArray);
   state.pinned = null;
   state.hovered = undefined;
   // a "result" shows its layout as a BMP and gets its GLB and PNG with the "details" after it
@@ -238,11 +239,39 @@ function showResult(msg) {
   $("download-glb").disabled = !msg.glb;
   $("download-png").disabled = !msg.png;
   showWarnings([...(state.notes ?? []), ...msg.warnings]);
-  showCharts(msg);
-  upsertRow(msg);
-  updateView();
-  showIsland(null);
-  for (const b of $("candidates").querySelectorAll("button")) b.classList.toggle("chosen", b.candidate === msg);
+  afterPaint(() => {
+    if (state.result !== msg) return; // a newer result shows instead
+    msg.uvArray ??= new Float32Array(msg.uv);
+    msg.islands ??= islandsOf(msg.uvArray);
+    showCharts(msg);
+    upsertRow(msg);
+    updateView();
+    showIsland(null);
+    for (const b of $("candidates").querySelectorAll("button")) b.classList.toggle("chosen", b.candidate === msg);
+  });
+}
+
+/** Run `work` once the browser has painted what the current task changed (the next frame), or earlier when
+ * `flushPainted()` asks for it; one is pending at a time (a newer one runs the older first). A hidden page
+ * gets no frames: then it runs after 100 ms. */
+function afterPaint(work) {
+  flushPainted();
+  let pending = true;
+  const run = () => {
+    if (!pending) return;
+    pending = false;
+    state.painted = null;
+    work();
+  };
+  state.painted = run;
+  requestAnimationFrame(() => setTimeout(run, 0));
+  setTimeout(run, 100);
+}
+
+/** The work `afterPaint` holds back, done now (before what needs it: the next result, the table, pointing at
+ * the layout, the end of the work). */
+function flushPainted() {
+  state.painted?.();
 }
 
 function showCandidates(list) {
@@ -322,6 +351,7 @@ function faceAt(uv, u, v) {
 
 /** The island under a pointer event on the new layout's image, or null. */
 function islandUnder(e) {
+  flushPainted();
   const r = state.result;
   if (!r?.islands) return null;
   const img = $("layout");
@@ -403,6 +433,7 @@ function onMessage(msg) {
       else setImage("own-layout", "own-empty", null, `No own UVs to draw: ${msg.error}`);
       break;
     case "table":
+      flushPainted();
       // it comes after the chosen method's result: that row keeps the numbers of its own unwrap
       state.rows = msg.rows;
       if (state.result) upsertRow(state.result);
@@ -436,6 +467,7 @@ function onMessage(msg) {
       setImage("layout", "layout-empty", msg.png);
       break;
     case "done": {
+      flushPainted();
       const ms = performance.now() - state.t0;
       const r = state.result;
       const pack = r?.metrics ? `, pack ${fmt(r.metrics.pack)}` : "";

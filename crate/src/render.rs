@@ -196,9 +196,11 @@ pub fn render_layout(
         }
         None => None,
     };
-    // consecutive faces of one colour and one winding are filled as one path (fewer fills, and no seam of
-    // double-blended edge pixels between neighbouring triangles); the winding is part of the key so that two
-    // overlapping faces of opposite winding never cancel out
+    // the faces island by island (in face order within one; islands in the order of their first face), and
+    // consecutive faces of one colour and one winding filled as one path: one fill per island rather than one
+    // per run of a file's face order, and no seam of double-blended edge pixels between neighbouring
+    // triangles; the winding is part of the key so that two overlapping faces of opposite winding never
+    // cancel out
     let mut paint = Paint {
         anti_alias: true,
         ..Default::default()
@@ -217,7 +219,10 @@ pub fn render_layout(
             );
         }
     };
-    for (f, t) in uv_faces.iter().enumerate() {
+    let mut order: Vec<u32> = (0..uv_faces.len() as u32).collect();
+    order.sort_by_key(|&f| island[f as usize]);
+    for f in order.into_iter().map(|f| f as usize) {
+        let t = &uv_faces[f];
         let pts = t.map(|i| uv[i as usize]);
         if pts.iter().any(|p| !p.is_finite()) {
             continue;

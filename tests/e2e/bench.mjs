@@ -2,7 +2,8 @@
 // picking each built-in sample (and dropping each file of FILES, the 10k-vertex temple) to its first layout
 // (the default method's, shown before the other methods are scored) and to the filled comparison table, in
 // headless Chromium; picked as soon as the page is ready, and again once the page's engine warm-up
-// (www/warmup.js) has finished. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs] [--www DIR]...`:
+// (www/warmup.js) has finished; beside them, the same file's default unwrap in this Node process (`Node,
+// ms`) and the warmed page's first layout over it. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs] [--www DIR]...`:
 // each --www DIR (a built copy of www/, e.g. from another commit after its `./build.sh wasm`) is measured
 // beside the repository's www/, the pages taking turns run by run, so a noisy machine slows them alike.
 import { spawn } from "node:child_process";
@@ -13,6 +14,8 @@ import { fileURLToPath } from "node:url";
 import { gzipSync } from "node:zlib";
 
 import { chromium } from "playwright-core";
+
+import { loadDreamuv, shippedWeights } from "../node/load.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
@@ -121,6 +124,26 @@ const samples = await (async () => {
 })();
 
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
+
+// the same files' unwrap with the page's default method in this Node process, with the engine and weights of www/pkg, before the
+// browser starts: what the page's first layout is compared with (a warm engine, a new Unwrapper per run so
+// every run parses the file, median of 7 after two untimed runs)
+const engine = await loadDreamuv();
+const weights = shippedWeights();
+const nodeMs = new Map();
+for (const sample of samples) {
+  const bytes = readFileSync(sample.includes("/") ? sample : path.join(root, "www", "samples", sample));
+  const times = [];
+  for (let r = 0; r < 9; r++) {
+    const u = weights ? new engine.Unwrapper(weights) : new engine.Unwrapper();
+    const method = u.defaultOptions().method; // the page's method
+    const t0 = performance.now();
+    u.unwrap(bytes, { method });
+    if (r > 1) times.push(performance.now() - t0);
+    u.free();
+  }
+  nodeMs.set(sample, median(times));
+}
 for (const p of pages) Object.assign(p, { rows: [], readyTimes: [], viewTimes: [], warmTimes: [], backend: "" });
 for (const sample of samples) {
   const per = pages.map(() => ({ first: [], again: [], layouts: [], warmed: [], status: "" }));
@@ -163,6 +186,8 @@ for (const sample of samples) {
       "after the warm-up": median(m.warmed).toFixed(0),
       "with the table, ms (median)": median(m.first).toFixed(0),
       "again, ms (median)": median(m.again).toFixed(0),
+      "Node, ms": nodeMs.get(sample).toFixed(0),
+      "warmed / Node": (median(m.warmed) / nodeMs.get(sample)).toFixed(2),
       result: m.status.replace(/^.*?: done in \d+ ms, /, ""),
     });
   }

@@ -99,6 +99,17 @@ test("the shipped model unwraps every fixture with both learned methods", () => 
   assert.deepEqual(u.methods(), [...dreamuv.methods(), "model", "model+rectify"]);
   assert.equal(u.defaultOptions().method, "model+rectify", "with weights the default is learned");
   assert.equal(new dreamuv.Unwrapper().defaultOptions().method, "lscm+align");
+  // a left-out method is the unwrapper's default, in unwrap() and in unwrapArrays()
+  const first = read(fixtures[0]);
+  for (const o of [undefined, {}, { method: undefined }, { method: undefined, pack: { padding: 2 } }]) {
+    assert.equal(u.unwrap(first, o).method, "model+rectify", JSON.stringify(o));
+    assert.equal(new dreamuv.Unwrapper().unwrap(first, o).method, "lscm+align", JSON.stringify(o));
+  }
+  const quad = { positions: new Float32Array([0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0]), indices: new Uint32Array([0, 1, 2, 0, 2, 3]) };
+  assert.equal(u.unwrapArrays(quad, {}).method, "model+rectify");
+  assert.equal(u.unwrapArrays(quad, { method: "lscm+rectify" }).method, "lscm+rectify");
+  // a key set to undefined is a key left out, nested ones too
+  assert.deepEqual(u.unwrap(first, { method: "lscm+align", pack: { padding: undefined } }).uv, u.unwrap(first, { method: "lscm+align" }).uv);
   for (const method of ["model", "model+rectify"]) {
     for (const file of fixtures) {
       const stages = [];

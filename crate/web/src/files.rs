@@ -120,8 +120,9 @@ pub(crate) struct Last {
 
 #[wasm_bindgen]
 impl Unwrapper {
-    /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, plus `main`
-    /// and `uv_target: "replace" | "next-free" | "overwrite"`).
+    /// Unwrap `files` with `options` (an `UnwrapOptions` object, any field may be left out, a left-out
+    /// `method` being this unwrapper's default as `defaultOptions()` shows it, plus `main` and `uv_target:
+    /// "replace" | "next-free" | "overwrite"`).
     ///
     /// `onProgress({ stage, done, total })` is called as the work advances; stages in order: `parse`,
     /// `charts`, `flatten`, `pack`, `export`, `metrics` (the last two not with `layout_only`). An exception
@@ -137,7 +138,7 @@ impl Unwrapper {
         on_progress: Option<Function>,
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
-        let opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        let opts = self.unwrap_options(options)?;
         let shell: ShellOptions = from_js_or_default(options, "options")?;
         if opts.method == Method::GT {
             return Err(error_value(

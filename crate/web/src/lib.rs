@@ -185,6 +185,19 @@ impl Unwrapper {
 }
 
 impl Unwrapper {
+    /// `options` as [`UnwrapOptions`] (any field may be left out), a left-out `method` (absent or
+    /// `undefined`) being this unwrapper's default, as `u.defaultOptions()` shows it ([`Method::default_for`]:
+    /// `model+rectify` with weights).
+    fn unwrap_options(&self, options: &JsValue) -> JsResult<UnwrapOptions> {
+        let mut opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        let chosen = options.is_object()
+            && Reflect::get(options, &JsValue::from_str("method")).is_ok_and(|m| !m.is_undefined());
+        if !chosen {
+            opts.method = Method::default_for(self.model.is_some());
+        }
+        Ok(opts)
+    }
+
     /// Reads `key` of `obj` as a typed array's values (`Float32Array` / `Uint32Array`, or any array-like of
     /// numbers).
     fn numbers(obj: &JsValue, key: &str) -> JsResult<Option<JsValue>> {
@@ -214,7 +227,7 @@ impl Unwrapper {
         on_progress: Option<Function>,
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
-        let opts: UnwrapOptions = from_js_or_default(options, "options")?;
+        let opts = self.unwrap_options(options)?;
         if opts.method == Method::GT {
             return Err(error_value(
                 "method gt is a file's own layout; arrays have none: pick a method that unwraps",
@@ -339,13 +352,35 @@ fn from_js_or_default<T: serde::de::DeserializeOwned + Default>(
     if v.is_null() || v.is_undefined() {
         return Ok(T::default());
     }
-    serde_wasm_bindgen::from_value(v.clone()).map_err(|e| {
+    serde_wasm_bindgen::from_value(without_undefined(v)).map_err(|e| {
         let e = e.to_string();
         error_value(&format!(
             "invalid {what}: {}",
             e.strip_prefix("Error: ").unwrap_or(&e)
         ))
     })
+}
+
+/// `v` with the keys whose value is `undefined` left out, in it and in the plain objects it holds (`{ method:
+/// undefined }` is `{}`, as JS code that spreads optional values writes it); anything else as it is.
+fn without_undefined(v: &JsValue) -> JsValue {
+    let plain = |o: &JsValue| {
+        o.is_object()
+            && !Array::is_array(o)
+            && Object::get_prototype_of(o) == Object::get_prototype_of(&Object::new())
+    };
+    if !plain(v) {
+        return v.clone();
+    }
+    let out = Object::new();
+    for entry in Object::entries(Object::unchecked_from_js_ref(v)).iter() {
+        let pair = Array::from(&entry);
+        let value = pair.get(1);
+        if !value.is_undefined() {
+            let _ = Reflect::set(&out, &pair.get(0), &without_undefined(&value));
+        }
+    }
+    out.into()
 }
 
 fn to_js<T: Serialize + ?Sized>(v: &T) -> JsResult<JsValue> {
