@@ -7,6 +7,9 @@
 import initViewer, { Viewer } from "./pkg/dreamuv_viewer.js";
 
 export class MeshView {
+  /** The animation frame a change is drawn at (0: none pending). */
+  #frame = 0;
+
   /** Resolves to a view on `canvas`; rejects with the reason when the browser can draw neither way. */
   static async create(canvas) {
     await initViewer();
@@ -28,33 +31,33 @@ export class MeshView {
   /** New geometry: `mesh` from `meshData()` (positions, indices, per-corner normals). */
   setMesh(mesh) {
     this.#guard(() => this.viewer.setMesh(mesh.positions, mesh.indices, mesh.normals));
-    this.draw();
+    this.#redraw();
   }
 
   /** Faces to highlight (a per-face 0/1 array, e.g. one UV island), or null for none. Arrays, typed or not,
    * are copied into the viewer as they are. */
   setHighlight(faces) {
     this.#guard(() => this.viewer.setHighlight(faces));
-    this.draw();
+    this.#redraw();
   }
 
   /** Nothing to show. */
   clear() {
     this.#guard(() => this.viewer.clear());
-    this.draw();
+    this.#redraw();
   }
 
   /** UVs per face corner (6 floats per face, v up), or null for an untextured grey mesh; their seams are
    * drawn while `setShowSeams(true)` (the default). */
   setUv(uv) {
     this.#guard(() => this.viewer.setUv(uv));
-    this.draw();
+    this.#redraw();
   }
 
   /** Draw the seams of the current UVs as lines on the mesh, or not. */
   setShowSeams(on) {
     this.viewer.showSeams = !!on;
-    this.draw();
+    this.#redraw();
   }
 
   /** Seam segments of the current UVs (edges whose faces do not meet in UV), drawn or not. */
@@ -62,7 +65,21 @@ export class MeshView {
     return this.viewer.seamCount;
   }
 
+  /** Draw the change at the next animation frame, so the changes of one task (a new mesh and its UVs, the
+   * UVs and the highlight) draw once, after the task, instead of once each inside it. */
+  #redraw() {
+    this.#frame ||= requestAnimationFrame(() => {
+      this.#frame = 0;
+      this.draw();
+    });
+  }
+
+  /** Draw now (what pointer and wheel events do, and a pending change with them). */
   draw() {
+    if (this.#frame) {
+      cancelAnimationFrame(this.#frame);
+      this.#frame = 0;
+    }
     const c = this.canvas;
     const dpr = window.devicePixelRatio || 1;
     const w = Math.max(1, Math.round(c.clientWidth * dpr)), h = Math.max(1, Math.round(c.clientHeight * dpr));
