@@ -174,14 +174,20 @@ impl BoundaryGraph {
         }
         let pos = |v: u32| chart.positions()[v as usize].as_dvec3();
         let q = |v: u32| uv[v as usize].as_dvec2();
-        // 3D corner-angle sums and the chart's mean normal, from the proper triangles
+        // 3D corner-angle sums (of the boundary vertices, the only ones a feature reads) and the chart's
+        // mean normal, from the proper triangles
         let nv = chart.positions().len();
+        let mut on_boundary = vec![false; nv];
+        for e in &self.edges {
+            on_boundary[e[0] as usize] = true;
+            on_boundary[e[1] as usize] = true;
+        }
         let mut angle = vec![0f64; nv];
         let mut normal_sum = DVec3::ZERO;
         let (mut area3, mut area_uv) = (0f64, 0f64);
         for t in chart.proper() {
             let p = t.map(pos);
-            for j in 0..3 {
+            for j in (0..3).filter(|&j| on_boundary[t[j] as usize]) {
                 let (a, b, c) = (p[j], p[(j + 1) % 3], p[(j + 2) % 3]);
                 let (u, w) = (b - a, c - a);
                 let ang = u.cross(w).length().atan2(u.dot(w));
