@@ -90,6 +90,11 @@ pub struct Method {
     /// Straighten the boundary runs the boundary model picks, exactly ([`crate::straighten`]), where that keeps
     /// the chart valid; implies `align`, excludes `rectify`.
     pub straighten: bool,
+    /// After `rectify` or `straighten`, give the layout back the proportions it had before them
+    /// ([`keep_proportions`]: a stretch along its axes to the aspect ratio of its bounding box before, area
+    /// kept), so straightening decides the chart's outline and not its proportions; needs one of them.
+    /// Named `+aspect` (`lscm+rectify+aspect`).
+    pub aspect: bool,
 }
 
 impl Default for Method {
@@ -104,6 +109,7 @@ const fn method(flattener: Flattener, align: bool, rectify: bool) -> Method {
         align,
         rectify,
         straighten: false,
+        aspect: false,
     }
 }
 
@@ -174,6 +180,9 @@ impl Method {
             s += "+rectify";
         } else if self.align {
             s += "+align";
+        }
+        if self.aspect {
+            s += "+aspect";
         }
         s
     }
@@ -277,10 +286,14 @@ impl Method {
         uv: &mut Vec<Vec2>,
         straighten: &StraightenOptions,
     ) {
+        let before = self.aspect.then(|| box_aspect(patch.triangles(), uv));
         if self.straighten {
             straighten_patch_or_keep(patch, uv, straighten);
         } else if self.rectify {
             rectify_patch_or_keep(patch, uv);
+        }
+        if let Some(Some(a)) = before {
+            keep_proportions(patch.triangles(), uv, a);
         }
     }
 
@@ -328,6 +341,38 @@ impl Method {
         classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
         self.shape_patch(&patch, &mut uv, straighten);
         Ok(uv)
+    }
+}
+
+/// Width over height of the bounding box of the UVs the triangles `tris` use; `None` when it is empty, flat or
+/// not finite.
+fn box_aspect(tris: &[[u32; 3]], uv: &[Vec2]) -> Option<f64> {
+    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for &v in tris.iter().flatten() {
+        let p = uv[v as usize];
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let d = (hi - lo).as_dvec2();
+    let a = d.x / d.y;
+    (d.x > 0.0 && d.y > 0.0 && a.is_finite()).then_some(a)
+}
+
+/// Stretch `uv` along its axes (`u * k`, `v / k`: the area is kept) so that the bounding box of the UVs of
+/// `tris` gets the aspect ratio `aspect` (width over height); nothing when the box is flat. A positive
+/// scaling of the axes keeps every axis-parallel run on its axis, flips no triangle and crosses no boundary,
+/// so a valid straightened layout stays valid; its conformal distortion grows by the stretch.
+pub fn keep_proportions(tris: &[[u32; 3]], uv: &mut [Vec2], aspect: f64) {
+    let Some(now) = box_aspect(tris, uv) else {
+        return;
+    };
+    let k = (aspect / now).sqrt();
+    if !(k.is_finite() && k > 0.0) || (k - 1.0).abs() < 1e-12 {
+        return;
+    }
+    let (ku, kv) = (k as f32, (1.0 / k) as f32);
+    for p in uv.iter_mut() {
+        *p = Vec2::new(p.x * ku, p.y * kv);
     }
 }
 
@@ -403,7 +448,7 @@ impl FromStr for Method {
             Error::InvalidOption {
                 name: "method",
                 reason: format!(
-                    "unknown method {s:?}; use one of {} (or flattener+align / +rectify / +straighten)",
+                    "unknown method {s:?}; use one of {} (or flattener+align / +rectify / +straighten, the last two optionally +aspect)",
                     names.join(", ")
                 ),
             }
@@ -414,23 +459,25 @@ impl FromStr for Method {
             .into_iter()
             .find(|f| f.name() == head && *f != Flattener::Source)
             .ok_or_else(unknown)?;
-        let (mut align, mut rectify, mut straighten) = (false, false, false);
+        let (mut align, mut rectify, mut straighten, mut aspect) = (false, false, false, false);
         for p in parts {
             let seen = match p {
                 "align" => &mut align,
                 "rectify" => &mut rectify,
                 "straighten" => &mut straighten,
+                "aspect" => &mut aspect,
                 _ => return Err(unknown()),
             };
             if std::mem::replace(seen, true) {
                 return Err(unknown());
             }
         }
-        if rectify && straighten {
+        if (rectify && straighten) || (aspect && !rectify && !straighten) {
             return Err(unknown());
         }
         Ok(Method {
             straighten,
+            aspect,
             ..method(flattener, align || rectify || straighten, rectify)
         })
     }
@@ -477,5 +524,121 @@ mod tests {
             Method::LSCM_RECTIFY
         );
         assert_eq!(Method::MODEL.classical_substitute(), Method::LSCM_ALIGN);
+    }
+
+    #[test]
+    fn aspect_comes_after_rectify_or_straighten_only() {
+        for name in [
+            "lscm+rectify+aspect",
+            "model+rectify+aspect",
+            "lscm+straighten+aspect",
+        ] {
+            let m: Method = name.parse().unwrap();
+            assert!(m.aspect && (m.rectify || m.straighten), "{name}");
+            assert_eq!(m.name(), name);
+            assert_eq!(
+                serde_json::from_str::<Method>(&serde_json::to_string(&m).unwrap()).unwrap(),
+                m
+            );
+        }
+        assert_eq!(
+            "MODEL+rectify+aspect"
+                .parse::<Method>()
+                .unwrap()
+                .classical_substitute()
+                .name(),
+            "lscm+rectify+aspect"
+        );
+        for bad in [
+            "lscm+aspect",
+            "lscm+align+aspect",
+            "lscm+rectify+aspect+aspect",
+        ] {
+            assert!(bad.parse::<Method>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn keeping_the_proportions_stretches_along_the_axes_and_keeps_the_area() {
+        // a 4 x 1 strip of two triangles, one diagonal, brought to 2 x 2
+        let mut uv = vec![
+            Vec2::ZERO,
+            Vec2::new(4.0, 0.0),
+            Vec2::new(4.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::splat(9.0),
+        ];
+        let tris = [[0, 1, 2], [0, 2, 3]];
+        let area = |uv: &[Vec2]| -> f32 {
+            tris.iter()
+                .map(|t| {
+                    0.5 * (uv[t[1] as usize] - uv[t[0] as usize])
+                        .perp_dot(uv[t[2] as usize] - uv[t[0] as usize])
+                })
+                .sum()
+        };
+        keep_proportions(&tris, &mut uv, 1.0);
+        assert!((box_aspect(&tris, &uv).unwrap() - 1.0).abs() < 1e-6);
+        assert!((area(&uv) - 4.0).abs() < 1e-5, "area {}", area(&uv));
+        assert!(
+            (uv[1] - Vec2::new(2.0, 0.0)).length() < 1e-6
+                && (uv[3] - Vec2::new(0.0, 2.0)).length() < 1e-6
+        );
+        // a horizontal edge stays horizontal, no triangle flips
+        assert_eq!(uv[0].y, uv[1].y);
+        assert!(area(&uv) > 0.0);
+        // a flat box, or no triangle: nothing to do
+        let mut flat = vec![Vec2::ZERO, Vec2::X, Vec2::new(2.0, 0.0)];
+        let before = flat.clone();
+        keep_proportions(&[[0, 1, 2]], &mut flat, 3.0);
+        assert_eq!(flat, before);
+        assert_eq!(box_aspect(&[], &flat), None);
+    }
+
+    #[test]
+    fn rectify_with_aspect_keeps_the_aligned_layouts_proportions_on_a_real_chart() {
+        let bytes = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/fixtures/han_bixie.glb"
+        ))
+        .unwrap();
+        let asset = crate::io::load(&bytes, &Default::default()).unwrap();
+        let layout = asset.mesh.uv_layout(0).unwrap();
+        let mut changed = 0;
+        for c in crate::charts::from_layout(&asset.mesh, &layout, crate::charts::Connectivity::Edge)
+            .iter()
+            .filter(|c| c.is_flattenable() && c.len() >= 16)
+        {
+            let plain = Method::LSCM_ALIGN.flatten_chart(c).unwrap();
+            let rect = Method::LSCM_RECTIFY.flatten_chart(c).unwrap();
+            let kept = "lscm+rectify+aspect"
+                .parse::<Method>()
+                .unwrap()
+                .flatten_chart(c)
+                .unwrap();
+            let a = |uv: &[Vec2]| box_aspect(&c.triangles, uv).unwrap();
+            assert!(
+                (a(&kept) / a(&plain) - 1.0).abs() < 1e-4,
+                "chart {}: {} vs {}",
+                c.id,
+                a(&kept),
+                a(&plain)
+            );
+            let m = crate::metrics::evaluate(&c.positions, &c.triangles, &kept, &c.triangles);
+            let r = crate::metrics::evaluate(&c.positions, &c.triangles, &rect, &c.triangles);
+            assert_eq!(m.flipped_faces, r.flipped_faces, "chart {}", c.id);
+            assert!(
+                (m.pack - r.pack).abs() < 1e-4,
+                "chart {}: pack {} vs {}",
+                c.id,
+                m.pack,
+                r.pack
+            );
+            changed += usize::from((a(&rect) / a(&plain) - 1.0).abs() > 1e-3);
+        }
+        assert!(
+            changed > 0,
+            "rectify changed no chart's proportions: the test tests nothing"
+        );
     }
 }
