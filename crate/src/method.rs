@@ -133,6 +133,13 @@ impl Method {
     /// The model's layout, then straightened as for `lscm+rectify` (kept only where that stays valid and packs
     /// better); needs weights.
     pub const MODEL_RECTIFY: Method = method(Flattener::Model, true, true);
+    /// `lscm+rectify`, then the proportions LSCM gave the chart restored ([`keep_proportions`]): the default
+    /// (the closest to the artists on the val split of the methods that pack the median chart whole,
+    /// docs/results-aspect-val.md).
+    pub const LSCM_RECTIFY_ASPECT: Method = Method {
+        aspect: true,
+        ..method(Flattener::Lscm, true, true)
+    };
     /// LSCM, aligned, then the boundary runs the boundary model picks made straight by LSCM with those runs
     /// as exact constraints ([`crate::straighten`]), kept where the result is valid.
     pub const LSCM_STRAIGHTEN: Method = Method {
@@ -141,26 +148,28 @@ impl Method {
     };
 
     /// The named methods, in table order.
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
         Method::HARMONIC,
         Method::ABF,
         Method::LSCM_RECTIFY,
+        Method::LSCM_RECTIFY_ASPECT,
         Method::LSCM_STRAIGHTEN,
         Method::MODEL,
         Method::MODEL_RECTIFY,
     ];
 
     /// The named methods that need no flow-model weights (the boundary model of `lscm+straighten` is built in).
-    pub const CLASSICAL: [Method; 7] = [
+    pub const CLASSICAL: [Method; 8] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
         Method::HARMONIC,
         Method::ABF,
         Method::LSCM_RECTIFY,
+        Method::LSCM_RECTIFY_ASPECT,
         Method::LSCM_STRAIGHTEN,
     ];
 
@@ -195,6 +204,7 @@ impl Method {
             Method::HARMONIC => "harmonic",
             Method::ABF => "abf",
             Method::LSCM_RECTIFY => "lscm+rectify",
+            Method::LSCM_RECTIFY_ASPECT => "lscm+rectify+aspect",
             Method::LSCM_STRAIGHTEN => "lscm+straighten",
             Method::MODEL => "model",
             Method::MODEL_RECTIFY => "model+rectify",
@@ -212,15 +222,14 @@ impl Method {
         self.flattener == Flattener::Source
     }
 
-    /// The method users get when they do not choose: `model+rectify` when model weights are loaded (it is
-    /// closer to the artists than every classical method on the val split, docs/results-val.md), else
-    /// `lscm+align`. The CLI (`--method auto`) and the page use it.
-    pub fn default_for(has_model: bool) -> Method {
-        if has_model {
-            Method::MODEL_RECTIFY
-        } else {
-            Method::LSCM_ALIGN
-        }
+    /// The method users get when they do not choose, with model weights loaded or not: `lscm+rectify+aspect`,
+    /// the closest to the artists on the val split of the methods that pack the median chart whole, closer
+    /// than the flow model's `model+rectify` in every chart size, with less distortion and in half the time
+    /// (docs/results-aspect-val.md; README, "Straightening that keeps the proportions"). The CLI (`--method
+    /// auto`), the JS engine (a left-out `method`) and the page use it; the library's own
+    /// `UnwrapOptions::default()` keeps `lscm+align`.
+    pub fn default_for(_has_model: bool) -> Method {
+        Method::LSCM_RECTIFY_ASPECT
     }
 
     /// The classical method of the same family, for a chart the learned flattener cannot take:

@@ -130,8 +130,8 @@ fn go_on(c: Control) -> Result<()> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct UnwrapOptions {
-    /// Flattening method. Default [`Method::LSCM_ALIGN`], which needs no weights; with weights loaded the CLI
-    /// and the page default to [`Method::default_for`]`(true)`, the learned `model+rectify`.
+    /// Flattening method. Default [`Method::LSCM_ALIGN`]; the CLI, the JS engine and the page default to
+    /// [`Method::default_for`], `lscm+rectify+aspect`.
     pub method: Method,
     /// The UV set whose seams define the charts when the mesh has one. Default 0.
     pub uv_set: usize,

@@ -208,13 +208,14 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   const rows = await metricsTable(page);
   // the classical methods, then the shipped model (./build.sh wasm puts its weights beside the wasm)
-  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+straighten", "model", "model+rectify"]);
+  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+rectify+aspect", "lscm+straighten", "model", "model+rectify"]);
   for (const r of rows) {
     assert.equal(r.cells.length, 8, `${r.method}: ${r.cells}`);
     for (const cell of r.cells.slice(0, 7)) assert.ok(Number.isFinite(Number(cell)), `${r.method}: "${cell}" in ${r.cells}`);
   }
-  // with the weights loaded, the default is the learned method
-  assert.equal(rows.find((r) => r.chosen)?.method, "model+rectify");
+  // the default, with the weights loaded or not (chosen on val over the learned model+rectify)
+  assert.equal(rows.find((r) => r.chosen)?.method, "lscm+rectify+aspect");
+  assert.equal(await page.locator("#sample-again").isDisabled(), true, "a classical method has nothing to resample");
 
   const layout = await coverage(page, "#layout");
   assert.ok(layout.w >= 256 && layout.fraction > 0.05 && layout.colours > 10, `new layout looks blank: ${JSON.stringify(layout)}`);
@@ -228,7 +229,7 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   await page.screenshot({ path: path.join(outDir, "helmet.png"), fullPage: true });
 
   const [glbDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
-  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.model_rectify\.glb$/);
+  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.lscm_rectify_aspect\.glb$/);
   const glbPath = path.join(outDir, glbDownload.suggestedFilename());
   await glbDownload.saveAs(glbPath);
   const report = await validator.validateBytes(new Uint8Array(readFileSync(glbPath)), { maxIssues: 0 });
@@ -259,6 +260,9 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   // the model is generative: "Sample again" draws another layout (next seed), and the candidate strip offers
   // several to pick from; picking one makes it the result
+  await page.selectOption("#method", "model+rectify");
+  await waitDone(page);
+  assert.equal((await metricsTable(page)).find((r) => r.chosen)?.method, "model+rectify");
   const pixels = () => layoutPixels(page);
   const first = await pixels();
   await page.click("#sample-again");
@@ -770,7 +774,7 @@ test("Draco- and meshopt-compressed GLBs are decoded on the page, unwrapped and 
   assert.match(await waitDone(page, "axe_draco.gltf"), /^axe_draco\.gltf: done in/, await page.locator("#error").textContent());
   assert.match(await page.locator("#charts").textContent(), /charts?, 104 triangles/);
   const [gltfDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
-  assert.equal(gltfDownload.suggestedFilename(), "axe_draco.model_rectify.glb");
+  assert.equal(gltfDownload.suggestedFilename(), "axe_draco.lscm_rectify_aspect.glb");
   const gltfSaved = path.join(outDir, gltfDownload.suggestedFilename());
   await gltfDownload.saveAs(gltfSaved);
   const fromGltf = await io.readBinary(new Uint8Array(readFileSync(gltfSaved)));

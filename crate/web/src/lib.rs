@@ -20,7 +20,7 @@
 //! | `u.renderLayout(files \| null, options?)` (render) | PNG bytes of a layout: the file's own UVs, or the last unwrap for `null` |
 //! | `u.renderLayoutRgba(files \| null, options?)` (render) | the same as `{ width, height, data: Uint8ClampedArray }` |
 //! | `u.meshData(files)` (gltf) | triangles for a 3D view: positions, indices, per-corner normals and UVs |
-//! | `u.defaultOptions()`, `u.methods()` | this unwrapper's defaults (`model+rectify` with weights) and method names |
+//! | `u.defaultOptions()`, `u.methods()` | this unwrapper's defaults (method `lscm+rectify+aspect`) and method names |
 //! | `defaultOptions()`, `defaultRenderOptions()` (render), `methods()` | `UnwrapOptions::default()`, `RenderOptions::default()`, the classical method names |
 //! | `metrics(bytes)` (gltf), `version()` | the file's own UV metrics in one call; the crate version |
 //!
@@ -158,7 +158,7 @@ impl Unwrapper {
     }
 
     /// The defaults for this unwrapper: `defaultOptions()` with the method users get when they do not
-    /// choose (`model+rectify` with weights, else `lscm+align`; the CLI's `--method auto`).
+    /// choose ([`Method::default_for`], `lscm+rectify+aspect`; the CLI's `--method auto`).
     #[wasm_bindgen(js_name = defaultOptions)]
     pub fn default_options(&self) -> JsResult<JsValue> {
         page_options(UnwrapOptions {
@@ -186,8 +186,7 @@ impl Unwrapper {
 
 impl Unwrapper {
     /// `options` as [`UnwrapOptions`] (any field may be left out), a left-out `method` (absent or
-    /// `undefined`) being this unwrapper's default, as `u.defaultOptions()` shows it ([`Method::default_for`]:
-    /// `model+rectify` with weights).
+    /// `undefined`) being this unwrapper's default, as `u.defaultOptions()` shows it ([`Method::default_for`]).
     fn unwrap_options(&self, options: &JsValue) -> JsResult<UnwrapOptions> {
         let mut opts: UnwrapOptions = from_js_or_default(options, "options")?;
         let chosen = options.is_object()

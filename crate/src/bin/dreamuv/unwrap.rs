@@ -33,8 +33,8 @@ pub struct UnwrapArgs {
     /// Output .glb.
     #[arg(short, long)]
     output: PathBuf,
-    /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, model, model+rectify, or auto
-    /// (model+rectify when the --weights file exists, else lscm+align).
+    /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, lscm+rectify+aspect, lscm+straighten,
+    /// model, model+rectify (any of the last two kinds +aspect), or auto (lscm+rectify+aspect, the default).
     #[arg(long, default_value = "auto")]
     method: String,
     /// Where the new UVs go.
@@ -86,18 +86,12 @@ pub struct UnwrapArgs {
 }
 
 impl UnwrapArgs {
-    /// The method `--method` names (`auto`: the learned one when its weights are there).
+    /// The method `--method` names (`auto`: [`Method::default_for`]).
     fn method(&self) -> Result<Method> {
         if !self.method.eq_ignore_ascii_case("auto") {
             return self.method.parse();
         }
         let m = Method::default_for(self.model.weights.is_file());
-        if !m.is_learned() {
-            eprintln!(
-                "note: no weights at {}; using {m} (pass --weights, or train with `dreamuv train`)",
-                self.model.weights.display()
-            );
-        }
         Ok(m)
     }
 
