@@ -353,14 +353,13 @@ impl Method {
     }
 }
 
-/// Width over height of the bounding box of the UVs the triangles `tris` use; `None` when it is empty, flat or
-/// not finite.
+/// Width over height of the bounding box of the UVs the triangles `tris` use (indices past `uv` are
+/// skipped); `None` when it is empty, flat or not finite.
 fn box_aspect(tris: &[[u32; 3]], uv: &[Vec2]) -> Option<f64> {
     let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-    for &v in tris.iter().flatten() {
-        let p = uv[v as usize];
-        lo = lo.min(p);
-        hi = hi.max(p);
+    for p in tris.iter().flatten().filter_map(|&v| uv.get(v as usize)) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
     }
     let d = (hi - lo).as_dvec2();
     let a = d.x / d.y;
@@ -602,6 +601,9 @@ mod tests {
         keep_proportions(&[[0, 1, 2]], &mut flat, 3.0);
         assert_eq!(flat, before);
         assert_eq!(box_aspect(&[], &flat), None);
+        // indices past the UVs are skipped, not a panic
+        assert_eq!(box_aspect(&[[0, 1, 7]], &flat), None);
+        keep_proportions(&[[0, 1, 9]], &mut flat, 2.0);
     }
 
     #[test]
