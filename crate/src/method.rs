@@ -228,9 +228,7 @@ impl Method {
     /// (docs/results-aspect-val.md; README, "Straightening that keeps the proportions"). The CLI (`--method
     /// auto`), the JS engine (a left-out `method`) and the page use it; the library's own
     /// `UnwrapOptions::default()` keeps `lscm+align`.
-    pub fn default_for(_has_model: bool) -> Method {
-        Method::LSCM_RECTIFY_ASPECT
-    }
+    pub const RECOMMENDED: Method = Method::LSCM_RECTIFY_ASPECT;
 
     /// The classical method of the same family, for a chart the learned flattener cannot take:
     /// `lscm` with this method's align and rectify steps.
@@ -261,7 +259,7 @@ impl Method {
         straighten: &StraightenOptions,
     ) {
         self.align_stage(uv);
-        self.straighten_patch(patch, uv, straighten);
+        self.boundary_stage(patch, uv, straighten, true);
     }
 
     /// The alignment stage of [`Method::shape`]: every method that aligns, rectifies or straightens.
@@ -285,21 +283,23 @@ impl Method {
         straighten: &StraightenOptions,
     ) {
         let Ok(patch) = chart.surface() else { return };
-        self.straighten_patch(&patch, uv, straighten);
+        self.boundary_stage(&patch, uv, straighten, true);
     }
 
-    /// The boundary stage on the chart's surface `patch` (made once by the caller).
-    pub(crate) fn straighten_patch(
+    /// The boundary stage on the chart's surface `patch` (made once by the caller); `aligned` when `uv` is
+    /// [aligned](classic::align_to_axes) already (rectify then skips its own rotation).
+    pub(crate) fn boundary_stage(
         self,
         patch: &Patch,
         uv: &mut Vec<Vec2>,
         straighten: &StraightenOptions,
+        aligned: bool,
     ) {
         let before = self.aspect.then(|| box_aspect(patch.triangles(), uv));
         if self.straighten {
             straighten_patch_or_keep(patch, uv, straighten);
         } else if self.rectify {
-            rectify_patch_or_keep(patch, uv);
+            rectify_patch_or_keep(patch, uv, !aligned);
         }
         if let Some(Some(a)) = before {
             keep_proportions(patch.triangles(), uv, a);
@@ -388,11 +388,12 @@ pub fn keep_proportions(tris: &[[u32; 3]], uv: &mut [Vec2], aspect: f64) {
 /// is the rectifying methods' fallback by design.
 pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
     let Ok(patch) = chart.surface() else { return };
-    rectify_patch_or_keep(&patch, uv);
+    rectify_patch_or_keep(&patch, uv, true);
 }
 
-fn rectify_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>) {
-    if let Ok(r) = rectify::rectify(patch, uv, &RectifyOptions::default()) {
+/// [`rectify_or_keep`] on the chart's surface; `rotate` as in [`rectify::rectify_from`].
+fn rectify_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>, rotate: bool) {
+    if let Ok(r) = rectify::rectify_from(patch, uv, &RectifyOptions::default(), rotate) {
         if r.applied {
             *uv = r.uv;
         }

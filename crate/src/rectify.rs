@@ -22,7 +22,9 @@
 //! 6. **Accept** only if the result is [valid](crate::post::Validity::is_valid) (no flipped triangle, boundary
 //!    loops simple and disjoint: exact tests), has no more zero-area triangles than the input (unless
 //!    [`RectifyOptions::allow_degenerate`]), and its pack (UV area over bounding-box area) beats the input's.
-//!    Otherwise the input comes back unchanged with the reason.
+//!    Otherwise the input comes back unchanged with the reason. The pack is bounded before step 5 (a valid
+//!    result lies inside its outer loop: at most the loop's area over the loop's box), so a chart that cannot
+//!    gain is turned down without the solve.
 //!
 //! An accepted result is scaled back to the chart's 3D area.
 //!
@@ -127,6 +129,29 @@ fn chart_pack(uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
     }
 }
 
+/// Pack of a closed polygon: |its area| over the area of its bounding box (0 when the box is flat).
+fn polygon_pack(pts: &[DVec2]) -> f64 {
+    let m = pts.len();
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    let mut a = 0.0f64;
+    for i in 0..m {
+        lo = lo.min(pts[i]);
+        hi = hi.max(pts[i]);
+        a += pts[i].perp_dot(pts[(i + 1) % m]);
+    }
+    let d = hi - lo;
+    if d.x > 0.0 && d.y > 0.0 && d.is_finite() {
+        0.5 * a.abs() / (d.x * d.y)
+    } else {
+        0.0
+    }
+}
+
+/// The rejection for a pack `got` that does not beat the input's `input`.
+fn no_gain(got: f64, input: f64) -> String {
+    format!("pack {got:.4} does not beat the input's {input:.4}")
+}
+
 /// Rectify one chart's UVs (see the module docs for the steps and the acceptance rule).
 ///
 /// `chart` is the chart (a [`Patch::surface`] is enough), `uv` its UVs at 3D scale, one per vertex. Errors:
@@ -135,6 +160,17 @@ fn chart_pack(uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
 /// corner, nothing to snap, no closure, a folded or self-intersecting result, no gain) is a rejection: `Ok`
 /// with `applied: false`.
 pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<RectifyOutcome> {
+    rectify_from(chart, uv, opts, true)
+}
+
+/// [`rectify`], with step 1 (the rotation to the minimum-area box) only when `rotate`: a caller whose `uv` is
+/// [aligned](crate::classic::align_to_axes) already skips a second search for the box.
+pub(crate) fn rectify_from(
+    chart: &Patch,
+    uv: &[Vec2],
+    opts: &RectifyOptions,
+    rotate: bool,
+) -> Result<RectifyOutcome> {
     let bad = |name: &'static str, reason: &str| {
         Err(Error::InvalidOption {
             name,
@@ -162,7 +198,9 @@ pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<Rect
 
     // 1. Rotate to the minimum-area box.
     let mut rot = uv.to_vec();
-    classic::align_to_axes(&mut rot);
+    if rotate {
+        classic::align_to_axes(&mut rot);
+    }
     let at = |v: u32| rot[v as usize].as_dvec2();
 
     // 2. Outer loop and corners.
@@ -331,13 +369,22 @@ pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<Rect
         }
     }
 
+    // Before the re-fill, the gain it could give: a valid result lies inside its outer loop, so its pack is at
+    // most the loop's area over the loop's box. A bound clearly below the input's pack rejects without the
+    // solve (near a tie the exact test of step 6 decides).
+    let p_in = chart_pack(uv, good);
+    let bound = polygon_pack(&newpos);
+    if bound * (1.0 + 1e-6) < p_in {
+        return reject(no_gain(bound, p_in));
+    }
+
     // 5. Re-fill the interior.
     let fixed: Vec<(u32, Vec2)> = outer
         .iter()
         .enumerate()
         .map(|(i, &v)| (v, newpos[i].as_vec2()))
         .collect();
-    let before = post::check_with_loops(uv, good, loops);
+    let degenerate_before = post::degenerate_count(uv, good);
     let mut last = None;
     for w in [HarmonicWeights::Auto, HarmonicWeights::MeanValue] {
         let h = match classic::harmonic_for(chart.id(), positions, good, &fixed, w) {
@@ -368,17 +415,15 @@ pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<Rect
             v.flipped
         ));
     }
-    if !opts.allow_degenerate && v.degenerate > before.degenerate {
+    if !opts.allow_degenerate && v.degenerate > degenerate_before {
         return reject(format!(
             "{} triangles lose their area",
-            v.degenerate - before.degenerate
+            v.degenerate - degenerate_before
         ));
     }
-    let (p_in, p_out) = (chart_pack(uv, good), chart_pack(&out, good));
+    let p_out = chart_pack(&out, good);
     if !(p_out > p_in * (1.0 + 1e-9)) {
-        return reject(format!(
-            "pack {p_out:.4} does not beat the input's {p_in:.4}"
-        ));
+        return reject(no_gain(p_out, p_in));
     }
     classic::scale_to_area(&mut out, positions, good);
     Ok(RectifyOutcome {
@@ -538,20 +583,29 @@ mod tests {
 
     #[test]
     fn a_spike_that_would_fold_onto_itself_is_rejected() {
-        // A 6x4 block with a thin spike on its right side: its two edges snap onto one horizontal line.
+        // A 20x4 block with a low roof (its top side, through (10, 6), snaps flat: a gain in pack) and a thin
+        // spike on its right side, whose two edges snap onto one horizontal line.
         let p: Vec<Vec3> = [
             (0.0, 0.0),
-            (6.0, 0.0),
-            (6.0, 1.0),
-            (10.0, 2.0),
-            (6.0, 3.0),
-            (6.0, 4.0),
+            (20.0, 0.0),
+            (20.0, 1.0),
+            (24.0, 2.0),
+            (20.0, 3.0),
+            (20.0, 4.0),
+            (10.0, 6.0),
             (0.0, 4.0),
         ]
         .iter()
         .map(|&(x, y)| Vec3::new(x, y, 0.0))
         .collect();
-        let t = [[0, 1, 2], [0, 2, 4], [0, 4, 5], [0, 5, 6], [2, 3, 4]];
+        let t = [
+            [0, 1, 2],
+            [0, 2, 4],
+            [0, 4, 5],
+            [0, 5, 6],
+            [0, 6, 7],
+            [2, 3, 4],
+        ];
         let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
         let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
         assert!(!out.applied);

@@ -131,7 +131,7 @@ fn go_on(c: Control) -> Result<()> {
 #[serde(default)]
 pub struct UnwrapOptions {
     /// Flattening method. Default [`Method::LSCM_ALIGN`]; the CLI, the JS engine and the page default to
-    /// [`Method::default_for`], `lscm+rectify+aspect`.
+    /// [`Method::RECOMMENDED`], `lscm+rectify+aspect`.
     pub method: Method,
     /// The UV set whose seams define the charts when the mesh has one. Default 0.
     pub uv_set: usize,
@@ -284,7 +284,7 @@ pub fn flatten_charts_model(
             let patch = c.surface();
             match (&patch, g.runs.is_empty()) {
                 (Ok(p), true) => method.shape_patch(p, &mut uv, straighten),
-                (Ok(p), false) => method.straighten_patch(p, &mut uv, straighten),
+                (Ok(p), false) => method.boundary_stage(p, &mut uv, straighten, false),
                 (Err(_), true) => method.align_stage(&mut uv),
                 (Err(_), false) => {}
             }

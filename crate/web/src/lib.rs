@@ -158,11 +158,11 @@ impl Unwrapper {
     }
 
     /// The defaults for this unwrapper: `defaultOptions()` with the method users get when they do not
-    /// choose ([`Method::default_for`], `lscm+rectify+aspect`; the CLI's `--method auto`).
+    /// choose ([`Method::RECOMMENDED`], `lscm+rectify+aspect`; the CLI's `--method auto`).
     #[wasm_bindgen(js_name = defaultOptions)]
     pub fn default_options(&self) -> JsResult<JsValue> {
         page_options(UnwrapOptions {
-            method: Method::default_for(self.model.is_some()),
+            method: Method::RECOMMENDED,
             ..Default::default()
         })
     }
@@ -186,13 +186,13 @@ impl Unwrapper {
 
 impl Unwrapper {
     /// `options` as [`UnwrapOptions`] (any field may be left out), a left-out `method` (absent or
-    /// `undefined`) being this unwrapper's default, as `u.defaultOptions()` shows it ([`Method::default_for`]).
+    /// `undefined`) being this unwrapper's default, as `u.defaultOptions()` shows it ([`Method::RECOMMENDED`]).
     fn unwrap_options(&self, options: &JsValue) -> JsResult<UnwrapOptions> {
         let mut opts: UnwrapOptions = from_js_or_default(options, "options")?;
         let chosen = options.is_object()
             && Reflect::get(options, &JsValue::from_str("method")).is_ok_and(|m| !m.is_undefined());
         if !chosen {
-            opts.method = Method::default_for(self.model.is_some());
+            opts.method = Method::RECOMMENDED;
         }
         Ok(opts)
     }

@@ -86,13 +86,12 @@ pub struct UnwrapArgs {
 }
 
 impl UnwrapArgs {
-    /// The method `--method` names (`auto`: [`Method::default_for`]).
+    /// The method `--method` names (`auto`: [`Method::RECOMMENDED`]).
     fn method(&self) -> Result<Method> {
         if !self.method.eq_ignore_ascii_case("auto") {
             return self.method.parse();
         }
-        let m = Method::default_for(self.model.weights.is_file());
-        Ok(m)
+        Ok(Method::RECOMMENDED)
     }
 
     /// Unwrap the input, write the GLB (and PNG), and report the layout's metrics on standard error.
