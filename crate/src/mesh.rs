@@ -225,10 +225,19 @@ impl UvLayout {
 
     /// Axis-aligned bounding box `(min, max)` of the UV vertices that faces use; `None` without faces.
     pub fn bounds(&self) -> Option<(Vec2, Vec2)> {
-        let mut it = self.faces.iter().flatten().map(|&i| self.uv[i as usize]);
-        let first = it.next()?;
-        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
+        uv_bounds(&self.faces, &self.uv)
     }
+}
+
+/// Axis-aligned bounding box `(min, max)` of the UVs that the triangles `tris` use (indices past `uv` are
+/// skipped); `None` when they use none.
+pub fn uv_bounds(tris: &[[u32; 3]], uv: &[Vec2]) -> Option<(Vec2, Vec2)> {
+    let mut it = tris
+        .iter()
+        .flatten()
+        .filter_map(|&i| uv.get(i as usize).copied());
+    let first = it.next()?;
+    Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
 }
 
 /// Merge bit-identical positions (after turning -0.0 into 0.0). Returns `(id per input, unique positions)`.

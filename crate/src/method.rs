@@ -356,11 +356,7 @@ impl Method {
 /// Width over height of the bounding box of the UVs the triangles `tris` use (indices past `uv` are
 /// skipped); `None` when it is empty, flat or not finite.
 fn box_aspect(tris: &[[u32; 3]], uv: &[Vec2]) -> Option<f64> {
-    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-    for p in tris.iter().flatten().filter_map(|&v| uv.get(v as usize)) {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
+    let (lo, hi) = crate::mesh::uv_bounds(tris, uv)?;
     let d = (hi - lo).as_dvec2();
     let a = d.x / d.y;
     (d.x > 0.0 && d.y > 0.0 && a.is_finite()).then_some(a)

@@ -23,67 +23,97 @@ use glam::{DVec2, Vec2};
 /// assert!(r < 1e-6);
 /// ```
 pub fn artist_rmse(method_uv: &[Vec2], artist_uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
-    let n = method_uv.len().min(artist_uv.len());
-    let mut used = vec![false; n];
-    let mut good: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
-    for t in tris {
-        if t.iter().all(|&i| {
-            (i as usize) < n
-                && method_uv[i as usize].is_finite()
-                && artist_uv[i as usize].is_finite()
-        }) {
-            good.push(*t);
-            for &i in t {
-                used[i as usize] = true;
+    Reference::new(method_uv, artist_uv, tris).map_or(f64::NAN, |r| r.distance(method_uv))
+}
+
+/// The artist's side of [`artist_rmse`], normalised once: the usable triangles and vertices (chosen with the
+/// method's layout as it was given) and the artist's centred unit-area layout with its signed area.
+struct Reference {
+    good: Vec<[u32; 3]>,
+    verts: Vec<usize>,
+    artist: Vec<DVec2>,
+    signed: f64,
+}
+
+impl Reference {
+    /// `None` where [`artist_rmse`] is NaN whatever the method's layout: no usable triangle, or the artist's
+    /// layout has zero area.
+    fn new(method_uv: &[Vec2], artist_uv: &[Vec2], tris: &[[u32; 3]]) -> Option<Reference> {
+        let n = method_uv.len().min(artist_uv.len());
+        let mut used = vec![false; n];
+        let mut good: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
+        for t in tris {
+            if t.iter().all(|&i| {
+                (i as usize) < n
+                    && method_uv[i as usize].is_finite()
+                    && artist_uv[i as usize].is_finite()
+            }) {
+                good.push(*t);
+                for &i in t {
+                    used[i as usize] = true;
+                }
             }
         }
-    }
-    let verts: Vec<usize> = (0..n).filter(|&i| used[i]).collect();
-    if verts.is_empty() {
-        return f64::NAN;
-    }
-    // Centred, unit-area copies; returns (points, signed total area) or None for zero area.
-    let normalise = |uv: &[Vec2]| -> Option<(Vec<DVec2>, f64)> {
-        let mean = verts.iter().map(|&i| uv[i].as_dvec2()).sum::<DVec2>() / verts.len() as f64;
-        let (mut abs, mut signed) = (0.0, 0.0);
-        for t in &good {
-            let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
-            let s = 0.5 * (b - a).perp_dot(c - a);
-            abs += s.abs();
-            signed += s;
-        }
-        if !(abs > 0.0 && abs.is_finite()) {
+        let verts: Vec<usize> = (0..n).filter(|&i| used[i]).collect();
+        if verts.is_empty() {
             return None;
         }
-        let k = 1.0 / abs.sqrt();
-        Some((
-            verts
-                .iter()
-                .map(|&i| (uv[i].as_dvec2() - mean) * k)
-                .collect(),
+        let (artist, signed) = normalise(artist_uv, &verts, &good)?;
+        Some(Reference {
+            good,
+            verts,
+            artist,
             signed,
-        ))
-    };
-    let (Some((mut m, sm)), Some((a, sa))) = (normalise(method_uv), normalise(artist_uv)) else {
-        return f64::NAN;
-    };
-    if (sm < 0.0) != (sa < 0.0) {
-        for p in &mut m {
-            p.x = -p.x;
+        })
+    }
+
+    /// The distance of `method_uv` (the layout the reference was made with, or one stretched from it).
+    fn distance(&self, method_uv: &[Vec2]) -> f64 {
+        let Some((mut m, sm)) = normalise(method_uv, &self.verts, &self.good) else {
+            return f64::NAN;
+        };
+        if (sm < 0.0) != (self.signed < 0.0) {
+            for p in &mut m {
+                p.x = -p.x;
+            }
         }
+        let (mut dot, mut cross) = (0.0, 0.0);
+        for (p, q) in m.iter().zip(&self.artist) {
+            dot += p.dot(*q);
+            cross += p.perp_dot(*q);
+        }
+        let rot = DVec2::from_angle(cross.atan2(dot));
+        let ss: f64 = m
+            .iter()
+            .zip(&self.artist)
+            .map(|(p, q)| (rot.rotate(*p) - *q).length_squared())
+            .sum();
+        (ss / m.len() as f64).sqrt()
     }
-    let (mut dot, mut cross) = (0.0, 0.0);
-    for (p, q) in m.iter().zip(&a) {
-        dot += p.dot(*q);
-        cross += p.perp_dot(*q);
+}
+
+/// The vertices `verts` of `uv` centred on their mean and scaled to unit area over the triangles `good`, and
+/// the signed total area before scaling; `None` for zero (or non-finite) area.
+fn normalise(uv: &[Vec2], verts: &[usize], good: &[[u32; 3]]) -> Option<(Vec<DVec2>, f64)> {
+    let mean = verts.iter().map(|&i| uv[i].as_dvec2()).sum::<DVec2>() / verts.len() as f64;
+    let (mut abs, mut signed) = (0.0, 0.0);
+    for t in good {
+        let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
+        let s = 0.5 * (b - a).perp_dot(c - a);
+        abs += s.abs();
+        signed += s;
     }
-    let rot = DVec2::from_angle(cross.atan2(dot));
-    let ss: f64 = m
-        .iter()
-        .zip(&a)
-        .map(|(p, q)| (rot.rotate(*p) - *q).length_squared())
-        .sum();
-    (ss / m.len() as f64).sqrt()
+    if !(abs > 0.0 && abs.is_finite()) {
+        return None;
+    }
+    let k = 1.0 / abs.sqrt();
+    Some((
+        verts
+            .iter()
+            .map(|&i| (uv[i].as_dvec2() - mean) * k)
+            .collect(),
+        signed,
+    ))
 }
 
 /// Largest stretch [`artist_rmse_stretched`] tries, as `ln` of the factor along one axis (the other gets its
@@ -116,13 +146,17 @@ pub fn artist_rmse_stretched(
     artist_uv: &[Vec2],
     tris: &[[u32; 3]],
 ) -> (f64, f64) {
+    // the artist's side once; every stretch of a finite layout is finite, so the usable triangles stay the same
+    let Some(reference) = Reference::new(method_uv, artist_uv, tris) else {
+        return (f64::NAN, 0.0);
+    };
     let mut buf = method_uv.to_vec();
     let mut at = |s: f64| {
         let (x, y) = (s.exp() as f32, (-s).exp() as f32);
         for (b, p) in buf.iter_mut().zip(method_uv) {
             *b = Vec2::new(p.x * x, p.y * y);
         }
-        artist_rmse(&buf, artist_uv, tris)
+        reference.distance(&buf)
     };
     let none = at(0.0);
     if !none.is_finite() {

@@ -19,8 +19,16 @@
 
 use glam::{DVec2, Vec2};
 
-/// The grid's side in cells at most (a texel of `resolution` up to this size, coarser above).
-const MAX_CELLS: usize = 1024;
+/// The grid's side in cells at most (a texel of `resolution` up to this size, coarser above), raised towards
+/// [`MAX_CELLS_WHOLE`] where that makes the padding a whole number of cells. At the default padding (4 texels
+/// at 1024) three cells of 768 are exactly the padding, and 768 cells pack the val split as tightly as 1024
+/// in three fifths of the time; a side whose padding is not a whole number of cells wastes the rest (832 and
+/// 896 cells pack less than both, and 768 at a padding of 1 texel less than 1024; `dreamuv bench --pack
+/// ../shared/datasets/oad --split val --every 4 --padding P`).
+const MAX_CELLS: usize = 768;
+
+/// The grid's side in cells at most when the padding is not a whole number of cells at [`MAX_CELLS`].
+const MAX_CELLS_WHOLE: usize = 1024;
 
 /// The grid's side grows with the square root of the islands' count (few islands are large in cells even
 /// on a coarser grid): this many cells per square root of the count, and at least [`MIN_CELLS`].
@@ -723,9 +731,16 @@ pub(super) fn place(
     if area >= RECTANGLES * boxes {
         return None;
     }
+    let res = resolution.max(16) as f64;
+    let cap = match (pad as f64 * MAX_CELLS as f64 / res - 1e-9).ceil() {
+        whole if pad > 0.0 && whole >= 1.0 => {
+            (whole * res / pad as f64).min(MAX_CELLS_WHOLE as f64)
+        }
+        _ => MAX_CELLS as f64,
+    };
     let side = (CELLS_PER_ISLAND * (order.len() as f64).sqrt())
         .max(MIN_CELLS as f64)
-        .min(resolution.clamp(16, MAX_CELLS as u32) as f64) as i32;
+        .min(cap.min(resolution.clamp(16, MAX_CELLS_WHOLE as u32) as f64)) as i32;
     let cell = extent as f64 / side as f64;
     let pad_cells =
         (pad.max(0.0) as f64 * side as f64 / resolution.max(16) as f64 - 1e-9).ceil() as i32;
