@@ -22,7 +22,7 @@ use glam::{DVec2, Vec2};
 /// The grid's side in cells at most (a texel of `resolution` up to this size, coarser above), raised towards
 /// [`MAX_CELLS_WHOLE`] where that makes the padding a whole number of cells. At the default padding (4 texels
 /// at 1024) three cells of 768 are exactly the padding, and 768 cells pack the val split as tightly as 1024
-/// in three fifths of the time; a side whose padding is not a whole number of cells wastes the rest (832 and
+/// in 0.7x the time; a side whose padding is not a whole number of cells wastes the rest (832 and
 /// 896 cells pack less than both, and 768 at a padding of 1 texel less than 1024; `dreamuv bench --pack
 /// ../shared/datasets/oad --split val --every 4 --padding P`).
 const MAX_CELLS: usize = 768;
