@@ -615,6 +615,55 @@ mod tests {
     }
 
     #[test]
+    fn a_chart_that_cannot_gain_is_turned_down_before_its_solve() {
+        // A 6x4 block with a thin spike on its right side: snapped, the spike folds onto one line and the new
+        // outer loop (about the block in a box as wide as the spike's) cannot beat the input's pack (28 of 40).
+        let p: Vec<Vec3> = [
+            (0.0, 0.0),
+            (6.0, 0.0),
+            (6.0, 1.0),
+            (10.0, 2.0),
+            (6.0, 3.0),
+            (6.0, 4.0),
+            (0.0, 4.0),
+        ]
+        .iter()
+        .map(|&(x, y)| Vec3::new(x, y, 0.0))
+        .collect();
+        let t = [[0, 1, 2], [0, 2, 4], [0, 4, 5], [0, 5, 6], [2, 3, 4]];
+        let uv: Vec<Vec2> = p.iter().map(|q| q.truncate()).collect();
+        let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
+        assert!(!out.applied);
+        assert_eq!(out.uv, uv);
+        // after a solve the crossing would be the reason (it is tested first): this one comes from the bound
+        let reason = out.reason.unwrap();
+        assert!(
+            reason.starts_with("pack 0.5") && reason.ends_with("the input's 0.7000"),
+            "{reason}"
+        );
+    }
+
+    #[test]
+    fn the_outer_loop_bounds_the_pack_of_a_valid_result() {
+        for (nx, ny, keep) in [(8, 4, None), (6, 6, Some(3))] {
+            let (p, t) = cells(nx, ny, |i, j| keep.is_none_or(|k| i < k || j < k));
+            let uv = noisy_uv(&p, &t, 0.06, 0.3);
+            let out = rectify(&chart(&p, &t), &uv, &RectifyOptions::default()).unwrap();
+            assert!(out.applied, "{:?}", out.reason);
+            let outer = &boundary_loops(&t, p.len()).unwrap()[0];
+            let pts: Vec<DVec2> = outer
+                .iter()
+                .map(|&v| out.uv[v as usize].as_dvec2())
+                .collect();
+            let (bound, pack) = (polygon_pack(&pts), chart_pack(&out.uv, &t));
+            assert!(
+                pack > 0.7 && pack <= bound * (1.0 + 1e-6),
+                "{pack} vs {bound}"
+            );
+        }
+    }
+
+    #[test]
     fn shapes_without_corners_or_gain_are_left_alone() {
         // A regular 16-gon fan: no corner sharper than 30 degrees.
         let mut p = vec![Vec3::ZERO];
