@@ -1,7 +1,8 @@
 // Wasm benchmark (one thread, simd128): per file, metrics() of the file's own UVs, then a whole unwrap with
 // LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps (on every chart), from
-// which the cost of one sampling step per 1k vertices follows; then new seams beside xatlas (watlas through glTF-Transform,
-// tests/node's npm deps) in the same process; then the sizes of the wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
+// which the cost of one sampling step per 1k vertices follows; the time to draw the page's layout image of the
+// default unwrap; then new seams beside xatlas (watlas through glTF-Transform, tests/node's npm deps) in the same
+// process; then the sizes of the wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
 // and tests/fixtures/bench/*.glb (or the .glb files given as arguments, or `--data DATASET --split S --every N`
 // for every Nth file of a dataset split), with the pooled time per 10k triangles at the end. Run by
 // `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]`.
@@ -60,7 +61,33 @@ if (files.length === 0) {
   }
   console.table(rows);
   await unwrapBench();
+  await drawBench();
   await xatlasBench();
+}
+
+/**
+ * The layout image as the page draws it (768 pixels, islands and seams) of each file's unwrap with the default
+ * method: the first draw after an unwrap (a drawn layout is kept with its result), best of runs.
+ */
+async function drawBench() {
+  const u = new dreamuv.Unwrapper(shippedWeights() ?? undefined);
+  const rows = [];
+  for (const file of files) {
+    const bytes = readFileSync(file);
+    const name = path.relative(root, file);
+    try {
+      u.unwrap(bytes, {});
+    } catch (e) {
+      rows.push({ file: name, result: `error: ${e.message}` });
+      continue;
+    }
+    const [ms] = await timeInTurn([
+      { prepare: () => u.unwrap(bytes, {}), run: () => u.renderLayoutRgba(null, { size: 768 }) },
+    ]);
+    rows.push({ file: name, faces: u.meshData(bytes).faces, "draw ms (768 px)": ms.toFixed(1) });
+  }
+  console.log("The layout image as the page draws it (768 px), first draw after an unwrap, best of runs:");
+  console.table(rows);
 }
 
 async function unwrapBench() {
