@@ -111,17 +111,14 @@ impl Chain {
 
 /// Pack of one chart: total |UV area| over the area of the bounding box of the used UVs.
 fn chart_pack(uv: &[Vec2], tris: &[[u32; 3]]) -> f64 {
-    let mut lo = DVec2::splat(f64::INFINITY);
-    let mut hi = DVec2::splat(f64::NEG_INFINITY);
-    for &v in tris.iter().flatten() {
-        lo = lo.min(uv[v as usize].as_dvec2());
-        hi = hi.max(uv[v as usize].as_dvec2());
-    }
+    let Some((lo, hi)) = crate::mesh::uv_bounds(tris, uv) else {
+        return 0.0;
+    };
     let a: f64 = tris
         .iter()
         .map(|t| crate::signed_area_2d(uv, t).abs())
         .sum();
-    let d = hi - lo;
+    let d = hi.as_dvec2() - lo.as_dvec2();
     if d.x > 0.0 && d.y > 0.0 && d.is_finite() {
         a / (d.x * d.y)
     } else {

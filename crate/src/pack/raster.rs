@@ -731,19 +731,18 @@ pub(super) fn place(
     if area >= RECTANGLES * boxes {
         return None;
     }
-    let res = resolution.max(16) as f64;
-    let cap = match (pad as f64 * MAX_CELLS as f64 / res - 1e-9).ceil() {
-        whole if pad > 0.0 && whole >= 1.0 => {
-            (whole * res / pad as f64).min(MAX_CELLS_WHOLE as f64)
-        }
+    // the padding in cells of a grid `side` cells wide, rounded up
+    let (pad, res) = (pad.max(0.0) as f64, resolution.max(16) as f64);
+    let pad_cells_at = |side: f64| (pad * side / res - 1e-9).ceil();
+    let cap = match pad_cells_at(MAX_CELLS as f64) {
+        whole if pad > 0.0 && whole >= 1.0 => (whole * res / pad).min(MAX_CELLS_WHOLE as f64),
         _ => MAX_CELLS as f64,
     };
     let side = (CELLS_PER_ISLAND * (order.len() as f64).sqrt())
         .max(MIN_CELLS as f64)
         .min(cap.min(resolution.clamp(16, MAX_CELLS_WHOLE as u32) as f64)) as i32;
     let cell = extent as f64 / side as f64;
-    let pad_cells =
-        (pad.max(0.0) as f64 * side as f64 / resolution.max(16) as f64 - 1e-9).ceil() as i32;
+    let pad_cells = pad_cells_at(side as f64) as i32;
     let mut feet: Vec<Vec<Footprint>> = (0..islands.len()).map(|_| Vec::new()).collect();
     // per island and turn, where the turned island's minimum corner lies in its turned cells (island units)
     let mut shift = vec![[DVec2::ZERO; 4]; islands.len()];
