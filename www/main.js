@@ -87,7 +87,11 @@ function setImage(imgId, emptyId, buffer, emptyText, type = "image/png") {
 
 function startWorker() {
   state.ready = false;
-  const w = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+  adopt(new Worker(new URL("./worker.js", import.meta.url), { type: "module" }));
+}
+
+/** Make `w` (a worker.js) the page's engine: its replies go to `onMessage`. */
+function adopt(w) {
   w.onmessage = (e) => onMessage(e.data);
   w.onerror = (e) => {
     e.preventDefault();
@@ -126,10 +130,14 @@ function copies(files) {
   return Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice(0)]));
 }
 
-/** Once the engine is ready and the page has been left alone for [WARMUP_DELAY] ms, the warm-up (warmup.js)
- * optimises the engine's code on a sample. `<html data-warm>` says where it is: "waiting", "running",
- * "done", "stopped" (the user asked for something first) or "failed" (the reason is in the console; the
- * engine works as it does without a warm-up). */
+/** Once the engine is ready and the page has been left alone for [WARMUP_DELAY] ms, a second engine warms up:
+ * a browser runs new WebAssembly code with a quick baseline compiler at first and optimises the functions that
+ * get busy, in each worker on its own, so a first unwrap of a large mesh takes about twice the time of the
+ * next. The second engine (worker.js, "warmup") makes the calls a file makes on a built-in sample and, when it
+ * has finished, becomes the page's engine (the first, which holds nothing yet, is stopped). Anything the user
+ * asks for first stops the warm-up and goes to the first engine at once. `<html data-warm>` says where it is:
+ * "waiting", "running", "done" (the warmed engine took over), "stopped" (the user asked for something first)
+ * or "failed" (the reason is in the console; the first engine works as it does without a warm-up). */
 const WARMUP_DELAY = 500;
 
 function scheduleWarmup() {
@@ -139,23 +147,37 @@ function scheduleWarmup() {
 }
 
 function startWarmup() {
-  const w = new Worker(new URL("./warmup.js", import.meta.url), { type: "module" });
+  const w = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+  const failed = (message) => {
+    console.warn(`dreamuv: the engine's warm-up failed: ${message}`);
+    stopWarmup("failed");
+  };
   w.onmessage = (e) => {
-    if (!e.data?.ok) console.warn(`dreamuv: the engine's warm-up failed: ${e.data?.message}`);
-    stopWarmup(e.data?.ok ? "done" : "failed");
+    const msg = e.data;
+    if (msg.type === "ready") {
+      // an engine without the model weights would not stand in for one with them
+      if (msg.note) failed(msg.note);
+      else w.postMessage({ id: 0, op: "warmup", render: renderOptions() }); // drawn as the page draws
+    } else if (msg.type === "fatal" || msg.type === "error") {
+      failed(msg.message);
+    } else if (msg.type === "done" && state.warmup === w) {
+      state.warmup = null;
+      const cold = state.worker;
+      adopt(w);
+      cold.terminate();
+      document.documentElement.dataset.warm = "done";
+    }
   };
   w.onerror = (e) => {
     e.preventDefault();
-    console.warn(`dreamuv: the engine's warm-up failed: ${e.message}`);
-    stopWarmup("failed");
+    failed(e.message);
   };
-  w.postMessage({ render: renderOptions() }); // the layout images drawn as the page draws them
   state.warmup = w;
   document.documentElement.dataset.warm = "running";
 }
 
-/** Stop the warm-up, or keep it from starting (it competes with real work for the cores; what it has
- * optimised stays optimised): as soon as the user picks something, and before every request. */
+/** Stop the warm-up, or keep it from starting (it competes with real work for the cores): as soon as the
+ * user picks something, and before every request. */
 function stopWarmup(how = "stopped") {
   if (!state.warmup) return;
   if (state.warmup instanceof Worker) state.warmup.terminate();

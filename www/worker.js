@@ -1,9 +1,11 @@
 // The page's engine: a module worker that owns the wasm instance, so the page never blocks.
 //
-// Requests  { id, op: "load" | "keep" | "unwrap" | "candidates" | "render", files?: { name: ArrayBuffer },
+// Requests  { id, op: "load" | "keep" | "unwrap" | "candidates" | "render" | "warmup", files?: { name: ArrayBuffer },
 //             options?, render?, count?, own?, table? }  ("unwrap" with table: true scores every method
 //             again first and sends the "table", as "load" does: for options that change the charts)  ("render": both layouts again, or only the new one with own: false)  ("candidates": `count` unwraps at seeds options.sample.seed + 1, ...;
-//             "keep": only store the files, for a worker started again after a cancel or a crash; no reply)
+//             "keep": only store the files, for a worker started again after a cancel or a crash; no reply;
+//             "warmup": the calls a file makes, on a built-in sample, so that the browser optimises this
+//             worker's code before the user's file comes; it keeps no file)
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
 //           { id, type: "mesh" | "own" | "table" | "result" | "details" | "candidates" | "done", ... }   (as they
@@ -18,9 +20,14 @@ import { fetchWeights } from "./weights.js";
 
 let unwrapper = null;
 let files = null; // { name: Uint8Array } of the last "load"
+let modelWeights = null; // the bytes the unwrapper was made with
+
+/** The built-in sample the warm-up unwraps. */
+const WARMUP_SAMPLE = "han_bixie.glb";
 
 const ready = Promise.all([init(), fetchWeights()])
   .then(([, weights]) => {
+    modelWeights = weights;
     let note = null;
     try {
       unwrapper = new Unwrapper(weights ?? undefined);
@@ -157,6 +164,27 @@ const ops = {
     }
     send(id, "candidates", { list }, transfer);
   },
+  // the default unwrap on the sample's own seams (layout first, as "load" does) and on new seams, both layout
+  // images and the comparison table, with an unwrapper of its own that is freed after
+  async warmup(id, msg) {
+    const res = await fetch(new URL(`./samples/${WARMUP_SAMPLE}`, import.meta.url));
+    if (!res.ok) throw new Error(`${WARMUP_SAMPLE}: HTTP ${res.status}`);
+    const sample = { [WARMUP_SAMPLE]: new Uint8Array(await res.arrayBuffer()) };
+    const u = new Unwrapper(modelWeights ?? undefined);
+    try {
+      const options = u.defaultOptions();
+      u.meshData(sample, options);
+      u.unwrap(sample, { ...options, layout_only: true });
+      u.renderLayoutRgba(null, msg.render);
+      u.exportLast();
+      u.renderLayout(null, msg.render);
+      u.renderLayout(sample, msg.render);
+      u.compare(sample, options);
+      u.unwrap(sample, { ...options, reseam: true });
+    } finally {
+      u.free();
+    }
+  },
   render(id, msg) {
     if (!files) throw new Error("no file loaded");
     if (msg.own !== false) ownLayout(id, { ...msg.render, highlight: null });
@@ -172,7 +200,7 @@ onmessage = async (e) => {
   try {
     const op = ops[msg.op];
     if (!op) throw new Error(`unknown request ${msg.op}`);
-    if (op(msg.id, msg) !== "quiet") send(msg.id, "done");
+    if ((await op(msg.id, msg)) !== "quiet") send(msg.id, "done");
   } catch (err) {
     // A RuntimeError is a trap (a bug, not bad input): this instance must not be used again.
     const trap = err instanceof WebAssembly.RuntimeError;

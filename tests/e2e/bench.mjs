@@ -2,7 +2,7 @@
 // picking each built-in sample (and dropping each file of FILES, the 10k-vertex temple) to its first layout
 // (the default method's, shown before the other methods are scored) and to the filled comparison table, in
 // headless Chromium; picked as soon as the page is ready, and again once the page's engine warm-up
-// (www/warmup.js) has finished; beside them, the same file's default unwrap in this Node process (`Node,
+// (www/worker.js, request "warmup") has finished; beside them, the same file's default unwrap in this Node process (`Node,
 // ms`) and the warmed page's first layout over it. Run by `./build.sh bench`, or `node tests/e2e/bench.mjs [runs] [--www DIR]...`:
 // each --www DIR (a built copy of www/, e.g. from another commit after its `./build.sh wasm`) is measured
 // beside the repository's www/, the pages taking turns run by run, so a noisy machine slows them alike.

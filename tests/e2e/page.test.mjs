@@ -320,6 +320,11 @@ test("the engine warms up while the page is idle, and not while it works", async
   // left alone, the warm-up runs to its end without an error
   const { page, problems } = await openPage(t);
   assert.equal(await warmEnd(page), "done");
+  // the warmed engine took over: the first one is gone, and the one left unwraps the user's file
+  for (let i = 0; i < 50 && page.workers().length !== 1; i++) await new Promise((r) => setTimeout(r, 100));
+  assert.equal(page.workers().length, 1, "the warm-up left two engines running");
+  await page.click('button[data-sample="tool_axe.glb"]');
+  assert.match(await waitDone(page, "tool_axe.glb"), /done in/);
   // a file picked while it runs stops it (held running here by holding back its sample) and is unwrapped
   const other = await openPage(t, browser, async (page) => {
     await page.route("**/samples/han_bixie.glb", () => {}); // never answered
@@ -352,7 +357,7 @@ test("the engine warms up while the page is idle, and not while it works", async
   }, false);
   assert.match(await waitDone(early.page, "tool_axe.glb"), /done in/);
   assert.equal(await early.page.evaluate(() => window.warmWhenPicked), "waiting");
-  assert.ok(!fetched.includes("/warmup.js"), "the warm-up started although a file was picked first");
+  assert.ok(!fetched.includes("/samples/han_bixie.glb"), "the warm-up started although a file was picked first");
   assert.equal(await early.page.evaluate(() => document.documentElement.dataset.warm), "stopped");
   assert.deepEqual([...problems, ...other.problems, ...failing.problems, ...early.problems], []);
 });
