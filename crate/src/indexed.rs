@@ -2,8 +2,9 @@
 //! indices and a vertex map (new vertex → original vertex) out, vertices split along the seams.
 //!
 //! The entry point for embedders that hold geometry rather than files (a three.js `BufferGeometry`, a
-//! glTF-Transform primitive, a game engine's mesh): [`unwrap_arrays`] checks the arrays, unwraps them with the
-//! same pipeline as a file ([`crate::unwrap::unwrap_mesh_with`]) and [`split`]s the result. Every other
+//! glTF-Transform primitive, a game engine's mesh): [`unwrap_arrays`] checks the arrays, joins positions that
+//! differ by rounding only ([`snap_colocal`]), unwraps them with the same pipeline as a file
+//! ([`crate::unwrap::unwrap_mesh_with`]) and [`split`]s the result. Every other
 //! attribute of the caller's mesh follows `vertex_map`.
 //!
 //! ```
@@ -148,12 +149,7 @@ pub fn unwrap_arrays_with(
             format!("vertex {} has a non-finite coordinate", i / 3),
         ));
     }
-    let p: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
-    let t: Vec<[u32; 3]> = indices
-        .chunks_exact(3)
-        .map(|c| [c[0], c[1], c[2]])
-        .collect();
-    let mesh = Mesh::from_triangles(&p, &t, None)?;
+    let mesh = joined_mesh(positions, indices)?;
     let opts = UnwrapOptions {
         reseam: true,
         ..opts.clone()
@@ -172,9 +168,124 @@ pub fn unwrap_arrays_with(
     })
 }
 
+/// The mesh of checked arrays, its positions joined by [`snap_colocal`] and welded.
+fn joined_mesh(positions: &[f32], indices: &[u32]) -> Result<Mesh> {
+    let mut p: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
+    snap_colocal(&mut p);
+    let t: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    Mesh::from_triangles(&p, &t, None)
+}
+
+/// Positions closer than this share of the mesh's largest extent are one point ([`snap_colocal`]).
+pub const COLOCAL: f32 = 1e-6;
+
+/// Move every position within [`COLOCAL`] × the bounding box's largest side (per coordinate) of an earlier
+/// one onto it, so that the welding of [`Mesh::from_triangles`] (bit-identical positions) joins them.
+///
+/// Geometry built in code rarely repeats a point bit for bit: three.js's `SphereGeometry` puts the seam
+/// column's second copy at `sin(2π) ≈ -2.4e-16` and the south pole's vertices on a circle of radius
+/// `sin(π) ≈ 1.2e-16`, which left unjoined are a crack from pole to pole and a hole at the pole. xatlas joins
+/// such vertices too (within an absolute epsilon); here the tolerance follows the mesh's size. Each position
+/// is compared with the earlier ones that stayed themselves (the first of a cluster), in input order,
+/// through a grid of cells of the tolerance's size.
+pub fn snap_colocal(positions: &mut [Vec3]) {
+    let Some((lo, hi)) = positions
+        .iter()
+        .map(|&p| (p, p))
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+    else {
+        return;
+    };
+    let eps = (hi - lo).max_element() * COLOCAL;
+    if eps.is_nan() || eps <= 0.0 {
+        return;
+    }
+    let cell = |p: Vec3| ((p - lo) / eps).floor().as_ivec3();
+    let mut kept: HashMap<glam::IVec3, Vec<u32>> = HashMap::new();
+    for i in 0..positions.len() {
+        let p = positions[i];
+        let c = cell(p);
+        let near = (-1..=1)
+            .flat_map(|x| {
+                (-1..=1).flat_map(move |y| (-1..=1).map(move |z| glam::IVec3::new(x, y, z)))
+            })
+            .filter_map(|d| kept.get(&(c + d)))
+            .flatten()
+            .map(|&k| positions[k as usize])
+            .find(|q| (*q - p).abs().max_element() <= eps);
+        match near {
+            Some(q) => positions[i] = q,
+            None => kept.entry(c).or_default().push(i as u32),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn positions_within_the_tolerance_are_joined_and_others_kept() {
+        let mut p = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(2.0, 1.0, 1.0),
+            Vec3::new(1e-9, -1e-12, 0.0),    // the first, up to rounding
+            Vec3::new(2.0, 1.0 + 1e-7, 1.0), // the second, within 1e-6 of the extent 2
+            Vec3::new(2.0, 1.0 + 1e-5, 1.0), // 5e-6 of the extent away: another point
+            Vec3::new(-0.0, 0.0, 0.0),
+        ];
+        snap_colocal(&mut p);
+        assert_eq!(p[2], p[0]);
+        assert_eq!(p[3], p[1]);
+        assert_ne!(p[4], p[1]);
+        assert_eq!(p[4], Vec3::new(2.0, 1.0 + 1e-5, 1.0));
+        assert_eq!(p[5], p[0]);
+        // a single point, or all at one point: nothing to do, nothing divided by zero
+        let mut one = vec![Vec3::ONE; 3];
+        snap_colocal(&mut one);
+        assert_eq!(one, vec![Vec3::ONE; 3]);
+    }
+
+    #[test]
+    fn a_tube_whose_seam_column_misses_itself_by_rounding_is_welded_closed() {
+        // a tube of 8 x 4 quads whose last column repeats the first a rounding off (sin(2π) is not 0 in f32):
+        // joined, the welding makes it a closed tube (one vertex per column and row)
+        let (nu, nv) = (8usize, 4usize);
+        let mut positions = Vec::new();
+        for j in 0..=nv {
+            for i in 0..=nu {
+                let a = std::f32::consts::TAU * i as f32 / nu as f32;
+                let off = if i == nu { 1e-9 } else { 0.0 };
+                positions.extend([a.cos(), a.sin() + off, j as f32]);
+            }
+        }
+        let mut indices = Vec::new();
+        let at = |j: usize, i: usize| (j * (nu + 1) + i) as u32;
+        for j in 0..nv {
+            for i in 0..nu {
+                indices.extend([
+                    at(j, i),
+                    at(j, i + 1),
+                    at(j + 1, i + 1),
+                    at(j, i),
+                    at(j + 1, i + 1),
+                    at(j + 1, i),
+                ]);
+            }
+        }
+        let out = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
+        let mesh = joined_mesh(&positions, &indices).unwrap();
+        assert_eq!(
+            mesh.positions.len(),
+            nu * (nv + 1),
+            "the seam column joined"
+        );
+        assert_eq!(out.metrics.flipped_faces, 0);
+        assert_eq!(out.arrays.indices.len(), indices.len());
+    }
 
     #[test]
     fn a_cube_splits_along_its_seams_and_every_corner_keeps_its_position() {

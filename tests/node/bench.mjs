@@ -2,26 +2,30 @@
 // LSCM + align (the baseline, same run) and with the shipped model at 1 and 4 Euler steps (on every chart), from
 // which the cost of one sampling step per 1k vertices follows; the time to draw the page's layout image of the
 // default unwrap; then new seams beside xatlas (watlas through glTF-Transform, tests/node's npm deps) in the same
-// process; then the sizes of the wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
+// process; then generated shapes from outside the dataset (shapes.mjs) beside xatlas; then the sizes of the
+// wasm modules (the engine and the lean engine). Files: tests/fixtures/*.glb
 // and tests/fixtures/bench/*.glb (or the .glb files given as arguments, or `--data DATASET --split S --every N`
 // for every Nth file of a dataset split), with the pooled time per 10k triangles at the end. Run by
-// `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]`.
+// `./build.sh bench`, or `node tests/node/bench.mjs [file.glb...]` (`--shapes`: the generated shapes alone).
 import { existsSync, readFileSync, statSync } from "node:fs";
 import path from "node:path";
 import { performance } from "node:perf_hooks";
 import { gzipSync } from "node:zlib";
 
 import { benchFiles, leanWasmPath, loadDreamuv, manifestFiles, root, shippedWeights, wasmPath } from "./load.mjs";
+import { SHAPES } from "./shapes.mjs";
 
 const MIN_RUNS = 3;
 const MAX_RUNS = 50;
 const MIN_MS = 500; // keep timing each file until this much time has passed (or MAX_RUNS)
 
 const dreamuv = await loadDreamuv();
+const shapesOnly = process.argv.includes("--shapes"); // the generated shapes alone
 const files = (() => {
   // `--data DATASET [--split S] [--every N]`: the manifest rows of a split, every Nth as `dreamuv eval
   // --every N` takes them; otherwise the .glb files given, or the fixtures
-  const args = process.argv.slice(2);
+  const args = process.argv.slice(2).filter((a) => a !== "--shapes");
+  if (shapesOnly) return [];
   const opt = (name) => {
     const i = args.indexOf(name);
     return i >= 0 ? args.splice(i, 2)[1] : undefined;
@@ -34,7 +38,9 @@ const files = (() => {
 })();
 console.log(`dreamuv ${dreamuv.version()} (wasm), Node ${process.version}`);
 
-if (files.length === 0) {
+if (shapesOnly) {
+  // the shapes below only
+} else if (files.length === 0) {
   console.log("no .glb files: add some to tests/fixtures/ or pass them as arguments");
 } else {
   const rows = [];
@@ -64,6 +70,7 @@ if (files.length === 0) {
   await drawBench();
   await xatlasBench();
 }
+await shapesBench();
 
 /**
  * The layout image as the page draws it (768 pixels, islands and seams) of each file's unwrap with the default
@@ -163,18 +170,8 @@ async function timeInTurn(fs) {
  * `model_min_triangles: 1`); ms per 10k triangles.
  */
 async function xatlasBench() {
-  let gt;
-  try {
-    gt = {
-      core: await import("@gltf-transform/core"),
-      functions: await import("@gltf-transform/functions"),
-      watlas: await import("watlas"),
-    };
-  } catch {
-    console.log("xatlas: npm deps of tests/node missing (npm ci --prefix tests/node): no comparison");
-    return;
-  }
-  await gt.watlas.Initialize();
+  const gt = await loadXatlas();
+  if (!gt) return;
   const io = new gt.core.NodeIO();
   const weights = shippedWeights();
   const u = new dreamuv.Unwrapper(weights ?? undefined);
@@ -245,6 +242,66 @@ async function xatlasBench() {
       `${(sum((r) => r.ms.chosen) / sum((r) => r.ms.xatlas)).toFixed(2)} pooled, ` +
       `${ratios[Math.floor(ratios.length / 2)].toFixed(2)} per file (median)`);
   }
+}
+
+/** glTF-Transform and watlas (tests/node's npm deps), initialised; null (said so) when they are missing. */
+async function loadXatlas() {
+  try {
+    const gt = {
+      core: await import("@gltf-transform/core"),
+      functions: await import("@gltf-transform/functions"),
+      watlas: await import("watlas"),
+    };
+    await gt.watlas.Initialize();
+    return gt;
+  } catch {
+    console.log("xatlas: npm deps of tests/node missing (npm ci --prefix tests/node): no comparison");
+    return null;
+  }
+}
+
+/**
+ * Meshes from outside the dataset (tests/node/shapes.mjs: spheres as three.js builds them, a torus, a torus
+ * knot, a bent pipe, a capped cylinder, a box): the default method through `unwrapArrays` beside xatlas on
+ * the same welded arrays (glTF-Transform's `unwrap`), timed in turn; charts, pack (`metrics()` of xatlas's
+ * GLB) and ms each.
+ */
+async function shapesBench() {
+  const gt = await loadXatlas();
+  const u = new dreamuv.Unwrapper(shippedWeights() ?? undefined);
+  const method = u.defaultOptions().method;
+  const rows = [];
+  for (const [name, make] of Object.entries(SHAPES)) {
+    const shape = make();
+    const ours = u.unwrapArrays(shape);
+    const row = { shape: name, triangles: shape.indices.length / 3, [`${method} charts`]: ours.charts.length, pack: ours.metrics.pack.toFixed(3) };
+    const document = async () => {
+      const doc = new gt.core.Document();
+      doc.setLogger(new gt.core.Logger(gt.core.Logger.Verbosity.ERROR));
+      const buffer = doc.createBuffer();
+      const accessor = (type, array) => doc.createAccessor().setType(type).setArray(array.slice()).setBuffer(buffer);
+      const prim = doc.createPrimitive()
+        .setAttribute("POSITION", accessor("VEC3", shape.positions))
+        .setIndices(accessor("SCALAR", shape.indices));
+      doc.createScene().addChild(doc.createNode().setMesh(doc.createMesh().addPrimitive(prim)));
+      await doc.transform(gt.functions.weld());
+      return doc;
+    };
+    const xatlasUnwrap = (doc) => doc.transform(gt.functions.unwrap({ watlas: gt.watlas, overwrite: true, groupBy: "scene" }));
+    const runs = [{ run: () => u.unwrapArrays(shape) }];
+    if (gt) runs.push({ prepare: document, run: xatlasUnwrap });
+    const [ms, xatlasMs] = await timeInTurn(runs);
+    row[`${method} ms`] = ms.toFixed(1);
+    if (gt) {
+      const doc = await document();
+      await xatlasUnwrap(doc);
+      const m = dreamuv.metrics(await new gt.core.NodeIO().writeBinary(doc));
+      Object.assign(row, { "xatlas islands": m.islands, "xatlas pack": m.pack.toFixed(3), "xatlas ms": xatlasMs.toFixed(1), "ms / xatlas": (ms / xatlasMs).toFixed(2) });
+    }
+    rows.push(row);
+  }
+  console.log("Generated shapes from outside the dataset (tests/node/shapes.mjs), same process, best of runs: unwrapArrays beside xatlas:");
+  console.table(rows);
 }
 
 for (const p of [wasmPath, leanWasmPath]) {

@@ -6,6 +6,7 @@ import path from "node:path";
 import { test } from "node:test";
 
 import { cubeGlb, cubeGltf } from "./gltf.mjs";
+import { SHAPES } from "./shapes.mjs";
 import { fixtureFiles, leanWasmPath, loadDreamuv, loadLean, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const dreamuv = await loadDreamuv();
@@ -470,6 +471,23 @@ test("unwrapArrays() on a fixture's own triangles: every corner keeps its vertex
   for (let c = 0; c < d.indices.length; c++) assert.equal(out.vertexMap[out.indices[c]], d.indices[c]);
   assertFiniteMetrics(out.metrics, "fixture arrays");
   assert.equal(out.metrics.flipped, 0);
+});
+
+test("generated shapes from outside the dataset (spheres, tubes, rings, caps, boxes) unwrap validly with the default", () => {
+  const u = new dreamuv.Unwrapper(shippedWeights() ?? undefined);
+  for (const [name, make] of Object.entries(SHAPES)) {
+    const g = make();
+    const out = u.unwrapArrays(g);
+    assert.equal(out.indices.length, g.indices.length, name);
+    for (let c = 0; c < g.indices.length; c++) assert.equal(out.vertexMap[out.indices[c]], g.indices[c], `${name}: corner ${c}`);
+    assert.ok(out.uvs.every((x) => x >= 0 && x <= 1), `${name}: a UV outside [0,1]`);
+    assertFiniteMetrics(out.metrics, name);
+    assert.equal(out.metrics.flipped, 0, `${name}: flipped`);
+    assert.equal(out.metrics.overlap, 0, `${name}: overlap`);
+    assert.deepEqual(out.warnings, [], name);
+    // a floor well under what each packs today (0.47-1.0), so that a layout gone wrong shows
+    assert.ok(out.metrics.pack > 0.4, `${name}: pack ${out.metrics.pack}`);
+  }
 });
 
 test("the lean engine unwraps arrays as the full engine does, without the glTF and image API, in less wasm", { skip: noFixtures }, async () => {
