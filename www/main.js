@@ -267,10 +267,26 @@ function showResult(msg) {
     msg.islands ??= islandsOf(msg.uvArray);
     showCharts(msg);
     upsertRow(msg);
-    updateView();
+    if (state.meshPending) showMesh();
+    else updateView();
     showIsland(null);
     for (const b of $("candidates").querySelectorAll("button")) b.classList.toggle("chosen", b.candidate === msg);
   });
+}
+
+/** The 3D view gets a new file's mesh once the file's first layout has been painted, or after [MESH_DELAY] ms
+ * when the layout takes longer: uploading and drawing the mesh (in software, on a machine without a GPU)
+ * would otherwise compete with the engine and the layout for the cores (on two cores it made a small file's
+ * first layout take twice as long). */
+const MESH_DELAY = 400;
+
+function showMesh() {
+  clearTimeout(state.meshTimer);
+  state.meshTimer = null;
+  if (!state.meshPending) return;
+  state.meshPending = false;
+  if (state.view && state.mesh) state.view.setMesh(state.mesh);
+  updateView();
 }
 
 /** Run `work` once the browser has painted what the current task changed (the next frame), or earlier when
@@ -445,10 +461,8 @@ function onMessage(msg) {
       state.mesh = msg.mesh;
       state.ownUv = msg.mesh.uv;
       syncSeamControls();
-      if (state.view) {
-        state.view.setMesh(msg.mesh);
-        updateView();
-      }
+      state.meshPending = true;
+      state.meshTimer = setTimeout(showMesh, MESH_DELAY);
       break;
     case "own":
       if (msg.png) setImage("own-layout", "own-empty", msg.png);
@@ -501,6 +515,7 @@ function onMessage(msg) {
       break;
     }
     case "error":
+      showMesh(); // what of the file could be read
       $("options").disabled = false;
       setStatus(`${state.name}: failed.`);
       if (msg.trap) {
@@ -630,7 +645,7 @@ function showCharts(r) {
 }
 
 function updateView() {
-  if (!state.view || !state.mesh) return;
+  if (!state.view || !state.mesh || state.meshPending) return; // a pending mesh gets its UVs when it is shown
   const own = $("view-uv").value === "own";
   const uv = own ? state.ownUv : state.result ? new Float32Array(state.result.uv) : null;
   state.view.setUv(uv);
@@ -672,6 +687,8 @@ function clearFor(name, notes) {
   state.result = null;
   state.rows = null;
   state.mesh = null;
+  state.meshPending = false;
+  clearTimeout(state.meshTimer);
   state.notes = notes;
   syncSeamControls();
   showError("");
@@ -965,7 +982,7 @@ async function startView() {
     state.view = view;
     view.setShowSeams($("show-seams").checked);
     $("view-backend").textContent = `drawn with ${view.backend}`;
-    if (state.mesh) {
+    if (state.mesh && !state.meshPending) {
       view.setMesh(state.mesh);
       updateView();
     }
