@@ -278,7 +278,7 @@ function showResult(msg) {
  * when the layout takes longer: uploading and drawing the mesh (in software, on a machine without a GPU)
  * would otherwise compete with the engine and the layout for the cores (on two cores it made a small file's
  * first layout take twice as long). */
-const MESH_DELAY = 400;
+const MESH_DELAY = 1000;
 
 function showMesh() {
   clearTimeout(state.meshTimer);
