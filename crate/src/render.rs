@@ -201,8 +201,11 @@ pub fn render_layout(
     // per run of a file's face order, and no seam of double-blended edge pixels between neighbouring
     // triangles; the winding is part of the key so that two overlapping faces of opposite winding never
     // cancel out
+    // the fills are anti-aliased only when no seams are drawn: a seam's anti-aliased stroke covers every
+    // island's outline, and a fill without coverage per pixel takes a fifth to a third of the time (the
+    // fills are most of the drawing, and the page draws a layout before it shows one)
     let mut paint = Paint {
-        anti_alias: true,
+        anti_alias: !opts.seams,
         ..Default::default()
     };
     let mut batch: Option<(Color, bool)> = None;
