@@ -5,6 +5,8 @@ import { createRequire } from "node:module";
 import path from "node:path";
 import { test } from "node:test";
 
+import { Document, NodeIO } from "@gltf-transform/core";
+
 import { cubeGlb, cubeGltf } from "./gltf.mjs";
 import { SHAPES } from "./shapes.mjs";
 import { fixtureFiles, leanWasmPath, loadDreamuv, loadLean, root, shippedWeights, wasmPath } from "./load.mjs";
@@ -473,7 +475,7 @@ test("unwrapArrays() on a fixture's own triangles: every corner keeps its vertex
   assert.equal(out.metrics.flipped, 0);
 });
 
-test("generated shapes from outside the dataset (spheres, tubes, rings, caps, boxes) unwrap validly with the default", () => {
+test("generated shapes from outside the dataset (spheres, tubes, rings, caps, boxes) unwrap validly with the default, as arrays and as files", async () => {
   const u = new dreamuv.Unwrapper(shippedWeights() ?? undefined);
   for (const [name, make] of Object.entries(SHAPES)) {
     const g = make();
@@ -487,6 +489,16 @@ test("generated shapes from outside the dataset (spheres, tubes, rings, caps, bo
     assert.deepEqual(out.warnings, [], name);
     // a floor well under what each packs today (0.47-1.0), so that a layout gone wrong shows
     assert.ok(out.metrics.pack > 0.4, `${name}: pack ${out.metrics.pack}`);
+    // the same geometry as a file without UVs (as an exporter writes it) unwraps the same: a file's
+    // primitive without UVs is joined where its positions differ by rounding, as the arrays are
+    const doc = new Document();
+    const buf = doc.createBuffer();
+    const prim = doc.createPrimitive()
+      .setAttribute("POSITION", doc.createAccessor().setType("VEC3").setArray(g.positions).setBuffer(buf))
+      .setIndices(doc.createAccessor().setType("SCALAR").setArray(g.indices).setBuffer(buf));
+    doc.createScene().addChild(doc.createNode().setMesh(doc.createMesh().addPrimitive(prim)));
+    const file = u.unwrap(await new NodeIO().writeBinary(doc), { ...u.defaultOptions(), layout_only: true });
+    assert.equal(file.charts.length, out.charts.length, `${name}: charts of the file`);
   }
 });
 

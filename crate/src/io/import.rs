@@ -634,6 +634,31 @@ fn read_primitive(
     })
 }
 
+/// The positions (`all`, the primitives' vertices in order) of the primitives without TEXCOORD sets joined
+/// where they differ by rounding only ([`crate::indexed::snap_colocal`], among themselves), before the
+/// bit-exact welding: such a primitive gets new seams in any case, and geometry built in code and exported
+/// without UVs (a three.js sphere, a torus) repeats its seam column and poles only up to rounding, which
+/// left apart is a crack and a hole that the new seams would have to work around. Primitives with UVs keep
+/// exact welding (their seams are the file's). The file's own positions are what is written back.
+fn join_colocal_without_uvs(loaded: &[Loaded], all: &mut [Vec3]) {
+    let mut at = 0;
+    let mut bare: Vec<usize> = Vec::new();
+    for l in loaded {
+        if l.uvs.is_empty() {
+            bare.extend(at..at + l.positions.len());
+        }
+        at += l.positions.len();
+    }
+    if bare.is_empty() {
+        return;
+    }
+    let mut p: Vec<Vec3> = bare.iter().map(|&i| all[i]).collect();
+    crate::indexed::snap_colocal(&mut p);
+    for (&i, q) in bare.iter().zip(p) {
+        all[i] = q;
+    }
+}
+
 /// Concatenate the primitives into one welded [`Mesh`].
 fn assemble(loaded: Vec<Loaded>, mut warnings: Vec<String>) -> (Mesh, Vec<PrimitiveSource>) {
     let nsets = loaded.iter().map(|l| l.uvs.len()).max().unwrap_or(0);
@@ -675,6 +700,7 @@ fn assemble(loaded: Vec<Loaded>, mut warnings: Vec<String>) -> (Mesh, Vec<Primit
         });
         sources.push(PrimitiveSource { flipped: l.flipped });
     }
+    join_colocal_without_uvs(&loaded, &mut all_pos);
     let (ids, positions) = weld_positions(&all_pos);
     for (s, &id) in source.iter_mut().zip(&ids) {
         s.position = id;

@@ -13,7 +13,8 @@
 //! applies node world transforms (winding swapped under a negative determinant so faces stay front-facing),
 //! and reads every triangle primitive (TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN; indexed or not) into one
 //! [`Mesh`]: source vertices with their link back to the file, normals (read, or computed), all TEXCOORD sets
-//! (v up), and positions welded across primitives. A primitive that cannot be used (no POSITION, indices out
+//! (v up), and positions welded across primitives (bit-identical positions are one; those of primitives
+//! without UVs are first joined where they differ by rounding only, [`crate::indexed::snap_colocal`]). A primitive that cannot be used (no POSITION, indices out
 //! of range, non-finite positions, no triangles, points/lines, Draco/meshopt compression, bad accessor
 //! bounds) is skipped with a line in [`Mesh::warnings`]; only when nothing is usable does loading fail
 //! ([`crate::Error::NoGeometry`]). Every byte range is checked before it is read, and limits are checked

@@ -412,6 +412,38 @@ fn missing_uv_sets_are_nan_and_other_attributes_are_checked() {
 }
 
 #[test]
+fn positions_a_rounding_apart_are_joined_only_where_a_primitive_has_no_uvs() {
+    // two triangles sharing an edge whose second copy is a rounding off (3e-7 of a unit mesh): without UVs
+    // the edge is joined (4 welded positions), with UVs (the file's seams) the copies stay apart (6)
+    let p = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0 + 3e-7, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0 - 3e-7, 0.0],
+    ];
+    let welded = |with_uvs: bool| {
+        let mut b = B::new();
+        let pos = b.pos(&p);
+        let i = b.idx(&[0, 1, 2, 3, 4, 5]);
+        let mut prim = json!({"attributes": {"POSITION": pos}, "indices": i});
+        if with_uvs {
+            let t = b.floats(
+                &[0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+                "VEC2",
+                2,
+            );
+            prim["attributes"]["TEXCOORD_0"] = json!(t);
+        }
+        b.mesh_node(vec![prim]);
+        load(&b.glb(), &opts()).unwrap().mesh.positions.len()
+    };
+    assert_eq!(welded(false), 4);
+    assert_eq!(welded(true), 6);
+}
+
+#[test]
 fn export_uses_u32_indices_past_65535_vertices() {
     let n = 22_000usize;
     let mut p = Vec::with_capacity(3 * n);
