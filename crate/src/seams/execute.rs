@@ -13,7 +13,12 @@
 //!    that is not:
 //!    - with holes (a ring around a cylinder): cut the cheapest path (length × (1 − p)) from its outer loop to
 //!      each hole, then check again;
-//!    - otherwise the model is unsure there: the heuristic [`super::segment`] cuts that chart's faces.
+//!    - closed with handles, or with a boundary and handles (a smooth torus the model found nothing to cut
+//!      on): cut the shortest system of loops that opens it into one disk (a torus: one meridian and one
+//!      longitude), kept when that disk passes the check and its minimum-area rectangle is at most
+//!      4 times as long as wide (`MAX_OPENED_ASPECT`: a long spiralling tube packs badly as one strip);
+//!    - otherwise the model is unsure there: the heuristic [`super::segment`] cuts that chart's faces (a
+//!      closed chart of genus 0, a sphere, always goes there).
 //!      (Cutting the chart's edges down to a lower threshold instead was tried: on val it shatters closed
 //!      statues into confetti and scores lower.)
 //!
@@ -89,6 +94,11 @@ fn by_sheet(mesh: &Mesh, faces: &[u32], cut_sheet: impl Fn(&[u32]) -> Cut) -> Cu
 
 /// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.
 const MAX_CHECKED_FACES: usize = 20_000;
+
+/// A closed chart opened into one disk ([`Exec::open_to_disk`]) is kept only when its minimum-area
+/// rectangle is at most this many times as long as wide: a longer strip (a spiralling tube) packs into a
+/// square badly, and the heuristic's charts do better.
+const MAX_OPENED_ASPECT: f64 = 4.0;
 
 /// The learned executor (see the module docs) with `net`'s probabilities.
 pub fn learned(mesh: &Mesh, faces: &[u32], opts: &SeamOptions, net: &SeamNet) -> Cut {
@@ -345,8 +355,191 @@ impl<'a> Exec<'a> {
             out.push(faces);
             return;
         }
+        // closed or with handles, and smooth enough that the model cut nothing: the shortest cut graph that
+        // opens it into one disk, kept when that disk flattens validly within the bound and is not a long
+        // strip (a torus becomes one rectangle)
+        let before = self.cut.clone();
+        if self.open_to_disk(&faces) {
+            let f = self.check(&faces);
+            if self.passes(&f) && f.aspect <= MAX_OPENED_ASPECT {
+                out.push(faces);
+                return;
+            }
+        }
+        self.cut = before;
         // the model is unsure here: the heuristic cuts these faces (its charts bring their own seams)
         heuristic.push(faces);
+    }
+
+    /// Cut a chart (local faces) that is closed or has handles open into one disk along a short cut graph,
+    /// in the manner of Erickson and Whittlesey's greedy system of loops: a shortest-path tree from the
+    /// chart's boundary (or, closed, from an endpoint of its likeliest seam edge; cost = length × (1.05 − p),
+    /// as [`Exec::bridge`]), a maximum spanning tree of the faces across the other edges weighted by the
+    /// length of the loop each edge closes with the tree, and what is left cut: the edges outside the face
+    /// tree, with the tree's dangling branches pruned. Their union with the boundary is a cut graph whose
+    /// loops are the shortest through the tree's root, so a torus is cut along one meridian and one
+    /// longitude. A closed chart of genus 0 has no such loop and is left as it is (one cut path would open a
+    /// sphere into one disk whose far end shrinks to a point). Whether anything was cut.
+    fn open_to_disk(&mut self, faces: &[u32]) -> bool {
+        if faces.len() > MAX_CHECKED_FACES {
+            return false;
+        }
+        let (p, t, welded) = self.patch(faces);
+        let (topo, loops, _) = classify(&t, p.len());
+        if !matches!(topo, Topology::Closed | Topology::Handles { .. }) {
+            return false;
+        }
+        // the chart's uncut edges, by welded vertex pair
+        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
+        for &f in faces {
+            for &e in &self.g.face_edges[f as usize] {
+                if e != u32::MAX && !self.cut[e as usize] {
+                    let [a, b] = self.g.edges[e as usize];
+                    edge_of.insert((a, b), e);
+                }
+            }
+        }
+        // local edges: endpoints (smaller first), graph edge, cost, the local faces on either side
+        let mut local: HashMap<(u32, u32), usize> = HashMap::default();
+        let mut ends: Vec<[u32; 2]> = Vec::new();
+        let mut graph_edge: Vec<u32> = Vec::new();
+        let mut sides: Vec<[u32; 2]> = Vec::new();
+        for (l, tri) in t.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k].min(tri[(k + 1) % 3]), tri[k].max(tri[(k + 1) % 3]));
+                let i = *local.entry((a, b)).or_insert_with(|| {
+                    let (wa, wb) = (welded[a as usize], welded[b as usize]);
+                    ends.push([a, b]);
+                    graph_edge.push(*edge_of.get(&(wa.min(wb), wa.max(wb))).unwrap_or(&u32::MAX));
+                    sides.push([u32::MAX; 2]);
+                    ends.len() - 1
+                });
+                let s = &mut sides[i];
+                if s[0] == u32::MAX {
+                    s[0] = l as u32;
+                } else {
+                    s[1] = l as u32;
+                }
+            }
+        }
+        let n = ends.len();
+        // interior: two faces of the chart and a graph edge that may be cut
+        let inner = |i: usize| sides[i][1] != u32::MAX && graph_edge[i] != u32::MAX;
+        let cost: Vec<f64> = (0..n)
+            .map(|i| {
+                let [a, b] = ends[i];
+                let len = (p[a as usize] - p[b as usize]).length() as f64;
+                let prob = self
+                    .prob
+                    .get(graph_edge[i] as usize)
+                    .copied()
+                    .unwrap_or(0.0);
+                len * (1.05 - prob as f64)
+            })
+            .collect();
+        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); p.len()];
+        for i in (0..n).filter(|&i| inner(i)) {
+            for v in ends[i] {
+                adj[v as usize].push(i);
+            }
+        }
+        // the shortest-path tree from the sources
+        let sources: Vec<u32> = if loops.is_empty() {
+            let best = (0..n).filter(|&i| inner(i)).max_by(|&i, &j| {
+                let (pi, pj) = (
+                    self.prob[graph_edge[i] as usize],
+                    self.prob[graph_edge[j] as usize],
+                );
+                pi.total_cmp(&pj).then(j.cmp(&i))
+            });
+            match best {
+                Some(i) => vec![ends[i][0]],
+                None => return false,
+            }
+        } else {
+            loops.iter().flatten().copied().collect()
+        };
+        let mut dist = vec![f64::INFINITY; p.len()];
+        let mut parent = vec![usize::MAX; p.len()];
+        let mut heap = BinaryHeap::new();
+        for &s in &sources {
+            dist[s as usize] = 0.0;
+            heap.push(Reverse((0u64, s)));
+        }
+        while let Some(Reverse((d, v))) = heap.pop() {
+            let d = f64::from_bits(d);
+            if d > dist[v as usize] {
+                continue;
+            }
+            for &i in &adj[v as usize] {
+                let [a, b] = ends[i];
+                let w = if a == v { b } else { a };
+                let nd = d + cost[i];
+                if nd < dist[w as usize] {
+                    dist[w as usize] = nd;
+                    parent[w as usize] = i;
+                    heap.push(Reverse((nd.to_bits(), w)));
+                }
+            }
+        }
+        if dist.iter().any(|d| !d.is_finite()) {
+            return false; // not connected through its uncut edges
+        }
+        let mut in_tree = vec![false; n];
+        for &i in parent.iter().filter(|&&i| i != usize::MAX) {
+            in_tree[i] = true;
+        }
+        // the faces' maximum spanning tree over the other inner edges, longest loop first
+        let mut rest: Vec<usize> = (0..n).filter(|&i| inner(i) && !in_tree[i]).collect();
+        let loop_len = |i: usize| dist[ends[i][0] as usize] + dist[ends[i][1] as usize] + cost[i];
+        crate::sort::sort_by(&mut rest, |&i, &j| {
+            loop_len(j).total_cmp(&loop_len(i)).then(i.cmp(&j))
+        });
+        let mut uf = UnionFind::new(t.len());
+        let mut cut = vec![false; n];
+        for i in (0..n).filter(|&i| inner(i)) {
+            cut[i] = true;
+        }
+        for &i in &rest {
+            let [f, g] = sides[i];
+            if uf.find(f) != uf.find(g) {
+                uf.union(f, g);
+                cut[i] = false;
+            }
+        }
+        // prune dangling cuts: a cut edge with an endpoint where no other cut or boundary edge meets
+        let mut degree = vec![0u32; p.len()];
+        for i in 0..n {
+            if cut[i] || !inner(i) {
+                for v in ends[i] {
+                    degree[v as usize] += 1;
+                }
+            }
+        }
+        let mut queue: Vec<u32> = (0..p.len() as u32)
+            .filter(|&v| degree[v as usize] == 1)
+            .collect();
+        while let Some(v) = queue.pop() {
+            if degree[v as usize] != 1 {
+                continue;
+            }
+            let Some(&i) = adj[v as usize].iter().find(|&&i| cut[i]) else {
+                continue;
+            };
+            cut[i] = false;
+            for w in ends[i] {
+                degree[w as usize] -= 1;
+                if degree[w as usize] == 1 {
+                    queue.push(w);
+                }
+            }
+        }
+        let mut any = false;
+        for i in (0..n).filter(|&i| cut[i]) {
+            self.cut[graph_edge[i] as usize] = true;
+            any = true;
+        }
+        any
     }
 
     /// Cut the cheapest path from the chart's first boundary loop to each other loop (Dijkstra over uncut
@@ -532,6 +725,59 @@ mod tests {
             }
         }
         Mesh::from_triangles(&p, &t, None).unwrap()
+    }
+
+    /// A torus of `n` segments around its axis and `m` around its tube (radii 1 and `r`), welded.
+    fn torus(n: u32, m: u32, r: f32) -> Mesh {
+        let mut p = Vec::new();
+        for i in 0..n {
+            let a = i as f32 / n as f32 * std::f32::consts::TAU;
+            for j in 0..m {
+                let b = j as f32 / m as f32 * std::f32::consts::TAU;
+                let d = 1.0 + r * b.cos();
+                p.push(Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
+            }
+        }
+        let at = |i: u32, j: u32| (i % n) * m + j % m;
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..m {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                t.push([a, b, c]);
+                t.push([a, c, d]);
+            }
+        }
+        Mesh::from_triangles(&p, &t, None).unwrap()
+    }
+
+    #[test]
+    fn a_smooth_torus_is_opened_into_one_disk_along_two_loops() {
+        // (the heuristic's normal cone cuts a torus into rings and strips)
+        let (n, m) = (32, 12);
+        let mesh = torus(n, m, 0.4);
+        let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let g = EdgeGraph::new(&mesh, &all);
+        let prob = vec![0.01f32; g.len()];
+        let cut = execute(&mesh, &g, &prob, 0.5, &SeamOptions::default());
+        assert_eq!(cut.charts.len(), 1);
+        // a meridian around the tube (m edges) and a longitude around the axis (n edges), through one vertex
+        assert_eq!(cut.slits.len() as u32, n + m, "{:?}", cut.slits);
+        let layout = cut_layout(&mesh, None, &cut);
+        let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+        assert_eq!(c.len(), 1);
+        assert_eq!(c[0].topology, Topology::Disk);
+        // a torus whose strip would be too long for a square is left to the heuristic
+        let long = torus(96, 6, 0.05);
+        let all: Vec<u32> = (0..long.faces.len() as u32).collect();
+        let g = EdgeGraph::new(&long, &all);
+        let cut = execute(
+            &long,
+            &g,
+            &vec![0.01; g.len()],
+            0.5,
+            &SeamOptions::default(),
+        );
+        assert!(cut.charts.len() > 1, "{}", cut.charts.len());
     }
 
     #[test]

@@ -533,6 +533,8 @@ struct Flat {
     iso: f64,
     /// Area of its minimum-area bounding rectangle (what the packer has to place).
     rect: f64,
+    /// That rectangle's longer side over its shorter.
+    aspect: f64,
 }
 
 fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
@@ -546,6 +548,7 @@ impl Flat {
         conf: f64::INFINITY,
         iso: f64::INFINITY,
         rect: f64::INFINITY,
+        aspect: f64::INFINITY,
     };
 }
 
@@ -595,6 +598,7 @@ fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool) -> Flat {
         conf,
         iso,
         rect: e.x * e.y,
+        aspect: e.max_element() / e.min_element().max(1e-300),
     }
 }
 
