@@ -15,8 +15,11 @@
 //!      each hole, then check again;
 //!    - closed with handles, or with a boundary and handles (a smooth torus the model found nothing to cut
 //!      on): cut the shortest system of loops that opens it into one disk (a torus: one meridian and one
-//!      longitude), kept when that disk passes the check and its minimum-area rectangle is at most
-//!      4 times as long as wide (`MAX_OPENED_ASPECT`: a long spiralling tube packs badly as one strip);
+//!      longitude), kept when that disk passes the check and its longest loop is at most 4 times as long
+//!      as its shortest (`MAX_OPENED_ASPECT`); a longer one (a thin ring; a spiralling tube packs
+//!      badly as one strip) is cut across its longest loop, at evenly spaced points, along the shortest
+//!      path between each point's two copies (a ring around the tube), into pieces about as long as the
+//!      tube is around (`PIECE_ASPECT`), kept when every piece passes;
 //!    - otherwise the model is unsure there: the heuristic [`super::segment`] cuts that chart's faces (a
 //!      closed chart of genus 0, a sphere, always goes there).
 //!      (Cutting the chart's edges down to a lower threshold instead was tried: on val it shatters closed
@@ -95,10 +98,18 @@ fn by_sheet(mesh: &Mesh, faces: &[u32], cut_sheet: impl Fn(&[u32]) -> Cut) -> Cu
 /// Largest chart (faces) checked with a flattening; larger ones are split by the heuristic.
 const MAX_CHECKED_FACES: usize = 20_000;
 
-/// A closed chart opened into one disk ([`Exec::open_to_disk`]) is kept only when its minimum-area
-/// rectangle is at most this many times as long as wide: a longer strip (a spiralling tube) packs into a
-/// square badly, and the heuristic's charts do better.
+/// A closed chart opened into one disk ([`Exec::open_to_disk`]) is kept whole only when its longest loop
+/// is at most this many times as long as its shortest (a tube's length over its girth): a longer strip (a
+/// thin ring, a spiralling tube) packs into a square badly; and a piece cut from it only when its
+/// minimum-area rectangle is at most this many times as long as wide.
 const MAX_OPENED_ASPECT: f64 = 4.0;
+
+/// An opened chart longer than [`MAX_OPENED_ASPECT`] is cut across into pieces this many times as long as
+/// its girth (its shortest loop: around a tube) ([`Exec::split_strip`]), at most [`MAX_PIECES`] of them.
+const PIECE_ASPECT: f64 = 1.0;
+
+/// See [`PIECE_ASPECT`].
+const MAX_PIECES: usize = 64;
 
 /// The learned executor (see the module docs) with `net`'s probabilities.
 pub fn learned(mesh: &Mesh, faces: &[u32], opts: &SeamOptions, net: &SeamNet) -> Cut {
@@ -184,6 +195,13 @@ struct Exec<'a> {
     cut: Vec<bool>,
     /// Per edge: must stay cut.
     hard: Vec<bool>,
+}
+
+/// What [`Exec::open_to_disk`] cut: its longest loop (welded vertices in order) and how many times as long
+/// as its shortest that is (a tube's length over its girth).
+struct Opened {
+    long: Vec<u32>,
+    ratio: f64,
 }
 
 impl<'a> Exec<'a> {
@@ -357,13 +375,26 @@ impl<'a> Exec<'a> {
         }
         // closed or with handles, and smooth enough that the model cut nothing: the shortest cut graph that
         // opens it into one disk, kept when that disk flattens validly within the bound and is not a long
-        // strip (a torus becomes one rectangle)
+        // strip (a torus becomes one rectangle), else cut across into pieces that all pass
         let before = self.cut.clone();
-        if self.open_to_disk(&faces) {
-            let f = self.check(&faces);
-            if self.passes(&f) && f.aspect <= MAX_OPENED_ASPECT {
+        if let Some(opened) = self.open_to_disk(&faces) {
+            if opened.ratio <= MAX_OPENED_ASPECT && self.passes(&self.check(&faces)) {
                 out.push(faces);
                 return;
+            }
+            // a long strip (a tube): cut across into pieces about PIECE_ASPECT times as long as wide
+            let pieces = (opened.ratio / PIECE_ASPECT).ceil();
+            if pieces >= 2.0 && pieces <= MAX_PIECES as f64 {
+                if let Some(parts) = self.split_strip(&faces, &opened.long, pieces as usize) {
+                    let checked: Vec<Flat> = parts.iter().map(|q| self.check(q)).collect();
+                    if checked
+                        .iter()
+                        .all(|f| self.passes(f) && f.aspect <= MAX_OPENED_ASPECT)
+                    {
+                        out.extend(parts);
+                        return;
+                    }
+                }
             }
         }
         self.cut = before;
@@ -380,14 +411,14 @@ impl<'a> Exec<'a> {
     /// loops are the shortest through the tree's root, so a torus is cut along one meridian and one
     /// longitude. A closed chart of genus 0 has no such loop and is left as it is (one cut path would open a
     /// sphere into one disk whose far end shrinks to a point). Whether anything was cut.
-    fn open_to_disk(&mut self, faces: &[u32]) -> bool {
+    fn open_to_disk(&mut self, faces: &[u32]) -> Option<Opened> {
         if faces.len() > MAX_CHECKED_FACES {
-            return false;
+            return None;
         }
         let (p, t, welded) = self.patch(faces);
         let (topo, loops, _) = classify(&t, p.len());
         if !matches!(topo, Topology::Closed | Topology::Handles { .. }) {
-            return false;
+            return None;
         }
         // the chart's uncut edges, by welded vertex pair
         let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
@@ -454,7 +485,7 @@ impl<'a> Exec<'a> {
             });
             match best {
                 Some(i) => vec![ends[i][0]],
-                None => return false,
+                None => return None,
             }
         } else {
             loops.iter().flatten().copied().collect()
@@ -483,7 +514,7 @@ impl<'a> Exec<'a> {
             }
         }
         if dist.iter().any(|d| !d.is_finite()) {
-            return false; // not connected through its uncut edges
+            return None; // not connected through its uncut edges
         }
         let mut in_tree = vec![false; n];
         for &i in parent.iter().filter(|&&i| i != usize::MAX) {
@@ -534,12 +565,123 @@ impl<'a> Exec<'a> {
                 }
             }
         }
+        // the longest loop (welded vertices in order): each edge outside both trees with the tree's paths
+        // from its ends back to the sources
+        let mut longest: (f64, Vec<u32>) = (0.0, Vec::new());
+        let mut shortest = f64::INFINITY;
+        for &i in rest.iter().filter(|&&i| cut[i]) {
+            let path = |mut v: u32| {
+                let mut out = vec![v];
+                while parent[v as usize] != usize::MAX {
+                    let [a, b] = ends[parent[v as usize]];
+                    v = if a == v { b } else { a };
+                    out.push(v);
+                }
+                out
+            };
+            let [a, b] = ends[i];
+            let mut ring = path(a);
+            ring.reverse();
+            ring.extend(path(b));
+            let len: f64 = ring
+                .windows(2)
+                .map(|w| (p[w[0] as usize] - p[w[1] as usize]).length() as f64)
+                .sum();
+            shortest = shortest.min(len);
+            if len > longest.0 {
+                longest = (len, ring.iter().map(|&v| welded[v as usize]).collect());
+            }
+        }
         let mut any = false;
         for i in (0..n).filter(|&i| cut[i]) {
             self.cut[graph_edge[i] as usize] = true;
             any = true;
         }
-        any
+        any.then_some(Opened {
+            long: longest.1,
+            ratio: longest.0 / shortest,
+        })
+    }
+
+    /// A chart (local faces) that [`Exec::open_to_disk`] opened into a long strip, cut across into `pieces`
+    /// along its `long` loop (welded vertices in order): at points evenly spaced along the loop, the
+    /// shortest path between the point's two copies on the strip's sides (around a tube: a ring). The
+    /// pieces, or `None` when a point has no two copies or no path joins them.
+    fn split_strip(&mut self, faces: &[u32], long: &[u32], pieces: usize) -> Option<Vec<Vec<u32>>> {
+        let (p, t, welded) = self.patch(faces);
+        let len = |w: &[u32]| {
+            (self.mesh.positions[w[0] as usize] - self.mesh.positions[w[1] as usize]).length()
+                as f64
+        };
+        let total: f64 = long.windows(2).map(len).sum();
+        // the loop's vertices at the arc lengths total × j / pieces
+        let mut at = Vec::new();
+        let mut run = 0.0;
+        let mut j = 1;
+        for w in long.windows(2) {
+            run += len(w);
+            while j < pieces && run >= total * j as f64 / pieces as f64 {
+                at.push(w[1]);
+                j += 1;
+            }
+        }
+        // the chart's local edges over its uncut interior, with their graph edges
+        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
+        for &f in faces {
+            for &e in &self.g.face_edges[f as usize] {
+                if e != u32::MAX && !self.cut[e as usize] {
+                    let [a, b] = self.g.edges[e as usize];
+                    edge_of.insert((a, b), e);
+                }
+            }
+        }
+        let mut adj: Vec<Vec<(u32, f64, u32)>> = vec![Vec::new(); p.len()];
+        for tri in &t {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let (wa, wb) = (welded[a as usize], welded[b as usize]);
+                if let Some(&e) = edge_of.get(&(wa.min(wb), wa.max(wb))) {
+                    let c = (p[a as usize] - p[b as usize]).length() as f64;
+                    adj[a as usize].push((b, c, e));
+                }
+            }
+        }
+        for w in at {
+            let copies: Vec<u32> = (0..p.len() as u32)
+                .filter(|&v| welded[v as usize] == w)
+                .collect();
+            let [from, to] = copies[..] else { return None };
+            let mut dist = vec![f64::INFINITY; p.len()];
+            let mut prev: Vec<Option<(u32, u32)>> = vec![None; p.len()];
+            let mut heap = BinaryHeap::new();
+            dist[from as usize] = 0.0;
+            heap.push(Reverse((0u64, from)));
+            while let Some(Reverse((d, v))) = heap.pop() {
+                let d = f64::from_bits(d);
+                if v == to {
+                    break;
+                }
+                if d > dist[v as usize] {
+                    continue;
+                }
+                for &(x, c, e) in &adj[v as usize] {
+                    if d + c < dist[x as usize] && !self.cut[e as usize] {
+                        dist[x as usize] = d + c;
+                        prev[x as usize] = Some((v, e));
+                        heap.push(Reverse(((d + c).to_bits(), x)));
+                    }
+                }
+            }
+            if !dist[to as usize].is_finite() {
+                return None;
+            }
+            let mut v = to;
+            while let Some((u, e)) = prev[v as usize] {
+                self.cut[e as usize] = true;
+                v = u;
+            }
+        }
+        Some(self.components(faces))
     }
 
     /// Cut the cheapest path from the chart's first boundary loop to each other loop (Dijkstra over uncut
@@ -766,18 +908,35 @@ mod tests {
         let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].topology, Topology::Disk);
-        // a torus whose strip would be too long for a square is left to the heuristic
-        let long = torus(96, 6, 0.05);
-        let all: Vec<u32> = (0..long.faces.len() as u32).collect();
-        let g = EdgeGraph::new(&long, &all);
+    }
+
+    #[test]
+    fn a_thin_ring_is_opened_and_cut_across_into_pieces_as_long_as_its_girth() {
+        // around its axis 2π, around its tube 2π × 0.15: one strip would be about 6.7 times as long as
+        // wide, so it is cut across into 7 pieces, each a disk
+        let mesh = torus(96, 8, 0.15);
+        let all: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let g = EdgeGraph::new(&mesh, &all);
         let cut = execute(
-            &long,
+            &mesh,
             &g,
             &vec![0.01; g.len()],
             0.5,
             &SeamOptions::default(),
         );
-        assert!(cut.charts.len() > 1, "{}", cut.charts.len());
+        assert!(
+            (6..=8).contains(&cut.charts.len()),
+            "{} pieces",
+            cut.charts.len()
+        );
+        let layout = cut_layout(&mesh, None, &cut);
+        let c = charts::from_layout(&mesh, &layout, Connectivity::Edge);
+        assert_eq!(c.len(), cut.charts.len());
+        assert!(c.iter().all(|c| c.topology == Topology::Disk));
+        // pieces of about equal length
+        let sizes: Vec<usize> = cut.charts.iter().map(Vec::len).collect();
+        let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+        assert!(*hi <= 2 * lo, "{sizes:?}");
     }
 
     #[test]
