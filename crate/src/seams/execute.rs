@@ -202,6 +202,8 @@ struct Exec<'a> {
 struct Opened {
     long: Vec<u32>,
     ratio: f64,
+    /// The graph edges it cut (uncut before), to undo.
+    cut: Vec<u32>,
 }
 
 impl<'a> Exec<'a> {
@@ -376,8 +378,7 @@ impl<'a> Exec<'a> {
         // closed or with handles, and smooth enough that the model cut nothing: the shortest cut graph that
         // opens it into one disk, kept when that disk flattens validly within the bound and is not a long
         // strip (a torus becomes one rectangle), else cut across into pieces that all pass
-        let before = self.cut.clone();
-        if let Some(opened) = self.open_to_disk(&faces) {
+        if let Some(mut opened) = self.open_to_disk(&faces) {
             if opened.ratio <= MAX_OPENED_ASPECT && self.passes(&self.check(&faces)) {
                 out.push(faces);
                 return;
@@ -385,7 +386,8 @@ impl<'a> Exec<'a> {
             // a long strip (a tube): cut across into pieces about PIECE_ASPECT times as long as wide
             let pieces = (opened.ratio / PIECE_ASPECT).ceil();
             if pieces >= 2.0 && pieces <= MAX_PIECES as f64 {
-                if let Some(parts) = self.split_strip(&faces, &opened.long, pieces as usize) {
+                let (long, at) = (&opened.long, &mut opened.cut);
+                if let Some(parts) = self.split_strip(&faces, long, pieces as usize, at) {
                     let checked: Vec<Flat> = parts.iter().map(|q| self.check(q)).collect();
                     if checked
                         .iter()
@@ -396,8 +398,10 @@ impl<'a> Exec<'a> {
                     }
                 }
             }
+            for e in opened.cut {
+                self.cut[e as usize] = false;
+            }
         }
-        self.cut = before;
         // the model is unsure here: the heuristic cuts these faces (its charts bring their own seams)
         heuristic.push(faces);
     }
@@ -592,22 +596,28 @@ impl<'a> Exec<'a> {
                 longest = (len, ring.iter().map(|&v| welded[v as usize]).collect());
             }
         }
-        let mut any = false;
-        for i in (0..n).filter(|&i| cut[i]) {
-            self.cut[graph_edge[i] as usize] = true;
-            any = true;
+        let done: Vec<u32> = (0..n).filter(|&i| cut[i]).map(|i| graph_edge[i]).collect();
+        for &e in &done {
+            self.cut[e as usize] = true;
         }
-        any.then_some(Opened {
+        (!done.is_empty()).then_some(Opened {
             long: longest.1,
             ratio: longest.0 / shortest,
+            cut: done,
         })
     }
 
     /// A chart (local faces) that [`Exec::open_to_disk`] opened into a long strip, cut across into `pieces`
     /// along its `long` loop (welded vertices in order): at points evenly spaced along the loop, the
-    /// shortest path between the point's two copies on the strip's sides (around a tube: a ring). The
-    /// pieces, or `None` when a point has no two copies or no path joins them.
-    fn split_strip(&mut self, faces: &[u32], long: &[u32], pieces: usize) -> Option<Vec<Vec<u32>>> {
+    /// shortest path between the point's two copies on the strip's sides (around a tube: a ring); the edges
+    /// it cuts go to `done`. The pieces, or `None` when a point has no two copies or no path joins them.
+    fn split_strip(
+        &mut self,
+        faces: &[u32],
+        long: &[u32],
+        pieces: usize,
+        done: &mut Vec<u32>,
+    ) -> Option<Vec<Vec<u32>>> {
         let (p, t, welded) = self.patch(faces);
         let len = |w: &[u32]| {
             (self.mesh.positions[w[0] as usize] - self.mesh.positions[w[1] as usize]).length()
@@ -678,6 +688,7 @@ impl<'a> Exec<'a> {
             let mut v = to;
             while let Some((u, e)) = prev[v as usize] {
                 self.cut[e as usize] = true;
+                done.push(e);
                 v = u;
             }
         }
