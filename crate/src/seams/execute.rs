@@ -425,15 +425,7 @@ impl<'a> Exec<'a> {
             return None;
         }
         // the chart's uncut edges, by welded vertex pair
-        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
-        for &f in faces {
-            for &e in &self.g.face_edges[f as usize] {
-                if e != u32::MAX && !self.cut[e as usize] {
-                    let [a, b] = self.g.edges[e as usize];
-                    edge_of.insert((a, b), e);
-                }
-            }
-        }
+        let edge_of = self.uncut_edges(faces);
         // local edges: endpoints (smaller first), graph edge, cost, the local faces on either side
         let mut local: HashMap<(u32, u32), usize> = HashMap::default();
         let mut ends: Vec<[u32; 2]> = Vec::new();
@@ -636,26 +628,7 @@ impl<'a> Exec<'a> {
             }
         }
         // the chart's local edges over its uncut interior, with their graph edges
-        let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
-        for &f in faces {
-            for &e in &self.g.face_edges[f as usize] {
-                if e != u32::MAX && !self.cut[e as usize] {
-                    let [a, b] = self.g.edges[e as usize];
-                    edge_of.insert((a, b), e);
-                }
-            }
-        }
-        let mut adj: Vec<Vec<(u32, f64, u32)>> = vec![Vec::new(); p.len()];
-        for tri in &t {
-            for k in 0..3 {
-                let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                let (wa, wb) = (welded[a as usize], welded[b as usize]);
-                if let Some(&e) = edge_of.get(&(wa.min(wb), wa.max(wb))) {
-                    let c = (p[a as usize] - p[b as usize]).length() as f64;
-                    adj[a as usize].push((b, c, e));
-                }
-            }
-        }
+        let adj = self.chart_graph(faces, &p, &t, &welded, |len, _| len);
         for w in at {
             let copies: Vec<u32> = (0..p.len() as u32)
                 .filter(|&v| welded[v as usize] == w)
@@ -695,15 +668,8 @@ impl<'a> Exec<'a> {
         Some(self.components(faces))
     }
 
-    /// Cut the cheapest path from the chart's first boundary loop to each other loop (Dijkstra over uncut
-    /// interior edges, cost = length × (1.05 − p)). Whether anything was cut.
-    fn bridge(&mut self, faces: &[u32]) -> bool {
-        let (p, t, welded) = self.patch(faces);
-        let (topo, loops, _) = classify(&t, p.len());
-        if !matches!(topo, Topology::DiskWithHoles { .. }) || loops.len() < 2 {
-            return false;
-        }
-        // chart-local vertex graph over uncut, non-boundary edges
+    /// The uncut edges of a chart's faces (local faces), by welded vertex pair (smaller first).
+    fn uncut_edges(&self, faces: &[u32]) -> HashMap<(u32, u32), u32> {
         let mut edge_of: HashMap<(u32, u32), u32> = HashMap::default();
         for &f in faces {
             for &e in &self.g.face_edges[f as usize] {
@@ -713,19 +679,48 @@ impl<'a> Exec<'a> {
                 }
             }
         }
+        edge_of
+    }
+
+    /// The chart-local vertex graph of a chart's [`Exec::patch`] (`p`, `t`, `welded`) over its uncut edges:
+    /// per vertex its neighbours with the cost `cost(length, graph edge)` and the graph edge (each edge
+    /// listed once per face it borders, both ways).
+    fn chart_graph(
+        &self,
+        faces: &[u32],
+        p: &[Vec3],
+        t: &[[u32; 3]],
+        welded: &[u32],
+        cost: impl Fn(f64, u32) -> f64,
+    ) -> Vec<Vec<(u32, f64, u32)>> {
+        let edge_of = self.uncut_edges(faces);
         let mut adj: Vec<Vec<(u32, f64, u32)>> = vec![Vec::new(); p.len()];
-        for tri in &t {
+        for tri in t {
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 let (wa, wb) = (welded[a as usize], welded[b as usize]);
                 if let Some(&e) = edge_of.get(&(wa.min(wb), wa.max(wb))) {
-                    let len = (p[a as usize] - p[b as usize]).length() as f64;
-                    let cost = len * (1.05 - self.prob[e as usize] as f64);
-                    adj[a as usize].push((b, cost, e));
-                    adj[b as usize].push((a, cost, e));
+                    let c = cost((p[a as usize] - p[b as usize]).length() as f64, e);
+                    adj[a as usize].push((b, c, e));
+                    adj[b as usize].push((a, c, e));
                 }
             }
         }
+        adj
+    }
+
+    /// Cut the cheapest path from the chart's first boundary loop to each other loop (Dijkstra over uncut
+    /// interior edges, cost = length × (1.05 − p)). Whether anything was cut.
+    fn bridge(&mut self, faces: &[u32]) -> bool {
+        let (p, t, welded) = self.patch(faces);
+        let (topo, loops, _) = classify(&t, p.len());
+        if !matches!(topo, Topology::DiskWithHoles { .. }) || loops.len() < 2 {
+            return false;
+        }
+        // chart-local vertex graph over uncut, non-boundary edges
+        let adj = self.chart_graph(faces, &p, &t, &welded, |len, e| {
+            len * (1.05 - self.prob[e as usize] as f64)
+        });
         let mut reached: HashSet<u32> = loops[0].iter().copied().collect();
         let mut any = false;
         for target in &loops[1..] {
