@@ -324,10 +324,16 @@ fn procedural_meshes_without_uvs_unwrap_validly() {
     for (name, mesh) in &shapes {
         for method in [Method::LSCM_ALIGN, Method::LSCM_RECTIFY, Method::HARMONIC] {
             let charts = check_unwrap(name, mesh, method);
-            assert!(
-                charts >= 2,
-                "{name}: a closed or folded surface needs seams ({charts} chart)"
-            );
+            if *name == "torus" {
+                // a smooth torus is opened into one disk along a meridian and a longitude (each chart is
+                // checked to be a valid disk above)
+                assert_eq!(charts, 1, "{name}: {charts} charts");
+            } else {
+                assert!(
+                    charts >= 2,
+                    "{name}: a closed or folded surface needs seams ({charts} chart)"
+                );
+            }
         }
     }
     // few, large charts: a cube has one chart per side, a capped cylinder its two caps and its wall, one strip
@@ -1016,7 +1022,7 @@ fn check_learned_cut(name: &str, mesh: &Mesh) -> (Cut, Vec<usize>) {
     for c in charts::from_layout(mesh, &layout, Connectivity::Edge) {
         // the exceptions: a chart of zero-area faces only, and a disk with holes whose LSCM flattening is
         // valid: the executor keeps those when they pass its check (the plate with a hole's top face, an
-        // annulus), and so does the heuristic it hands uncertain charts to (bands around the torus's tube)
+        // annulus), and so does the heuristic it hands uncertain charts to
         if degenerate_only(mesh, &c.faces) {
             continue;
         }
@@ -1093,15 +1099,13 @@ fn learned_cuts_of_procedural_shapes_are_disks_and_unwrap_validly() {
     for (name, mesh) in shapes() {
         let (cut, rings) = check_learned_cut(name, &mesh);
         println!("{name}: {} charts, with holes: {rings:?}", cut.charts.len());
-        if matches!(
-            name,
-            "icosphere" | "uv sphere" | "torus" | "cube" | "two pieces"
-        ) {
+        if matches!(name, "icosphere" | "uv sphere" | "cube" | "two pieces") {
             assert!(
                 cut.charts.len() >= 2,
                 "{name}: a closed surface in one chart"
             );
         }
+        // a torus may be one chart: opened into a disk along two loops (check_learned_cut checks the disks)
         check_learned_unwrap(name, &mesh);
     }
 }

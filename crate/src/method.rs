@@ -254,12 +254,13 @@ impl Method {
     /// [`Method::shape_with`] on the chart's surface `patch` (made once by the caller).
     pub(crate) fn shape_patch(
         self,
+        chart: &Chart,
         patch: &Patch,
         uv: &mut Vec<Vec2>,
         straighten: &StraightenOptions,
     ) {
         self.align_stage(uv);
-        self.boundary_stage(patch, uv, straighten, true);
+        self.boundary_stage(chart, patch, uv, straighten, true);
     }
 
     /// The alignment stage of [`Method::shape`]: every method that aligns, rectifies or straightens.
@@ -283,18 +284,25 @@ impl Method {
         straighten: &StraightenOptions,
     ) {
         let Ok(patch) = chart.surface() else { return };
-        self.boundary_stage(&patch, uv, straighten, true);
+        self.boundary_stage(chart, &patch, uv, straighten, true);
     }
 
     /// The boundary stage on the chart's surface `patch` (made once by the caller); `aligned` when `uv` is
-    /// [aligned](classic::align_to_axes) already (rectify then skips its own rotation).
+    /// [aligned](classic::align_to_axes) already (rectify then skips its own rotation). A chart cut by new
+    /// seams (no UVs of its own) that is glued to itself all round becomes a rectangle first
+    /// ([`glued_rectangle`]); a file's own chart keeps its artist's choice of shape.
     pub(crate) fn boundary_stage(
         self,
+        chart: &Chart,
         patch: &Patch,
         uv: &mut Vec<Vec2>,
         straighten: &StraightenOptions,
         aligned: bool,
     ) {
+        let fresh = chart.uv.iter().all(|&p| p == Vec2::ZERO);
+        if (self.straighten || self.rectify) && fresh && glued_rectangle(patch, uv) {
+            return;
+        }
         let before = self.aspect.then(|| box_aspect(patch.triangles(), uv));
         if self.straighten {
             straighten_patch_or_keep(patch, uv, straighten);
@@ -348,7 +356,7 @@ impl Method {
             return Err(Error::Solver(format!("chart {}: non-finite UV", chart.id)));
         }
         classic::scale_to_area(&mut uv, &chart.positions, &chart.triangles);
-        self.shape_patch(&patch, &mut uv, straighten);
+        self.shape_patch(chart, &patch, &mut uv, straighten);
         Ok(uv)
     }
 }
@@ -388,6 +396,71 @@ pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
 }
 
 /// [`rectify_or_keep`] on the chart's surface; `rotate` as in [`rectify::rectify_from`].
+/// A chart glued to itself all round (a closed surface cut open, such as a torus the seams opened along a
+/// meridian and a longitude, `seams::execute`): one boundary loop whose every vertex position comes twice or
+/// more, four corners (the positions that come three times or more, where the cuts meet) and the four sides
+/// between them glued in pairs (the first to the third, the second to the fourth). Such a chart is a
+/// rectangle conformally (a torus of revolution is conformally a flat one): its sides are laid straight,
+/// the pairs on one axis each ([`classic::lscm_straight`], in the frame of the aligned `uv`), and the result
+/// is kept when it is valid and its mean conformal distortion is at most 1.5. Whether `uv` was replaced.
+fn glued_rectangle(patch: &Patch, uv: &mut Vec<Vec2>) -> bool {
+    let [lp] = patch.loops() else { return false };
+    let p = patch.positions();
+    let key = |v: u32| p[v as usize].to_array().map(f32::to_bits);
+    let mut count: std::collections::HashMap<[u32; 3], usize> = Default::default();
+    for &v in lp {
+        *count.entry(key(v)).or_default() += 1;
+    }
+    if count.values().any(|&c| c < 2) {
+        return false;
+    }
+    let corners: Vec<usize> = (0..lp.len()).filter(|&i| count[&key(lp[i])] >= 3).collect();
+    let [c0, ..] = corners[..] else { return false };
+    if corners.len() != 4 {
+        return false;
+    }
+    // the sides, corner to corner (both included), starting at the first corner
+    let sides: Vec<Vec<u32>> = (0..4)
+        .map(|k| {
+            let (a, b) = (
+                corners[k],
+                corners.get(k + 1).copied().unwrap_or(c0 + lp.len()),
+            );
+            (a..=b).map(|i| lp[i % lp.len()]).collect()
+        })
+        .collect();
+    let glued = |a: &[u32], b: &[u32]| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b.iter().rev())
+                .all(|(&x, &y)| key(x) == key(y))
+    };
+    if !glued(&sides[0], &sides[2]) || !glued(&sides[1], &sides[3]) {
+        return false;
+    }
+    // the first pair on the axis its chord is nearer to in the aligned layout
+    let chord = uv[*sides[0].last().unwrap_or(&0) as usize] - uv[sides[0][0] as usize];
+    let first = usize::from(chord.y.abs() > chord.x.abs());
+    let runs: Vec<classic::StraightRun> = sides
+        .into_iter()
+        .enumerate()
+        .map(|(k, vertices)| classic::StraightRun {
+            vertices,
+            axis: (first + k) % 2,
+        })
+        .collect();
+    let Ok(r) = classic::lscm_straight(patch, uv, &runs) else {
+        return false;
+    };
+    let valid = crate::post::check(patch, &r).is_ok_and(|v| v.is_valid());
+    let [conf, _] = crate::metrics::mean_distortion(p, patch.triangles(), &r, patch.triangles());
+    if !valid || !(conf <= 1.5) {
+        return false;
+    }
+    *uv = r;
+    true
+}
+
 fn rectify_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>, rotate: bool) {
     if let Ok(r) = rectify::rectify_from(patch, uv, &RectifyOptions::default(), rotate) {
         if r.applied {
@@ -491,6 +564,67 @@ impl FromStr for Method {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_torus_cut_open_along_a_meridian_and_a_longitude_becomes_a_rectangle() {
+        // an (n + 1) x (m + 1) grid whose last row and column repeat the first's positions: a torus opened
+        // into a disk glued to itself all round
+        let (n, m, r) = (32usize, 12usize, 0.4f32);
+        let mut p = Vec::new();
+        for j in 0..=m {
+            for i in 0..=n {
+                let a = (i % n) as f32 / n as f32 * std::f32::consts::TAU;
+                let b = (j % m) as f32 / m as f32 * std::f32::consts::TAU;
+                let d = 1.0 + r * b.cos();
+                p.push(glam::Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
+            }
+        }
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        let mut t = Vec::new();
+        for j in 0..m {
+            for i in 0..n {
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        classic::testmesh::on(&p, &t, |patch| {
+            let mut uv = classic::lscm(patch)?;
+            classic::scale_to_area(&mut uv, patch.positions(), patch.triangles());
+            assert!(glued_rectangle(patch, &mut uv), "the glued sides are found");
+            // every boundary vertex on the box's sides, the corners at its corners
+            let (lo, hi) = uv
+                .iter()
+                .fold((Vec2::MAX, Vec2::MIN), |(a, b), &q| (a.min(q), b.max(q)));
+            let tol = 1e-4 * (hi - lo).max_element();
+            for &v in &patch.loops()[0] {
+                let q = uv[v as usize];
+                let on_side = [q.x - lo.x, hi.x - q.x, q.y - lo.y, hi.y - q.y]
+                    .iter()
+                    .any(|d| d.abs() < tol);
+                assert!(
+                    on_side,
+                    "boundary vertex {v} at {q} is inside the box {lo}..{hi}"
+                );
+            }
+            for c in [id(0, 0), id(n, 0), id(0, m), id(n, m)] {
+                let q = uv[c as usize];
+                assert!(
+                    (q.x - lo.x).abs().min((hi.x - q.x).abs()) < tol
+                        && (q.y - lo.y).abs().min((hi.y - q.y).abs()) < tol
+                );
+            }
+            Ok(())
+        })
+        .unwrap();
+        // a disk that is not glued all round (a plain grid) is left to the other stages
+        let (p, t) = classic::testmesh::grid(4, 4, 0.0);
+        classic::testmesh::on(&p, &t, |patch| {
+            let mut uv = classic::lscm(patch)?;
+            assert!(!glued_rectangle(patch, &mut uv));
+            Ok(())
+        })
+        .unwrap();
+    }
 
     #[test]
     fn method_names_round_trip() {

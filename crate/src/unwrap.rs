@@ -283,8 +283,8 @@ pub fn flatten_charts_model(
             // axis-parallel already: no rotation there, only the method's boundary stage
             let patch = c.surface();
             match (&patch, g.runs.is_empty()) {
-                (Ok(p), true) => method.shape_patch(p, &mut uv, straighten),
-                (Ok(p), false) => method.boundary_stage(p, &mut uv, straighten, false),
+                (Ok(p), true) => method.shape_patch(c, p, &mut uv, straighten),
+                (Ok(p), false) => method.boundary_stage(c, p, &mut uv, straighten, false),
                 (Err(_), true) => method.align_stage(&mut uv),
                 (Err(_), false) => {}
             }
@@ -987,6 +987,45 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_smooth_torus_without_uvs_unwraps_into_one_rectangle() {
+        // new seams open it along a meridian and a longitude (seams::execute), and the default lays the
+        // glued sides straight: one island that fills its box
+        let (n, m, r) = (48u32, 16u32, 0.4f32);
+        let mut p = Vec::new();
+        for i in 0..n {
+            let a = i as f32 / n as f32 * std::f32::consts::TAU;
+            for j in 0..m {
+                let b = j as f32 / m as f32 * std::f32::consts::TAU;
+                let d = 1.0 + r * b.cos();
+                p.push(glam::Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
+            }
+        }
+        let at = |i: u32, j: u32| (i % n) * m + j % m;
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..m {
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let mesh = Mesh::from_triangles(&p, &t, None).unwrap();
+        let opts = UnwrapOptions {
+            method: Method::RECOMMENDED,
+            ..Default::default()
+        };
+        let out = unwrap_mesh(&mesh, &opts).unwrap();
+        assert_eq!(out.charts.len(), 1);
+        let q = metrics::evaluate(
+            &mesh.positions,
+            &mesh.faces,
+            &out.layout.uv,
+            &out.layout.faces,
+        );
+        assert_eq!(q.flipped_faces, 0);
+        assert!(q.pack > 0.99, "pack {}", q.pack);
+    }
 
     #[cfg(feature = "learned")]
     #[test]

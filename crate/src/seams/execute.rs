@@ -564,8 +564,10 @@ impl<'a> Exec<'a> {
         // the longest loop (welded vertices in order): each edge outside both trees with the tree's paths
         // from its ends back to the sources
         let mut longest: (f64, Vec<u32>) = (0.0, Vec::new());
-        let mut shortest = f64::INFINITY;
+        let mut shortest = (f64::INFINITY, Vec::new());
+        let mut rings = 0;
         for &i in rest.iter().filter(|&&i| cut[i]) {
+            rings += 1;
             let path = |mut v: u32| {
                 let mut out = vec![v];
                 while parent[v as usize] != usize::MAX {
@@ -579,14 +581,48 @@ impl<'a> Exec<'a> {
             let mut ring = path(a);
             ring.reverse();
             ring.extend(path(b));
+            // the two paths' common stretch towards the root is no part of the loop
+            while ring.len() > 3 && ring[1] == ring[ring.len() - 2] {
+                ring.pop();
+                ring.remove(0);
+            }
             let len: f64 = ring
                 .windows(2)
                 .map(|w| (p[w[0] as usize] - p[w[1] as usize]).length() as f64)
                 .sum();
-            shortest = shortest.min(len);
+            if len < shortest.0 {
+                shortest = (len, ring.clone());
+            }
             if len > longest.0 {
                 longest = (len, ring.iter().map(|&v| welded[v as usize]).collect());
             }
+        }
+        let euler = p.len() as i64 - n as i64 + t.len() as i64;
+        if loops.is_empty() && euler == 0 && rings == 2 {
+            // a torus: cut its shortest loop alone (a cylinder), then the shortest path between the two
+            // copies of the loop's root, so that the two cuts meet at one point and the disk is a
+            // quadrilateral glued to itself side to side (what the flattener lays out as a rectangle,
+            // `method::glued_rectangle`)
+            let ring = &shortest.1;
+            let mut done = Vec::new();
+            for w in ring.windows(2) {
+                let i = local[&(w[0].min(w[1]), w[0].max(w[1]))];
+                self.cut[graph_edge[i] as usize] = true;
+                done.push(graph_edge[i]);
+            }
+            let Some((path, len)) =
+                self.cut_between_copies(faces, welded[ring[0] as usize], &mut done)
+            else {
+                for &e in &done {
+                    self.cut[e as usize] = false;
+                }
+                return None;
+            };
+            return Some(Opened {
+                long: path,
+                ratio: len / shortest.0,
+                cut: done,
+            });
         }
         let done: Vec<u32> = (0..n).filter(|&i| cut[i]).map(|i| graph_edge[i]).collect();
         for &e in &done {
@@ -594,7 +630,7 @@ impl<'a> Exec<'a> {
         }
         (!done.is_empty()).then_some(Opened {
             long: longest.1,
-            ratio: longest.0 / shortest,
+            ratio: longest.0 / shortest.0,
             cut: done,
         })
     }
@@ -610,7 +646,6 @@ impl<'a> Exec<'a> {
         pieces: usize,
         done: &mut Vec<u32>,
     ) -> Option<Vec<Vec<u32>>> {
-        let (p, t, welded) = self.patch(faces);
         let len = |w: &[u32]| {
             (self.mesh.positions[w[0] as usize] - self.mesh.positions[w[1] as usize]).length()
                 as f64
@@ -627,45 +662,61 @@ impl<'a> Exec<'a> {
                 j += 1;
             }
         }
-        // the chart's local edges over its uncut interior, with their graph edges
-        let adj = self.chart_graph(faces, &p, &t, &welded, |len, _| len);
         for w in at {
-            let copies: Vec<u32> = (0..p.len() as u32)
-                .filter(|&v| welded[v as usize] == w)
-                .collect();
-            let [from, to] = copies[..] else { return None };
-            let mut dist = vec![f64::INFINITY; p.len()];
-            let mut prev: Vec<Option<(u32, u32)>> = vec![None; p.len()];
-            let mut heap = BinaryHeap::new();
-            dist[from as usize] = 0.0;
-            heap.push(Reverse((0u64, from)));
-            while let Some(Reverse((d, v))) = heap.pop() {
-                let d = f64::from_bits(d);
-                if v == to {
-                    break;
-                }
-                if d > dist[v as usize] {
-                    continue;
-                }
-                for &(x, c, e) in &adj[v as usize] {
-                    if d + c < dist[x as usize] && !self.cut[e as usize] {
-                        dist[x as usize] = d + c;
-                        prev[x as usize] = Some((v, e));
-                        heap.push(Reverse(((d + c).to_bits(), x)));
-                    }
-                }
-            }
-            if !dist[to as usize].is_finite() {
-                return None;
-            }
-            let mut v = to;
-            while let Some((u, e)) = prev[v as usize] {
-                self.cut[e as usize] = true;
-                done.push(e);
-                v = u;
-            }
+            self.cut_between_copies(faces, w, done)?;
         }
         Some(self.components(faces))
+    }
+
+    /// Cut the shortest path (by length, over the chart's uncut edges) between the two copies of the welded
+    /// vertex `w` on the boundary of a chart (local faces) glued to itself there; the edges it cuts go to
+    /// `done`. The path's welded vertices and its length, or `None` when `w` has not exactly two copies or
+    /// no path joins them.
+    fn cut_between_copies(
+        &mut self,
+        faces: &[u32],
+        w: u32,
+        done: &mut Vec<u32>,
+    ) -> Option<(Vec<u32>, f64)> {
+        let (p, t, welded) = self.patch(faces);
+        let adj = self.chart_graph(faces, &p, &t, &welded, |len, _| len);
+        let copies: Vec<u32> = (0..p.len() as u32)
+            .filter(|&v| welded[v as usize] == w)
+            .collect();
+        let [from, to] = copies[..] else { return None };
+        let mut dist = vec![f64::INFINITY; p.len()];
+        let mut prev: Vec<Option<(u32, u32)>> = vec![None; p.len()];
+        let mut heap = BinaryHeap::new();
+        dist[from as usize] = 0.0;
+        heap.push(Reverse((0u64, from)));
+        while let Some(Reverse((d, v))) = heap.pop() {
+            let d = f64::from_bits(d);
+            if v == to {
+                break;
+            }
+            if d > dist[v as usize] {
+                continue;
+            }
+            for &(x, c, e) in &adj[v as usize] {
+                if d + c < dist[x as usize] {
+                    dist[x as usize] = d + c;
+                    prev[x as usize] = Some((v, e));
+                    heap.push(Reverse(((d + c).to_bits(), x)));
+                }
+            }
+        }
+        if !dist[to as usize].is_finite() {
+            return None;
+        }
+        let mut path = vec![welded[to as usize]];
+        let mut v = to;
+        while let Some((u, e)) = prev[v as usize] {
+            self.cut[e as usize] = true;
+            done.push(e);
+            path.push(welded[u as usize]);
+            v = u;
+        }
+        Some((path, dist[to as usize]))
     }
 
     /// The uncut edges of a chart's faces (local faces), by welded vertex pair (smaller first).
