@@ -14,6 +14,7 @@
 //! | [`Method::flatten_chart`] | one chart with a classical flattener: solve, 3D scale, align, rectify or straighten |
 //! | [`Method::shape`], [`Method::straighten_boundary`] | the stages after solving (align, rectify or straighten; the boundary stage alone), shared with the learned flattener |
 //! | [`rectify_or_keep`], [`straighten_or_keep`] | those steps, keeping the input where they are refused |
+//! | `glued_rectangle` | before either: a chart cut by new seams that is glued to itself side to side (an opened torus) laid out as a rectangle |
 //!
 //! ```
 //! use dreamuv::{Flattener, Method};
