@@ -992,24 +992,7 @@ mod tests {
     fn a_smooth_torus_without_uvs_unwraps_into_one_rectangle() {
         // new seams open it along a meridian and a longitude (seams::execute), and the default lays the
         // glued sides straight: one island that fills its box
-        let (n, m, r) = (48u32, 16u32, 0.4f32);
-        let mut p = Vec::new();
-        for i in 0..n {
-            let a = i as f32 / n as f32 * std::f32::consts::TAU;
-            for j in 0..m {
-                let b = j as f32 / m as f32 * std::f32::consts::TAU;
-                let d = 1.0 + r * b.cos();
-                p.push(glam::Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
-            }
-        }
-        let at = |i: u32, j: u32| (i % n) * m + j % m;
-        let mut t = Vec::new();
-        for i in 0..n {
-            for j in 0..m {
-                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
-                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
-            }
-        }
+        let (p, t) = crate::classic::testmesh::torus(48, 16, 0.4);
         let mesh = Mesh::from_triangles(&p, &t, None).unwrap();
         let opts = UnwrapOptions {
             method: Method::RECOMMENDED,

@@ -161,6 +161,30 @@ pub fn quarter_cylinder(na: usize, nz: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     (p, grid_tris(na, nz))
 }
 
+/// A closed torus, welded: `n` segments around its axis (radius 1), `m` around its tube (radius `r`), two
+/// triangles per cell, outward winding.
+pub fn torus(n: u32, m: u32, r: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    for i in 0..n {
+        let a = i as f32 / n as f32 * TAU;
+        for j in 0..m {
+            let b = j as f32 / m as f32 * TAU;
+            let d = 1.0 + r * b.cos();
+            p.push(Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
+        }
+    }
+    let at = |i: u32, j: u32| (i % n) * m + j % m;
+    let mut t = Vec::new();
+    for i in 0..n {
+        for j in 0..m {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            t.push([a, b, c]);
+            t.push([a, c, d]);
+        }
+    }
+    (p, t)
+}
+
 /// The closed unit cube [0,1]³, two triangles per side, outward winding.
 pub fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let p = (0..8)

@@ -388,11 +388,11 @@ impl<'a> Exec<'a> {
             if pieces >= 2.0 && pieces <= MAX_PIECES as f64 {
                 let (long, at) = (&opened.long, &mut opened.cut);
                 if let Some(parts) = self.split_strip(&faces, long, pieces as usize, at) {
-                    let checked: Vec<Flat> = parts.iter().map(|q| self.check(q)).collect();
-                    if checked
-                        .iter()
-                        .all(|f| self.passes(f) && f.aspect <= MAX_OPENED_ASPECT)
-                    {
+                    let fits = |q: &Vec<u32>| {
+                        let f = self.check(q);
+                        self.passes(&f) && f.aspect <= MAX_OPENED_ASPECT
+                    };
+                    if parts.iter().all(fits) {
                         out.extend(parts);
                         return;
                     }
@@ -926,26 +926,9 @@ mod tests {
         Mesh::from_triangles(&p, &t, None).unwrap()
     }
 
-    /// A torus of `n` segments around its axis and `m` around its tube (radii 1 and `r`), welded.
+    /// [`crate::classic::testmesh::torus`] as a mesh.
     fn torus(n: u32, m: u32, r: f32) -> Mesh {
-        let mut p = Vec::new();
-        for i in 0..n {
-            let a = i as f32 / n as f32 * std::f32::consts::TAU;
-            for j in 0..m {
-                let b = j as f32 / m as f32 * std::f32::consts::TAU;
-                let d = 1.0 + r * b.cos();
-                p.push(Vec3::new(d * a.cos(), r * b.sin(), -d * a.sin()));
-            }
-        }
-        let at = |i: u32, j: u32| (i % n) * m + j % m;
-        let mut t = Vec::new();
-        for i in 0..n {
-            for j in 0..m {
-                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-                t.push([a, b, c]);
-                t.push([a, c, d]);
-            }
-        }
+        let (p, t) = crate::classic::testmesh::torus(n, m, r);
         Mesh::from_triangles(&p, &t, None).unwrap()
     }
 
