@@ -37,6 +37,7 @@ const state = {
   mesh: null,
   ownUv: null,
   urls: {},
+  layoutShown: 0, // counts the images given to the new layout's canvas, so a PNG decoded late is dropped
   view: null,
   defaults: null,
   files: null, // the page's own copy of what the user gave ({ name: ArrayBuffer }): survives a worker restart
@@ -69,18 +70,61 @@ function showWarnings(list) {
   ul.hidden = list.length === 0;
 }
 
-function setImage(imgId, emptyId, buffer, emptyText, type = "image/png") {
+/** Show PNG bytes `buffer` in the `<img>` `imgId`, or nothing, with `emptyText` in the placeholder `emptyId`. */
+function setImage(imgId, emptyId, buffer, emptyText) {
   const img = $(imgId);
   if (state.urls[imgId]) URL.revokeObjectURL(state.urls[imgId]);
   state.urls[imgId] = null;
   if (buffer) {
-    const url = URL.createObjectURL(new Blob([buffer], { type }));
+    const url = URL.createObjectURL(new Blob([buffer], { type: "image/png" }));
     state.urls[imgId] = url;
     img.src = url;
   }
   img.hidden = !buffer;
   $(emptyId).hidden = !!buffer;
   if (emptyText) $(emptyId).textContent = emptyText;
+}
+
+/** Show `image` on the new layout's canvas: straight RGBA rows `{ width, height, data: ArrayBuffer }`, drawn
+ * at once (the layout as the engine drew it, no encoding on either side), or PNG bytes (a candidate's or a
+ * redrawn layout), decoded first, while the canvas keeps what it showed (a newer image wins); or nothing,
+ * with `emptyText` in its place. The canvas carries `data-pending` while a PNG decodes. */
+function setLayout(image, emptyText) {
+  const canvas = $("layout");
+  const shown = ++state.layoutShown;
+  delete canvas.dataset.pending;
+  const reveal = (on) => {
+    canvas.hidden = !on;
+    $("layout-empty").hidden = on;
+  };
+  if (!image) {
+    reveal(false);
+    if (emptyText) $("layout-empty").textContent = emptyText;
+    return;
+  }
+  const paint = (width, height, draw) => {
+    if (canvas.width !== width) canvas.width = width;
+    if (canvas.height !== height) canvas.height = height;
+    draw(canvas.getContext("2d"));
+    reveal(true);
+  };
+  if (!(image instanceof ArrayBuffer)) {
+    const { width, height, data } = image;
+    paint(width, height, (ctx) => ctx.putImageData(new ImageData(new Uint8ClampedArray(data), width, height), 0, 0));
+    return;
+  }
+  canvas.dataset.pending = "";
+  createImageBitmap(new Blob([image], { type: "image/png" }))
+    .then((bitmap) => {
+      if (shown === state.layoutShown) paint(bitmap.width, bitmap.height, (ctx) => ctx.drawImage(bitmap, 0, 0));
+      bitmap.close();
+    })
+    .catch((e) => {
+      if (shown === state.layoutShown) setLayout(null, `The layout image could not be shown: ${e.message ?? e}`);
+    })
+    .finally(() => {
+      if (shown === state.layoutShown) delete canvas.dataset.pending;
+    });
 }
 
 // ---------------------------------------------------------------------------------------------- worker
@@ -253,9 +297,8 @@ function showResult(msg) {
   state.result = msg;
   state.pinned = null;
   state.hovered = undefined;
-  // a "result" shows its layout as a BMP and gets its GLB and PNG with the "details" after it
-  if (msg.png) setImage("layout", "layout-empty", msg.png);
-  else setImage("layout", "layout-empty", msg.image, undefined, "image/bmp");
+  // a "result" shows its layout as RGBA rows and gets its GLB and PNG with the "details" after it
+  setLayout(msg.image ?? msg.png);
   const seed = LEARNED.has(msg.method) ? ` (seed ${msg.seed})` : "";
   $("layout-caption").textContent = `New layout: ${METHOD_LABELS[msg.method] ?? msg.method}${seed}`;
   $("download-glb").disabled = !msg.glb;
@@ -500,7 +543,7 @@ function onMessage(msg) {
       break;
     case "result-png":
       if (state.result) state.result.png = msg.png;
-      setImage("layout", "layout-empty", msg.png);
+      setLayout(msg.png);
       break;
     case "done": {
       flushPainted();
@@ -535,7 +578,7 @@ function onMessage(msg) {
         // nothing came out of this file: say so where the pictures would be
         const why = "Nothing to show: the file could not be used (see the message above).";
         if (!state.mesh) setImage("own-layout", "own-empty", null, why);
-        setImage("layout", "layout-empty", null, why);
+        setLayout(null, why);
       }
       break;
   }
@@ -700,7 +743,7 @@ function clearFor(name, notes) {
   showSeamCount();
   $("download-glb").disabled = true;
   $("download-png").disabled = true;
-  setImage("layout", "layout-empty", null, "Working…");
+  setLayout(null, "Working…");
   setImage("own-layout", "own-empty", null, "Working…");
   $("options").disabled = true;
 }
@@ -771,7 +814,7 @@ async function start(name, files, key, notes = []) {
     showError(`${what}, and it could not be decoded: ${e?.message ?? e}.`);
     const why = "Nothing to show: the file could not be decoded (see the message above).";
     setImage("own-layout", "own-empty", null, why);
-    setImage("layout", "layout-empty", null, why);
+    setLayout(null, why);
     return;
   }
   if (seq !== state.loads) return;

@@ -9,7 +9,7 @@
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
 //           { id, type: "mesh" | "own" | "table" | "result" | "details" | "candidates" | "done", ... }   (as they
-//           come; the "result" of "load", "unwrap" and "repack" has its layout as a BMP (image) and no glb,
+//           come; the "result" of "load", "unwrap" and "repack" has its layout as RGBA rows (image) and no glb,
 //           metrics and png: the "details" after it bring them, so its layout shows before the GLB is written,
 //           the layout scored and its PNG encoded)
 //           { id, type: "error", message, trap }                              (trap: the instance is broken)
@@ -66,38 +66,20 @@ function unwrapOnce(id, options, render) {
   return [msg, [out.glb.buffer, out.uv.buffer, layout]];
 }
 
-/** The last unwrap's layout as a BMP: its RGBA rows behind a BITMAPV4 header (top-down, masks in RGBA byte
- * order, sRGB), so it shows without the PNG encoder's work; an ArrayBuffer to transfer. */
-function bmp(render) {
+/** The last unwrap's layout as straight RGBA rows, `{ width, height, data: ArrayBuffer }` (a copy out of wasm
+ * memory, to transfer), which the page puts on its canvas as it is: no encoding here, no decoding there. */
+function rgba(render) {
   const { width, height, data } = unwrapper.renderLayoutRgba(null, render);
-  const at = 14 + 108; // file header + BITMAPV4HEADER
-  const out = new Uint8Array(at + data.length);
-  const dv = new DataView(out.buffer);
-  out.set([0x42, 0x4d]); // "BM"
-  dv.setUint32(2, out.length, true);
-  dv.setUint32(10, at, true);
-  dv.setUint32(14, 108, true);
-  dv.setInt32(18, width, true);
-  dv.setInt32(22, -height, true); // negative: the first row is the top one
-  dv.setUint16(26, 1, true); // planes
-  dv.setUint16(28, 32, true); // bits per pixel
-  dv.setUint32(30, 3, true); // BI_BITFIELDS: the masks below
-  dv.setUint32(34, data.length, true);
-  dv.setUint32(38, 2835, true); // 72 dpi
-  dv.setUint32(42, 2835, true);
-  [0x000000ff, 0x0000ff00, 0x00ff0000, 0xff000000].forEach((m, i) => dv.setUint32(54 + 4 * i, m, true));
-  dv.setUint32(70, 0x73524742, true); // LCS_sRGB
-  out.set(data, at);
-  return out.buffer;
+  return { width, height, data: data.buffer };
 }
 
-/** `run(options)` (an unwrap or a repack, with `layout_only`) sent as the "result" with its layout as a BMP
+/** `run(options)` (an unwrap or a repack, with `layout_only`) sent as the "result" with its layout as RGBA rows
  * (`image`), then its GLB, metrics and layout PNG (`png`, for the download) as the "details". */
 function sendLayoutFirst(id, options, render, run) {
   const out = run({ ...options, layout_only: true });
-  const image = bmp(render);
+  const image = rgba(render);
   const msg = { ...out, seed: options.sample?.seed ?? 0, uv: out.uv.buffer, image };
-  send(id, "result", msg, [out.uv.buffer, image]);
+  send(id, "result", msg, [out.uv.buffer, image.data]);
   send(id, "progress", { stage: "export", done: 0, total: 1 });
   const { glb, metrics } = unwrapper.exportLast();
   const layout = png(null, render);

@@ -132,6 +132,8 @@ async function coverage(page, selector) {
   return page.evaluate(async (sel) => {
     const el = document.querySelector(sel);
     if (el instanceof HTMLImageElement) await el.decode();
+    // the new layout's canvas, while a PNG it was given decodes (see setLayout in www/main.js)
+    while ("pending" in el.dataset) await new Promise((r) => setTimeout(r, 10));
     // a GPU canvas keeps its pixels only until the frame is shown: a zero wheel step redraws it in this task
     if (el instanceof HTMLCanvasElement) el.dispatchEvent(new WheelEvent("wheel", { deltaY: 0, cancelable: true }));
     const w = el.naturalWidth || el.width, h = el.naturalHeight || el.height;
@@ -178,15 +180,12 @@ async function seamPixels(page) {
   });
 }
 
-/** A sample of the new layout's pixels as a string. */
+/** A sample of the new layout's pixels as a string (once a PNG it was given has been decoded and drawn). */
 async function layoutPixels(page) {
-  return page.evaluate(async () => {
-    const img = document.getElementById("layout");
-    await img.decode();
-    const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
-    const ctx = c.getContext("2d");
-    ctx.drawImage(img, 0, 0);
-    return [...ctx.getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 97 === 0).join(",");
+  await page.waitForFunction(() => !("pending" in document.getElementById("layout").dataset));
+  return page.evaluate(() => {
+    const c = document.getElementById("layout");
+    return [...c.getContext("2d").getImageData(0, 0, c.width, c.height).data].filter((_, i) => i % 97 === 0).join(",");
   });
 }
 
@@ -240,23 +239,21 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   const pngPath = path.join(outDir, pngDownload.suggestedFilename());
   await pngDownload.saveAs(pngPath);
   assert.equal(readFileSync(pngPath).subarray(1, 4).toString(), "PNG");
-  // the layout shown (a BMP, drawn before the PNG was encoded) and the downloaded PNG are the same pixels
+  // the layout shown (RGBA rows put on the canvas before the PNG was encoded) and the downloaded PNG are the
+  // same pixels
   const png = readFileSync(pngPath).toString("base64");
   const samePixels = await page.evaluate(async (b64) => {
     const shown = document.getElementById("layout");
     const saved = new Image();
     saved.src = `data:image/png;base64,${b64}`;
-    await Promise.all([shown.decode(), saved.decode()]);
-    const read = (img) => {
-      const c = Object.assign(document.createElement("canvas"), { width: img.naturalWidth, height: img.naturalHeight });
-      c.getContext("2d").drawImage(img, 0, 0);
-      return c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
-    };
-    const [a, b] = [read(shown), read(saved)];
-    const magic = new Uint8Array(await (await fetch(shown.src)).arrayBuffer(), 0, 2);
-    return { shown: String.fromCharCode(...magic), pixels: a.length, equal: a.length === b.length && a.every((v, i) => v === b[i]) };
+    await saved.decode();
+    const c = Object.assign(document.createElement("canvas"), { width: saved.naturalWidth, height: saved.naturalHeight });
+    c.getContext("2d").drawImage(saved, 0, 0);
+    const a = shown.getContext("2d").getImageData(0, 0, shown.width, shown.height).data;
+    const b = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    return { tag: shown.tagName, pixels: a.length, equal: a.length === b.length && a.every((v, i) => v === b[i]) };
   }, png);
-  assert.deepEqual(samePixels, { shown: "BM", pixels: 768 * 768 * 4, equal: true });
+  assert.deepEqual(samePixels, { tag: "CANVAS", pixels: 768 * 768 * 4, equal: true });
 
   // the model is generative: "Sample again" draws another layout (next seed), and the candidate strip offers
   // several to pick from; picking one makes it the result
@@ -269,13 +266,18 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   assert.match(await waitDone(page), /done in/);
   assert.equal(await page.locator("#seed").inputValue(), "1");
   assert.match(await page.locator("#layout-caption").textContent(), /seed 1/);
-  assert.notEqual(await pixels(), first, "Sample again did not change the layout");
+  const again = await pixels();
+  assert.notEqual(again, first, "Sample again did not change the layout");
   await page.click("#show-candidates");
   assert.match(await waitDone(page), /done in/);
   const strip = page.locator("#candidates button");
   assert.equal(await strip.count(), 4);
+  // the candidates come as PNGs, decoded onto the layout's canvas: the first is shown, then the one picked
+  const shownFirst = await pixels();
+  assert.notEqual(shownFirst, again, "the first candidate (seed 2) is not shown");
   await strip.nth(2).click();
   assert.match(await page.locator("#layout-caption").textContent(), /seed 4/);
+  assert.notEqual(await pixels(), shownFirst, "the picked candidate (seed 4) is not shown");
   assert.equal(await strip.nth(2).evaluate((b) => b.classList.contains("chosen")), true);
   await page.screenshot({ path: path.join(outDir, "helmet-candidates.png"), fullPage: true });
 
