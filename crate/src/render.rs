@@ -378,11 +378,16 @@ pub fn encode_png(pm: &Pixmap) -> Vec<u8> {
     png
 }
 
-/// A pixmap's pixels as straight (not premultiplied) RGBA bytes, row after row.
-pub fn straight_rgba(pm: &Pixmap) -> Vec<u8> {
+/// A pixmap's pixels as straight (not premultiplied) RGBA bytes, row after row: the pixmap's own bytes when
+/// every pixel is opaque (as every layout is: it is drawn on an opaque background), where premultiplied and
+/// straight are the same.
+pub fn straight_rgba(pm: &Pixmap) -> std::borrow::Cow<'_, [u8]> {
+    if pm.pixels().iter().all(|px| px.alpha() == u8::MAX) {
+        return std::borrow::Cow::Borrowed(pm.data());
+    }
     let mut out = vec![0u8; pm.data().len()];
     demultiply(pm.pixels(), &mut out);
-    out
+    std::borrow::Cow::Owned(out)
 }
 
 /// Premultiplied `pixels` as straight RGBA bytes in `out` (4 per pixel).
@@ -529,6 +534,24 @@ mod tests {
         let back = Pixmap::decode_png(&encode_png(&pm)).unwrap();
         assert_eq!((back.width(), back.height()), (w, h));
         assert_eq!(back.data(), pm.data());
+    }
+
+    #[test]
+    fn straight_rgba_is_the_pixels_demultiplied_and_an_opaque_pixmap_as_it_is() {
+        let mut pm = Pixmap::new(4, 2).unwrap();
+        pm.fill(Color::from_rgba8(200, 100, 50, 255));
+        assert!(matches!(straight_rgba(&pm), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(&straight_rgba(&pm)[..4], &[200, 100, 50, 255]);
+        // one translucent pixel: every pixel demultiplied
+        pm.pixels_mut()[5] = tiny_skia::ColorU8::from_rgba(200, 100, 50, 128).premultiply();
+        let out = straight_rgba(&pm);
+        assert!(matches!(out, std::borrow::Cow::Owned(_)));
+        assert_eq!(&out[..4], &[200, 100, 50, 255]);
+        let px = &out[20..24];
+        assert_eq!(px[3], 128);
+        for (got, want) in px[..3].iter().zip([200u8, 100, 50]) {
+            assert!(got.abs_diff(want) <= 2, "{px:?}");
+        }
     }
 
     fn pixel(pm: &Pixmap, x: u32, y: u32) -> [u8; 4] {

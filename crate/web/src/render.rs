@@ -41,7 +41,7 @@ impl Unwrapper {
         set(
             &out,
             "data",
-            &js_sys::Uint8ClampedArray::from(render::straight_rgba(&pm).as_slice()).into(),
+            &js_sys::Uint8ClampedArray::from(&*render::straight_rgba(&pm)).into(),
         )?;
         Ok(out.into())
     }
