@@ -283,6 +283,32 @@ fn cli_bench_charts_times_every_method_beside_the_baseline() {
 }
 
 #[test]
+fn cli_bench_stages_times_each_stage_of_the_default_unwrap() {
+    let axe = fixtures().join("tool_axe.glb");
+    let out = dreamuv(&["bench", "--stages", "--reps", "1", axe.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let row: Vec<&str> = text
+        .lines()
+        .find(|l| l.starts_with("| tool_axe.glb"))
+        .unwrap_or_else(|| panic!("no row for the axe in\n{text}"))
+        .split('|')
+        .map(str::trim)
+        .collect();
+    // file, faces, charts, five stages and their sum
+    assert_eq!(row[2], "104", "{row:?}");
+    assert!(row[3].parse::<usize>().unwrap() > 0, "{row:?}");
+    let ms: Vec<f64> = row[4..10].iter().map(|c| c.parse().unwrap()).collect();
+    assert!(ms.iter().all(|&t| t >= 0.0 && t.is_finite()), "{row:?}");
+    let sum: f64 = ms[..5].iter().sum();
+    assert!((sum - ms[5]).abs() <= 0.35, "the total is not the stages' sum: {row:?}");
+}
+
+#[test]
 fn cli_eval_json_has_the_documented_shape() {
     let dir = fixtures();
     let out = dreamuv(&[

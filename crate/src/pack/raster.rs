@@ -10,7 +10,8 @@
 //! turns turn those cells, which cover the turned island with its corner moved by the slack between the
 //! cells' box and the island's (the offset returned accounts for it). Then the islands, largest first, each
 //! go to their lowest position (then leftmost) over their four quarter turns, in squares a little below the
-//! skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search steps); the
+//! skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search steps, a further try
+//! only while the earlier ones spent at most [`TRY_WORK`]); the
 //! smallest square that held them all is kept. Searches reuse what earlier ones learned: a shape goes on from
 //! where the last search for that shape stopped (the grid only fills up), no search starts below the lowest
 //! row where one padded cell fits, and a smaller square takes the placements of the last square that held
@@ -49,6 +50,15 @@ const WORK: u64 = 12_000_000;
 
 /// Placements tried per packing, at most.
 const STEPS: usize = 3;
+
+/// A further placement is tried only while the tries before it spent at most this much search work (see
+/// [`WORK`]): a try is a whole greedy placement, and where it is expensive (many islands) a smaller square
+/// gains the pack little. On val (`dreamuv bench --pack ../shared/datasets/oad --split val`, 173 meshes)
+/// packing by shape takes 0.75x the time (over boxes 3.37-3.65x against 4.67-4.76x, runs of the same build)
+/// at a mean pack of 0.7310 against 0.7312; the 10k-vertex temple, whose first try alone costs 0.76M, packs
+/// 0.6602 against 0.6604 in 0.55x the time. 125k packs the same as this in the same time, 1M and 2M take
+/// 0.9x the time of no bound.
+const TRY_WORK: u64 = 250_000;
 
 /// The first side tried, as a fraction of the box packing's.
 const FIRST: f64 = 0.95;
@@ -634,6 +644,8 @@ fn attempt(
     square: &Footprint,
     larger: Option<&[(i32, i32, usize)]>,
 ) -> Attempt {
+    #[cfg(test)]
+    tests::TRIES.with(|t| t.set(t.get() + 1));
     grid.reset(side);
     let mut at = vec![(0, 0, 0); feet.len()];
     let mut used = 0;
@@ -812,6 +824,9 @@ pub(super) fn place(
         if next <= lo || next >= hi || hi - lo <= (hi / 100).max(1) {
             break;
         }
+        if best.is_some() && WORK - grid.work.get() > TRY_WORK {
+            break;
+        }
         let larger = best.as_ref().map(|b| b.0.as_slice());
         match attempt(&mut grid, &feet, &by_area, next, shapes, &square, larger) {
             Attempt::Fit(at, used) => {
@@ -851,6 +866,66 @@ pub(super) fn place(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    thread_local! {
+        /// The placements [`attempt`] made on this thread.
+        pub(super) static TRIES: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    }
+
+    /// Islands' UVs, their triangles and their sizes.
+    type Islands = (Vec<Vec<Vec2>>, Vec<Vec<[u32; 3]>>, Vec<Vec2>);
+
+    /// `n` L-shaped islands of sizes 3..=12 units (a third of each box cut out) and their triangles.
+    fn ells(n: usize) -> Islands {
+        let mut rng = crate::learned::Rng::new(7);
+        let (mut islands, mut tris, mut sizes) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..n {
+            let (w, h) = (
+                3.0 + (rng.next_u64() % 10) as f32,
+                3.0 + (rng.next_u64() % 10) as f32,
+            );
+            let (a, b) = (w / 3.0, h / 3.0);
+            islands.push(vec![
+                Vec2::ZERO,
+                Vec2::new(w, 0.0),
+                Vec2::new(w, b),
+                Vec2::new(a, b),
+                Vec2::new(a, h),
+                Vec2::new(0.0, h),
+            ]);
+            tris.push(vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]]);
+            sizes.push(Vec2::new(w, h));
+        }
+        (islands, tris, sizes)
+    }
+
+    /// The placements one packing of `n` L-shapes tried (the box packing's side estimated from their area).
+    fn tries_for(n: usize) -> usize {
+        let (islands, tris, sizes) = ells(n);
+        let tri_refs: Vec<&[[u32; 3]]> = tris.iter().map(Vec::as_slice).collect();
+        let order: Vec<usize> = (0..n).collect();
+        let area: f32 = sizes.iter().map(|s| s.x * s.y).sum();
+        TRIES.with(|t| t.set(0));
+        place(
+            &islands,
+            &tri_refs,
+            &sizes,
+            &order,
+            1.3 * area.sqrt(),
+            4.0,
+            1024,
+            true,
+        );
+        TRIES.with(|t| t.get())
+    }
+
+    #[test]
+    fn a_smaller_square_is_tried_only_while_the_tries_before_were_cheap() {
+        // a few islands: several squares are tried; many: the first try spends more than TRY_WORK, and it is
+        // the only one
+        assert!(tries_for(30) >= 2, "{} tries for 30 islands", tries_for(30));
+        assert_eq!(tries_for(1500), 1);
+    }
 
     #[test]
     fn a_triangle_marks_the_cells_it_touches_and_no_others() {

@@ -1,6 +1,7 @@
 //! `dreamuv bench`: time the unwrap methods on meshes and print a markdown table (best of several runs);
 //! `--pack`: time the packing stage alone, by boxes and by shapes, on the same flattened islands;
-//! `--charts`: time the flattening of single charts, each method against `lscm+align` on the same chart.
+//! `--charts`: time the flattening of single charts, each method against `lscm+align` on the same chart;
+//! `--stages`: where the default unwrap of a mesh with new seams spends its time.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -33,6 +34,11 @@ pub struct BenchArgs {
     /// each); per chart the ratio to lscm+align on the same chart, by size.
     #[arg(long, conflicts_with = "pack")]
     charts: bool,
+    /// Time the stages of the default unwrap with new seams, the page's and `unwrapArrays`' path: reading
+    /// the file, cutting the seams (the charts known), flattening (with the boundary stage), packing (from the
+    /// last chart flattened to the packed layout) and writing the GLB; best of --reps per stage.
+    #[arg(long, conflicts_with_all = ["pack", "charts"])]
+    stages: bool,
     /// Dataset split when a folder has a manifest.jsonl (train, val, test).
     #[arg(long)]
     split: Option<String>,
@@ -55,6 +61,9 @@ impl BenchArgs {
         }
         if self.charts {
             return self.run_charts();
+        }
+        if self.stages {
+            return self.run_stages();
         }
         let (reps, model) = (self.reps, &self.model);
         // the model is timed when its weights are there (the shipped default, or --weights)
@@ -119,6 +128,74 @@ impl BenchArgs {
                     best / base,
                 );
             }
+        }
+        Ok(())
+    }
+
+    /// `--stages`: the default unwrap with new seams, stage by stage (best of `reps` runs per stage).
+    fn run_stages(&self) -> Result<()> {
+        let opts = UnwrapOptions {
+            method: Method::RECOMMENDED,
+            reseam: true,
+            ..Default::default()
+        };
+        say!(
+            "The default ({}) with new seams, ms per stage, best of {} runs each:",
+            opts.method,
+            self.reps
+        );
+        say!();
+        say!("| file | faces | charts | read | seams | flatten | pack | GLB | total (sum) |");
+        say!("|---|---|---|---|---|---|---|---|---|");
+        for f in &self.files()? {
+            let mut best = [f64::INFINITY; 5];
+            let (mut faces, mut charts) = (0, 0);
+            for _ in 0..self.reps.max(1) {
+                let t0 = Instant::now();
+                let asset = read_asset(f, &LoadOptions::default())?;
+                let read = t0.elapsed().as_secs_f64();
+                let (mut seams, mut flat) = (read, read);
+                let mut progress = |stage: unwrap::Stage, done: usize, total: usize| {
+                    let now = t0.elapsed().as_secs_f64();
+                    match stage {
+                        unwrap::Stage::Charts => seams = now,
+                        unwrap::Stage::Flatten if done == total => flat = now,
+                        _ => {}
+                    }
+                    unwrap::Control::Continue
+                };
+                let r = unwrap::unwrap_mesh_with(&asset.mesh, &opts, None, &mut progress)?;
+                let packed = t0.elapsed().as_secs_f64();
+                std::hint::black_box(dreamuv::io::export_glb(
+                    &asset,
+                    &r.layout,
+                    &Default::default(),
+                )?);
+                let all = t0.elapsed().as_secs_f64();
+                let times = [
+                    read,
+                    seams - read,
+                    flat - seams,
+                    packed - flat,
+                    all - packed,
+                ];
+                for (b, t) in best.iter_mut().zip(times) {
+                    *b = b.min(t * 1e3);
+                }
+                (faces, charts) = (asset.mesh.faces.len(), r.charts.len());
+            }
+            say!(
+                "| {} | {faces} | {charts} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                f.file_name()
+                    .map(|n| n.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+                best[0],
+                best[1],
+                best[2],
+                best[3],
+                best[4],
+                best.iter().sum::<f64>(),
+            );
         }
         Ok(())
     }
