@@ -305,7 +305,10 @@ fn cli_bench_stages_times_each_stage_of_the_default_unwrap() {
     let ms: Vec<f64> = row[4..10].iter().map(|c| c.parse().unwrap()).collect();
     assert!(ms.iter().all(|&t| t >= 0.0 && t.is_finite()), "{row:?}");
     let sum: f64 = ms[..5].iter().sum();
-    assert!((sum - ms[5]).abs() <= 0.35, "the total is not the stages' sum: {row:?}");
+    assert!(
+        (sum - ms[5]).abs() <= 0.35,
+        "the total is not the stages' sum: {row:?}"
+    );
 }
 
 #[test]
