@@ -36,8 +36,7 @@ const state = {
   painted: null, // what showResult leaves until its layout has painted (afterPaint), run by flushPainted
   mesh: null,
   ownUv: null,
-  urls: {},
-  layoutShown: 0, // counts the images given to the new layout's canvas, so a PNG decoded late is dropped
+  shown: {}, // per layout canvas, how many images it was given (a PNG decoded after a newer one is dropped)
   view: null,
   defaults: null,
   files: null, // the page's own copy of what the user gave ({ name: ArrayBuffer }): survives a worker restart
@@ -70,36 +69,23 @@ function showWarnings(list) {
   ul.hidden = list.length === 0;
 }
 
-/** Show PNG bytes `buffer` in the `<img>` `imgId`, or nothing, with `emptyText` in the placeholder `emptyId`. */
-function setImage(imgId, emptyId, buffer, emptyText) {
-  const img = $(imgId);
-  if (state.urls[imgId]) URL.revokeObjectURL(state.urls[imgId]);
-  state.urls[imgId] = null;
-  if (buffer) {
-    const url = URL.createObjectURL(new Blob([buffer], { type: "image/png" }));
-    state.urls[imgId] = url;
-    img.src = url;
-  }
-  img.hidden = !buffer;
-  $(emptyId).hidden = !!buffer;
-  if (emptyText) $(emptyId).textContent = emptyText;
-}
-
-/** Show `image` on the new layout's canvas: straight RGBA rows `{ width, height, data: ArrayBuffer }`, drawn
- * at once (the layout as the engine drew it, no encoding on either side), or PNG bytes (a candidate's or a
- * redrawn layout), decoded first, while the canvas keeps what it showed (a newer image wins); or nothing,
- * with `emptyText` in its place. The canvas carries `data-pending` while a PNG decodes. */
-function setLayout(image, emptyText) {
-  const canvas = $("layout");
-  const shown = ++state.layoutShown;
+/** Show `image` on the canvas `canvasId` (the new layout's, or the file's own): straight RGBA rows `{ width,
+ * height, data: ArrayBuffer }`, drawn at once (the layout as the engine drew it, no encoding on either side),
+ * or PNG bytes (a candidate's or a redrawn layout), decoded first while the canvas keeps what it showed (a
+ * newer image wins); or nothing, with `emptyText` in the placeholder `emptyId`. The canvas carries
+ * `data-pending` while a PNG decodes. */
+function setCanvasImage(canvasId, emptyId, image, emptyText) {
+  const canvas = $(canvasId);
+  const shown = (state.shown[canvasId] = (state.shown[canvasId] ?? 0) + 1);
+  const current = () => state.shown[canvasId] === shown;
   delete canvas.dataset.pending;
   const reveal = (on) => {
     canvas.hidden = !on;
-    $("layout-empty").hidden = on;
+    $(emptyId).hidden = on;
   };
   if (!image) {
     reveal(false);
-    if (emptyText) $("layout-empty").textContent = emptyText;
+    if (emptyText) $(emptyId).textContent = emptyText;
     return;
   }
   const paint = (width, height, draw) => {
@@ -116,16 +102,22 @@ function setLayout(image, emptyText) {
   canvas.dataset.pending = "";
   createImageBitmap(new Blob([image], { type: "image/png" }))
     .then((bitmap) => {
-      if (shown === state.layoutShown) paint(bitmap.width, bitmap.height, (ctx) => ctx.drawImage(bitmap, 0, 0));
+      if (current()) paint(bitmap.width, bitmap.height, (ctx) => ctx.drawImage(bitmap, 0, 0));
       bitmap.close();
     })
     .catch((e) => {
-      if (shown === state.layoutShown) setLayout(null, `The layout image could not be shown: ${e.message ?? e}`);
+      if (current()) setCanvasImage(canvasId, emptyId, null, `The layout image could not be shown: ${e.message ?? e}`);
     })
     .finally(() => {
-      if (shown === state.layoutShown) delete canvas.dataset.pending;
+      if (current()) delete canvas.dataset.pending;
     });
 }
+
+/** The new layout's canvas: see [setCanvasImage]. */
+const setLayout = (image, emptyText) => setCanvasImage("layout", "layout-empty", image, emptyText);
+
+/** The file's own layout's canvas: see [setCanvasImage]. */
+const setOwnLayout = (image, emptyText) => setCanvasImage("own-layout", "own-empty", image, emptyText);
 
 // ---------------------------------------------------------------------------------------------- worker
 
@@ -508,8 +500,8 @@ function onMessage(msg) {
       state.meshTimer = setTimeout(showMesh, MESH_DELAY);
       break;
     case "own":
-      if (msg.png) setImage("own-layout", "own-empty", msg.png);
-      else setImage("own-layout", "own-empty", null, `No own UVs to draw: ${msg.error}`);
+      if (msg.image) setOwnLayout(msg.image);
+      else setOwnLayout(null, `No own UVs to draw: ${msg.error}`);
       break;
     case "table":
       flushPainted();
@@ -528,12 +520,18 @@ function onMessage(msg) {
       if (!r) break;
       r.glb = msg.glb;
       r.metrics = msg.metrics;
-      r.png = msg.png;
       if (state.result === r) {
         $("download-glb").disabled = false;
-        $("download-png").disabled = false;
         upsertRow(r);
       }
+      break;
+    }
+    case "png": {
+      // the last "result"'s layout as PNG, for the download, encoded after the comparison table
+      const r = state.lastUnwrap;
+      if (!r) break;
+      r.png = msg.png;
+      if (state.result === r) $("download-png").disabled = false;
       break;
     }
     case "candidates":
@@ -577,7 +575,7 @@ function onMessage(msg) {
       if (!state.result) {
         // nothing came out of this file: say so where the pictures would be
         const why = "Nothing to show: the file could not be used (see the message above).";
-        if (!state.mesh) setImage("own-layout", "own-empty", null, why);
+        if (!state.mesh) setOwnLayout(null, why);
         setLayout(null, why);
       }
       break;
@@ -744,7 +742,7 @@ function clearFor(name, notes) {
   $("download-glb").disabled = true;
   $("download-png").disabled = true;
   setLayout(null, "Working…");
-  setImage("own-layout", "own-empty", null, "Working…");
+  setOwnLayout(null, "Working…");
   $("options").disabled = true;
 }
 
@@ -813,7 +811,7 @@ async function start(name, files, key, notes = []) {
     setStatus(`${name}: failed.`);
     showError(`${what}, and it could not be decoded: ${e?.message ?? e}.`);
     const why = "Nothing to show: the file could not be decoded (see the message above).";
-    setImage("own-layout", "own-empty", null, why);
+    setOwnLayout(null, why);
     setLayout(null, why);
     return;
   }

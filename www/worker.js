@@ -8,10 +8,11 @@
 //             worker's code before the user's file comes; it keeps no file)
 // Cancelling is terminating: the page stops this worker and starts another, which gets the files with "keep".
 // Replies   { id, type: "progress", stage, done, total, method? }
-//           { id, type: "mesh" | "own" | "table" | "result" | "details" | "candidates" | "done", ... }   (as they
-//           come; the "result" of "load", "unwrap" and "repack" has its layout as RGBA rows (image) and no glb,
-//           metrics and png: the "details" after it bring them, so its layout shows before the GLB is written,
-//           the layout scored and its PNG encoded)
+//           { id, type: "mesh" | "own" | "table" | "result" | "details" | "png" | "candidates" | "done", ... }
+//           (as they come; the "result" of "load", "unwrap" and "repack" has its layout as RGBA rows (image) and
+//           no glb, metrics and png: the "details" after it bring the GLB and the metrics, so its layout shows
+//           before the GLB is written and the layout scored, and the "png" (for the download) comes last, after
+//           the comparison table; "own" has the file's own layout as RGBA rows, or an error)
 //           { id, type: "error", message, trap }                              (trap: the instance is broken)
 //           { type: "ready", version, defaults, renderDefaults, methods } | { type: "fatal", message }
 // Big arrays travel as transferred ArrayBuffers. "load" keeps the files, so "unwrap" and "render" reuse them.
@@ -74,7 +75,8 @@ function rgba(render) {
 }
 
 /** `run(options)` (an unwrap or a repack, with `layout_only`) sent as the "result" with its layout as RGBA rows
- * (`image`), then its GLB, metrics and layout PNG (`png`, for the download) as the "details". */
+ * (`image`), then its GLB and metrics as the "details"; its PNG (for the download) is [sendPng]'s, after the
+ * comparison table where one follows. */
 function sendLayoutFirst(id, options, render, run) {
   const out = run({ ...options, layout_only: true });
   const image = rgba(render);
@@ -82,8 +84,13 @@ function sendLayoutFirst(id, options, render, run) {
   send(id, "result", msg, [out.uv.buffer, image.data]);
   send(id, "progress", { stage: "export", done: 0, total: 1 });
   const { glb, metrics } = unwrapper.exportLast();
+  send(id, "details", { glb: glb.buffer, metrics }, [glb.buffer]);
+}
+
+/** The last unwrap's layout as PNG (`png`, for the download), drawn with `render`. */
+function sendPng(id, render) {
   const layout = png(null, render);
-  send(id, "details", { glb: glb.buffer, metrics, png: layout }, [glb.buffer, layout]);
+  send(id, "png", { png: layout }, [layout]);
 }
 
 function unwrapChosen(id, options, render) {
@@ -91,10 +98,11 @@ function unwrapChosen(id, options, render) {
   sendLayoutFirst(id, options, render, (o) => unwrapper.unwrap(files, o, progress));
 }
 
+/** The file's own layout as RGBA rows (`image`), or why there is none (`error`). */
 function ownLayout(id, render) {
   try {
-    const layout = png(files, render);
-    send(id, "own", { png: layout }, [layout]);
+    const { width, height, data } = unwrapper.renderLayoutRgba(files, render);
+    send(id, "own", { image: { width, height, data: data.buffer } }, [data.buffer]);
   } catch (e) {
     send(id, "own", { error: e.message });
   }
@@ -118,6 +126,7 @@ const ops = {
     ownLayout(id, msg.render);
     const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
     send(id, "table", { rows });
+    sendPng(id, msg.render);
   },
   unwrap(id, msg) {
     if (!files) throw new Error("no file loaded");
@@ -126,11 +135,13 @@ const ops = {
       const rows = unwrapper.compare(files, msg.options, (p) => send(id, "progress", { ...p }));
       send(id, "table", { rows });
     }
+    sendPng(id, msg.render);
   },
   // new packing options only (stack copies, pack by shape): the last unwrap's islands are packed again
   repack(id, msg) {
     const progress = (p) => send(id, "progress", { ...p });
     sendLayoutFirst(id, msg.options, msg.render, (o) => unwrapper.repack(o, progress));
+    sendPng(id, msg.render);
   },
   candidates(id, msg) {
     if (!files) throw new Error("no file loaded");
@@ -160,7 +171,7 @@ const ops = {
       u.renderLayoutRgba(null, msg.render);
       u.exportLast();
       u.renderLayout(null, msg.render);
-      u.renderLayout(sample, msg.render);
+      u.renderLayoutRgba(sample, msg.render);
       u.compare(sample, options);
       u.unwrap(sample, { ...options, reseam: true });
     } finally {
