@@ -52,7 +52,8 @@ function send(id, type, body = {}, transfer = []) {
   postMessage({ id, type, ...body }, transfer);
 }
 
-/** Layout PNG as a transferable ArrayBuffer (a copy out of wasm memory, so transferring it is safe). */
+/** A layout as PNG, a transferable ArrayBuffer (a copy out of wasm memory, so transferring it is safe):
+ * `source` the files for their own UVs, or `null` for the last unwrap. */
 function png(source, render) {
   return unwrapper.renderLayout(source, render).buffer;
 }
@@ -67,10 +68,11 @@ function unwrapOnce(id, options, render) {
   return [msg, [out.glb.buffer, out.uv.buffer, layout]];
 }
 
-/** The last unwrap's layout as straight RGBA rows, `{ width, height, data: ArrayBuffer }` (a copy out of wasm
- * memory, to transfer), which the page puts on its canvas as it is: no encoding here, no decoding there. */
-function rgba(render) {
-  const { width, height, data } = unwrapper.renderLayoutRgba(null, render);
+/** A layout (`source` as for `png`) as straight RGBA rows, `{ width, height, data: ArrayBuffer }` (a copy out
+ * of wasm memory, to transfer), which the page puts on its canvas as it is: no encoding here, no decoding
+ * there. */
+function rgba(source, render) {
+  const { width, height, data } = unwrapper.renderLayoutRgba(source, render);
   return { width, height, data: data.buffer };
 }
 
@@ -79,7 +81,7 @@ function rgba(render) {
  * comparison table where one follows. */
 function sendLayoutFirst(id, options, render, run) {
   const out = run({ ...options, layout_only: true });
-  const image = rgba(render);
+  const image = rgba(null, render);
   const msg = { ...out, seed: options.sample?.seed ?? 0, uv: out.uv.buffer, image };
   send(id, "result", msg, [out.uv.buffer, image.data]);
   send(id, "progress", { stage: "export", done: 0, total: 1 });
@@ -101,8 +103,8 @@ function unwrapChosen(id, options, render) {
 /** The file's own layout as RGBA rows (`image`), or why there is none (`error`). */
 function ownLayout(id, render) {
   try {
-    const { width, height, data } = unwrapper.renderLayoutRgba(files, render);
-    send(id, "own", { image: { width, height, data: data.buffer } }, [data.buffer]);
+    const image = rgba(files, render);
+    send(id, "own", { image }, [image.data]);
   } catch (e) {
     send(id, "own", { error: e.message });
   }

@@ -300,8 +300,9 @@ impl Method {
         straighten: &StraightenOptions,
         aligned: bool,
     ) {
-        let fresh = chart.uv.iter().all(|&p| p == Vec2::ZERO);
-        if (self.straighten || self.rectify) && fresh && glued_rectangle(patch, uv) {
+        // a chart without UVs of its own (new seams) has all its UVs at zero
+        let fresh = || chart.uv.iter().all(|&p| p == Vec2::ZERO);
+        if (self.straighten || self.rectify) && fresh() && glued_rectangle(patch, uv) {
             return;
         }
         let before = self.aspect.then(|| box_aspect(patch.triangles(), uv));
@@ -396,7 +397,6 @@ pub fn rectify_or_keep(chart: &Chart, uv: &mut Vec<Vec2>) {
     rectify_patch_or_keep(&patch, uv, true);
 }
 
-/// [`rectify_or_keep`] on the chart's surface; `rotate` as in [`rectify::rectify_from`].
 /// A chart glued to itself all round (a closed surface cut open, such as a torus the seams opened along a
 /// meridian and a longitude, `seams::execute`): one boundary loop whose every vertex position comes twice or
 /// more, four corners (the positions that come three times or more, where the cuts meet) and the four sides
@@ -453,15 +453,18 @@ fn glued_rectangle(patch: &Patch, uv: &mut Vec<Vec2>) -> bool {
     let Ok(r) = classic::lscm_straight(patch, uv, &runs) else {
         return false;
     };
-    let valid = crate::post::check(patch, &r).is_ok_and(|v| v.is_valid());
+    if !crate::post::check(patch, &r).is_ok_and(|v| v.is_valid()) {
+        return false;
+    }
     let [conf, _] = crate::metrics::mean_distortion(p, patch.triangles(), &r, patch.triangles());
-    if !valid || !(conf <= 1.5) {
+    if !(conf <= 1.5) {
         return false;
     }
     *uv = r;
     true
 }
 
+/// [`rectify_or_keep`] on the chart's surface; `rotate` as in [`rectify::rectify_from`].
 fn rectify_patch_or_keep(patch: &Patch, uv: &mut Vec<Vec2>, rotate: bool) {
     if let Ok(r) = rectify::rectify_from(patch, uv, &RectifyOptions::default(), rotate) {
         if r.applied {
