@@ -1,28 +1,3 @@
-//! Unwrapping a whole mesh: charts → per-chart flattening → alignment → validation → packing, with per-chart
-//! fallbacks.
-//!
-//! [`unwrap_mesh`] takes a [`Mesh`] and [`UnwrapOptions`] and returns an [`Unwrapped`]: the new
-//! [`UvLayout`] (islands packed into `[0,1]²`), a report per chart (method used, fallback taken) and the
-//! warnings a user should see. One bad chart never fails the file: a chart the method cannot flatten (closed,
-//! non-manifold, solver failure) is projected onto its best-fit plane instead, and the warning names it.
-//!
-//! Every flattened chart then goes through [`post::finalize`] (unless [`UnwrapOptions::validate`] is off):
-//! flipped triangles and self-overlap are repaired there, and each repair is a warning naming the chart.
-//!
-//! Charts come from the mesh's own seams (UV set [`UnwrapOptions::uv_set`]) when it has UVs; a mesh without
-//! UVs (or with [`UnwrapOptions::reseam`]) gets new seams from [`seams::segment`], which also cuts any chart of
-//! the file's seams that cannot be flattened (closed, with handles, non-manifold) into disks.
-//!
-//! ```
-//! use glam::{Vec2, Vec3};
-//! let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.2)];
-//! let uv = [Vec2::ZERO, Vec2::X, Vec2::Y, Vec2::ONE];
-//! let mesh = dreamuv::Mesh::from_triangles(&p, &[[0, 1, 2], [1, 3, 2]], Some(&uv)).unwrap();
-//! let out = dreamuv::unwrap::unwrap_mesh(&mesh, &dreamuv::UnwrapOptions::default()).unwrap();
-//! assert_eq!(out.charts.len(), 1);
-//! assert!(out.layout.uv.iter().all(|q| q.x >= 0.0 && q.y <= 1.0));
-//! ```
-
 //! Unwrapping a whole mesh, one pipeline: charts → per-chart flattening → validity → packing, with per-chart
 //! fallbacks.
 //!
