@@ -8,7 +8,13 @@
 //! the union is taken with the non-zero fill rule, and the area of each result shape is its outer contour minus
 //! its holes.
 //!
-//! Speed: the union is built divide-and-conquer (batches of spatially close triangles in Z-order, then pairwise
+//! Speed: a layout whose triangles' interiors are pairwise disjoint (every packed unwrap: islands apart, no
+//! flips, no self-overlap) has a union of exactly the triangles' summed area, so it is first checked for
+//! that: triangles are bucketed in a uniform grid of about one cell per triangle, and each pair whose boxes
+//! overlap is tested exactly in integers for a separating edge line (two convex polygons have disjoint
+//! interiors exactly when the line through an edge of one has the other weakly on its outside). Only a
+//! layout with an overlapping pair (or too many triangles per cell to bucket cheaply) goes on to the union.
+//! The union is built divide-and-conquer (batches of spatially close triangles in Z-order, then pairwise
 //! merges of the partial unions), so a layout that overlaps everywhere costs about its union's boundary per
 //! level rather than all pairwise edge crossings at once. Measured (dev profile, i_overlay at opt-level 3):
 //! a clean 20,000-triangle grid about 20 ms, a 20,000-triangle soup of random full-size triangles under 1 s.
@@ -51,8 +57,23 @@ fn area2(c: &[IntPoint<i32>]) -> i128 {
     s
 }
 
+/// A snapped triangle: its Z-order key and its corners on the grid, counter-clockwise.
+type Snapped = (u64, [IntPoint<i32>; 3]);
+
 /// Union area and summed triangle area (both doubled, in grid units²) of the triangles.
 fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
+    let (snapped, sum) = snap_all(tris);
+    if sum == 0 {
+        return (0, 0);
+    }
+    if interiors_disjoint(&snapped) {
+        return (sum, sum);
+    }
+    (union_of(snapped), sum)
+}
+
+/// The triangles with area on the grid (see the module docs), and their summed area (doubled).
+fn snap_all(tris: &[[DVec2; 3]]) -> (Vec<Snapped>, i128) {
     let mut lo = DVec2::splat(f64::INFINITY);
     let mut hi = DVec2::splat(f64::NEG_INFINITY);
     for t in tris {
@@ -63,7 +84,7 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
     }
     let extent = (hi - lo).max_element();
     if !(extent > 0.0 && extent.is_finite()) {
-        return (0, 0);
+        return (Vec::new(), 0);
     }
     // Largest power of two with extent * scale <= 2^GRID_BITS.
     let scale = ((GRID_BITS as f64) - extent.log2()).floor().exp2();
@@ -71,7 +92,7 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
         let q = ((p - lo) * scale).round();
         IntPoint::new(q.x as i32, q.y as i32)
     };
-    let mut snapped: Vec<(u64, [IntPoint<i32>; 3])> = Vec::with_capacity(tris.len());
+    let mut snapped: Vec<Snapped> = Vec::with_capacity(tris.len());
     let mut sum: i128 = 0;
     for t in tris {
         let mut c = [snap(t[0]), snap(t[1]), snap(t[2])];
@@ -87,9 +108,11 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
         let cy = (c[0].y as i64 + c[1].y as i64 + c[2].y as i64) / 3;
         snapped.push((morton((cx >> 14) as u32, (cy >> 14) as u32), c));
     }
-    if sum == 0 {
-        return (0, 0);
-    }
+    (snapped, sum)
+}
+
+/// The union's area (doubled, grid units²) of the triangles (grid points, counter-clockwise).
+fn union_of(mut snapped: Vec<Snapped>) -> i128 {
     // Divide and conquer: union spatially coherent batches, then merge the partial unions pairwise. Crossings
     // inside a partial union are resolved once and never seen again, so a heavily overlapping layout costs
     // about its union's boundary per level instead of all pairwise edge crossings at once.
@@ -134,7 +157,106 @@ fn union_and_sum(tris: &[[DVec2; 3]]) -> (i128, i128) {
             }
         }
     }
-    (union, sum)
+    union
+}
+
+/// Twice the signed area of the triangle `p q r` (positive counter-clockwise), exact for grid points.
+fn orient(p: IntPoint<i32>, q: IntPoint<i32>, r: IntPoint<i32>) -> i64 {
+    (q.x as i64 - p.x as i64) * (r.y as i64 - p.y as i64)
+        - (q.y as i64 - p.y as i64) * (r.x as i64 - p.x as i64)
+}
+
+/// Whether the line through an edge of `t` (counter-clockwise) has all of `u` weakly on its outside.
+fn separates(t: &[IntPoint<i32>; 3], u: &[IntPoint<i32>; 3]) -> bool {
+    (0..3).any(|k| {
+        let (p, q) = (t[k], t[(k + 1) % 3]);
+        u.iter().all(|&r| orient(p, q, r) <= 0)
+    })
+}
+
+/// Triangles per grid cell, on average over the cells they cover, above which [`interiors_disjoint`] gives
+/// up (a layout of many large overlapping triangles: the union is the way to its overlap).
+const MAX_PER_CELL: usize = 16;
+
+/// Whether the triangles (grid points, counter-clockwise, with area) have pairwise disjoint interiors, so
+/// that their union's area is their summed area. `false` also when bucketing them would cost too much.
+fn interiors_disjoint(tris: &[Snapped]) -> bool {
+    let n = tris.len();
+    if n < 2 {
+        return true;
+    }
+    let boxes: Vec<[i32; 4]> = tris
+        .iter()
+        .map(|(_, c)| {
+            let xs = [c[0].x, c[1].x, c[2].x];
+            let ys = [c[0].y, c[1].y, c[2].y];
+            [
+                xs.into_iter().min().unwrap_or(0),
+                ys.into_iter().min().unwrap_or(0),
+                xs.into_iter().max().unwrap_or(0),
+                ys.into_iter().max().unwrap_or(0),
+            ]
+        })
+        .collect();
+    let hi = boxes
+        .iter()
+        .fold(1i64, |m, b| m.max(b[2] as i64).max(b[3] as i64));
+    let side = ((n as f64).sqrt().ceil() as i64).clamp(1, 4096);
+    let cell = (hi / side + 1).max(1);
+    let at = |v: i32| ((v as i64 / cell) as usize).min(side as usize - 1);
+    // per cell, the triangles whose boxes touch it (counting sort: sizes, then offsets)
+    let cells = (side * side) as usize;
+    let mut count = vec![0u32; cells + 1];
+    let mut total = 0usize;
+    for b in &boxes {
+        let (x0, y0, x1, y1) = (at(b[0]), at(b[1]), at(b[2]), at(b[3]));
+        total += (x1 - x0 + 1) * (y1 - y0 + 1);
+        if total > MAX_PER_CELL * n.max(cells) {
+            return false;
+        }
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                count[y * side as usize + x + 1] += 1;
+            }
+        }
+    }
+    for i in 0..cells {
+        count[i + 1] += count[i];
+    }
+    let mut fill: Vec<u32> = count[..cells].to_vec();
+    let mut members = vec![0u32; total];
+    for (i, b) in boxes.iter().enumerate() {
+        for y in at(b[1])..=at(b[3]) {
+            for x in at(b[0])..=at(b[2]) {
+                let c = y * side as usize + x;
+                members[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            }
+        }
+    }
+    for c in 0..cells {
+        let list = &members[count[c] as usize..count[c + 1] as usize];
+        for (k, &i) in list.iter().enumerate() {
+            let a = &boxes[i as usize];
+            for &j in &list[k + 1..] {
+                let b = &boxes[j as usize];
+                // boxes that only touch (or miss) cannot overlap inside
+                let (lx, ly) = (a[0].max(b[0]), a[1].max(b[1]));
+                if lx >= a[2].min(b[2]) || ly >= a[3].min(b[3]) {
+                    continue;
+                }
+                // each pair once: in the cell of its boxes' common corner
+                if at(lx) + at(ly) * side as usize != c {
+                    continue;
+                }
+                let (t, u) = (&tris[i as usize].1, &tris[j as usize].1);
+                if !separates(t, u) && !separates(u, t) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
 }
 
 /// Overlap fraction of a set of UV triangles (orientation ignored); `NaN` when their total area is zero.
@@ -183,6 +305,71 @@ mod tests {
         // Once more: the middle square is covered twice, 1 of 10 units in excess.
         tris.extend(square(1.0, 1.0, 1.0));
         assert!((overlap_of(&tris) - 0.1).abs() < 1e-15);
+    }
+
+    /// The check for disjoint interiors says yes exactly when the union has the triangles' summed area: on
+    /// packed grids (shared edges and corners, islands touching), on grids with one triangle moved, turned or
+    /// doubled, and on random triangles large and small.
+    #[test]
+    fn disjoint_interiors_are_found_exactly_when_the_union_is_the_sum() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut disjoint, mut overlapping) = (0, 0);
+        for case in 0..300 {
+            let mut tris: Vec<[DVec2; 3]> = Vec::new();
+            let n = 2 + case % 9;
+            if case % 3 < 2 {
+                // islands: n×n grids of squares side by side, touching at their borders
+                for isl in 0..3 {
+                    let o = DVec2::new(isl as f64 * n as f64, (case % 4) as f64 * 0.5);
+                    for i in 0..n {
+                        for j in 0..n {
+                            tris.extend(square(o.x + i as f64, o.y + j as f64, 1.0));
+                        }
+                    }
+                }
+                let k = (next() * tris.len() as f64) as usize % tris.len();
+                match case % 5 {
+                    0 => {}
+                    1 => tris.push(tris[k]),
+                    2 => tris[k][0] += DVec2::new(next() - 0.5, next() - 0.5) * 0.6,
+                    3 => {
+                        let t = tris[k];
+                        tris[k] = [t[0], t[2], t[1]];
+                    }
+                    _ => tris[k] = tris[k].map(|p| p + DVec2::splat(next() * 2.0)),
+                }
+            } else {
+                let size = if case % 2 == 0 { 0.05 } else { 0.5 };
+                for _ in 0..n * 3 {
+                    let a = DVec2::new(next(), next());
+                    tris.push([
+                        a,
+                        a + DVec2::new(next(), next()) * size,
+                        a + DVec2::new(-next(), next()) * size,
+                    ]);
+                }
+            }
+            let (snapped, sum) = snap_all(&tris);
+            let fast = interiors_disjoint(&snapped);
+            let union = union_of(snapped);
+            assert!(union <= sum, "case {case}");
+            assert_eq!(fast, union == sum, "case {case}: union {union}, sum {sum}");
+            if fast {
+                disjoint += 1;
+            } else {
+                overlapping += 1;
+            }
+        }
+        assert!(
+            disjoint > 50 && overlapping > 50,
+            "{disjoint} disjoint, {overlapping} overlapping"
+        );
     }
 
     #[test]
