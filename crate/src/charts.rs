@@ -36,7 +36,10 @@ use rustc_hash::FxHashMap;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::mesh::{boundary_loops, repeats_vertex, signed_area_2d, tri_area_3d, UnionFind};
+use crate::mesh::{
+    boundary_loops, boundary_next, follow_loops, repeats_vertex, signed_area_2d, tri_area_3d,
+    UnionFind,
+};
 use crate::{Error, Mesh, Result, UvLayout};
 
 /// Which faces belong to one chart.
@@ -481,21 +484,20 @@ pub(crate) fn submesh(mesh: &Mesh, faces: &[u32]) -> (Vec<Vec3>, Vec<[u32; 3]>) 
 
 /// Topology of a connected triangle set over `n` vertices: (kind, boundary loops, Euler characteristic).
 pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
-    let mut edges = std::collections::HashSet::new();
-    for t in tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a != b {
-                edges.insert((a.min(b), a.max(b)));
-            }
-        }
-    }
+    // a manifold set's edges come with its boundary (linear); any other is counted by sorting
+    let regular = boundary_next(tris, n);
+    let edges = match &regular {
+        Some((_, edges)) => *edges,
+        None => crate::mesh::edge_uses(tris.iter().copied())
+            .chunk_by(|x, y| x.0 == y.0)
+            .count(),
+    };
     let used = {
         let mut u = vec![false; n];
         tris.iter().flatten().for_each(|&v| u[v as usize] = true);
         u.iter().filter(|&&x| x).count() as i64
     };
-    let euler = used - edges.len() as i64 + tris.len() as i64;
+    let euler = used - edges as i64 + tris.len() as i64;
     if let Some(t) = tris.iter().find(|t| repeats_vertex(t)) {
         return (
             Topology::NonManifold(format!("triangle {t:?} repeats a vertex")),
@@ -503,7 +505,11 @@ pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
             euler,
         );
     }
-    match boundary_loops(tris, n) {
+    let loops = match regular {
+        Some((next, _)) => follow_loops(&next),
+        None => boundary_loops(tris, n),
+    };
+    match loops {
         Err(e) => (Topology::NonManifold(e), Vec::new(), euler),
         Ok(loops) if loops.is_empty() => (Topology::Closed, loops, euler),
         Ok(loops) => {

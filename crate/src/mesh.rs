@@ -366,28 +366,73 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
     if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
         return Err(format!("triangle {t:?} indexes past {n} vertices"));
     }
-    // per boundary vertex, the next one along its loop (NONE: not on the boundary)
-    const NONE: u32 = u32::MAX;
-    let mut next = vec![NONE; n];
-    for edge in edge_uses(tris.iter().copied()).chunk_by(|x, y| x.0 == y.0) {
-        let [lo, hi] = edge[0].0;
-        let fwd = edge.iter().filter(|u| u.2).count();
-        let bwd = edge.len() - fwd;
-        if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
-            return Err(format!(
-                "non-manifold edge ({lo}, {hi}): used {fwd}+{bwd} times"
-            ));
-        }
-        if fwd + bwd == 1 {
-            let (a, b) = if fwd == 1 { (lo, hi) } else { (hi, lo) };
-            if next[a as usize] != NONE {
-                return Err(format!(
-                    "non-manifold boundary vertex {a}: several boundary loops touch"
-                ));
+    match boundary_next(tris, n) {
+        Some((next, _)) => follow_loops(&next),
+        None => boundary_loops_sorted(tris, n),
+    }
+}
+
+/// Per vertex, the next one along its boundary loop (`u32::MAX`: not on the boundary), and the number of
+/// edges, for a triangle set whose every edge is used at most once each way and whose boundary vertices
+/// each start one boundary edge; `None` otherwise (or for a triangle indexing past `n`). Linear: the uses
+/// leaving each vertex are bucketed, and a use `a → b` is a boundary edge when `b` has no use `b → a`.
+pub(crate) fn boundary_next(tris: &[[u32; 3]], n: usize) -> Option<(Vec<u32>, usize)> {
+    // the directed uses bucketed by their start (counting sort)
+    let mut start = vec![0u32; n + 1];
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a as usize >= n || b as usize >= n {
+                return None;
             }
-            next[a as usize] = b;
+            if a != b {
+                start[a as usize + 1] += 1;
+            }
         }
     }
+    for v in 0..n {
+        start[v + 1] += start[v];
+    }
+    let mut fill: Vec<u32> = start[..n].to_vec();
+    let mut to = vec![0u32; start[n] as usize];
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a != b {
+                to[fill[a as usize] as usize] = b;
+                fill[a as usize] += 1;
+            }
+        }
+    }
+    let out = |v: u32| &to[start[v as usize] as usize..start[v as usize + 1] as usize];
+    let mut next = vec![u32::MAX; n];
+    let mut twinned = 0usize;
+    for a in 0..n as u32 {
+        let here = out(a);
+        for (i, &b) in here.iter().enumerate() {
+            if here[i + 1..].contains(&b) {
+                return None; // a -> b twice
+            }
+            match out(b).iter().filter(|&&x| x == a).count() {
+                0 => {
+                    if next[a as usize] != u32::MAX {
+                        return None; // two boundary edges leave a
+                    }
+                    next[a as usize] = b;
+                }
+                1 => twinned += 1,
+                _ => return None,
+            }
+        }
+    }
+    Some((next, to.len() - twinned / 2))
+}
+
+/// The loops through `next` (per vertex the next boundary vertex, `u32::MAX` off the boundary), each from
+/// its lowest vertex, in the order of those.
+pub(crate) fn follow_loops(next: &[u32]) -> std::result::Result<Vec<Vec<u32>>, String> {
+    const NONE: u32 = u32::MAX;
+    let n = next.len();
     let mut seen = vec![false; n];
     let mut loops = Vec::new();
     for s in 0..n as u32 {
@@ -414,6 +459,36 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
         loops.push(lp);
     }
     Ok(loops)
+}
+
+/// [`boundary_loops`] by sorted edge uses: the error it names is the first in edge order.
+fn boundary_loops_sorted(
+    tris: &[[u32; 3]],
+    n: usize,
+) -> std::result::Result<Vec<Vec<u32>>, String> {
+    // per boundary vertex, the next one along its loop (NONE: not on the boundary)
+    const NONE: u32 = u32::MAX;
+    let mut next = vec![NONE; n];
+    for edge in edge_uses(tris.iter().copied()).chunk_by(|x, y| x.0 == y.0) {
+        let [lo, hi] = edge[0].0;
+        let fwd = edge.iter().filter(|u| u.2).count();
+        let bwd = edge.len() - fwd;
+        if fwd + bwd > 2 || fwd > 1 || bwd > 1 {
+            return Err(format!(
+                "non-manifold edge ({lo}, {hi}): used {fwd}+{bwd} times"
+            ));
+        }
+        if fwd + bwd == 1 {
+            let (a, b) = if fwd == 1 { (lo, hi) } else { (hi, lo) };
+            if next[a as usize] != NONE {
+                return Err(format!(
+                    "non-manifold boundary vertex {a}: several boundary loops touch"
+                ));
+            }
+            next[a as usize] = b;
+        }
+    }
+    follow_loops(&next)
 }
 
 #[cfg(test)]
@@ -464,6 +539,67 @@ mod tests {
         );
         let closed = [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]];
         assert!(boundary_loops(&closed, 4).unwrap().is_empty());
+    }
+
+    /// The linear boundary ([`boundary_next`]) agrees with the sorted one wherever it answers, and answers
+    /// for every manifold set: random triangle sets over few vertices (so edges repeat, turn and fan out),
+    /// grids with holes, triangles repeating a vertex; the edge count is that of the distinct edges.
+    #[test]
+    fn the_linear_boundary_agrees_with_the_sorted_one() {
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move |m: u32| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng % m as u64) as u32
+        };
+        let (mut answered, mut refused) = (0, 0);
+        for case in 0..2000u32 {
+            let n = 3 + case % 7;
+            let tris: Vec<[u32; 3]> = if case % 2 == 0 {
+                (0..1 + case % 6)
+                    .map(|_| [next(n), next(n), next(n)])
+                    .collect()
+            } else {
+                // a w×2 strip of quads with some removed: disks, rings, bow ties
+                let w = 2 + case % 4;
+                let id = |x: u32, y: u32| y * (w + 1) + x;
+                let mut t = Vec::new();
+                for x in 0..w {
+                    for y in 0..2 {
+                        if next(4) > 0 {
+                            t.push([id(x, y), id(x + 1, y), id(x + 1, y + 1)]);
+                            t.push([id(x, y), id(x + 1, y + 1), id(x, y + 1)]);
+                        }
+                    }
+                }
+                t
+            };
+            let n = n.max(tris.iter().flatten().max().map_or(0, |&v| v + 1)) as usize;
+            let sorted = boundary_loops_sorted(&tris, n);
+            let distinct = edge_uses(tris.iter().copied())
+                .chunk_by(|x, y| x.0 == y.0)
+                .count();
+            match boundary_next(&tris, n) {
+                Some((nx, edges)) => {
+                    answered += 1;
+                    assert_eq!(follow_loops(&nx), sorted, "{tris:?}");
+                    assert_eq!(edges, distinct, "{tris:?}");
+                }
+                None => {
+                    refused += 1;
+                    assert!(
+                        sorted.is_err(),
+                        "{tris:?}: refused, but the sorted boundary is {sorted:?}"
+                    );
+                }
+            }
+            assert_eq!(boundary_loops(&tris, n), sorted);
+        }
+        assert!(
+            answered > 500 && refused > 200,
+            "{answered} answered, {refused} refused"
+        );
     }
 
     #[test]

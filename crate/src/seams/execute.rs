@@ -248,10 +248,7 @@ impl<'a> Exec<'a> {
             if degree.get(&v) != Some(&1) {
                 continue;
             }
-            let Some(&e) = self.g.vertex_edges[&v]
-                .iter()
-                .find(|&&e| self.cut[e as usize])
-            else {
+            let Some(&e) = self.g.edges_at(v).iter().find(|&&e| self.cut[e as usize]) else {
                 continue;
             };
             if self.hard[e as usize] {

@@ -87,8 +87,11 @@ pub struct EdgeGraph {
     pub face_edges: Vec<[u32; 3]>,
     /// Per edge, more than two faces or two faces the same way round.
     pub non_manifold: Vec<bool>,
-    /// Per welded vertex of the graph, its edges.
-    pub vertex_edges: HashMap<u32, Vec<u32>>,
+    /// Where each welded vertex's edges start in [`EdgeGraph::vertex_edge_list`] (one past the highest
+    /// vertex of the graph more entries than vertices); see [`EdgeGraph::edges_at`].
+    pub vertex_start: Vec<u32>,
+    /// The edges of every vertex, vertex by vertex, each vertex's in increasing order.
+    pub vertex_edge_list: Vec<u32>,
 }
 
 impl EdgeGraph {
@@ -156,13 +159,26 @@ impl EdgeGraph {
                 *s = e as u32;
             }
         }
-        let mut vertex_edges: HashMap<u32, Vec<u32>> = HashMap::default();
+        // per vertex its edges (counting sort: the edges in order, so each vertex's increase)
+        let top = edges.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+        let mut vertex_start = vec![0u32; top + 1];
+        for &v in edges.iter().flatten() {
+            vertex_start[v as usize + 1] += 1;
+        }
+        for v in 0..top {
+            vertex_start[v + 1] += vertex_start[v];
+        }
+        let mut fill: Vec<u32> = vertex_start[..top].to_vec();
+        let mut vertex_edge_list = vec![0u32; 2 * edges.len()];
         for (e, &[a, b]) in edges.iter().enumerate() {
-            vertex_edges.entry(a).or_default().push(e as u32);
-            vertex_edges.entry(b).or_default().push(e as u32);
+            for v in [a, b] {
+                vertex_edge_list[fill[v as usize] as usize] = e as u32;
+                fill[v as usize] += 1;
+            }
         }
         EdgeGraph {
-            vertex_edges,
+            vertex_start,
+            vertex_edge_list,
             faces: faces.to_vec(),
             edges,
             edge_faces,
@@ -170,6 +186,17 @@ impl EdgeGraph {
             nbrs,
             face_edges,
             non_manifold,
+        }
+    }
+
+    /// The edges at welded vertex `v`, in increasing order (none for a vertex not in the graph).
+    pub fn edges_at(&self, v: u32) -> &[u32] {
+        match (
+            self.vertex_start.get(v as usize),
+            self.vertex_start.get(v as usize + 1),
+        ) {
+            (Some(&s), Some(&e)) => &self.vertex_edge_list[s as usize..e as usize],
+            _ => &[],
         }
     }
 
@@ -275,7 +302,8 @@ impl EdgeGraph {
         let mean_len = mean_len.max(1e-12);
         let mean_area = (area.iter().sum::<f64>() / nf.max(1) as f64).max(1e-24);
         // vertices: angle sums; valence and boundary from their edges
-        let mut angle_sum: HashMap<u32, f64> = HashMap::default();
+        let top = self.vertex_start.len().saturating_sub(1);
+        let mut angle_sum = vec![0f64; top];
         for (l, &f) in self.faces.iter().enumerate() {
             let t = mesh.faces[f as usize];
             if area[l] == 0.0 {
@@ -283,20 +311,23 @@ impl EdgeGraph {
             }
             for k in 0..3 {
                 let (a, b, c) = (pos(t[k]), pos(t[(k + 1) % 3]), pos(t[(k + 2) % 3]));
-                *angle_sum.entry(t[k]).or_default() += (b - a).angle_between(c - a);
+                angle_sum[t[k] as usize] += (b - a).angle_between(c - a);
             }
         }
-        let edges_at = |v: u32| self.vertex_edges.get(&v).map_or(&[][..], Vec::as_slice);
+        let edges_at = |v: u32| self.edges_at(v);
         let valence = |v: u32| edges_at(v).len();
         let on_boundary = |v: u32| edges_at(v).iter().any(|&e| !self.interior[e as usize]);
-        let curvature = |v: u32| -> f64 {
-            let full = if on_boundary(v) {
-                std::f64::consts::PI
-            } else {
-                std::f64::consts::TAU
-            };
-            (full - angle_sum.get(&v).copied().unwrap_or(0.0)) / std::f64::consts::PI
-        };
+        let curvature_of: Vec<f64> = (0..top as u32)
+            .map(|v| {
+                let full = if on_boundary(v) {
+                    std::f64::consts::PI
+                } else {
+                    std::f64::consts::TAU
+                };
+                (full - angle_sum[v as usize]) / std::f64::consts::PI
+            })
+            .collect();
+        let curvature = |v: u32| curvature_of[v as usize];
         // dihedral angles (radians, signed: + convex, - concave)
         let dihedral: Vec<f64> = (0..n)
             .map(|e| {
@@ -386,16 +417,17 @@ impl EdgeGraph {
             } else {
                 (la(f), la(f))
             };
-            let wings: Vec<f64> = self.nbrs[e]
-                .iter()
-                .filter(|&&o| o as usize != e)
-                .map(|&o| dihedral[o as usize].abs())
-                .collect();
-            let wing_max = wings.iter().copied().fold(0.0, f64::max);
-            let wing_mean = if wings.is_empty() {
+            let (mut wing_max, mut wing_sum, mut wing_count) = (0.0f64, 0.0f64, 0usize);
+            for &o in self.nbrs[e].iter().filter(|&&o| o as usize != e) {
+                let d = dihedral[o as usize].abs();
+                wing_max = wing_max.max(d);
+                wing_sum += d;
+                wing_count += 1;
+            }
+            let wing_mean = if wing_count == 0 {
                 0.0
             } else {
-                wings.iter().sum::<f64>() / wings.len() as f64
+                wing_sum / wing_count as f64
             };
             // the crease line through each endpoint: the other edge there most nearly continuing this one
             let chain = |v: u32, away: DVec3| -> (f64, f64) {
