@@ -18,7 +18,7 @@
 //! # Ok::<(), dreamuv::Error>(())
 //! ```
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -67,7 +67,8 @@ pub fn split(mesh: &Mesh, layout: &UvLayout) -> Result<IndexedLayout> {
         });
     }
     let mut out = IndexedLayout::default();
-    let mut ids: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.source.len());
+    let mut ids: HashMap<(u32, u32), u32> =
+        HashMap::with_capacity_and_hasher(mesh.source.len(), Default::default());
     for (f, (corners, uvf)) in mesh.corners.iter().zip(&layout.faces).enumerate() {
         for k in 0..3 {
             let key = (mesh.source[corners[k] as usize].index, uvf[k]);
@@ -204,7 +205,7 @@ pub fn snap_colocal(positions: &mut [Vec3]) {
         return;
     }
     let cell = |p: Vec3| ((p - lo) / eps).floor().as_ivec3();
-    let mut kept: HashMap<glam::IVec3, Vec<u32>> = HashMap::new();
+    let mut kept: HashMap<glam::IVec3, Vec<u32>> = HashMap::default();
     for i in 0..positions.len() {
         let p = positions[i];
         let c = cell(p);

@@ -11,8 +11,8 @@
 //! glTF stores TEXCOORD with the origin top-left, i.e. `(u, 1 - v)`; [`crate::io`] converts at the boundary.
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
+use rustc_hash::FxHashMap as HashMap;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
 use crate::error::{Error, Result};
 
@@ -179,7 +179,7 @@ impl Mesh {
                 set,
             });
         }
-        let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
+        let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::default();
         let mut uv = Vec::new();
         let mut vertex_of_source = Vec::with_capacity(self.source.len());
         for (v, s) in self.source.iter().enumerate() {
@@ -242,7 +242,8 @@ pub fn uv_bounds(tris: &[[u32; 3]], uv: &[Vec2]) -> Option<(Vec2, Vec2)> {
 
 /// Merge bit-identical positions (after turning -0.0 into 0.0). Returns `(id per input, unique positions)`.
 pub fn weld_positions(positions: &[Vec3]) -> (Vec<u32>, Vec<Vec3>) {
-    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut ids: HashMap<[u32; 3], u32> =
+        HashMap::with_capacity_and_hasher(positions.len(), Default::default());
     let mut unique = Vec::new();
     let ids_out = positions
         .iter()

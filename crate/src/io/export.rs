@@ -245,7 +245,7 @@ pub(crate) fn export(asset: &Asset, layout: &UvLayout, opts: &ExportOptions) -> 
             reason,
         };
         let flipped = asset.sources.get(pi).is_some_and(|s| s.flipped);
-        let mut ids: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut ids: rustc_hash::FxHashMap<(u32, u32), u32> = Default::default();
         let mut verts: Vec<u32> = Vec::new();
         let mut uv: Vec<u8> = Vec::new();
         let mut indices: Vec<u32> = Vec::with_capacity(info.faces.len() * 3);

@@ -16,7 +16,7 @@
 //! whose length is the loop's perimeter; otherwise a chain runs from one corner to the next, both included.
 
 use glam::DVec2;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Corner threshold: turning angle above 45 degrees.
 const CORNER: f64 = std::f64::consts::FRAC_PI_4;
@@ -39,7 +39,8 @@ struct Path {
 /// Boundary edges (used by exactly one face, self-edges skipped) in face winding order.
 fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
     // key (min, max) -> (uses, first directed occurrence)
-    let mut uses: HashMap<(u32, u32), (u32, (u32, u32))> = HashMap::with_capacity(faces.len() * 3);
+    let mut uses: HashMap<(u32, u32), (u32, (u32, u32))> =
+        HashMap::with_capacity_and_hasher(faces.len() * 3, Default::default());
     for f in faces {
         for k in 0..3 {
             let (a, b) = (f[k], f[(k + 1) % 3]);
@@ -62,7 +63,8 @@ fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
 
 /// Walk the boundary edges into closed loops and open paths, each edge used once.
 fn walk(edges: &[(u32, u32)], uv: &dyn Fn(u32) -> DVec2) -> Vec<Path> {
-    let mut at: HashMap<u32, Vec<usize>> = HashMap::with_capacity(edges.len() * 2);
+    let mut at: HashMap<u32, Vec<usize>> =
+        HashMap::with_capacity_and_hasher(edges.len() * 2, Default::default());
     for (i, &(a, b)) in edges.iter().enumerate() {
         at.entry(a).or_default().push(i);
         at.entry(b).or_default().push(i);

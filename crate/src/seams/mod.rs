@@ -50,7 +50,9 @@
 //! ```
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -149,7 +151,8 @@ struct Adjacency {
 
 fn adjacency(mesh: &Mesh, faces: &[u32]) -> Adjacency {
     // directed edge → local faces using it
-    let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(faces.len() * 3);
+    let mut edges: HashMap<(u32, u32), Vec<u32>> =
+        HashMap::with_capacity_and_hasher(faces.len() * 3, Default::default());
     for (l, &f) in faces.iter().enumerate() {
         let t = mesh.faces[f as usize];
         for k in 0..3 {
@@ -351,7 +354,7 @@ pub fn segment(mesh: &Mesh, faces: &[u32], opts: &SeamOptions) -> Vec<Vec<u32>> 
         if charts[c].is_empty() || charts[c].len() >= MIN_FACES {
             continue;
         }
-        let mut shared: HashMap<u32, usize> = HashMap::new();
+        let mut shared: HashMap<u32, usize> = HashMap::default();
         for &f in &charts[c] {
             for &g in &adj.nbrs[f as usize] {
                 let o = chart[g as usize];
@@ -448,7 +451,7 @@ fn merge_charts(
     let mut flat: Vec<Option<Flat>> = vec![None; charts.len()];
     // unions already found not to flatten well (chart ids only grow by merging: a pair stays rejected until
     // one side changes, so key on both sides' sizes too)
-    let mut rejected: std::collections::HashSet<(usize, usize, usize, usize)> = Default::default();
+    let mut rejected: HashSet<(usize, usize, usize, usize)> = Default::default();
     for _pass in 0..4 {
         let mut changed = false;
         let mut order: Vec<usize> = (0..charts.len())
@@ -461,7 +464,7 @@ fn merge_charts(
             if charts[c].is_empty() {
                 continue;
             }
-            let mut shared: HashMap<usize, usize> = HashMap::new();
+            let mut shared: HashMap<usize, usize> = HashMap::default();
             for &l in &charts[c] {
                 for &g in &adj.nbrs[l] {
                     let o = chart_of[g as usize];
