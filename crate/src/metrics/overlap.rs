@@ -174,8 +174,9 @@ fn separates(t: &[IntPoint<i32>; 3], u: &[IntPoint<i32>; 3]) -> bool {
     })
 }
 
-/// Triangles per grid cell, on average over the cells they cover, above which [`interiors_disjoint`] gives
-/// up (a layout of many large overlapping triangles: the union is the way to its overlap).
+/// Grid cells a triangle's box covers, on average over the triangles (or over the cells, where those are
+/// more), above which [`interiors_disjoint`] gives up: a layout of many large triangles across one another,
+/// whose overlap the union finds sooner.
 const MAX_PER_CELL: usize = 16;
 
 /// Whether the triangles (grid points, counter-clockwise, with area) have pairwise disjoint interiors, so

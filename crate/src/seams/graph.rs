@@ -87,8 +87,9 @@ pub struct EdgeGraph {
     pub face_edges: Vec<[u32; 3]>,
     /// Per edge, more than two faces or two faces the same way round.
     pub non_manifold: Vec<bool>,
-    /// Where each welded vertex's edges start in [`EdgeGraph::vertex_edge_list`] (one past the highest
-    /// vertex of the graph more entries than vertices); see [`EdgeGraph::edges_at`].
+    /// Per welded vertex `v` up to the graph's highest, where its edges start in
+    /// [`EdgeGraph::vertex_edge_list`] (they end where `v + 1`'s start; one entry more than vertices); see
+    /// [`EdgeGraph::edges_at`].
     pub vertex_start: Vec<u32>,
     /// The edges of every vertex, vertex by vertex, each vertex's in increasing order.
     pub vertex_edge_list: Vec<u32>,
@@ -159,7 +160,7 @@ impl EdgeGraph {
                 *s = e as u32;
             }
         }
-        // per vertex its edges (counting sort: the edges in order, so each vertex's increase)
+        // per vertex its edges (a counting sort that takes the edges in order: each vertex's list increases)
         let top = edges.iter().flatten().max().map_or(0, |&v| v as usize + 1);
         let mut vertex_start = vec![0u32; top + 1];
         for &v in edges.iter().flatten() {
