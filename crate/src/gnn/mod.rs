@@ -82,7 +82,9 @@ pub struct EdgeNet {
     mean: Vec<f32>,
     std: Vec<f32>,
     enc: [Dense; 2],
-    rounds: Vec<[Dense; 2]>,
+    /// Per round: the message layer on `[own, mean, max]` (with its bias), its columns on the group mean
+    /// (the same for every node of a group: applied once per group), and the update layer.
+    rounds: Vec<[Dense; 3]>,
     head: [Dense; 2],
     metadata: HashMap<String, String>,
 }
@@ -129,8 +131,26 @@ impl EdgeNet {
             enc: [dense("enc.0", features, h)?, dense("enc.1", h, h)?],
             rounds: (0..config.rounds)
                 .map(|r| {
+                    let name = format!("round.{r}.a");
+                    let w = tensor(&format!("{name}.weight"), &[h, 4 * h])?;
+                    let (local, group): (Vec<f32>, Vec<f32>) = (
+                        w.chunks_exact(4 * h)
+                            .flat_map(|row| &row[..3 * h])
+                            .copied()
+                            .collect(),
+                        w.chunks_exact(4 * h)
+                            .flat_map(|row| &row[3 * h..])
+                            .copied()
+                            .collect(),
+                    );
                     Ok([
-                        dense(&format!("round.{r}.a"), 4 * h, h)?,
+                        Dense::new(
+                            local,
+                            Some(tensor(&format!("{name}.bias"), &[h])?),
+                            3 * h,
+                            h,
+                        ),
+                        Dense::new(group, None, h, h),
                         dense(&format!("round.{r}.b"), h, h)?,
                     ])
                 })
@@ -200,13 +220,14 @@ impl EdgeNet {
         let (mut h, mut tmp) = (Vec::new(), Vec::new());
         apply(&self.enc[0], &x, n, true, &mut tmp);
         apply(&self.enc[1], &tmp, n, false, &mut h);
-        let mut m = vec![0f32; n * 4 * h_w];
+        let mut m = vec![0f32; n * 3 * h_w];
         let mut size = vec![0f32; n_groups];
         for &g in group {
             size[g as usize] += 1.0;
         }
         let mut global = vec![0f32; n_groups * h_w];
-        for [a, b] in &self.rounds {
+        let mut by_group = Vec::new();
+        for [a, a_group, b] in &self.rounds {
             global.fill(0.0);
             for (r, &g) in h.chunks_exact(h_w).zip(group) {
                 let gl = &mut global[g as usize * h_w..(g as usize + 1) * h_w];
@@ -218,10 +239,9 @@ impl EdgeNet {
                 gl.iter_mut().for_each(|v| *v /= s.max(1.0));
             }
             for e in 0..n {
-                let row = &mut m[e * 4 * h_w..(e + 1) * 4 * h_w];
+                let row = &mut m[e * 3 * h_w..(e + 1) * 3 * h_w];
                 let (own, rest) = row.split_at_mut(h_w);
-                let (mean, rest) = rest.split_at_mut(h_w);
-                let (max, glob) = rest.split_at_mut(h_w);
+                let (mean, max) = rest.split_at_mut(h_w);
                 own.copy_from_slice(&h[e * h_w..(e + 1) * h_w]);
                 max.copy_from_slice(own);
                 mean.iter_mut().for_each(|v| *v = 0.0);
@@ -241,10 +261,16 @@ impl EdgeNet {
                 if k > 0 {
                     mean.iter_mut().for_each(|v| *v /= k as f32);
                 }
-                let g = group[e] as usize;
-                glob.copy_from_slice(&global[g * h_w..(g + 1) * h_w]);
             }
-            apply(a, &m, n, true, &mut tmp);
+            // the message layer: its columns on the group mean once per group, added to every node's
+            a.apply_into(&m, n, &mut tmp);
+            a_group.apply_into(&global, n_groups, &mut by_group);
+            for (r, &g) in tmp.chunks_exact_mut(h_w).zip(group) {
+                let add = &by_group[g as usize * h_w..(g as usize + 1) * h_w];
+                for (v, a) in r.iter_mut().zip(add) {
+                    *v = crate::dense::relu(*v + a);
+                }
+            }
             apply(b, &tmp, n, false, &mut x);
             for (v, dv) in h.iter_mut().zip(&x) {
                 *v += dv;
