@@ -378,8 +378,9 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
 /// each start one boundary edge; `None` otherwise (or for a triangle indexing past `n`). Linear: the uses
 /// leaving each vertex are bucketed, and a use `a → b` is a boundary edge when `b` has no use `b → a`.
 pub(crate) fn boundary_next(tris: &[[u32; 3]], n: usize) -> Option<(Vec<u32>, usize)> {
-    // the directed uses bucketed by their start (counting sort)
-    let mut start = vec![0u32; n + 1];
+    // the directed uses bucketed by their start and by their end (counting sorts)
+    let mut out_at = vec![0u32; n + 1];
+    let mut in_at = vec![0u32; n + 1];
     for t in tris {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
@@ -387,42 +388,50 @@ pub(crate) fn boundary_next(tris: &[[u32; 3]], n: usize) -> Option<(Vec<u32>, us
                 return None;
             }
             if a != b {
-                start[a as usize + 1] += 1;
+                out_at[a as usize + 1] += 1;
+                in_at[b as usize + 1] += 1;
             }
         }
     }
     for v in 0..n {
-        start[v + 1] += start[v];
+        out_at[v + 1] += out_at[v];
+        in_at[v + 1] += in_at[v];
     }
-    let mut fill: Vec<u32> = start[..n].to_vec();
-    let mut to = vec![0u32; start[n] as usize];
+    let (mut out_fill, mut in_fill) = (out_at[..n].to_vec(), in_at[..n].to_vec());
+    let mut to = vec![0u32; out_at[n] as usize];
+    let mut from = vec![0u32; in_at[n] as usize];
     for t in tris {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
             if a != b {
-                to[fill[a as usize] as usize] = b;
-                fill[a as usize] += 1;
+                to[out_fill[a as usize] as usize] = b;
+                out_fill[a as usize] += 1;
+                from[in_fill[b as usize] as usize] = a;
+                in_fill[b as usize] += 1;
             }
         }
     }
-    let out = |v: u32| &to[start[v as usize] as usize..start[v as usize + 1] as usize];
+    // per vertex `a` in turn, the vertices with a use into `a` and those `a` has a use to are marked with
+    // `a`: each use is then looked at once, however many faces meet at a vertex
+    let (mut into, mut onto) = (vec![u32::MAX; n], vec![u32::MAX; n]);
     let mut next = vec![u32::MAX; n];
     let mut twinned = 0usize;
-    for a in 0..n as u32 {
-        let here = out(a);
-        for (i, &b) in here.iter().enumerate() {
-            if here[i + 1..].contains(&b) {
+    for a in 0..n {
+        for &x in &from[in_at[a] as usize..in_at[a + 1] as usize] {
+            if std::mem::replace(&mut into[x as usize], a as u32) == a as u32 {
+                return None; // x -> a twice
+            }
+        }
+        for &b in &to[out_at[a] as usize..out_at[a + 1] as usize] {
+            if std::mem::replace(&mut onto[b as usize], a as u32) == a as u32 {
                 return None; // a -> b twice
             }
-            match out(b).iter().filter(|&&x| x == a).count() {
-                0 => {
-                    if next[a as usize] != u32::MAX {
-                        return None; // two boundary edges leave a
-                    }
-                    next[a as usize] = b;
-                }
-                1 => twinned += 1,
-                _ => return None,
+            if into[b as usize] == a as u32 {
+                twinned += 1; // b -> a, once
+            } else if next[a] != u32::MAX {
+                return None; // two boundary edges leave a
+            } else {
+                next[a] = b;
             }
         }
     }
@@ -601,6 +610,20 @@ mod tests {
             answered > 500 && refused > 200,
             "{answered} answered, {refused} refused"
         );
+    }
+
+    /// A fan of 100,000 triangles around one vertex (a finely cut disk's cap): one boundary loop through every
+    /// rim vertex, each use looked at once (a scan of the centre's uses per use would be 10^10 steps).
+    #[test]
+    fn a_fan_around_one_vertex_is_one_loop() {
+        let m = 100_000u32;
+        let fan: Vec<[u32; 3]> = (0..m).map(|i| [0, 1 + i, 1 + (i + 1) % m]).collect();
+        let (next, edges) = boundary_next(&fan, m as usize + 1).expect("a manifold fan");
+        assert_eq!(edges, 2 * m as usize);
+        let loops = follow_loops(&next).unwrap();
+        assert_eq!(loops.len(), 1);
+        assert_eq!(loops[0].len(), m as usize);
+        assert!(loops[0].iter().all(|&v| v != 0));
     }
 
     #[test]

@@ -176,7 +176,7 @@ fn separates(t: &[IntPoint<i32>; 3], u: &[IntPoint<i32>; 3]) -> bool {
 
 /// Grid cells a triangle's box covers, on average over the triangles (or over the cells, where those are
 /// more), above which [`interiors_disjoint`] gives up: a layout of many large triangles across one another,
-/// whose overlap the union finds sooner.
+/// whose overlap the union finds sooner. Its square is the bound on the pairs met in the cells per triangle.
 const MAX_PER_CELL: usize = 16;
 
 /// Whether the triangles (grid points, counter-clockwise, with area) have pairwise disjoint interiors, so
@@ -235,8 +235,15 @@ fn interiors_disjoint(tris: &[Snapped]) -> bool {
             }
         }
     }
+    // pairs met in the cells: a layout crowded into a few cells (a tiny island beside a huge one) gives up
+    let mut budget = MAX_PER_CELL * MAX_PER_CELL * n;
     for c in 0..cells {
         let list = &members[count[c] as usize..count[c + 1] as usize];
+        let pairs = list.len() * list.len().saturating_sub(1) / 2;
+        if pairs > budget {
+            return false;
+        }
+        budget -= pairs;
         for (k, &i) in list.iter().enumerate() {
             let a = &boxes[i as usize];
             for &j in &list[k + 1..] {
@@ -371,6 +378,24 @@ mod tests {
             disjoint > 50 && overlapping > 50,
             "{disjoint} disjoint, {overlapping} overlapping"
         );
+    }
+
+    /// A tiny grid of 20,000 triangles in one corner of a huge triangle's box: every small triangle in one
+    /// cell is too many pairs, so the union decides, and the overlap is still exact (none).
+    #[test]
+    fn a_crowded_layout_goes_to_the_union() {
+        let mut tris: Vec<[DVec2; 3]> = Vec::new();
+        for i in 0..100 {
+            for j in 0..100 {
+                tris.extend(square(i as f64 * 1e-4, j as f64 * 1e-4, 1e-4));
+            }
+        }
+        let far = DVec2::splat(10.0);
+        tris.push([far, far + DVec2::X, far + DVec2::Y]);
+        let (snapped, sum) = snap_all(&tris);
+        assert!(!interiors_disjoint(&snapped), "too crowded to bucket");
+        assert_eq!(union_of(snapped), sum);
+        assert_eq!(overlap_of(&tris), 0.0);
     }
 
     #[test]
