@@ -380,6 +380,18 @@ impl EdgeGraph {
             .collect();
         let prim = |l: u32| mesh.face_primitive(self.faces[l as usize] as usize);
 
+        // vertices where many edges meet: their edges' directions in a tree (see `chain` below)
+        let fans: HashMap<u32, Directions> = (0..top as u32)
+            .filter(|&v| edges_at(v).len() > Directions::MIN_EDGES)
+            .map(|v| {
+                let dirs = edges_at(v).iter().map(|&o| {
+                    let [x, y] = self.edges[o as usize];
+                    let w = if x == v { y } else { x };
+                    (pos(w) - pos(v)).normalize_or_zero()
+                });
+                (v, Directions::new(dirs.collect()))
+            })
+            .collect();
         let log_faces = (nf as f64).ln() / 10.0;
         for e in 0..n {
             let [a, b] = self.edges[e];
@@ -431,11 +443,14 @@ impl EdgeGraph {
                 wing_sum / wing_count as f64
             };
             // the crease line through each endpoint: the other edge there most nearly continuing this one
+            // (the first of the most nearly, in the vertex's edge order; where many edges meet, among those
+            // the vertex's direction tree finds nearest to `away`, which hold them)
             let chain = |v: u32, away: DVec3| -> (f64, f64) {
+                let list = edges_at(v);
                 let mut best = (f64::NEG_INFINITY, 0.0);
-                for &o in edges_at(v) {
+                let mut consider = |o: u32| {
                     if o as usize == e {
-                        continue;
+                        return;
                     }
                     let [x, y] = self.edges[o as usize];
                     let w = if x == v { y } else { x };
@@ -444,6 +459,14 @@ impl EdgeGraph {
                     if straight > best.0 {
                         best = (straight, dihedral[o as usize].abs());
                     }
+                };
+                match fans.get(&v) {
+                    Some(tree) if away != DVec3::ZERO => {
+                        for k in tree.candidates(away, list.binary_search(&(e as u32)).ok()) {
+                            consider(list[k]);
+                        }
+                    }
+                    _ => list.iter().for_each(|&o| consider(o)),
                 }
                 if best.0 == f64::NEG_INFINITY {
                     (0.0, 0.0)
@@ -516,6 +539,118 @@ impl EdgeGraph {
             }
         }
         out
+    }
+}
+
+/// The unit directions of a vertex's edges in a k-d tree, for the edge most nearly continuing another
+/// (largest `d · away`, for unit vectors the nearest to `away`) without trying every pair of edges there.
+struct Directions {
+    /// Per edge of the vertex (in its order), its direction (zero for an edge without length).
+    dirs: Vec<DVec3>,
+    /// The nonzero directions' positions in tree order: a slice's middle is its node, split on axis
+    /// `depth % 3`.
+    tree: Vec<u32>,
+}
+
+impl Directions {
+    /// Vertices with more edges than this get a tree; the others try every edge.
+    const MIN_EDGES: usize = 64;
+
+    /// Squared distances this close to the nearest are candidates too: for unit vectors `|d - a|² = 2 -
+    /// 2 d · a` up to rounding far below this, so the largest products are all among them.
+    const MARGIN: f64 = 1e-9;
+
+    fn new(dirs: Vec<DVec3>) -> Directions {
+        let mut tree: Vec<u32> = (0..dirs.len() as u32)
+            .filter(|&k| dirs[k as usize] != DVec3::ZERO)
+            .collect();
+        fn build(t: &mut [u32], dirs: &[DVec3], depth: usize) {
+            if t.len() <= 1 {
+                return;
+            }
+            let (axis, mid) = (depth % 3, t.len() / 2);
+            t.select_nth_unstable_by(mid, |&a, &b| {
+                dirs[a as usize][axis].total_cmp(&dirs[b as usize][axis])
+            });
+            let (left, right) = t.split_at_mut(mid);
+            build(left, dirs, depth + 1);
+            build(&mut right[1..], dirs, depth + 1);
+        }
+        build(&mut tree, &dirs, 0);
+        Directions { dirs, tree }
+    }
+
+    /// The edges (positions in the vertex's order, increasing) that may continue `away` best: those whose
+    /// directions are within [`Directions::MARGIN`] of the nearest to `away` (leaving out `skip`), and every
+    /// edge without length.
+    fn candidates(&self, away: DVec3, skip: Option<usize>) -> Vec<usize> {
+        let skip = skip.map_or(u32::MAX, |k| k as u32);
+        let mut nearest = f64::INFINITY;
+        self.nearest(&self.tree, 0, away, skip, &mut nearest);
+        let reach = nearest + Self::MARGIN;
+        let mut out: Vec<usize> = (0..self.dirs.len())
+            .filter(|&k| self.dirs[k] == DVec3::ZERO)
+            .collect();
+        let mut near = Vec::new();
+        self.collect(&self.tree, 0, away, skip, reach, &mut near);
+        out.extend(near);
+        out.sort_unstable();
+        out
+    }
+
+    /// Branch and bound over `t` (a subtree at `depth`): `best` becomes the smallest squared distance from
+    /// `q` to a direction of `t` other than `skip`'s, if smaller.
+    fn nearest(&self, t: &[u32], depth: usize, q: DVec3, skip: u32, best: &mut f64) {
+        if t.is_empty() {
+            return;
+        }
+        let mid = t.len() / 2;
+        let p = self.dirs[t[mid] as usize];
+        if t[mid] != skip {
+            let d2 = (p - q).length_squared();
+            if d2 < *best {
+                *best = d2;
+            }
+        }
+        let diff = q[depth % 3] - p[depth % 3];
+        let (near, far) = if diff < 0.0 {
+            (&t[..mid], &t[mid + 1..])
+        } else {
+            (&t[mid + 1..], &t[..mid])
+        };
+        self.nearest(near, depth + 1, q, skip, best);
+        if !(diff * diff > *best + Self::MARGIN) {
+            self.nearest(far, depth + 1, q, skip, best);
+        }
+    }
+
+    /// Every position of `t` but `skip` whose direction is within `reach` (squared) of `q`.
+    fn collect(
+        &self,
+        t: &[u32],
+        depth: usize,
+        q: DVec3,
+        skip: u32,
+        reach: f64,
+        out: &mut Vec<usize>,
+    ) {
+        if t.is_empty() {
+            return;
+        }
+        let mid = t.len() / 2;
+        let p = self.dirs[t[mid] as usize];
+        if t[mid] != skip && !((p - q).length_squared() > reach) {
+            out.push(t[mid] as usize);
+        }
+        // the left holds no coordinate above the node's, the right none below: a side is left out only
+        // when `q` lies beyond the node's coordinate on the other side by more than `reach`
+        let diff = q[depth % 3] - p[depth % 3];
+        if !(diff >= 0.0 && diff * diff > reach) {
+            self.collect(&t[..mid], depth + 1, q, skip, reach, out);
+        }
+        if !(diff < 0.0 && diff * diff > reach) {
+            self.collect(&t[mid + 1..], depth + 1, q, skip, reach, out);
+        }
     }
 }
 
@@ -634,6 +769,67 @@ mod tests {
     fn cube() -> Mesh {
         let (p, t) = crate::classic::testmesh::cube();
         Mesh::from_triangles(&p, &t, None).unwrap()
+    }
+
+    /// The direction tree's candidates hold the first edge of largest `d · away` (what trying every edge
+    /// finds), for fans in a plane (with repeated directions), cones, spheres and edges without length,
+    /// queried with the negated directions themselves (as `chain` does) and at random.
+    #[test]
+    fn the_direction_tree_finds_what_trying_every_edge_finds() {
+        let mut rng = crate::learned::Rng::new(11);
+        let mut unit = |rng: &mut crate::learned::Rng| {
+            DVec3::new(
+                rng.normal() as f64,
+                rng.normal() as f64,
+                rng.normal() as f64,
+            )
+            .normalize_or_zero()
+        };
+        for case in 0..60 {
+            let n = 65 + case * 7;
+            let dirs: Vec<DVec3> = (0..n)
+                .map(|k| match case % 4 {
+                    // a fan in the plane, every direction twice over
+                    0 => {
+                        let a = std::f64::consts::TAU * (k % (n / 2)) as f64 / (n / 2) as f64;
+                        DVec3::new(a.cos(), a.sin(), 0.0)
+                    }
+                    // a narrow cone: every query is far from all of them
+                    1 => (DVec3::Z + 0.1 * unit(&mut rng)).normalize(),
+                    2 if k % 9 == 0 => DVec3::ZERO,
+                    _ => unit(&mut rng),
+                })
+                .collect();
+            let tree = Directions::new(dirs.clone());
+            let first_best =
+                |away: DVec3, skip: Option<usize>, ks: &mut dyn Iterator<Item = usize>| {
+                    let mut best = (f64::NEG_INFINITY, usize::MAX);
+                    for k in ks {
+                        if Some(k) != skip && dirs[k].dot(away) > best.0 {
+                            best = (dirs[k].dot(away), k);
+                        }
+                    }
+                    best.1
+                };
+            for k in 0..n {
+                let (away, skip) = if k % 2 == 0 {
+                    (-dirs[k], Some(k))
+                } else {
+                    (unit(&mut rng), None)
+                };
+                if away == DVec3::ZERO {
+                    continue;
+                }
+                let all = first_best(away, skip, &mut (0..n));
+                let cand = tree.candidates(away, skip);
+                assert!(cand.windows(2).all(|w| w[0] < w[1]), "candidates in order");
+                assert_eq!(
+                    first_best(away, skip, &mut cand.into_iter()),
+                    all,
+                    "case {case}, edge {k}"
+                );
+            }
+        }
     }
 
     #[test]
