@@ -777,7 +777,7 @@ mod tests {
     #[test]
     fn the_direction_tree_finds_what_trying_every_edge_finds() {
         let mut rng = crate::learned::Rng::new(11);
-        let mut unit = |rng: &mut crate::learned::Rng| {
+        let unit = |rng: &mut crate::learned::Rng| {
             DVec3::new(
                 rng.normal() as f64,
                 rng.normal() as f64,
