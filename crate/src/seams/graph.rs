@@ -329,6 +329,8 @@ impl EdgeGraph {
             })
             .collect();
         let curvature = |v: u32| curvature_of[v as usize];
+        let boundary_of: Vec<bool> = (0..top as u32).map(on_boundary).collect();
+        let on_boundary = |v: u32| boundary_of[v as usize];
         // dihedral angles (radians, signed: + convex, - concave)
         let dihedral: Vec<f64> = (0..n)
             .map(|e| {
@@ -550,6 +552,8 @@ struct Directions {
     /// The nonzero directions' positions in tree order: a slice's middle is its node, split on axis
     /// `depth % 3`.
     tree: Vec<u32>,
+    /// The positions of the edges without length.
+    zero: Vec<usize>,
 }
 
 impl Directions {
@@ -577,7 +581,10 @@ impl Directions {
             build(&mut right[1..], dirs, depth + 1);
         }
         build(&mut tree, &dirs, 0);
-        Directions { dirs, tree }
+        let zero = (0..dirs.len())
+            .filter(|&k| dirs[k] == DVec3::ZERO)
+            .collect();
+        Directions { dirs, tree, zero }
     }
 
     /// The edges (positions in the vertex's order, increasing) that may continue `away` best: those whose
@@ -588,9 +595,7 @@ impl Directions {
         let mut nearest = f64::INFINITY;
         self.nearest(&self.tree, 0, away, skip, &mut nearest);
         let reach = nearest + Self::MARGIN;
-        let mut out: Vec<usize> = (0..self.dirs.len())
-            .filter(|&k| self.dirs[k] == DVec3::ZERO)
-            .collect();
+        let mut out: Vec<usize> = self.zero.clone();
         let mut near = Vec::new();
         self.collect(&self.tree, 0, away, skip, reach, &mut near);
         out.extend(near);
