@@ -556,13 +556,8 @@ mod tests {
     /// grids with holes, triangles repeating a vertex; the edge count is that of the distinct edges.
     #[test]
     fn the_linear_boundary_agrees_with_the_sorted_one() {
-        let mut rng = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move |m: u32| {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng % m as u64) as u32
-        };
+        let mut rng = crate::learned::Rng::new(3);
+        let mut next = move |m: u32| (rng.next_u64() % m as u64) as u32;
         let (mut answered, mut refused) = (0, 0);
         for case in 0..2000u32 {
             let n = 3 + case % 7;

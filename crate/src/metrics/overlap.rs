@@ -320,13 +320,8 @@ mod tests {
     /// doubled, and on random triangles large and small.
     #[test]
     fn disjoint_interiors_are_found_exactly_when_the_union_is_the_sum() {
-        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::learned::Rng::new(5);
+        let mut next = move || rng.uniform() as f64;
         let (mut disjoint, mut overlapping) = (0, 0);
         for case in 0..300 {
             let mut tris: Vec<[DVec2; 3]> = Vec::new();

@@ -959,13 +959,8 @@ mod tests {
 
     #[test]
     fn turned_cells_are_the_bitmap_turned_as_points_turn() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut rng = crate::learned::Rng::new(1);
+        let mut next = move || rng.next_u64();
         for case in 0..40 {
             let (w, h) = (1 + (next() % 9) as usize, 1 + (next() % 7) as usize);
             let density = next() % 4;
