@@ -37,8 +37,8 @@ use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::mesh::{
-    boundary_loops, boundary_next, follow_loops, repeats_vertex, signed_area_2d, tri_area_3d,
-    UnionFind,
+    boundary_loops, boundary_next, follow_loops, loops_of_uses, repeats_vertex, signed_area_2d,
+    tri_area_3d, UnionFind,
 };
 use crate::{Error, Mesh, Result, UvLayout};
 
@@ -484,13 +484,16 @@ pub(crate) fn submesh(mesh: &Mesh, faces: &[u32]) -> (Vec<Vec3>, Vec<[u32; 3]>) 
 
 /// Topology of a connected triangle set over `n` vertices: (kind, boundary loops, Euler characteristic).
 pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
-    // a manifold set's edges come with its boundary (linear); any other is counted by sorting
+    // a manifold set's edges come with its boundary (linear); any other's come from its sorted edge uses,
+    // which then give its boundary (or the error that names its first irregular edge)
     let regular = boundary_next(tris, n);
+    let uses = match regular {
+        Some(_) => Vec::new(),
+        None => crate::mesh::edge_uses(tris.iter().copied()),
+    };
     let edges = match &regular {
         Some((_, edges)) => *edges,
-        None => crate::mesh::edge_uses(tris.iter().copied())
-            .chunk_by(|x, y| x.0 == y.0)
-            .count(),
+        None => uses.chunk_by(|x, y| x.0 == y.0).count(),
     };
     let used = {
         let mut u = vec![false; n];
@@ -507,7 +510,7 @@ pub fn classify(tris: &[[u32; 3]], n: usize) -> (Topology, Vec<Vec<u32>>, i64) {
     }
     let loops = match regular {
         Some((next, _)) => follow_loops(&next),
-        None => boundary_loops(tris, n),
+        None => loops_of_uses(&uses, n),
     };
     match loops {
         Err(e) => (Topology::NonManifold(e), Vec::new(), euler),

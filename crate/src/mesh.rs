@@ -369,14 +369,14 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
     }
     match boundary_next(tris, n) {
         Some((next, _)) => follow_loops(&next),
-        None => boundary_loops_sorted(tris, n),
+        None => loops_of_uses(&edge_uses(tris.iter().copied()), n),
     }
 }
 
 /// Per vertex, the next one along its boundary loop (`u32::MAX`: not on the boundary), and the number of
 /// edges, for a triangle set whose every edge is used at most once each way and whose boundary vertices
 /// each start one boundary edge; `None` otherwise (or for a triangle indexing past `n`). Linear: the uses
-/// leaving each vertex are bucketed, and a use `a → b` is a boundary edge when `b` has no use `b → a`.
+/// are bucketed by start and by end vertex, and a use `a → b` is a boundary edge when there is no `b → a`.
 pub(crate) fn boundary_next(tris: &[[u32; 3]], n: usize) -> Option<(Vec<u32>, usize)> {
     // the directed uses bucketed by their start and by their end (counting sorts)
     let mut out_at = vec![0u32; n + 1];
@@ -471,15 +471,16 @@ pub(crate) fn follow_loops(next: &[u32]) -> std::result::Result<Vec<Vec<u32>>, S
     Ok(loops)
 }
 
-/// [`boundary_loops`] by sorted edge uses: the error it names is the first in edge order.
-fn boundary_loops_sorted(
-    tris: &[[u32; 3]],
+/// [`boundary_loops`] from the sorted edge uses ([`edge_uses`]) of triangles over `n` vertices: the error it
+/// names is the first in edge order.
+pub(crate) fn loops_of_uses(
+    uses: &[EdgeUse],
     n: usize,
 ) -> std::result::Result<Vec<Vec<u32>>, String> {
     // per boundary vertex, the next one along its loop (NONE: not on the boundary)
     const NONE: u32 = u32::MAX;
     let mut next = vec![NONE; n];
-    for edge in edge_uses(tris.iter().copied()).chunk_by(|x, y| x.0 == y.0) {
+    for edge in uses.chunk_by(|x, y| x.0 == y.0) {
         let [lo, hi] = edge[0].0;
         let fwd = edge.iter().filter(|u| u.2).count();
         let bwd = edge.len() - fwd;
@@ -581,7 +582,7 @@ mod tests {
                 t
             };
             let n = n.max(tris.iter().flatten().max().map_or(0, |&v| v + 1)) as usize;
-            let sorted = boundary_loops_sorted(&tris, n);
+            let sorted = loops_of_uses(&edge_uses(tris.iter().copied()), n);
             let distinct = edge_uses(tris.iter().copied())
                 .chunk_by(|x, y| x.0 == y.0)
                 .count();
