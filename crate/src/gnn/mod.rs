@@ -133,24 +133,17 @@ impl EdgeNet {
                 .map(|r| {
                     let name = format!("round.{r}.a");
                     let w = tensor(&format!("{name}.weight"), &[h, 4 * h])?;
-                    let (local, group): (Vec<f32>, Vec<f32>) = (
+                    // the columns `cols` of every row: [own, mean, max] and the group mean apart
+                    let columns = |cols: std::ops::Range<usize>| -> Vec<f32> {
                         w.chunks_exact(4 * h)
-                            .flat_map(|row| &row[..3 * h])
+                            .flat_map(|row| &row[cols.clone()])
                             .copied()
-                            .collect(),
-                        w.chunks_exact(4 * h)
-                            .flat_map(|row| &row[3 * h..])
-                            .copied()
-                            .collect(),
-                    );
+                            .collect()
+                    };
+                    let bias = tensor(&format!("{name}.bias"), &[h])?;
                     Ok([
-                        Dense::new(
-                            local,
-                            Some(tensor(&format!("{name}.bias"), &[h])?),
-                            3 * h,
-                            h,
-                        ),
-                        Dense::new(group, None, h, h),
+                        Dense::new(columns(0..3 * h), Some(bias), 3 * h, h),
+                        Dense::new(columns(3 * h..4 * h), None, h, h),
                         dense(&format!("round.{r}.b"), h, h)?,
                     ])
                 })

@@ -317,7 +317,10 @@ impl EdgeGraph {
         }
         let edges_at = |v: u32| self.edges_at(v);
         let valence = |v: u32| edges_at(v).len();
-        let on_boundary = |v: u32| edges_at(v).iter().any(|&e| !self.interior[e as usize]);
+        let boundary_of: Vec<bool> = (0..top as u32)
+            .map(|v| edges_at(v).iter().any(|&e| !self.interior[e as usize]))
+            .collect();
+        let on_boundary = |v: u32| boundary_of[v as usize];
         let curvature_of: Vec<f64> = (0..top as u32)
             .map(|v| {
                 let full = if on_boundary(v) {
@@ -329,8 +332,6 @@ impl EdgeGraph {
             })
             .collect();
         let curvature = |v: u32| curvature_of[v as usize];
-        let boundary_of: Vec<bool> = (0..top as u32).map(on_boundary).collect();
-        let on_boundary = |v: u32| boundary_of[v as usize];
         // dihedral angles (radians, signed: + convex, - concave)
         let dihedral: Vec<f64> = (0..n)
             .map(|e| {
