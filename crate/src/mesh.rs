@@ -378,39 +378,16 @@ pub fn boundary_loops(tris: &[[u32; 3]], n: usize) -> std::result::Result<Vec<Ve
 /// each start one boundary edge; `None` otherwise (or for a triangle indexing past `n`). Linear: the uses
 /// are bucketed by start and by end vertex, and a use `a → b` is a boundary edge when there is no `b → a`.
 pub(crate) fn boundary_next(tris: &[[u32; 3]], n: usize) -> Option<(Vec<u32>, usize)> {
-    // the directed uses bucketed by their start and by their end (counting sorts)
-    let mut out_at = vec![0u32; n + 1];
-    let mut in_at = vec![0u32; n + 1];
-    for t in tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a as usize >= n || b as usize >= n {
-                return None;
-            }
-            if a != b {
-                out_at[a as usize + 1] += 1;
-                in_at[b as usize + 1] += 1;
-            }
-        }
+    if tris.iter().flatten().any(|&v| v as usize >= n) {
+        return None;
     }
-    for v in 0..n {
-        out_at[v + 1] += out_at[v];
-        in_at[v + 1] += in_at[v];
-    }
-    let (mut out_fill, mut in_fill) = (out_at[..n].to_vec(), in_at[..n].to_vec());
-    let mut to = vec![0u32; out_at[n] as usize];
-    let mut from = vec![0u32; in_at[n] as usize];
-    for t in tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a != b {
-                to[out_fill[a as usize] as usize] = b;
-                out_fill[a as usize] += 1;
-                from[in_fill[b as usize] as usize] = a;
-                in_fill[b as usize] += 1;
-            }
-        }
-    }
+    // the directed uses bucketed by their start and by their end
+    let uses = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .filter(|&(a, b)| a != b);
+    let (out_at, to) = crate::sort::buckets(n, uses.clone().map(|(a, b)| (a as usize, b)));
+    let (in_at, from) = crate::sort::buckets(n, uses.map(|(a, b)| (b as usize, a)));
     // per vertex `a` in turn, the vertices with a use into `a` and those `a` has a use to are marked with
     // `a`: each use is then looked at once, however many faces meet at a vertex
     let (mut into, mut onto) = (vec![u32::MAX; n], vec![u32::MAX; n]);

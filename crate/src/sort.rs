@@ -63,6 +63,29 @@ fn insertion<T: Copy, F: FnMut(&T, &T) -> Ordering>(v: &mut [T], cmp: &mut F) {
     }
 }
 
+/// Values bucketed by key (a counting sort, stable): `pairs` yields `(key, value)` with every key below
+/// `keys`, and is walked twice; key `k`'s values are `values[start[k]..start[k + 1]]`, in the order given.
+/// Returns `(start, values)`.
+pub(crate) fn buckets<I>(keys: usize, pairs: I) -> (Vec<u32>, Vec<u32>)
+where
+    I: Iterator<Item = (usize, u32)> + Clone,
+{
+    let mut start = vec![0u32; keys + 1];
+    for (k, _) in pairs.clone() {
+        start[k + 1] += 1;
+    }
+    for k in 0..keys {
+        start[k + 1] += start[k];
+    }
+    let mut fill: Vec<u32> = start[..keys].to_vec();
+    let mut values = vec![0u32; start[keys] as usize];
+    for (k, v) in pairs {
+        values[fill[k] as usize] = v;
+        fill[k] += 1;
+    }
+    (start, values)
+}
+
 /// Merge the sorted `a` and `b` into `out`; on ties `a`'s element comes first (stability).
 fn merge<T: Copy, F: FnMut(&T, &T) -> Ordering>(a: &[T], b: &[T], out: &mut [T], cmp: &mut F) {
     let (mut i, mut j) = (0, 0);
@@ -81,6 +104,14 @@ fn merge<T: Copy, F: FnMut(&T, &T) -> Ordering>(a: &[T], b: &[T], out: &mut [T],
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn buckets_hold_each_keys_values_in_order() {
+        let pairs = [(2usize, 10u32), (0, 11), (2, 12), (3, 13), (0, 14)];
+        let (start, values) = buckets(5, pairs.iter().copied());
+        assert_eq!(start, vec![0, 2, 2, 4, 5, 5]);
+        assert_eq!(values, vec![11, 14, 10, 12, 13]);
+    }
 
     #[test]
     fn the_merge_sort_orders_like_the_standard_stable_sort() {

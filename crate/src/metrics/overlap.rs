@@ -205,36 +205,24 @@ fn interiors_disjoint(tris: &[Snapped]) -> bool {
     let side = ((n as f64).sqrt().ceil() as i64).clamp(1, 4096);
     let cell = (hi / side + 1).max(1);
     let at = |v: i32| ((v as i64 / cell) as usize).min(side as usize - 1);
-    // per cell, the triangles whose boxes touch it (counting sort: sizes, then offsets)
+    // per cell, the triangles whose boxes touch it
     let cells = (side * side) as usize;
-    let mut count = vec![0u32; cells + 1];
-    let mut total = 0usize;
-    for b in &boxes {
-        let (x0, y0, x1, y1) = (at(b[0]), at(b[1]), at(b[2]), at(b[3]));
-        total += (x1 - x0 + 1) * (y1 - y0 + 1);
-        if total > MAX_PER_CELL * n.max(cells) {
-            return false;
-        }
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                count[y * side as usize + x + 1] += 1;
-            }
-        }
+    let span = |b: &[i32; 4]| (at(b[0])..=at(b[2]), at(b[1])..=at(b[3]));
+    let total: usize = boxes
+        .iter()
+        .map(|b| {
+            let (xs, ys) = span(b);
+            xs.count() * ys.count()
+        })
+        .sum();
+    if total > MAX_PER_CELL * n.max(cells) {
+        return false;
     }
-    for i in 0..cells {
-        count[i + 1] += count[i];
-    }
-    let mut fill: Vec<u32> = count[..cells].to_vec();
-    let mut members = vec![0u32; total];
-    for (i, b) in boxes.iter().enumerate() {
-        for y in at(b[1])..=at(b[3]) {
-            for x in at(b[0])..=at(b[2]) {
-                let c = y * side as usize + x;
-                members[fill[c] as usize] = i as u32;
-                fill[c] += 1;
-            }
-        }
-    }
+    let touching = boxes.iter().enumerate().flat_map(|(i, b)| {
+        let (xs, ys) = span(b);
+        ys.flat_map(move |y| xs.clone().map(move |x| (y * side as usize + x, i as u32)))
+    });
+    let (count, members) = crate::sort::buckets(cells, touching);
     // pairs met in the cells: a layout crowded into a few cells (a tiny island beside a huge one) gives up
     let mut budget = MAX_PER_CELL * MAX_PER_CELL * n;
     for c in 0..cells {

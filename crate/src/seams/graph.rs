@@ -160,23 +160,13 @@ impl EdgeGraph {
                 *s = e as u32;
             }
         }
-        // per vertex its edges (a counting sort that takes the edges in order: each vertex's list increases)
+        // per vertex its edges (bucketed in edge order: each vertex's list increases)
         let top = edges.iter().flatten().max().map_or(0, |&v| v as usize + 1);
-        let mut vertex_start = vec![0u32; top + 1];
-        for &v in edges.iter().flatten() {
-            vertex_start[v as usize + 1] += 1;
-        }
-        for v in 0..top {
-            vertex_start[v + 1] += vertex_start[v];
-        }
-        let mut fill: Vec<u32> = vertex_start[..top].to_vec();
-        let mut vertex_edge_list = vec![0u32; 2 * edges.len()];
-        for (e, &[a, b]) in edges.iter().enumerate() {
-            for v in [a, b] {
-                vertex_edge_list[fill[v as usize] as usize] = e as u32;
-                fill[v as usize] += 1;
-            }
-        }
+        let ends = edges
+            .iter()
+            .enumerate()
+            .flat_map(|(e, &[a, b])| [(a as usize, e as u32), (b as usize, e as u32)]);
+        let (vertex_start, vertex_edge_list) = crate::sort::buckets(top, ends);
         EdgeGraph {
             vertex_start,
             vertex_edge_list,
