@@ -56,8 +56,8 @@ const STEPS: usize = 3;
 /// gains the pack little. On val (`dreamuv bench --pack ../shared/datasets/oad --split val`, 173 meshes)
 /// packing by shape takes 0.75x the time (over boxes 3.37-3.65x against 4.67-4.76x, runs of the same build)
 /// at a mean pack of 0.7310 against 0.7312; the 10k-vertex temple, whose first try alone spends more than
-/// this, packs 0.6602 against 0.6604 in 0.55x the time (`dreamuv bench --pack tests/fixtures/bench`). 125k packs the same as this in the same time, 1M and 2M take
-/// 0.9x the time of no bound.
+/// this, packs 0.6602 against 0.6604 in 0.55x the time (`dreamuv bench --pack tests/fixtures/bench`). 125k
+/// packs the same as this in the same time, 1M and 2M take 0.9x the time of no bound.
 const TRY_WORK: u64 = 250_000;
 
 /// The first side tried, as a fraction of the box packing's.
