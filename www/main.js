@@ -9,7 +9,7 @@ const SAMPLES = [
   ["helmet__hele_corinthian_b.glb", "helmet (296)"],
   ["han_bixie.glb", "bixie (1050)"],
 ];
-const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", abf: "ABF++", "lscm+rectify": "LSCM + rectify", "lscm+rectify+aspect": "LSCM + rectify, proportions kept", "lscm+straighten": "LSCM + learned straightening", model: "learned model", "model+rectify": "learned model + rectify" };
+const METHOD_LABELS = { gt: "the file's own", lscm: "LSCM", "lscm+align": "LSCM + align", harmonic: "harmonic", abf: "ABF++", "lscm+rectify": "LSCM + rectify", "lscm+rectify+aspect": "LSCM + rectify, proportions kept", "lscm+rectify+aspect+proportions": "LSCM + rectify, learned proportions", "lscm+straighten": "LSCM + learned straightening", model: "learned model", "model+rectify": "learned model + rectify" };
 const LEARNED = new Set(["model", "model+rectify"]);
 const STRAIGHTEN = "lscm+straighten"; // the method the straightening options are for
 /** The straightening options as the engine names them, with the page's labels (for its error messages). */

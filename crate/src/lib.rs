@@ -71,6 +71,7 @@ pub mod metrics;
 pub mod pack;
 pub mod par;
 pub mod post;
+pub mod proportions;
 pub mod rectify;
 #[cfg(feature = "render")]
 pub mod render;

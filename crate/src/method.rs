@@ -96,6 +96,11 @@ pub struct Method {
     /// kept), so straightening decides the chart's outline and not its proportions; needs one of them.
     /// Named `+aspect` (`lscm+rectify+aspect`).
     pub aspect: bool,
+    /// Last, stretch the layout along its axes as the proportions model says the artist would
+    /// ([`crate::proportions`]: a learned decision, applied exactly: area kept, runs stay on their axes, no
+    /// flip); needs `align` (or `rectify` / `straighten`). Named `+proportions`
+    /// (`lscm+rectify+aspect+proportions`).
+    pub proportions: bool,
 }
 
 impl Default for Method {
@@ -111,6 +116,7 @@ const fn method(flattener: Flattener, align: bool, rectify: bool) -> Method {
         rectify,
         straighten: false,
         aspect: false,
+        proportions: false,
     }
 }
 
@@ -135,10 +141,17 @@ impl Method {
     /// better); needs weights.
     pub const MODEL_RECTIFY: Method = method(Flattener::Model, true, true);
     /// `lscm+rectify`, then the proportions LSCM gave the chart restored ([`keep_proportions`]): the default
-    /// (the closest to the artists on the val split of the methods that pack the median chart whole,
-    /// docs/results-aspect-val.md).
+    /// before the proportions model (docs/results-aspect-val.md).
     pub const LSCM_RECTIFY_ASPECT: Method = Method {
         aspect: true,
+        ..method(Flattener::Lscm, true, true)
+    };
+    /// `lscm+rectify+aspect`, then each chart stretched along its axes as the proportions model says the artist
+    /// would ([`crate::proportions`]): the default (the closest to the artists on the val split of the methods
+    /// that pack the median chart whole, docs/results-learned-proportions-val.md).
+    pub const LSCM_RECTIFY_ASPECT_PROPORTIONS: Method = Method {
+        aspect: true,
+        proportions: true,
         ..method(Flattener::Lscm, true, true)
     };
     /// LSCM, aligned, then the boundary runs the boundary model picks made straight by LSCM with those runs
@@ -149,7 +162,7 @@ impl Method {
     };
 
     /// The named methods, in table order.
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 11] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
@@ -157,13 +170,15 @@ impl Method {
         Method::ABF,
         Method::LSCM_RECTIFY,
         Method::LSCM_RECTIFY_ASPECT,
+        Method::LSCM_RECTIFY_ASPECT_PROPORTIONS,
         Method::LSCM_STRAIGHTEN,
         Method::MODEL,
         Method::MODEL_RECTIFY,
     ];
 
-    /// The named methods that need no flow-model weights (the boundary model of `lscm+straighten` is built in).
-    pub const CLASSICAL: [Method; 8] = [
+    /// The named methods that need no flow-model weights (the boundary model of `lscm+straighten` and the
+    /// proportions model are built in).
+    pub const CLASSICAL: [Method; 9] = [
         Method::GT,
         Method::LSCM,
         Method::LSCM_ALIGN,
@@ -171,6 +186,7 @@ impl Method {
         Method::ABF,
         Method::LSCM_RECTIFY,
         Method::LSCM_RECTIFY_ASPECT,
+        Method::LSCM_RECTIFY_ASPECT_PROPORTIONS,
         Method::LSCM_STRAIGHTEN,
     ];
 
@@ -194,6 +210,9 @@ impl Method {
         if self.aspect {
             s += "+aspect";
         }
+        if self.proportions {
+            s += "+proportions";
+        }
         s
     }
 
@@ -206,6 +225,7 @@ impl Method {
             Method::ABF => "abf",
             Method::LSCM_RECTIFY => "lscm+rectify",
             Method::LSCM_RECTIFY_ASPECT => "lscm+rectify+aspect",
+            Method::LSCM_RECTIFY_ASPECT_PROPORTIONS => "lscm+rectify+aspect+proportions",
             Method::LSCM_STRAIGHTEN => "lscm+straighten",
             Method::MODEL => "model",
             Method::MODEL_RECTIFY => "model+rectify",
@@ -223,13 +243,13 @@ impl Method {
         self.flattener == Flattener::Source
     }
 
-    /// The method users get when they do not choose, with model weights loaded or not: `lscm+rectify+aspect`,
-    /// the closest to the artists on the val split of the methods that pack the median chart whole, closer
-    /// than the flow model's `model+rectify` in every chart size, with less distortion and in half the time
-    /// (docs/results-aspect-val.md; README, "Straightening that keeps the proportions"). The CLI (`--method
-    /// auto`), the JS engine (a left-out `method`) and the page use it; the library's own
-    /// `UnwrapOptions::default()` keeps `lscm+align`.
-    pub const RECOMMENDED: Method = Method::LSCM_RECTIFY_ASPECT;
+    /// The method users get when they do not choose, with model weights loaded or not:
+    /// `lscm+rectify+aspect+proportions`, the closest to the artists on the val split of the methods that pack
+    /// the median chart whole, over all charts and in every chart size, and the tightest whole-mesh pack on
+    /// val with new seams (docs/results-learned-proportions-val.md; README, "The artists' proportions,
+    /// learned"). The CLI (`--method auto`), the JS engine (a left-out `method`) and the page use it; the
+    /// library's own `UnwrapOptions::default()` keeps `lscm+align`.
+    pub const RECOMMENDED: Method = Method::LSCM_RECTIFY_ASPECT_PROPORTIONS;
 
     /// The classical method of the same family, for a chart the learned flattener cannot take:
     /// `lscm` with this method's align and rectify steps.
@@ -313,6 +333,9 @@ impl Method {
         }
         if let Some(Some(a)) = before {
             keep_proportions(patch.triangles(), uv, a);
+        }
+        if self.proportions {
+            crate::proportions::apply(patch.positions(), patch.triangles(), uv);
         }
     }
 
@@ -530,7 +553,7 @@ impl FromStr for Method {
             Error::InvalidOption {
                 name: "method",
                 reason: format!(
-                    "unknown method {s:?}; use one of {} (or flattener+align / +rectify / +straighten, the last two optionally +aspect)",
+                    "unknown method {s:?}; use one of {} (or flattener+align / +rectify / +straighten, the last two optionally +aspect, any of them then optionally +proportions)",
                     names.join(", ")
                 ),
             }
@@ -541,25 +564,31 @@ impl FromStr for Method {
             .into_iter()
             .find(|f| f.name() == head && *f != Flattener::Source)
             .ok_or_else(unknown)?;
-        let (mut align, mut rectify, mut straighten, mut aspect) = (false, false, false, false);
+        let (mut align, mut rectify, mut straighten, mut aspect, mut proportions) =
+            (false, false, false, false, false);
         for p in parts {
             let seen = match p {
                 "align" => &mut align,
                 "rectify" => &mut rectify,
                 "straighten" => &mut straighten,
                 "aspect" => &mut aspect,
+                "proportions" => &mut proportions,
                 _ => return Err(unknown()),
             };
             if std::mem::replace(seen, true) {
                 return Err(unknown());
             }
         }
-        if (rectify && straighten) || (aspect && !rectify && !straighten) {
+        if (rectify && straighten)
+            || (aspect && !rectify && !straighten)
+            || (proportions && !align && !rectify && !straighten)
+        {
             return Err(unknown());
         }
         Ok(Method {
             straighten,
             aspect,
+            proportions,
             ..method(flattener, align || rectify || straighten, rectify)
         })
     }
@@ -739,6 +768,81 @@ mod tests {
         // indices past the UVs are skipped, not a panic
         assert_eq!(box_aspect(&[[0, 1, 7]], &flat), None);
         keep_proportions(&[[0, 1, 9]], &mut flat, 2.0);
+    }
+
+    #[test]
+    fn proportions_come_last_after_an_aligning_method() {
+        for name in [
+            "lscm+rectify+aspect+proportions",
+            "lscm+align+proportions",
+            "model+rectify+proportions",
+            "lscm+straighten+aspect+proportions",
+        ] {
+            let m: Method = name.parse().unwrap();
+            assert!(m.proportions, "{name}");
+            assert_eq!(m.name(), name);
+            assert_eq!(
+                serde_json::from_str::<Method>(&serde_json::to_string(&m).unwrap()).unwrap(),
+                m
+            );
+        }
+        for bad in [
+            "lscm+proportions",
+            "lscm+align+proportions+proportions",
+            "gt+proportions",
+        ] {
+            assert!(bad.parse::<Method>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn proportions_stretch_real_charts_along_their_axes_and_keep_them_valid() {
+        let with: Method = "lscm+rectify+aspect+proportions".parse().unwrap();
+        let (mut stretched, mut charts) = (0, 0);
+        for file in [
+            "han_bixie.glb",
+            "helmet__hele_corinthian_b.glb",
+            "tool_axe.glb",
+            "bench/rome_vesta.glb",
+        ] {
+            let path = format!("{}/../tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR"));
+            let asset =
+                crate::io::load(&std::fs::read(path).unwrap(), &Default::default()).unwrap();
+            let Ok(layout) = asset.mesh.uv_layout(0) else {
+                continue;
+            };
+            for c in
+                crate::charts::from_layout(&asset.mesh, &layout, crate::charts::Connectivity::Edge)
+                    .iter()
+                    .filter(|c| c.is_flattenable() && c.len() >= 4)
+            {
+                let base = Method::LSCM_RECTIFY_ASPECT.flatten_chart(c).unwrap();
+                let uv = with.flatten_chart(c).unwrap();
+                charts += 1;
+                // the same layout stretched by one of the candidates (or not at all)
+                let s = crate::proportions::STRETCHES
+                    .iter()
+                    .copied()
+                    .find(|&s| {
+                        let mut b = base.clone();
+                        crate::proportions::stretch(&mut b, s);
+                        b.iter()
+                            .zip(&uv)
+                            .all(|(p, q)| (*p - *q).length() <= 1e-4 * (1.0 + p.length()))
+                    })
+                    .unwrap_or_else(|| panic!("chart {}: not a stretch of the base layout", c.id));
+                stretched += usize::from(s != 0.0);
+                let m = crate::metrics::evaluate(&c.positions, &c.triangles, &uv, &c.triangles);
+                let r = crate::metrics::evaluate(&c.positions, &c.triangles, &base, &c.triangles);
+                assert_eq!(m.flipped_faces, r.flipped_faces, "chart {}", c.id);
+                assert!((m.pack - r.pack).abs() < 1e-4, "chart {}", c.id);
+            }
+        }
+        // the model moves some of these charts and leaves others
+        assert!(
+            stretched > 0 && stretched < charts,
+            "{stretched} of {charts}"
+        );
     }
 
     #[test]

@@ -106,7 +106,7 @@ fn go_on(c: Control) -> Result<()> {
 #[serde(default)]
 pub struct UnwrapOptions {
     /// Flattening method. Default [`Method::LSCM_ALIGN`]; the CLI, the JS engine and the page default to
-    /// [`Method::RECOMMENDED`], `lscm+rectify+aspect`.
+    /// [`Method::RECOMMENDED`], `lscm+rectify+aspect+proportions`.
     pub method: Method,
     /// The UV set whose seams define the charts when the mesh has one. Default 0.
     pub uv_set: usize,

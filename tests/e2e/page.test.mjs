@@ -207,13 +207,13 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
 
   const rows = await metricsTable(page);
   // the classical methods, then the shipped model (./build.sh wasm puts its weights beside the wasm)
-  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+rectify+aspect", "lscm+straighten", "model", "model+rectify"]);
+  assert.deepEqual(rows.map((r) => r.method), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+rectify+aspect", "lscm+rectify+aspect+proportions", "lscm+straighten", "model", "model+rectify"]);
   for (const r of rows) {
     assert.equal(r.cells.length, 8, `${r.method}: ${r.cells}`);
     for (const cell of r.cells.slice(0, 7)) assert.ok(Number.isFinite(Number(cell)), `${r.method}: "${cell}" in ${r.cells}`);
   }
   // the default, with the weights loaded or not (chosen on val over the learned model+rectify)
-  assert.equal(rows.find((r) => r.chosen)?.method, "lscm+rectify+aspect");
+  assert.equal(rows.find((r) => r.chosen)?.method, "lscm+rectify+aspect+proportions");
   assert.equal(await page.locator("#sample-again").isDisabled(), true, "a classical method has nothing to resample");
 
   const layout = await coverage(page, "#layout");

@@ -61,7 +61,7 @@ test("defaultOptions() is UnwrapOptions::default() and round-trips through unwra
     load: { max_triangles: 500000, max_vertices: 1500000, max_bytes: 256 * 2 ** 20 },
     uv_target: "replace",
   });
-  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+rectify+aspect", "lscm+straighten"]);
+  assert.deepEqual(dreamuv.methods(), ["gt", "lscm", "lscm+align", "harmonic", "abf", "lscm+rectify", "lscm+rectify+aspect", "lscm+rectify+aspect+proportions", "lscm+straighten"]);
   const r = dreamuv.defaultRenderOptions();
   assert.equal(r.size, 1024);
   assert.equal(r.seams, true);
@@ -104,17 +104,17 @@ test("the shipped model unwraps every fixture with both learned methods", () => 
   assert.deepEqual(u.methods(), [...dreamuv.methods(), "model", "model+rectify"]);
   // the default is classical, with weights or without (chosen on val: README, "Straightening that keeps the
   // proportions"), and a left-out method is that default, in unwrap() and in unwrapArrays()
-  assert.equal(u.defaultOptions().method, "lscm+rectify+aspect");
-  assert.equal(new dreamuv.Unwrapper().defaultOptions().method, "lscm+rectify+aspect");
+  assert.equal(u.defaultOptions().method, "lscm+rectify+aspect+proportions");
+  assert.equal(new dreamuv.Unwrapper().defaultOptions().method, "lscm+rectify+aspect+proportions");
   assert.equal(dreamuv.defaultOptions().method, "lscm+align", "the library's UnwrapOptions::default()");
   const first = read(fixtures[0]);
   for (const o of [undefined, {}, { method: undefined }, { method: undefined, pack: { padding: 2 } }]) {
-    assert.equal(u.unwrap(first, o).method, "lscm+rectify+aspect", JSON.stringify(o));
-    assert.equal(new dreamuv.Unwrapper().unwrap(first, o).method, "lscm+rectify+aspect", JSON.stringify(o));
+    assert.equal(u.unwrap(first, o).method, "lscm+rectify+aspect+proportions", JSON.stringify(o));
+    assert.equal(new dreamuv.Unwrapper().unwrap(first, o).method, "lscm+rectify+aspect+proportions", JSON.stringify(o));
   }
   assert.equal(u.unwrap(first, { method: "model+rectify+aspect" }).method, "model+rectify+aspect");
   const quad = { positions: new Float32Array([0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0]), indices: new Uint32Array([0, 1, 2, 0, 2, 3]) };
-  assert.equal(u.unwrapArrays(quad, {}).method, "lscm+rectify+aspect");
+  assert.equal(u.unwrapArrays(quad, {}).method, "lscm+rectify+aspect+proportions");
   assert.equal(u.unwrapArrays(quad, { method: "lscm+rectify" }).method, "lscm+rectify");
   // a key set to undefined is a key left out, nested ones too
   assert.deepEqual(u.unwrap(first, { method: "lscm+align", pack: { padding: undefined } }).uv, u.unwrap(first, { method: "lscm+align" }).uv);

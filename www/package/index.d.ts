@@ -3,7 +3,7 @@ import type { Unwrapper } from "./dreamuv_lean.js";
 
 /** Unwrap options as the engine takes them (any field may be left out); see the crate's `UnwrapOptions`. */
 export interface UnwrapOptions {
-  /** Left out: the unwrapper's default, `lscm+rectify+aspect` (`unwrapper.defaultOptions().method`). */
+  /** Left out: the unwrapper's default, `lscm+rectify+aspect+proportions` (`unwrapper.defaultOptions().method`). */
   method?: string;
   pack?: { padding?: number; resolution?: number; rotate?: boolean; stack?: boolean; shapes?: boolean };
   seams?: Record<string, unknown>;

@@ -267,7 +267,7 @@ pub(crate) fn export(
 }
 
 /// Deterministic initial weights from `rng` (uniform in ±1/√fan-in, as the usual linear init), in name order.
-fn init(varmap: &VarMap, rng: &mut crate::learned::Rng) -> Result<()> {
+pub(crate) fn init(varmap: &VarMap, rng: &mut crate::learned::Rng) -> Result<()> {
     let data = varmap
         .data()
         .lock()

@@ -20,7 +20,7 @@
 //! | `u.renderLayout(files \| null, options?)` (render) | PNG bytes of a layout: the file's own UVs, or the last unwrap for `null` |
 //! | `u.renderLayoutRgba(files \| null, options?)` (render) | the same as `{ width, height, data: Uint8ClampedArray }` |
 //! | `u.meshData(files)` (gltf) | triangles for a 3D view: positions, indices, per-corner normals and UVs |
-//! | `u.defaultOptions()`, `u.methods()` | this unwrapper's defaults (method `lscm+rectify+aspect`) and method names |
+//! | `u.defaultOptions()`, `u.methods()` | this unwrapper's defaults (method `lscm+rectify+aspect+proportions`) and method names |
 //! | `defaultOptions()`, `defaultRenderOptions()` (render), `methods()` | `UnwrapOptions::default()`, `RenderOptions::default()`, the classical method names |
 //! | `metrics(bytes)` (gltf), `version()` | the file's own UV metrics in one call; the crate version |
 //!
@@ -158,7 +158,7 @@ impl Unwrapper {
     }
 
     /// The defaults for this unwrapper: `defaultOptions()` with the method users get when they do not
-    /// choose ([`Method::RECOMMENDED`], `lscm+rectify+aspect`; the CLI's `--method auto`).
+    /// choose ([`Method::RECOMMENDED`], `lscm+rectify+aspect+proportions`; the CLI's `--method auto`).
     #[wasm_bindgen(js_name = defaultOptions)]
     pub fn default_options(&self) -> JsResult<JsValue> {
         page_options(UnwrapOptions {

@@ -30,7 +30,8 @@ pub struct BenchArgs {
     pack: bool,
     /// Time flattening alone, chart by chart: every chart of the files' own layouts that protocol A takes
     /// (edge-connected, at least 4 triangles, a disk or a disk with holes, with UV area) flattened by
-    /// lscm+align, lscm+rectify, lscm+rectify+aspect (the default) and lscm+straighten (best of --reps
+    /// lscm+align, lscm+rectify, lscm+rectify+aspect, lscm+rectify+aspect+proportions (the default) and
+    /// lscm+straighten (best of --reps
     /// each); per chart the ratio to lscm+align on the same chart, by size.
     #[arg(long, conflicts_with = "pack")]
     charts: bool,
@@ -297,10 +298,11 @@ impl BenchArgs {
             Method::LSCM_ALIGN,
             Method::LSCM_RECTIFY,
             Method::LSCM_RECTIFY_ASPECT,
+            Method::LSCM_RECTIFY_ASPECT_PROPORTIONS,
             Method::LSCM_STRAIGHTEN,
         ];
         // per chart: triangles, then the best time of each method (µs)
-        let mut rows: Vec<(usize, [f64; 4])> = Vec::new();
+        let mut rows: Vec<(usize, [f64; 5])> = Vec::new();
         let files = self.files()?;
         for f in &files {
             let asset = read_asset(f, &LoadOptions::default())?;
@@ -311,7 +313,7 @@ impl BenchArgs {
                 if dreamuv::eval::skip_reason(&c, EvalOptions::default().min_triangles).is_some() {
                     continue;
                 }
-                let mut t = [f64::INFINITY; 4];
+                let mut t = [f64::INFINITY; 5];
                 for (k, m) in methods.iter().enumerate() {
                     for _ in 0..self.reps.max(1) {
                         let t0 = Instant::now();
@@ -340,7 +342,7 @@ impl BenchArgs {
         // the baseline's own time first (its ratios are 1), so that a change to it shows beside the others'
         for (k, m) in methods.iter().enumerate() {
             for (name, lo, hi) in buckets {
-                let sel: Vec<&(usize, [f64; 4])> =
+                let sel: Vec<&(usize, [f64; 5])> =
                     rows.iter().filter(|r| (lo..hi).contains(&r.0)).collect();
                 if sel.is_empty() {
                     continue;

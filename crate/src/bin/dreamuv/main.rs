@@ -10,7 +10,7 @@
 //! | module | what |
 //! |---|---|
 //! | `main.rs` | the command enum and its dispatch |
-//! | [`eval`], [`unwrap`], [`render`], [`train`], [`train_seams`], [`train_straighten`], [`quantize`], [`bench`] | one subcommand each: its arguments and `run()` |
+//! | [`eval`], [`unwrap`], [`render`], [`train`], [`train_seams`], [`train_straighten`], [`train_proportions`], [`quantize`], [`bench`] | one subcommand each: its arguments and `run()` |
 //! | [`args`] | argument groups several commands share: limits, seams, model weights and sampler |
 //! | [`files`] | reading an asset from disk, listing the inputs of `eval` and `bench` |
 //! | [`progress`] | progress bars on standard error (drawn only on a terminal) |
@@ -41,6 +41,7 @@ mod progress;
 mod quantize;
 mod render;
 mod train;
+mod train_proportions;
 mod train_seams;
 mod train_straighten;
 mod unwrap;
@@ -72,6 +73,8 @@ enum Command {
     TrainSeams(train_seams::TrainSeamsArgs),
     /// Train the boundary model (which runs to straighten) on a dataset's train split, writing f16 weights.
     TrainStraighten(train_straighten::TrainStraightenArgs),
+    /// Train the proportions model (how far to stretch a chart along its axes) on a dataset's train split, writing f16 weights.
+    TrainProportions(train_proportions::TrainProportionsArgs),
     /// Rewrite weights with int8 matrices (a scale per row): how the built-in seam and boundary models ship.
     Quantize(quantize::QuantizeArgs),
     /// Benchmark the unwrap methods on meshes (ms per chart and per 1k vertices).
@@ -86,6 +89,7 @@ fn main() {
         Command::Train(a) => a.run(),
         Command::TrainSeams(a) => a.run(),
         Command::TrainStraighten(a) => a.run(),
+        Command::TrainProportions(a) => a.run(),
         Command::Quantize(a) => a.run(),
         Command::Bench(a) => a.run(),
     };

@@ -33,8 +33,9 @@ pub struct UnwrapArgs {
     /// Output .glb.
     #[arg(short, long)]
     output: PathBuf,
-    /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, lscm+rectify+aspect, lscm+straighten,
-    /// model, model+rectify (any of the last two kinds +aspect), or auto (lscm+rectify+aspect, the default).
+    /// Flattening method: lscm, lscm+align, harmonic, abf, lscm+rectify, lscm+rectify+aspect,
+    /// lscm+rectify+aspect+proportions, lscm+straighten, model, model+rectify (any of the last two kinds
+    /// +aspect, any aligned one +proportions), or auto (lscm+rectify+aspect+proportions, the default).
     #[arg(long, default_value = "auto")]
     method: String,
     /// Where the new UVs go.
