@@ -210,7 +210,7 @@ pub fn decisions(net: &ProportionsNet, samples: &[ChartSample], margin: f32) -> 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct TrainOptions {
-    /// Hidden width. Default 128.
+    /// Hidden width. Default 32.
     pub hidden: usize,
     /// Passes over the training charts. Default 40.
     pub epochs: usize,
@@ -225,7 +225,7 @@ pub struct TrainOptions {
 impl Default for TrainOptions {
     fn default() -> Self {
         TrainOptions {
-            hidden: 128,
+            hidden: 32,
             epochs: 40,
             lr: 2e-3,
             batch: 256,
