@@ -335,7 +335,7 @@ impl Method {
             keep_proportions(patch.triangles(), uv, a);
         }
         if self.proportions {
-            crate::proportions::apply(patch.positions(), patch.triangles(), uv);
+            crate::proportions::apply(patch, uv);
         }
     }
 

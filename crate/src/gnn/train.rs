@@ -245,6 +245,22 @@ pub(crate) fn export(
     meta: &HashMap<String, String>,
     half: bool,
 ) -> Result<Vec<u8>> {
+    export_with(
+        varmap,
+        &[("input.mean", mean), ("input.std", std)],
+        meta,
+        half,
+    )
+}
+
+/// [`export`] with any named vectors beside the weights of `varmap` (the feature statistics, and what else a
+/// reader needs as numbers).
+pub(crate) fn export_with(
+    varmap: &VarMap,
+    vectors: &[(&str, &[f32])],
+    meta: &HashMap<String, String>,
+    half: bool,
+) -> Result<Vec<u8>> {
     let dt = if half { DType::F16 } else { DType::F32 };
     let data = varmap
         .data()
@@ -255,7 +271,7 @@ pub(crate) fn export(
         .map(|(k, v)| Ok((k.clone(), v.as_tensor().to_dtype(dt).map_err(ce)?)))
         .collect::<Result<_>>()?;
     drop(data);
-    for (name, v) in [("input.mean", mean), ("input.std", std)] {
+    for &(name, v) in vectors {
         let t = Tensor::from_slice(v, v.len(), &Device::Cpu)
             .and_then(|t| t.to_dtype(dt))
             .map_err(ce)?;

@@ -57,8 +57,12 @@ pub const STRETCHES: [f64; 21] = {
 /// The index of `s = 0` in [`STRETCHES`].
 pub const NO_STRETCH: usize = 10;
 
-/// The metadata key of the model's [`Config`].
+/// The metadata key of the model's [`Config`] (JSON, for people: the reader takes the width from the
+/// matrices and the margin from the tensor [`MARGIN_TENSOR`]).
 pub const CONFIG_KEY: &str = "proportions_config";
+
+/// The tensor (`[1]`) that holds the decision margin of [`Config`].
+pub const MARGIN_TENSOR: &str = "decision.margin";
 
 /// The shipped weights (`dreamuv train-proportions`; command and log in `crate/weights/`).
 static BUILTIN: &[u8] = include_bytes!("../../weights/proportions.safetensors");
@@ -81,10 +85,15 @@ pub fn stretch(uv: &mut [Vec2], s: f64) {
     }
 }
 
-/// The [`FEATURES`] numbers of a chart (`positions`, `tris`) with its aligned layout `uv`; zeros for a chart
-/// without area in 3D or in UV. Triangles with an index past `uv` or `positions`, or a non-finite corner,
-/// are skipped.
-pub fn features(positions: &[Vec3], tris: &[[u32; 3]], uv: &[Vec2]) -> [f32; FEATURES] {
+/// The [`FEATURES`] numbers of a chart (`positions`, `tris`, its `boundary_edges`: the length of its boundary
+/// loops) with its aligned layout `uv`; zeros for a chart without area in 3D or in UV. Triangles with an index
+/// past `uv` or `positions`, or a non-finite corner, are skipped.
+pub fn features(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    boundary_edges: usize,
+    uv: &[Vec2],
+) -> [f32; FEATURES] {
     let mut out = [0f32; FEATURES];
     let ok = |t: &[u32; 3]| {
         t.iter().all(|&i| {
@@ -138,9 +147,13 @@ pub fn features(positions: &[Vec3], tris: &[[u32; 3]], uv: &[Vec2]) -> [f32; FEA
     }
     let (du, dv, normal) = (du / area_3d, dv / area_3d, normal / area_3d);
     // principal extents of the chart's vertices (those the triangles use)
-    let mut used: Vec<u32> = good.iter().flatten().copied().collect();
-    crate::sort::sort(&mut used);
-    used.dedup();
+    let mut seen = vec![false; positions.len()];
+    let mut used: Vec<u32> = Vec::new();
+    for &i in good.iter().flatten() {
+        if !std::mem::replace(&mut seen[i as usize], true) {
+            used.push(i);
+        }
+    }
     let mean = used
         .iter()
         .map(|&i| positions[i as usize].as_dvec3())
@@ -157,13 +170,12 @@ pub fn features(positions: &[Vec3], tris: &[[u32; 3]], uv: &[Vec2]) -> [f32; FEA
     }
     let ev = symmetric_eigenvalues(cov);
     let ratio = |a: f64, b: f64| (a.max(1e-300) / b.max(1e-300)).ln().clamp(-30.0, 30.0);
-    let boundary = boundary_edges(&good);
     let aspect = (ext.x / ext.y).ln();
     let v = [
         aspect,
         aspect.abs(),
         (good.len() as f64).ln(),
-        (boundary.max(1) as f64).ln(),
+        (boundary_edges.max(1) as f64).ln(),
         area_uv / (ext.x * ext.y),
         du.x,
         du.y,
@@ -184,23 +196,6 @@ pub fn features(positions: &[Vec3], tris: &[[u32; 3]], uv: &[Vec2]) -> [f32; FEA
         *o = if x.is_finite() { x as f32 } else { 0.0 };
     }
     out
-}
-
-/// Edges used by exactly one of `tris` (undirected).
-fn boundary_edges(tris: &[[u32; 3]]) -> usize {
-    let mut e: Vec<(u32, u32)> = tris
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
-        .collect();
-    crate::sort::sort(&mut e);
-    let mut n = 0;
-    let mut i = 0;
-    while i < e.len() {
-        let j = (i..e.len()).find(|&j| e[j] != e[i]).unwrap_or(e.len());
-        n += usize::from(j - i == 1);
-        i = j;
-    }
-    n
 }
 
 /// Eigenvalues of a symmetric 3x3 matrix, largest first (cyclic Jacobi rotations).
@@ -231,8 +226,13 @@ fn symmetric_eigenvalues(mut a: [[f64; 3]; 3]) -> [f64; 3] {
             a[q][k] = s * b[p][k] + c * b[q][k];
         }
     }
+    // largest first (three compare-and-swaps)
     let mut e = [a[0][0], a[1][1], a[2][2]];
-    e.sort_by(|x, y| y.total_cmp(x));
+    for (i, j) in [(0, 1), (1, 2), (0, 1)] {
+        if e[j] > e[i] {
+            e.swap(i, j);
+        }
+    }
     e
 }
 
@@ -247,7 +247,8 @@ pub struct ProportionsNet {
 }
 
 impl ProportionsNet {
-    /// Read weights written by `dreamuv train-proportions` (f16 or f32; the config in the metadata).
+    /// Read weights written by `dreamuv train-proportions` (f16 or f32, matrices also int8 as `dreamuv
+    /// quantize` writes them; the width from the matrices, the margin from [`MARGIN_TENSOR`]).
     pub fn from_safetensors(bytes: &[u8]) -> Result<ProportionsNet> {
         let bad = |e: String| Error::InvalidOption {
             name: "weights",
@@ -256,15 +257,21 @@ impl ProportionsNet {
         let (_, meta) =
             safetensors::SafeTensors::read_metadata(bytes).map_err(|e| bad(e.to_string()))?;
         let metadata: HashMap<String, String> = meta.metadata().clone().unwrap_or_default();
-        let config: Config = metadata
-            .get(CONFIG_KEY)
-            .ok_or_else(|| bad(format!("no {CONFIG_KEY} in the metadata")))
-            .and_then(|c| serde_json::from_str(c).map_err(|e| bad(e.to_string())))?;
         let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(e.to_string()))?;
-        let h = config.hidden;
-        if h == 0 || h > 4096 || !(config.margin.is_finite() && config.margin >= 0.0) {
-            return Err(bad(format!("config {config:?} out of range")));
+        let h = st
+            .tensor("l1.weight")
+            .map_err(|e| bad(format!("l1.weight: {e}")))?
+            .shape()
+            .first()
+            .copied()
+            .unwrap_or(0);
+        let [margin] = read_tensor(&st, MARGIN_TENSOR, &[1]).map_err(bad)?[..] else {
+            return Err(bad(format!("{MARGIN_TENSOR} is not one number")));
+        };
+        if h == 0 || h > 4096 || !(margin >= 0.0) {
+            return Err(bad(format!("width {h} or margin {margin} out of range")));
         }
+        let config = Config { hidden: h, margin };
         let dense = |name: &str, inp: usize, out: usize| -> std::result::Result<Dense, String> {
             Ok(Dense::new(
                 read_tensor(&st, &format!("{name}.weight"), &[out, inp])?,
@@ -343,13 +350,19 @@ impl ProportionsNet {
     }
 }
 
-/// Stretch the aligned layout `uv` of a chart (`positions`, `tris`) as the model decides (module docs);
-/// the stretch applied (0 for none, and when the built-in weights do not load).
-pub fn apply(positions: &[Vec3], tris: &[[u32; 3]], uv: &mut [Vec2]) -> f64 {
+/// Stretch the aligned layout `uv` of the chart `patch` as the model decides (module docs); the stretch
+/// applied (0 for none, and when the built-in weights do not load).
+pub fn apply(patch: &crate::Patch, uv: &mut [Vec2]) -> f64 {
     let Ok(net) = ProportionsNet::builtin() else {
         return 0.0;
     };
-    let s = net.choose(&features(positions, tris, uv));
+    let boundary = patch.loops().iter().map(Vec::len).sum();
+    let s = net.choose(&features(
+        patch.positions(),
+        patch.triangles(),
+        boundary,
+        uv,
+    ));
     if s != 0.0 {
         stretch(uv, s);
     }
@@ -383,8 +396,8 @@ mod tests {
     #[test]
     fn features_read_the_layout_and_the_surface_without_units() {
         let (p, t, uv) = strip(8, 2);
-        let f = features(&p, &t, &uv);
-        // box 8 x 1: ln 8, filled whole; 32 triangles, 20 boundary edges
+        let f = features(&p, &t, 20, &uv);
+        // box 8 x 1: ln 8, filled whole; 32 triangles, the 20 boundary edges given
         assert!(
             (f[0] - 8f32.ln()).abs() < 1e-5 && (f[1] - f[0]).abs() < 1e-6,
             "{f:?}"
@@ -399,7 +412,7 @@ mod tests {
         // the same chart in other units and turned in 3D about the up axis: the same numbers but for du/dv/normal
         let big: Vec<Vec3> = p.iter().map(|q| Vec3::new(0.0, q.y, q.x) * 100.0).collect();
         let uv100: Vec<Vec2> = uv.iter().map(|q| *q * 100.0).collect();
-        let g = features(&big, &t, &uv100);
+        let g = features(&big, &t, 20, &uv100);
         for k in [0, 1, 2, 3, 4, 11, 15, 16, 17, 18] {
             assert!(
                 (f[k] - g[k]).abs() < 1e-3 * f[k].abs().max(1.0),
@@ -409,10 +422,10 @@ mod tests {
             );
         }
         // nothing usable: zeros, not NaN
-        assert_eq!(features(&p, &[], &uv), [0.0; FEATURES]);
+        assert_eq!(features(&p, &[], 0, &uv), [0.0; FEATURES]);
         let mut nan = uv.clone();
         nan.iter_mut().for_each(|q| q.x = f32::NAN);
-        assert_eq!(features(&p, &t, &nan), [0.0; FEATURES]);
+        assert_eq!(features(&p, &t, 20, &nan), [0.0; FEATURES]);
     }
 
     #[test]
@@ -452,10 +465,10 @@ mod tests {
         let net = ProportionsNet::builtin().unwrap();
         assert!(net.metadata().contains_key("train_command"));
         let (p, t, uv) = strip(12, 1);
-        let pred = net.predict(&features(&p, &t, &uv));
+        let pred = net.predict(&features(&p, &t, 26, &uv));
         assert_eq!(pred.len(), STRETCHES.len());
         assert!(pred.iter().all(|x| x.is_finite()));
-        let s = net.choose(&features(&p, &t, &uv));
+        let s = net.choose(&features(&p, &t, 26, &uv));
         assert!(STRETCHES.contains(&s));
     }
 }

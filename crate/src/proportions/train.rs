@@ -25,7 +25,8 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    features, stretch, Config, ProportionsNet, CONFIG_KEY, FEATURES, NO_STRETCH, STRETCHES,
+    features, stretch, Config, ProportionsNet, CONFIG_KEY, FEATURES, MARGIN_TENSOR, NO_STRETCH,
+    STRETCHES,
 };
 use crate::charts::{self, Connectivity};
 use crate::{Error, Method, Result};
@@ -80,7 +81,12 @@ pub fn of_mesh(mesh: &crate::Mesh, base: Method) -> Result<Vec<ChartSample>> {
             continue;
         }
         out.push(ChartSample {
-            features: features(&c.positions, &c.triangles, &uv),
+            features: features(
+                &c.positions,
+                &c.triangles,
+                c.boundary.iter().map(Vec::len).sum(),
+                &uv,
+            ),
             rmse,
             triangles: c.len(),
             flip_free: c.flipped_faces() == 0,
@@ -261,6 +267,28 @@ impl Mlp {
     }
 }
 
+/// The weights of `varmap` with the feature statistics, the `margin` ([`MARGIN_TENSOR`]) and the metadata,
+/// f16 (`half = true`) or f32.
+fn export(
+    varmap: &VarMap,
+    mean: &[f32],
+    std: &[f32],
+    margin: f32,
+    meta: &HashMap<String, String>,
+    half: bool,
+) -> Result<Vec<u8>> {
+    crate::gnn::train::export_with(
+        varmap,
+        &[
+            ("input.mean", mean),
+            ("input.std", std),
+            (MARGIN_TENSOR, &[margin]),
+        ],
+        meta,
+        half,
+    )
+}
+
 /// Train on `train`, select on `val` ([`Score::relative`] at the best of [`MARGINS`], through the shipped f16
 /// inference path); `log` receives each epoch's line, `on_best` each new best epoch's weights.
 pub fn train(
@@ -362,7 +390,7 @@ pub fn train(
                 serde_json::to_string(&cfg).map_err(|e| Error::Internal(e.to_string()))?,
             );
             m.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
-            crate::gnn::train::export(&varmap, &mean, &std, &m, true)
+            export(&varmap, &mean, &std, margin, &m, true)
         };
         let shipped = ProportionsNet::from_safetensors(&export(0.0, &[])?)?;
         let by_margin: Vec<(f32, Score)> = MARGINS
@@ -439,28 +467,24 @@ mod tests {
             .to_vec1::<f32>()
             .unwrap();
         for half in [false, true] {
-            let bytes = crate::gnn::train::export(&varmap, &mean, &std, &meta, half).unwrap();
+            let bytes = export(&varmap, &mean, &std, 0.05, &meta, half).unwrap();
             let shipped = ProportionsNet::from_safetensors(&bytes).unwrap();
-            assert_eq!(*shipped.config(), cfg);
+            // the margin is a tensor of the file, f16 in a half file
+            let c = shipped.config();
+            assert!(c.hidden == cfg.hidden && (c.margin - cfg.margin).abs() < 1e-4, "{c:?}");
             let got = shipped.predict(&f);
             let tol = if half { 2e-2 } else { 1e-5 };
             for (a, b) in got.iter().zip(&want) {
                 assert!((a - b).abs() < tol, "{got:?} vs {want:?}");
             }
         }
-        // a file without the config, or with a wrong shape, is refused
-        let bare = crate::gnn::train::export(&varmap, &mean, &std, &HashMap::new(), true).unwrap();
+        // a file without the margin, with a negative one, or with statistics of the wrong size is refused
+        let bare = crate::gnn::train::export(&varmap, &mean, &std, &meta, true).unwrap();
         assert!(ProportionsNet::from_safetensors(&bare).is_err());
-        let wide = Config {
-            hidden: 9,
-            margin: 0.0,
-        };
-        let meta = HashMap::from([(
-            CONFIG_KEY.to_string(),
-            serde_json::to_string(&wide).unwrap(),
-        )]);
-        let bytes = crate::gnn::train::export(&varmap, &mean, &std, &meta, true).unwrap();
-        assert!(ProportionsNet::from_safetensors(&bytes).is_err());
+        let negative = export(&varmap, &mean, &std, -1.0, &meta, true).unwrap();
+        assert!(ProportionsNet::from_safetensors(&negative).is_err());
+        let short = export(&varmap, &mean[1..], &std, 0.0, &meta, true).unwrap();
+        assert!(ProportionsNet::from_safetensors(&short).is_err());
         assert!(ProportionsNet::from_safetensors(b"not weights").is_err());
     }
 
