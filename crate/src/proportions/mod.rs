@@ -243,7 +243,6 @@ pub struct ProportionsNet {
     mean: Vec<f32>,
     std: Vec<f32>,
     layers: [Dense; 3],
-    metadata: HashMap<String, String>,
 }
 
 impl ProportionsNet {
@@ -254,9 +253,6 @@ impl ProportionsNet {
             name: "weights",
             reason: format!("proportions weights: {e}"),
         };
-        let (_, meta) =
-            safetensors::SafeTensors::read_metadata(bytes).map_err(|e| bad(e.to_string()))?;
-        let metadata: HashMap<String, String> = meta.metadata().clone().unwrap_or_default();
         let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(e.to_string()))?;
         let h = st
             .tensor("l1.weight")
@@ -295,7 +291,6 @@ impl ProportionsNet {
             mean,
             std,
             layers,
-            metadata,
         })
     }
 
@@ -312,9 +307,18 @@ impl ProportionsNet {
         &self.config
     }
 
-    /// What the training run recorded.
-    pub fn metadata(&self) -> &HashMap<String, String> {
-        &self.metadata
+    /// What the training run recorded in the weight file `bytes` (empty when it has no metadata); the loaded
+    /// network keeps only what inference needs.
+    pub fn metadata(bytes: &[u8]) -> HashMap<String, String> {
+        safetensors::SafeTensors::read_metadata(bytes)
+            .ok()
+            .and_then(|(_, m)| m.metadata().clone())
+            .unwrap_or_default()
+    }
+
+    /// The shipped weights' file (`crate/weights/proportions.safetensors`), for [`ProportionsNet::metadata`].
+    pub fn builtin_bytes() -> &'static [u8] {
+        BUILTIN
     }
 
     /// Per stretch of [`STRETCHES`], the predicted artist_rmse relative to that of no stretch, for the
@@ -463,7 +467,8 @@ mod tests {
     #[test]
     fn the_builtin_weights_load_and_decide_within_the_candidates() {
         let net = ProportionsNet::builtin().unwrap();
-        assert!(net.metadata().contains_key("train_command"));
+        let meta = ProportionsNet::metadata(ProportionsNet::builtin_bytes());
+        assert!(meta.contains_key("train_command") && meta.contains_key(CONFIG_KEY));
         let (p, t, uv) = strip(12, 1);
         let pred = net.predict(&features(&p, &t, 26, &uv));
         assert_eq!(pred.len(), STRETCHES.len());

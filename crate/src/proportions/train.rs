@@ -471,7 +471,10 @@ mod tests {
             let shipped = ProportionsNet::from_safetensors(&bytes).unwrap();
             // the margin is a tensor of the file, f16 in a half file
             let c = shipped.config();
-            assert!(c.hidden == cfg.hidden && (c.margin - cfg.margin).abs() < 1e-4, "{c:?}");
+            assert!(
+                c.hidden == cfg.hidden && (c.margin - cfg.margin).abs() < 1e-4,
+                "{c:?}"
+            );
             let got = shipped.predict(&f);
             let tol = if half { 2e-2 } else { 1e-5 };
             for (a, b) in got.iter().zip(&want) {

@@ -126,7 +126,7 @@ impl TrainProportionsArgs {
         let provenance = serde_json::json!({
             "command": meta.get("train_command"),
             "config": net.config(),
-            "metadata": net.metadata(),
+            "metadata": ProportionsNet::metadata(&trained.weights),
             "best_epoch": trained.best.0,
             "val_relative": trained.best.1,
             "seconds": t0.elapsed().as_secs_f64(),
