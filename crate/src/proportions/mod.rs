@@ -329,11 +329,14 @@ impl ProportionsNet {
             .zip(self.mean.iter().zip(&self.std))
             .map(|(x, (m, s))| (x - m) / s)
             .collect();
-        let mut h = self.layers[0].apply(&x, 1);
+        // one row: the small-product path (gemm's packing would cost more than the product)
+        let (mut h, mut g, mut out) = (Vec::new(), Vec::new(), Vec::new());
+        self.layers[0].apply_into(&x, 1, &mut h);
         h.iter_mut().for_each(|v| *v = relu(*v));
-        let mut h = self.layers[1].apply(&h, 1);
-        h.iter_mut().for_each(|v| *v = relu(*v));
-        self.layers[2].apply(&h, 1)
+        self.layers[1].apply_into(&h, 1, &mut g);
+        g.iter_mut().for_each(|v| *v = relu(*v));
+        self.layers[2].apply_into(&g, 1, &mut out);
+        out
     }
 
     /// The stretch to apply given the predictions `pred` ([`ProportionsNet::predict`]) and a `margin`: the
