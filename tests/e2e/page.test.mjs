@@ -228,7 +228,7 @@ test("a dataset mesh: metrics table, layouts, 3D view, GLB and PNG downloads", a
   await page.screenshot({ path: path.join(outDir, "helmet.png"), fullPage: true });
 
   const [glbDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
-  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.lscm_rectify_aspect\.glb$/);
+  assert.match(glbDownload.suggestedFilename(), /^helmet__hele_corinthian_b\.lscm_rectify_aspect_proportions\.glb$/);
   const glbPath = path.join(outDir, glbDownload.suggestedFilename());
   await glbDownload.saveAs(glbPath);
   const report = await validator.validateBytes(new Uint8Array(readFileSync(glbPath)), { maxIssues: 0 });
@@ -781,7 +781,7 @@ test("Draco- and meshopt-compressed GLBs are decoded on the page, unwrapped and 
   assert.match(await waitDone(page, "axe_draco.gltf"), /^axe_draco\.gltf: done in/, await page.locator("#error").textContent());
   assert.match(await page.locator("#charts").textContent(), /charts?, 104 triangles/);
   const [gltfDownload] = await Promise.all([page.waitForEvent("download"), page.click("#download-glb")]);
-  assert.equal(gltfDownload.suggestedFilename(), "axe_draco.lscm_rectify_aspect.glb");
+  assert.equal(gltfDownload.suggestedFilename(), "axe_draco.lscm_rectify_aspect_proportions.glb");
   const gltfSaved = path.join(outDir, gltfDownload.suggestedFilename());
   await gltfDownload.saveAs(gltfSaved);
   const fromGltf = await io.readBinary(new Uint8Array(readFileSync(gltfSaved)));
