@@ -146,30 +146,16 @@ impl Score {
     }
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// What the decisions `choice` (an index into [`STRETCHES`] per sample) leave on `samples`.
 pub fn score(samples: &[ChartSample], choice: &[usize]) -> Score {
     let pick = |keep: &dyn Fn(&ChartSample) -> bool, k: &dyn Fn(usize) -> usize| {
-        median(
-            samples
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| keep(s))
-                .map(|(i, s)| s.rmse[k(i)] as f64)
-                .collect(),
-        )
+        let v: Vec<f64> = samples
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| keep(s))
+            .map(|(i, s)| s.rmse[k(i)] as f64)
+            .collect();
+        crate::metrics::median(&v)
     };
     let chosen = |i: usize| choice[i];
     let none = |_: usize| NO_STRETCH;
