@@ -312,6 +312,12 @@ pub(crate) fn init(varmap: &VarMap, rng: &mut crate::learned::Rng) -> Result<()>
     Ok(())
 }
 
+/// The learning rate at `step` of `total`: `peak` decayed along a half cosine to a tenth of it (the seam,
+/// boundary and proportions trainers).
+pub(crate) fn cosine_lr(peak: f64, step: usize, total: f64) -> f64 {
+    peak * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total).cos()))
+}
+
 /// How [`train`] selects: the metadata key of the config, the log's name of the score, and the rule that
 /// scores f16 weights on val, returning (the best threshold, its score, more to log).
 pub struct Selection<'a> {
@@ -421,10 +427,7 @@ pub fn train<S: GraphSample>(
     let mut best: Option<(usize, f64, Vec<u8>)> = None;
     let mut lines = Vec::new();
     for epoch in 1..=opts.epochs.max(1) {
-        for i in (1..order.len()).rev() {
-            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-            order.swap(i, j);
-        }
+        rng.shuffle(&mut order);
         let mut group: Vec<GraphRef> = Vec::new();
         let mut size = 0;
         let (mut sum, mut batches) = (0f64, 0usize);
@@ -436,9 +439,7 @@ pub fn train<S: GraphSample>(
             if size < opts.batch_edges && k + 1 < order.len() {
                 continue;
             }
-            let lr = opts.lr
-                * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total).cos()));
-            adam.set_learning_rate(lr);
+            adam.set_learning_rate(cosine_lr(opts.lr, step, total));
             let b = batch(&group, &mean, &std, pos_weight, &dev).map_err(ce)?;
             let l = loss(&net.forward(&b).map_err(ce)?, &b).map_err(ce)?;
             adam.backward_step(&l).map_err(ce)?;

@@ -271,10 +271,7 @@ pub fn batches(order: &[usize], charts: &[TrainChart], budget: usize) -> Vec<Vec
 
 fn shuffled(n: usize, rng: &mut Rng) -> Vec<usize> {
     let mut v: Vec<usize> = (0..n).collect();
-    for i in (1..n).rev() {
-        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-        v.swap(i, j);
-    }
+    rng.shuffle(&mut v);
     v
 }
 

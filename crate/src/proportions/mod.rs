@@ -104,13 +104,11 @@ pub fn features(
         })
     };
     let good: Vec<[u32; 3]> = tris.iter().filter(|t| ok(t)).copied().collect();
-    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
-    for &i in good.iter().flatten() {
-        lo = lo.min(uv[i as usize]);
-        hi = hi.max(uv[i as usize]);
-    }
+    let Some((lo, hi)) = crate::mesh::uv_bounds(&good, uv) else {
+        return out;
+    };
     let ext = (hi - lo).as_dvec2();
-    if good.is_empty() || !(ext.x > 0.0 && ext.y > 0.0) {
+    if !(ext.x > 0.0 && ext.y > 0.0) {
         return out;
     }
     let (mut area_uv, mut area_3d) = (0.0f64, 0.0f64);
@@ -339,16 +337,22 @@ impl ProportionsNet {
         out
     }
 
-    /// The stretch to apply given the predictions `pred` ([`ProportionsNet::predict`]) and a `margin`: the
-    /// lowest prediction's, when it is below that of none by more than `margin`; else 0.
-    pub fn decide(pred: &[f32], margin: f32) -> f64 {
+    /// The index into [`STRETCHES`] of the stretch to apply given the predictions `pred`
+    /// ([`ProportionsNet::predict`]) and a `margin`: the lowest prediction's, when it is below that of none by
+    /// more than `margin`; else [`NO_STRETCH`].
+    pub fn choice(pred: &[f32], margin: f32) -> usize {
         let best = (0..pred.len().min(STRETCHES.len()))
             .filter(|&k| pred[k].is_finite())
             .min_by(|&a, &b| pred[a].total_cmp(&pred[b]));
         match best {
-            Some(k) if pred[NO_STRETCH] - pred[k] > margin => STRETCHES[k],
-            _ => 0.0,
+            Some(k) if pred[NO_STRETCH] - pred[k] > margin => k,
+            _ => NO_STRETCH,
         }
+    }
+
+    /// The stretch of [`ProportionsNet::choice`] (0 for none).
+    pub fn decide(pred: &[f32], margin: f32) -> f64 {
+        STRETCHES[Self::choice(pred, margin)]
     }
 
     /// [`ProportionsNet::decide`] on the chart's predictions with the weights' own margin.

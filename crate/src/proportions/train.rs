@@ -188,13 +188,7 @@ pub fn score(samples: &[ChartSample], choice: &[usize]) -> Score {
 pub fn decisions(net: &ProportionsNet, samples: &[ChartSample], margin: f32) -> Vec<usize> {
     samples
         .iter()
-        .map(|s| {
-            let st = ProportionsNet::decide(&net.predict(&s.features), margin);
-            STRETCHES
-                .iter()
-                .position(|&x| x == st)
-                .unwrap_or(NO_STRETCH)
-        })
+        .map(|s| ProportionsNet::choice(&net.predict(&s.features), margin))
         .collect()
 }
 
@@ -338,16 +332,11 @@ pub fn train(
     let mut best: Option<(usize, f64, Vec<u8>)> = None;
     let mut lines = Vec::new();
     for epoch in 1..=opts.epochs.max(1) {
-        for i in (1..order.len()).rev() {
-            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-            order.swap(i, j);
-        }
+        rng.shuffle(&mut order);
         let t0 = std::time::Instant::now();
         let (mut sum, mut batches) = (0f64, 0usize);
         for chunk in order.chunks(batch) {
-            let lr = opts.lr
-                * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total).cos()));
-            adam.set_learning_rate(lr);
+            adam.set_learning_rate(crate::gnn::train::cosine_lr(opts.lr, step, total));
             let xs: Vec<f32> = chunk
                 .iter()
                 .flat_map(|&i| x_all[i * FEATURES..(i + 1) * FEATURES].iter().copied())
