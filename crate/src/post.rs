@@ -317,7 +317,8 @@ fn count_crossings_with(uv: &[Vec2], loops: &[Vec<u32>], small: usize) -> usize 
         reduced.push(r);
     }
     // Segment k: loop `l`, position `i` (from reduced[l][i] to reduced[l][i+1]).
-    let mut segs: Vec<(usize, usize, Vec2, Vec2)> = Vec::new();
+    let mut segs: Vec<(usize, usize, Vec2, Vec2)> =
+        Vec::with_capacity(reduced.iter().map(Vec::len).sum());
     for (l, lp) in reduced.iter().enumerate() {
         let n = lp.len();
         for i in 0..n {
@@ -445,21 +446,25 @@ fn majority(uv: &[Vec2], tris: &[[u32; 3]]) -> i64 {
 
 /// [`check`] with the loops already known; `tris` without repeated indices, indices in range.
 pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>]) -> Validity {
-    let mut used = vec![false; uv.len()];
-    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
-    let non_finite = (0..uv.len())
-        .filter(|&v| used[v] && !uv[v].is_finite())
-        .count();
-    if non_finite > 0 {
+    if tris.iter().flatten().any(|&v| !uv[v as usize].is_finite()) {
+        let mut used = vec![false; uv.len()];
+        tris.iter().flatten().for_each(|&v| used[v as usize] = true);
         return Validity {
-            non_finite,
+            non_finite: (0..uv.len())
+                .filter(|&v| used[v] && !uv[v].is_finite())
+                .count(),
             ..Default::default()
         };
     }
-    let o = orientations(uv, tris);
     let sign = majority(uv, tris);
-    let flipped = o.iter().filter(|&&x| x == -sign).count();
-    let degenerate = o.iter().filter(|&&x| x == 0).count();
+    let (mut flipped, mut degenerate) = (0, 0);
+    for t in tris {
+        match orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) {
+            0 => degenerate += 1,
+            x if x == -sign => flipped += 1,
+            _ => {}
+        }
+    }
     let positive_loops = loops
         .iter()
         .filter(|lp| {
@@ -476,7 +481,7 @@ pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>
         })
         .count();
     Validity {
-        non_finite,
+        non_finite: 0,
         flipped,
         degenerate,
         crossings: count_crossings(uv, loops),

@@ -90,9 +90,10 @@ pub struct RectifyOutcome {
 
 /// One piece of the outer loop between two corners.
 struct Chain {
-    /// Positions in the outer loop of its vertices, first corner to next corner inclusive.
-    idx: Vec<usize>,
-    /// Cumulative arc length at each vertex (0 at the first).
+    /// Position in the outer loop of its first corner.
+    start: usize,
+    /// Cumulative arc length at each of its vertices, first corner to next corner inclusive (0 at the first):
+    /// vertex `j` is at position `(start + j) % m` of the outer loop of `m` vertices.
     arc: Vec<f64>,
     /// Chord, last minus first vertex.
     chord: DVec2,
@@ -160,6 +161,39 @@ pub fn rectify(chart: &Patch, uv: &[Vec2], opts: &RectifyOptions) -> Result<Rect
     rectify_from(chart, uv, opts, true)
 }
 
+/// "Does the boundary turn by more than `limit` from `e_in` to `e_out`?", as `|atan2(e_in × e_out, e_in ·
+/// e_out)| > limit`, with the arc tangent only where the turn's cosine is within 1e-9 of the limit's (or the
+/// edges are too short for it): the same answer, a compare instead of a library call at almost every vertex.
+struct Turn {
+    limit: f64,
+    cos: f64,
+}
+
+impl Turn {
+    fn new(limit: f64) -> Turn {
+        Turn {
+            limit,
+            cos: limit.cos(),
+        }
+    }
+
+    #[inline]
+    fn exceeded(&self, e_in: DVec2, e_out: DVec2) -> bool {
+        let (y, x) = (e_in.perp_dot(e_out), e_in.dot(e_out));
+        let r2 = x * x + y * y;
+        if r2 > 1e-200 && r2 < 1e200 {
+            let c = x / r2.sqrt();
+            if c < self.cos - 1e-9 {
+                return true;
+            }
+            if c > self.cos + 1e-9 {
+                return false;
+            }
+        }
+        y.atan2(x).abs() > self.limit
+    }
+}
+
 /// [`rectify`], with step 1 (the rotation to the minimum-area box) only when `rotate`: a caller whose `uv` is
 /// [aligned](crate::classic::align_to_axes) already skips a second search for the box.
 pub(crate) fn rectify_from(
@@ -194,10 +228,13 @@ pub(crate) fn rectify_from(
     };
 
     // 1. Rotate to the minimum-area box.
-    let mut rot = uv.to_vec();
-    if rotate {
-        classic::align_to_axes(&mut rot);
-    }
+    let rot: std::borrow::Cow<[Vec2]> = if rotate {
+        let mut r = uv.to_vec();
+        classic::align_to_axes(&mut r);
+        r.into()
+    } else {
+        uv.into()
+    };
     let at = |v: u32| rot[v as usize].as_dvec2();
 
     // 2. Outer loop and corners.
@@ -213,12 +250,12 @@ pub(crate) fn rectify_from(
         .ok_or_else(|| chart.err("no boundary loop"))?;
     let m = outer.len();
     let pts: Vec<DVec2> = outer.iter().map(|&v| at(v)).collect();
-    let corner_rad = opts.corner_angle.to_radians();
+    let corner = Turn::new(opts.corner_angle.to_radians());
     let corners: Vec<usize> = (0..m)
         .filter(|&i| {
             let e_in = pts[i] - pts[(i + m - 1) % m];
             let e_out = pts[(i + 1) % m] - pts[i];
-            e_in.perp_dot(e_out).atan2(e_in.dot(e_out)).abs() > corner_rad
+            corner.exceeded(e_in, e_out)
         })
         .collect();
     if corners.is_empty() {
@@ -235,12 +272,11 @@ pub(crate) fn rectify_from(
         .map(|c| {
             let (s, e) = (corners[c], corners[(c + 1) % k]);
             let len = if e > s { e - s } else { e + m - s };
-            let idx: Vec<usize> = (0..=len).map(|j| (s + j) % m).collect();
-            let mut arc = Vec::with_capacity(idx.len());
+            let mut arc = Vec::with_capacity(len + 1);
             let mut acc = 0.0f64;
-            for j in 0..idx.len() {
+            for j in 0..=len {
                 if j > 0 {
-                    acc += pts[idx[j]].distance(pts[idx[j - 1]]);
+                    acc += pts[(s + j) % m].distance(pts[(s + j - 1) % m]);
                 }
                 arc.push(acc);
             }
@@ -259,7 +295,7 @@ pub(crate) fn rectify_from(
                 None
             };
             Chain {
-                idx,
+                start: s,
                 arc,
                 chord,
                 snap,
@@ -328,7 +364,7 @@ pub(crate) fn rectify_from(
     // Corner positions: walk the runs; the last corner is the first; runs on one axis share the perpendicular
     // coordinate exactly (adding 0.0 is exact; the closing runs take the first corner's coordinate).
     let mut cp: Vec<DVec2> = Vec::with_capacity(k + 1);
-    cp.push(pts[chains[0].idx[0]]);
+    cp.push(pts[chains[0].start]);
     for j in 0..k {
         let next = cp[j] + vecs[j];
         cp.push(next);
@@ -345,8 +381,9 @@ pub(crate) fn rectify_from(
     for (j, c) in chains.iter().enumerate() {
         let (s, e) = (cp[j], cp[j + 1]);
         let l = c.length();
-        let q = c.idx.len() - 1;
-        for (i, &pi) in c.idx.iter().enumerate().take(q) {
+        let q = c.arc.len() - 1;
+        for i in 0..q {
+            let pi = (c.start + i) % m;
             let t = if l > 0.0 {
                 c.arc[i] / l
             } else {
@@ -359,7 +396,7 @@ pub(crate) fn rectify_from(
                     p
                 }
                 None => {
-                    let (p0, p1) = (pts[c.idx[0]], pts[c.idx[q]]);
+                    let (p0, p1) = (pts[c.start], pts[(c.start + q) % m]);
                     pts[pi] + (s - p0) * (1.0 - t) + (e - p1) * t
                 }
             };
@@ -422,7 +459,7 @@ pub(crate) fn rectify_from(
     if !(p_out > p_in * (1.0 + 1e-9)) {
         return reject(no_gain(p_out, p_in));
     }
-    classic::scale_to_area(&mut out, positions, good);
+    classic::scale_to_known_area(&mut out, good, chart.area_3d());
     Ok(RectifyOutcome {
         uv: out,
         applied: true,
@@ -525,6 +562,32 @@ mod tests {
                 a.x == b.x || a.y == b.y
             })
         })
+    }
+
+    #[test]
+    fn the_turn_test_answers_as_the_arc_tangent() {
+        let mut rng = Lcg(7);
+        let mut v = || DVec2::new(rng.next() as f64, rng.next() as f64);
+        for deg in [1.0f64, 30.0, 45.0, 90.0, 135.0, 179.0] {
+            let turn = Turn::new(deg.to_radians());
+            let exact = |a: DVec2, b: DVec2| a.perp_dot(b).atan2(a.dot(b)).abs() > deg.to_radians();
+            for _ in 0..20_000 {
+                let (a, b) = (v(), v());
+                assert_eq!(turn.exceeded(a, b), exact(a, b), "{deg} {a} {b}");
+            }
+            // at and around the limit, and with edges too short or too long for the cosine
+            let a = DVec2::new(1.0, 0.0);
+            for k in -50..=50 {
+                let t = deg.to_radians() + k as f64 * 1e-12;
+                let b = DVec2::new(t.cos(), t.sin());
+                for s in [1.0, 1e-120, 1e120, -1.0] {
+                    assert_eq!(turn.exceeded(a * s, b), exact(a * s, b), "{deg} {k} {s}");
+                }
+            }
+            assert_eq!(turn.exceeded(DVec2::ZERO, a), exact(DVec2::ZERO, a));
+            let nan = DVec2::new(f64::NAN, 0.0);
+            assert_eq!(turn.exceeded(nan, a), exact(nan, a));
+        }
     }
 
     #[test]

@@ -238,32 +238,37 @@ fn solve_fixed(
 ) -> Result<HarmonicMap> {
     let n = positions.len();
     let mut used = vec![false; n];
-    let mut dsu = UnionFind::new(n);
-    for t in tris {
-        for k in 0..3 {
-            used[t[k] as usize] = true;
-            dsu.union(t[k], t[(k + 1) % 3]);
-        }
-    }
-    let mut root_fixed = vec![false; n];
-    for v in 0..n {
-        if fix[v].is_some() {
-            let r = dsu.find(v as u32);
-            root_fixed[r as usize] = true;
-        }
-    }
+    tris.iter().flatten().for_each(|&v| used[v as usize] = true);
     let mut var = vec![u32::MAX; n];
     let mut nfree = 0u32;
     for v in 0..n {
         if used[v] && fix[v].is_none() {
-            if !root_fixed[dsu.find(v as u32) as usize] {
-                return Err(Error::chart(
-                    chart,
-                    format!("vertex {v} is not connected to any fixed vertex"),
-                ));
-            }
             var[v] = nfree;
             nfree += 1;
+        }
+    }
+    // every free vertex must reach a fixed one (nothing to check when all are fixed: small charts)
+    if nfree > 0 {
+        let mut dsu = UnionFind::new(n);
+        for t in tris {
+            for k in 0..3 {
+                dsu.union(t[k], t[(k + 1) % 3]);
+            }
+        }
+        let mut root_fixed = vec![false; n];
+        for v in 0..n {
+            if fix[v].is_some() {
+                let r = dsu.find(v as u32);
+                root_fixed[r as usize] = true;
+            }
+        }
+        if let Some(v) =
+            (0..n).find(|&v| var[v] != u32::MAX && !root_fixed[dsu.find(v as u32) as usize])
+        {
+            return Err(Error::chart(
+                chart,
+                format!("vertex {v} is not connected to any fixed vertex"),
+            ));
         }
     }
     let x = if nfree == 0 {

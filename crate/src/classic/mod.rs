@@ -266,6 +266,24 @@ pub fn scale_to_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]]) {
         a2 += 0.5 * (b - a).perp_dot(c - a).abs();
         a3 += tri_area_3d(positions, t);
     }
+    scale_uv(uv, a2, a3);
+}
+
+/// [`scale_to_area`] for a chart whose 3D area `a3` is known ([`crate::Patch::area_3d`] for its proper
+/// triangles `tris`, indices in range): the same result without the 3D areas.
+pub(crate) fn scale_to_known_area(uv: &mut [Vec2], tris: &[[u32; 3]], a3: f64) {
+    let a2 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
+            0.5 * (b - a).perp_dot(c - a).abs()
+        })
+        .fold(0.0f64, |s, x| s + x);
+    scale_uv(uv, a2, a3);
+}
+
+/// Scale `uv` by `sqrt(a3 / a2)`; nothing when either area is zero or not finite.
+fn scale_uv(uv: &mut [Vec2], a2: f64, a3: f64) {
     let ok = |x: f64| x > 0.0 && x.is_finite();
     if !ok(a2) || !ok(a3) {
         return;

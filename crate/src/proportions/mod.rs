@@ -103,8 +103,14 @@ pub fn features(
                 && positions[i as usize].is_finite()
         })
     };
-    let good: Vec<[u32; 3]> = tris.iter().filter(|t| ok(t)).copied().collect();
-    let Some((lo, hi)) = crate::mesh::uv_bounds(&good, uv) else {
+    // the triangles as given when all are good (the usual case: no copy)
+    let good: std::borrow::Cow<[[u32; 3]]> = if tris.iter().all(ok) {
+        tris.into()
+    } else {
+        tris.iter().filter(|t| ok(t)).copied().collect()
+    };
+    let good = &good[..];
+    let Some((lo, hi)) = crate::mesh::uv_bounds(good, uv) else {
         return out;
     };
     let ext = (hi - lo).as_dvec2();
@@ -114,7 +120,7 @@ pub fn features(
     let (mut area_uv, mut area_3d) = (0.0f64, 0.0f64);
     let (mut du, mut dv, mut normal) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
     let (mut up_u, mut up_v) = (0.0f64, 0.0f64);
-    for t in &good {
+    for t in good {
         let [p0, p1, p2] = t.map(|i| uv[i as usize].as_dvec2());
         let [q0, q1, q2] = t.map(|i| positions[i as usize].as_dvec3());
         let (e1, e2) = (p1 - p0, p2 - p0);
@@ -146,7 +152,7 @@ pub fn features(
     let (du, dv, normal) = (du / area_3d, dv / area_3d, normal / area_3d);
     // principal extents of the chart's vertices (those the triangles use)
     let mut seen = vec![false; positions.len()];
-    let mut used: Vec<u32> = Vec::new();
+    let mut used: Vec<u32> = Vec::with_capacity(positions.len().min(3 * good.len()));
     for &i in good.iter().flatten() {
         if !std::mem::replace(&mut seen[i as usize], true) {
             used.push(i);
@@ -322,18 +328,30 @@ impl ProportionsNet {
     /// Per stretch of [`STRETCHES`], the predicted artist_rmse relative to that of no stretch, for the
     /// [`features`] of one chart.
     pub fn predict(&self, features: &[f32; FEATURES]) -> Vec<f32> {
-        let x: Vec<f32> = features
-            .iter()
-            .zip(self.mean.iter().zip(&self.std))
-            .map(|(x, (m, s))| (x - m) / s)
-            .collect();
+        // the input and both hidden layers in one buffer, on the stack for the widths that ship
+        let h = self.config.hidden;
+        let (mut stack, mut heap) = ([0f32; FEATURES + 2 * 64], Vec::new());
+        let buf = if FEATURES + 2 * h <= stack.len() {
+            &mut stack[..FEATURES + 2 * h]
+        } else {
+            heap.resize(FEATURES + 2 * h, 0.0);
+            &mut heap[..]
+        };
+        let (x, rest) = buf.split_at_mut(FEATURES);
+        let (a, b) = rest.split_at_mut(h);
+        for (v, (f, (m, s))) in x
+            .iter_mut()
+            .zip(features.iter().zip(self.mean.iter().zip(&self.std)))
+        {
+            *v = (f - m) / s;
+        }
         // one row: the small-product path (gemm's packing would cost more than the product)
-        let (mut h, mut g, mut out) = (Vec::new(), Vec::new(), Vec::new());
-        self.layers[0].apply_into(&x, 1, &mut h);
-        h.iter_mut().for_each(|v| *v = relu(*v));
-        self.layers[1].apply_into(&h, 1, &mut g);
-        g.iter_mut().for_each(|v| *v = relu(*v));
-        self.layers[2].apply_into(&g, 1, &mut out);
+        let mut out = vec![0f32; STRETCHES.len()];
+        self.layers[0].apply_row(x, a);
+        a.iter_mut().for_each(|v| *v = relu(*v));
+        self.layers[1].apply_row(a, b);
+        b.iter_mut().for_each(|v| *v = relu(*v));
+        self.layers[2].apply_row(b, &mut out);
         out
     }
 
