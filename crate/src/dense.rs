@@ -167,24 +167,10 @@ impl Dense {
         self.write(x, rows, y, true);
     }
 
-    /// One row, `x` (`[inp]`) → `y` (`[out]`, overwritten), through the small-product path and without an
-    /// allocation: a per-chart decision (the proportions model).
-    pub(crate) fn apply_row(&self, x: &[f32], y: &mut [f32]) {
-        debug_assert_eq!(x.len(), self.inp);
-        debug_assert_eq!(y.len(), self.out);
-        y.fill(0.0);
-        self.finish(x, 1, y, true);
-    }
-
     fn write(&self, x: &[f32], rows: usize, y: &mut Vec<f32>, small: bool) {
         debug_assert_eq!(x.len(), rows * self.inp);
         y.clear();
         y.resize(rows * self.out, 0.0);
-        self.finish(x, rows, y, small);
-    }
-
-    /// The product into the zeroed `y`, then the bias.
-    fn finish(&self, x: &[f32], rows: usize, y: &mut [f32], small: bool) {
         if rows > 0 && self.inp > 0 && self.out > 0 {
             self.product(x, rows, y, small);
         }

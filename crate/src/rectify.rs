@@ -459,7 +459,7 @@ pub(crate) fn rectify_from(
     if !(p_out > p_in * (1.0 + 1e-9)) {
         return reject(no_gain(p_out, p_in));
     }
-    classic::scale_to_known_area(&mut out, good, chart.area_3d());
+    classic::scale_to_known_area(&mut out, positions, good, chart.area_3d());
     Ok(RectifyOutcome {
         uv: out,
         applied: true,

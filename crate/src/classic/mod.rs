@@ -256,6 +256,16 @@ fn smallest_spread_axis(points: &[DVec3], centre: DVec3) -> Option<DVec3> {
 /// Needed after [`lscm`], whose scale is arbitrary. Triangles with indices out of range (of `uv` or
 /// `positions`) are ignored; when either total is zero or not finite, `uv` is left unchanged.
 pub fn scale_to_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]]) {
+    scale_to(uv, positions, tris, None)
+}
+
+/// [`scale_to_area`] for a chart whose 3D area `a3` over `tris` is known ([`crate::Patch::area_3d`] for its
+/// proper triangles): the same result without computing the 3D areas again.
+pub(crate) fn scale_to_known_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]], a3: f64) {
+    scale_to(uv, positions, tris, Some(a3))
+}
+
+fn scale_to(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]], known: Option<f64>) {
     let (nu, np) = (uv.len(), positions.len());
     let (mut a3, mut a2) = (0.0f64, 0.0f64);
     for t in tris {
@@ -264,26 +274,11 @@ pub fn scale_to_area(uv: &mut [Vec2], positions: &[Vec3], tris: &[[u32; 3]]) {
         }
         let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
         a2 += 0.5 * (b - a).perp_dot(c - a).abs();
-        a3 += tri_area_3d(positions, t);
+        if known.is_none() {
+            a3 += tri_area_3d(positions, t);
+        }
     }
-    scale_uv(uv, a2, a3);
-}
-
-/// [`scale_to_area`] for a chart whose 3D area `a3` is known ([`crate::Patch::area_3d`] for its proper
-/// triangles `tris`, indices in range): the same result without the 3D areas.
-pub(crate) fn scale_to_known_area(uv: &mut [Vec2], tris: &[[u32; 3]], a3: f64) {
-    let a2 = tris
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| uv[i as usize].as_dvec2());
-            0.5 * (b - a).perp_dot(c - a).abs()
-        })
-        .fold(0.0f64, |s, x| s + x);
-    scale_uv(uv, a2, a3);
-}
-
-/// Scale `uv` by `sqrt(a3 / a2)`; nothing when either area is zero or not finite.
-fn scale_uv(uv: &mut [Vec2], a2: f64, a3: f64) {
+    let a3 = known.unwrap_or(a3);
     let ok = |x: f64| x > 0.0 && x.is_finite();
     if !ok(a2) || !ok(a3) {
         return;

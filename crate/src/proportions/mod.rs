@@ -328,17 +328,7 @@ impl ProportionsNet {
     /// Per stretch of [`STRETCHES`], the predicted artist_rmse relative to that of no stretch, for the
     /// [`features`] of one chart.
     pub fn predict(&self, features: &[f32; FEATURES]) -> Vec<f32> {
-        // the input and both hidden layers in one buffer, on the stack for the widths that ship
-        let h = self.config.hidden;
-        let (mut stack, mut heap) = ([0f32; FEATURES + 2 * 64], Vec::new());
-        let buf = if FEATURES + 2 * h <= stack.len() {
-            &mut stack[..FEATURES + 2 * h]
-        } else {
-            heap.resize(FEATURES + 2 * h, 0.0);
-            &mut heap[..]
-        };
-        let (x, rest) = buf.split_at_mut(FEATURES);
-        let (a, b) = rest.split_at_mut(h);
+        let mut x = [0f32; FEATURES];
         for (v, (f, (m, s))) in x
             .iter_mut()
             .zip(features.iter().zip(self.mean.iter().zip(&self.std)))
@@ -346,13 +336,14 @@ impl ProportionsNet {
             *v = (f - m) / s;
         }
         // one row: the small-product path (gemm's packing would cost more than the product)
-        let mut out = vec![0f32; STRETCHES.len()];
-        self.layers[0].apply_row(x, a);
-        a.iter_mut().for_each(|v| *v = relu(*v));
-        self.layers[1].apply_row(a, b);
-        b.iter_mut().for_each(|v| *v = relu(*v));
-        self.layers[2].apply_row(b, &mut out);
-        out
+        // (the first hidden layer's buffer, as wide as the output or wider, takes the output)
+        let (mut h, mut g) = (Vec::new(), Vec::new());
+        self.layers[0].apply_into(&x, 1, &mut h);
+        h.iter_mut().for_each(|v| *v = relu(*v));
+        self.layers[1].apply_into(&h, 1, &mut g);
+        g.iter_mut().for_each(|v| *v = relu(*v));
+        self.layers[2].apply_into(&g, 1, &mut h);
+        h
     }
 
     /// The index into [`STRETCHES`] of the stretch to apply given the predictions `pred`
