@@ -42,6 +42,10 @@ const state = {
   files: null, // the page's own copy of what the user gave ({ name: ArrayBuffer }): survives a worker restart
   restarts: 0,
   busy: false,
+  statusText: "", // the status line's text (shown at once, or with a busy status after BUSY_DELAY ms)
+  busyShown: false, // whether the status line shows the busy status
+  busyTimer: null,
+  progress: 0, // the progress bar's fraction
   reseam: false, // the user's "cut new seams" (a mesh without UVs gets new seams whatever it says)
   compression: null, // the extensions the loaded model was decoded from (a Draco- or meshopt-compressed file)
   loads: 0, // counts the files given, so a decode that ends after the next file was given is dropped
@@ -50,12 +54,45 @@ const state = {
 
 // ------------------------------------------------------------------------------------------ messages
 
+/** A request's busy status replaces the status line at once, but its later stages, the progress bar and the
+ * Cancel button show only once the request has run for [BUSY_DELAY] ms; a final status (done, failed, ready)
+ * shows at once. A small file is done before then, and each change of the status line is a frame for the
+ * browser to lay out and paint while the engine's reply waits behind it (in software, on two cores, such
+ * frames took 10 ms each: a few of them doubled a small file's time to its first layout). */
+const BUSY_DELAY = 150;
+
 function setStatus(text, busy = false) {
+  const first = busy && !state.busy; // a request starts: no stale "done" while it works
   state.busy = busy;
-  $("status").textContent = text;
-  $("status").classList.toggle("busy", busy);
-  $("progress").hidden = !busy;
-  $("cancel").hidden = !busy;
+  state.statusText = text;
+  if (!busy || state.busyShown) {
+    clearTimeout(state.busyTimer);
+    state.busyTimer = null;
+    showStatus(busy);
+    return;
+  }
+  if (first) showStatus(false);
+  state.busyTimer ??= setTimeout(() => {
+    state.busyTimer = null;
+    if (state.busy) showStatus(true);
+  }, BUSY_DELAY);
+}
+
+/** The status line as `setStatus` last set it; with the progress bar (at `state.progress`) and the Cancel
+ * button when `full`. */
+function showStatus(full) {
+  state.busyShown = full;
+  $("status").textContent = state.statusText;
+  $("status").classList.toggle("busy", state.busy);
+  $("progress").hidden = !full;
+  $("progress").value = state.progress;
+  $("cancel").hidden = !full;
+}
+
+/** The progress bar's fraction (shown with the busy status). */
+function setProgress(fraction) {
+  state.progress = fraction;
+  if (state.busyShown) $("progress").value = fraction;
 }
 
 function showError(text) {
@@ -227,6 +264,7 @@ function request(op, body = {}, transfer = []) {
   const id = state.nextId++;
   state.current = id;
   state.t0 = performance.now();
+  state.progress = 0;
   state.worker.postMessage({ id, op, ...body }, transfer);
   return id;
 }
@@ -312,12 +350,17 @@ function showResult(msg) {
 /** The 3D view gets a new file's mesh once the file's first layout has been painted, or after [MESH_DELAY] ms
  * when the layout takes longer: uploading and drawing the mesh (in software, on a machine without a GPU)
  * would otherwise compete with the engine and the layout for the cores (on two cores it made a small file's
- * first layout take twice as long). */
+ * first layout take twice as long). Until then it keeps the previous file's mesh: clearing it is a draw too. */
 const MESH_DELAY = 1000;
 
 function showMesh() {
   clearTimeout(state.meshTimer);
   state.meshTimer = null;
+  if (state.viewStale) {
+    // the previous file's mesh, kept until now; cleared in the same frame as the new one is drawn
+    state.viewStale = false;
+    state.view?.clear();
+  }
   if (!state.meshPending) return;
   state.meshPending = false;
   if (state.view && state.mesh) state.view.setMesh(state.mesh);
@@ -489,7 +532,7 @@ function onMessage(msg) {
       const what = msg.method ? `: ${METHOD_LABELS[msg.method] ?? msg.method}` : "";
       const count = msg.total > 1 ? ` (${msg.done}/${msg.total})` : "";
       setStatus(`${state.name}: ${label}${what}${count}…`, true);
-      $("progress").value = msg.total ? msg.done / msg.total : 0;
+      setProgress(msg.total ? msg.done / msg.total : 0);
       break;
     }
     case "mesh":
@@ -497,6 +540,7 @@ function onMessage(msg) {
       state.ownUv = msg.mesh.uv;
       syncSeamControls();
       state.meshPending = true;
+      clearTimeout(state.meshTimer);
       state.meshTimer = setTimeout(showMesh, MESH_DELAY);
       break;
     case "own":
@@ -737,7 +781,10 @@ function clearFor(name, notes) {
   $("metrics").hidden = true;
   $("charts").textContent = "";
   $("legend").hidden = true;
-  state.view?.clear();
+  // the 3D view is cleared when the new mesh is shown (`showMesh`), not now: clearing draws a frame, which (in
+  // software, without a GPU) took the cores from a small file's first layout
+  state.viewStale = true;
+  state.meshTimer = setTimeout(showMesh, MESH_DELAY);
   showSeamCount();
   $("download-glb").disabled = true;
   $("download-png").disabled = true;

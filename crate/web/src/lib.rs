@@ -59,6 +59,12 @@ use wasm_bindgen::JsCast;
 
 use dreamuv::unwrap::{Control, Method, UnwrapOptions};
 
+/// The heap allocator: talc instead of the standard library's dlmalloc. The engine allocates per chart and
+/// per island (in a profile of the temple's unwrap in Node a tenth of the time was dlmalloc's); talc is as
+/// fast within the noise, gives the same bytes out and makes the lean engine 6 KiB smaller.
+#[global_allocator]
+static ALLOCATOR: talc::wasm::WasmDynamicTalc = talc::wasm::new_wasm_dynamic_allocator();
+
 #[cfg(feature = "gltf")]
 mod files;
 #[cfg(feature = "render")]
