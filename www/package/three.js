@@ -23,7 +23,13 @@ export async function unwrapGeometry(geometry, options = {}) {
   const { attribute = "uv", ...rest } = options;
   const position = geometry.getAttribute("position");
   if (!position) throw new Error("dreamuv: the geometry has no position attribute");
-  const positions = Float32Array.from(values(position));
+  // through the getters, which decode normalized integers (a quantized mesh's positions)
+  const positions = new Float32Array(position.count * 3);
+  for (let i = 0; i < position.count; i++) {
+    positions[3 * i] = position.getX(i);
+    positions[3 * i + 1] = position.getY(i);
+    positions[3 * i + 2] = position.getZ(i);
+  }
   const indices = geometry.index
     ? Uint32Array.from(values(geometry.index))
     : Uint32Array.from({ length: position.count }, (_, i) => i);
