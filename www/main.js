@@ -36,6 +36,7 @@ const state = {
   painted: null, // what showResult leaves until its layout has painted (afterPaint), run by flushPainted
   mesh: null,
   ownUv: null,
+  viewStale: false, // the 3D view still shows the previous file's mesh (cleared by showMesh)
   shown: {}, // per layout canvas, how many images it was given (a PNG decoded after a newer one is dropped)
   view: null,
   defaults: null,
