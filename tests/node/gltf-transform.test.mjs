@@ -3,7 +3,6 @@
 // the scene grouping's node scales, quantized positions, the `watlas` option), and valid GLBs out.
 import assert from "node:assert/strict";
 import { cpSync, existsSync, mkdtempSync, readdirSync, rmSync } from "node:fs";
-import { createRequire } from "node:module";
 import path from "node:path";
 import { after, test } from "node:test";
 import { pathToFileURL } from "node:url";
@@ -11,7 +10,7 @@ import { pathToFileURL } from "node:url";
 import { Accessor, Document, NodeIO } from "@gltf-transform/core";
 import { KHRMeshQuantization } from "@gltf-transform/extensions";
 
-import { pkgDir, root } from "./load.mjs";
+import { gltfValidator, pkgDir, root } from "./load.mjs";
 
 // The package's modules beside the lean engine, as `./build.sh package` lays them out, in a folder under this
 // directory's node_modules, so that the entry point's import of @gltf-transform/core resolves to ours.
@@ -25,12 +24,8 @@ for (const f of ["dreamuv_lean.js", "dreamuv_lean_bg.wasm"]) {
 }
 const { unwrap, unwrapPrimitives } = await import(pathToFileURL(path.join(stage, "gltf-transform.js")).href);
 
-let validator = null;
-try {
-  validator = createRequire(path.join(root, "tests", "js", "package.json"))("gltf-validator");
-} catch {
-  validator = null;
-}
+// the Khronos validator (null where tests/js has not been installed)
+const validator = gltfValidator();
 
 /** A bent strip of `n` x 2 quads (positions only, indexed): a disk the engine flattens without cuts. */
 function stripPositions(n = 6) {

@@ -1,5 +1,6 @@
 // Load the wasm package built by `./build.sh wasm` (www/pkg) into Node, synchronously from its bytes.
 import { existsSync, readFileSync, readdirSync } from "node:fs";
+import { createRequire } from "node:module";
 import path from "node:path";
 import { fileURLToPath, pathToFileURL } from "node:url";
 
@@ -75,4 +76,14 @@ export function manifestFiles(root, split) {
     if (typeof row.path === "string") files.push(path.join(root, row.path));
   }
   return files.sort(comparePaths);
+}
+
+/** The Khronos validator, installed by `npm ci --prefix tests/js` (the "npm deps" step of ./build.sh test), or
+ * null where it is not installed. */
+export function gltfValidator() {
+  try {
+    return createRequire(path.join(root, "tests", "js", "package.json"))("gltf-validator");
+  } catch {
+    return null;
+  }
 }

@@ -1,7 +1,6 @@
 // The Unwrapper API as JS sees it: `./build.sh wasm`, then `node --test tests/node/`.
 import assert from "node:assert/strict";
 import fs, { readFileSync } from "node:fs";
-import { createRequire } from "node:module";
 import path from "node:path";
 import { test } from "node:test";
 
@@ -9,20 +8,15 @@ import { Document, NodeIO } from "@gltf-transform/core";
 
 import { cubeGlb, cubeGltf } from "./gltf.mjs";
 import { SHAPES } from "./shapes.mjs";
-import { fixtureFiles, leanWasmPath, loadDreamuv, loadLean, root, shippedWeights, wasmPath } from "./load.mjs";
+import { fixtureFiles, gltfValidator, leanWasmPath, loadDreamuv, loadLean, root, shippedWeights, wasmPath } from "./load.mjs";
 
 const dreamuv = await loadDreamuv();
 const fixtures = fixtureFiles();
 const noFixtures = fixtures.length === 0 && "no tests/fixtures/*.glb";
 const read = (file) => new Uint8Array(readFileSync(file));
 
-// The Khronos validator, installed by `npm ci --prefix tests/js` (the "npm deps" step of ./build.sh test).
-let validator = null;
-try {
-  validator = createRequire(path.join(root, "tests", "js", "package.json"))("gltf-validator");
-} catch {
-  validator = null;
-}
+// the Khronos validator (null where tests/js has not been installed)
+const validator = gltfValidator();
 
 const STAGES = ["parse", "charts", "flatten", "pack", "export", "metrics"];
 

@@ -169,8 +169,15 @@ export function unwrap(options = {}) {
   const transform = async (document) => {
     const meshes = document.getRoot().listMeshes();
     if (opts.groupBy === "scene") {
-      const prims = meshes.flatMap((m) => m.listPrimitives());
-      const weights = meshes.flatMap((m) => m.listPrimitives().map(() => nodeScale(m)));
+      const prims = [];
+      const weights = [];
+      for (const mesh of meshes) {
+        const weight = nodeScale(mesh);
+        for (const prim of mesh.listPrimitives()) {
+          prims.push(prim);
+          weights.push(weight);
+        }
+      }
       await unwrapGroup(document, prims, { ...opts, weights });
     } else {
       for (const mesh of meshes) {
