@@ -116,6 +116,26 @@ const MANY_ISLANDS: usize = 300;
 /// Placement orders tried per strip width.
 const ORDERS: usize = 4;
 
+/// Box placements tried towards the gap's fixed point (the gap in island units is the padding at the scale
+/// the placement gives), the first at no gap.
+const GAP_STEPS: usize = 4;
+
+/// Box placements tried at most after [`GAP_STEPS`] while none kept the whole padding (the extent grew with
+/// the gap): the gap grows past the fixed point by [`GAP_GROWTH`], doubled at each.
+const GAP_STEPS_MORE: usize = 6;
+
+/// See [`GAP_STEPS_MORE`].
+const GAP_GROWTH: f32 = 0.01;
+
+/// One box placement: the square side reached, the gap it kept, each island's offset and whether it turned.
+#[derive(Clone)]
+struct Boxes {
+    extent: f32,
+    gap: f32,
+    offsets: Vec<Vec2>,
+    turned: Vec<bool>,
+}
+
 /// Skyline (bottom-left) placement of `sizes` in `order` into a strip of width `strip_w`, with `gap` between
 /// islands and to the borders; each island goes where its top ends lowest (then leftmost), turned by 90° when
 /// `rotate` and that fits lower. Returns the offsets, which islands were turned, and the square extent (the
@@ -281,18 +301,14 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
         .collect();
     // The gap in island units depends on the final scale, which depends on the gap: iterate to a fixed point.
     // At each gap, every order at strips of several widths is tried and the smallest square extent kept.
-    let mut gap = 0.0f32;
-    let mut offsets = vec![Vec2::ZERO; islands.len()];
-    let mut turned = vec![false; islands.len()];
-    let mut scale = 1.0f32;
     let shapes = triangles.filter(|t| opts.shapes && t.len() == islands.len());
     let widths = if shapes.is_some() && islands.len() >= MANY_ISLANDS {
         ROW_WIDTHS_WITH_SHAPES
     } else {
         ROW_WIDTHS
     };
-    for _ in 0..4 {
-        let mut best: Option<(f32, Vec<Vec2>, Vec<bool>)> = None;
+    let boxes = |gap: f32| -> Boxes {
+        let mut best: Option<Boxes> = None;
         for order in &orders {
             let mut last_w = f32::NAN;
             for k in 0..widths {
@@ -303,44 +319,77 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
                     continue;
                 }
                 last_w = strip_w;
-                let bound = best.as_ref().map(|b| b.0);
-                if let Some((offs, turn, extent)) =
+                let bound = best.as_ref().map(|b| b.extent);
+                if let Some((offsets, turned, extent)) =
                     skyline(order, &sizes, gap, strip_w, opts.rotate, bound)
                 {
-                    if best.as_ref().is_none_or(|(e, _, _)| extent < *e) {
-                        best = Some((extent, offs, turn));
+                    if best.as_ref().is_none_or(|b| extent < b.extent) {
+                        best = Some(Boxes {
+                            extent,
+                            gap,
+                            offsets,
+                            turned,
+                        });
                     }
                 }
             }
         }
-        let (extent, offs, turn) = best.expect("ROW_WIDTHS > 0");
-        offsets = offs;
-        turned = turn;
-        scale = 1.0 / extent.max(1e-30);
-        let new_gap = pad_uv / scale;
+        best.expect("ROW_WIDTHS > 0")
+    };
+    // the padding holds where the gap placed is at least the padding at the scale the extent gives; the
+    // smallest placement that keeps it is kept
+    let keep = |b: &Boxes, kept: &mut Option<Boxes>| {
+        if b.gap >= pad_uv * b.extent * (1.0 - 1e-6)
+            && kept.as_ref().is_none_or(|k| b.extent < k.extent)
+        {
+            *kept = Some(b.clone());
+        }
+    };
+    let mut kept: Option<Boxes> = None;
+    let mut gap = 0.0f32;
+    let mut last = boxes(gap);
+    for _ in 1..GAP_STEPS {
+        keep(&last, &mut kept);
+        let new_gap = pad_uv * last.extent;
         if (new_gap - gap).abs() <= 1e-6 * new_gap.max(1e-30) {
             break;
         }
         gap = new_gap;
+        last = boxes(gap);
     }
-    let mut turns: Vec<u8> = turned.iter().map(|&t| t as u8).collect();
-    if let Some(tris) = shapes {
+    keep(&last, &mut kept);
+    // placement by shape starts from the last square the boxes reached, and has to beat it
+    let by_shape = shapes.and_then(|tris| {
         let order: Vec<usize> = (0..islands.len()).filter(placed).collect();
-        if let Some((offs, ks, extent)) = raster::place(
+        raster::place(
             islands,
             tris,
             &sizes,
             &order,
-            1.0 / scale,
+            last.extent,
             opts.padding,
             opts.resolution,
             opts.rotate,
-        ) {
-            offsets = offs;
-            turns = ks;
-            scale = 1.0 / extent.max(1e-30);
+        )
+    });
+    let (mut offsets, mut turns, scale) = match by_shape {
+        Some((offsets, turns, extent)) => (offsets, turns, 1.0 / extent.max(1e-30)),
+        None => {
+            // while no placement kept the whole padding (the extent grew with the gap), the gap grows
+            // past the fixed point
+            for more in 1..=GAP_STEPS_MORE {
+                if kept.is_some() {
+                    break;
+                }
+                gap = pad_uv * last.extent * (1.0 + GAP_GROWTH * (2f32.powi(more as i32) - 1.0));
+                last = boxes(gap);
+                keep(&last, &mut kept);
+            }
+            let b = kept.unwrap_or(last);
+            let turns = b.turned.iter().map(|&t| t as u8).collect();
+            (b.offsets, turns, 1.0 / b.extent.max(1e-30))
         }
-    }
+    };
     for i in 0..islands.len() {
         offsets[i] = offsets[rep[i]];
         turns[i] = turns[rep[i]];
@@ -385,6 +434,20 @@ mod tests {
         ]
     }
 
+    /// The boxes of `isl` packed by their boxes alone (turns allowed, no stacking) at `padding` texels of
+    /// `resolution`.
+    fn packed_by_boxes(isl: &mut [Vec<Vec2>], padding: f32, resolution: u32) -> Vec<(Vec2, Vec2)> {
+        let opts = PackOptions {
+            padding,
+            resolution,
+            rotate: true,
+            stack: false,
+            shapes: false,
+        };
+        pack(isl, &opts);
+        isl.iter().map(|i| bounds(i)).collect()
+    }
+
     #[test]
     fn islands_land_in_the_unit_square_apart_with_padding() {
         let mut isl = vec![
@@ -393,15 +456,7 @@ mod tests {
             rect(0.5, 3.0),
             rect(0.2, 0.2),
         ];
-        let opts = PackOptions {
-            padding: 8.0,
-            resolution: 256,
-            rotate: true,
-            stack: false,
-            shapes: false,
-        };
-        pack(&mut isl, &opts);
-        let boxes: Vec<(Vec2, Vec2)> = isl.iter().map(|i| bounds(i)).collect();
+        let boxes = packed_by_boxes(&mut isl, 8.0, 256);
         let pad = 8.0 / 256.0;
         for a in &boxes {
             assert!(
@@ -456,6 +511,28 @@ mod tests {
         }
         let used: f32 = boxes.iter().map(|b| (b.1 - b.0).x * (b.1 - b.0).y).sum();
         assert!(used > 0.75, "the skyline packer fills {used} of the square");
+    }
+
+    #[test]
+    fn boxes_keep_the_whole_padding_when_it_is_large() {
+        // a padding that is a large part of the square: the gap and the scale depend on each other strongly
+        for seed in 1..8u64 {
+            let mut r = lcg(seed);
+            let mut isl: Vec<Vec<Vec2>> = (0..40)
+                .map(|_| rect(0.1 + r() * 2.0, 0.1 + r() * 2.0))
+                .collect();
+            let boxes = packed_by_boxes(&mut isl, 6.0, 256);
+            let pad = 6.0 / 256.0;
+            assert_apart(&boxes, pad * (1.0 - 1e-4));
+            for b in &boxes {
+                let (lo, hi) = (b.0.min_element(), b.1.max_element());
+                assert!(lo >= pad * (1.0 - 1e-4), "seed {seed}: {b:?} at the border");
+                assert!(
+                    hi <= 1.0 - pad * (1.0 - 1e-4),
+                    "seed {seed}: {b:?} at the border"
+                );
+            }
+        }
     }
 
     #[test]

@@ -12,9 +12,11 @@
 //! go to their lowest position (then leftmost) over their four quarter turns, in squares a little below the
 //! skyline's and then smaller while they fit (at most [`STEPS`] tries and [`WORK`] search steps, a further try
 //! only while the earlier ones spent at most [`TRY_WORK`]); the
-//! smallest square that held them all is kept. Searches reuse what earlier ones learned: a shape goes on from
+//! smallest square that held them all is kept. The grid holds the placed islands' padded cells, so a
+//! position is tested against an island's own cells (fewer and shorter rows than its padded ones). Searches
+//! reuse what earlier ones learned: a shape goes on from
 //! where the last search for that shape stopped (the grid only fills up), no search starts below the lowest
-//! row where one padded cell fits, and a smaller square takes the placements of the last square that held
+//! row where one cell fits, and a smaller square takes the placements of the last square that held
 //! everything for as long as they lie inside it (the same positions a search would find there). Islands that
 //! fill their boxes are left to the skyline ([`RECTANGLES`]).
 
@@ -22,10 +24,11 @@ use glam::{DVec2, Vec2};
 
 /// The grid's side in cells at most (a texel of `resolution` up to this size, coarser above), raised towards
 /// [`MAX_CELLS_WHOLE`] where that makes the padding a whole number of cells. At the default padding (4 texels
-/// at 1024) three cells of 768 are exactly the padding, and 768 cells pack the val split as tightly as 1024
-/// in 0.7x the time; a side whose padding is not a whole number of cells wastes the rest (832 and
-/// 896 cells pack less than both, and 768 at a padding of 1 texel less than 1024; `dreamuv bench --pack
-/// ../shared/datasets/oad --split val --every 4 --padding P`).
+/// at 1024) three cells of 768 are exactly the padding, and 768 cells pack the val split within 0.0005 of 1024
+/// (a mean of 0.7312 against 0.7317, builds before the boxes' padding fix) in 0.77x the time; a side whose
+/// padding is not a whole number of cells wastes the rest (832 and 896 cells pack less than both, and 768 at
+/// a padding of 1 texel less than 1024; `dreamuv bench --pack ../shared/datasets/oad --split val --every 4
+/// --padding P`).
 const MAX_CELLS: usize = 768;
 
 /// The grid's side in cells at most when the padding is not a whole number of cells at [`MAX_CELLS`].
@@ -46,7 +49,7 @@ const MARGIN: f64 = 1e-3;
 
 /// The work one packing may spend searching (positions and rows tested): past it, the smallest square
 /// found so far is kept (or the boxes', when none was), so time stays bounded on meshes with many islands.
-const WORK: u64 = 12_000_000;
+const WORK: u64 = 2_000_000;
 
 /// Placements tried per packing, at most.
 const STEPS: usize = 3;
@@ -54,11 +57,12 @@ const STEPS: usize = 3;
 /// A further placement is tried only while the tries before it spent at most this much search work (see
 /// [`WORK`]): a try is a whole greedy placement, and where it is expensive (many islands) a smaller square
 /// gains the pack little. On val (`dreamuv bench --pack ../shared/datasets/oad --split val`, 173 meshes)
-/// packing by shape takes 0.75x the time (over boxes 3.37-3.65x against 4.67-4.76x, runs of the same build)
-/// at a mean pack of 0.7310 against 0.7312; the 10k-vertex temple, whose first try alone spends more than
-/// this, packs 0.6602 against 0.6604 in 0.55x the time (`dreamuv bench --pack tests/fixtures/bench`). 125k
-/// packs the same as this in the same time, 1M and 2M take 0.9x the time of no bound.
-const TRY_WORK: u64 = 250_000;
+/// packing by shape takes 0.7x the time of no bound (2.45x the boxes' time against 3.39x, runs of the same
+/// build) at the same mean pack, 0.7315; the 10k-vertex temple, whose first try alone spends more than this,
+/// packs 0.6571 against 0.6581 in 0.55-0.6x the time (`dreamuv bench --pack tests/fixtures/bench`). 40k and
+/// 80k packed no tighter in more time (2.89x and 2.90x the boxes' time against 2.63x, builds before the
+/// boxes' padding fix of the parent module).
+const TRY_WORK: u64 = 20_000;
 
 /// The first side tried, as a fraction of the box packing's.
 const FIRST: f64 = 0.95;
@@ -80,19 +84,21 @@ pub(super) fn turn(p: Vec2, size: Vec2, k: u8) -> Vec2 {
 /// Half-open cell spans `(start, len)` of one row.
 type Row = Vec<(i32, i32)>;
 
-/// One island at one quarter turn: its padded footprint (the cells it touches, grown by the padding) and its
-/// own cells, row by row, in the footprint's coordinates (its own cells start `pad` cells in).
+/// One island at one quarter turn: the cells it touches, row by row (origin at its minimum corner), and the
+/// box of its padded footprint (the cells grown by `pad` on every side, so the cells start `pad` cells in).
 struct Footprint {
     w: i32,
     h: i32,
-    padded: Rows,
-    core: Rows,
-    /// The row holding the footprint's longest span, that span's start and length: candidate positions are
-    /// where this span lies in a free run of the grid.
+    pad: i32,
+    cells: Rows,
+    /// The cells of the padded footprint (the same at every turn).
+    area: i64,
+    /// The row of the cells holding their longest span, that span's start and length: candidate positions
+    /// are where this span lies in a free run of the grid.
     widest: (usize, i32, i32),
-    /// Footprints with the same padded cells share an id (set by [`place`]).
+    /// Footprints with the same cells share an id (set by [`place`]).
     shape: usize,
-    /// The longest span of each row.
+    /// The longest span of each row of the cells.
     longest: Vec<i32>,
     turn: u8,
 }
@@ -208,79 +214,87 @@ fn ceil_i(x: f64) -> i32 {
 }
 
 impl Footprint {
-    /// The footprint of `cells` (the island turned by `k`) padded by `pad` cells: a square of `pad` around
-    /// every cell, so the padding holds along both axes.
-    fn new(cells: &Cells, k: u8, pad: i32) -> Footprint {
-        let (cw, ch) = (cells.w, cells.h);
-        let (w, h) = (cw + 2 * pad, ch + 2 * pad);
-        let mut padded = Rows::default();
-        let mut buf = Row::new();
-        for y in 0..h {
-            // footprint row y holds the grown rows j of the core with j + pad within pad of y
-            buf.clear();
-            for j in (y - 2 * pad).max(0)..(y + 1).min(ch) {
-                buf.extend(
-                    cells
-                        .rows
-                        .row(j as usize)
-                        .iter()
-                        .map(|&(a, len)| (a, len + 2 * pad)),
-                );
-            }
-            padded.push_merged(&mut buf);
-        }
-        let mut core = Rows::default();
-        for r in 0..h {
-            let j = r - pad;
-            let row = (0..ch).contains(&j).then(|| cells.rows.row(j as usize));
-            core.push_row(row.into_iter().flatten().map(|&(a, len)| (a + pad, len)));
-        }
-        Footprint::of(w, padded, core, k)
+    /// The footprint of `cells` (the island unturned) padded by `pad` cells: a square of `pad` around every
+    /// cell, so the padding holds along both axes.
+    fn new(cells: &Cells, pad: i32) -> Footprint {
+        let area = dilate(&cells.rows, pad).cells();
+        Footprint::of(cells.w, cells.rows.clone(), pad, area, 0)
     }
 
-    /// The footprint with these padded and own cells (`w` wide), the search's summaries computed.
-    fn of(w: i32, padded: Rows, core: Rows, k: u8) -> Footprint {
-        let h = padded.len() as i32;
-        let longest: Vec<i32> = (0..h as usize)
-            .map(|r| padded.row(r).iter().map(|s| s.1).max().unwrap_or(0))
+    /// The footprint of these cells (`cw` wide) padded by `pad`, covering `area` cells padded, the search's
+    /// summaries computed.
+    fn of(cw: i32, cells: Rows, pad: i32, area: i64, turn: u8) -> Footprint {
+        let ch = cells.len();
+        let longest: Vec<i32> = (0..ch)
+            .map(|r| cells.row(r).iter().map(|s| s.1).max().unwrap_or(0))
             .collect();
-        let widest = (0..h as usize)
-            .flat_map(|r| padded.row(r).iter().map(move |&(a, len)| (r, a, len)))
+        let widest = (0..ch)
+            .flat_map(|r| cells.row(r).iter().map(move |&(a, len)| (r, a, len)))
             .max_by_key(|&(r, _, len)| (len, std::cmp::Reverse(r)))
             .unwrap_or((0, 0, 0));
         Footprint {
-            w,
-            h,
-            padded,
-            core,
+            w: cw + 2 * pad,
+            h: ch as i32 + 2 * pad,
+            pad,
+            cells,
+            area,
             widest,
             longest,
             shape: 0,
-            turn: k,
+            turn,
         }
     }
 
     /// This footprint turned by `k` more quarter turns counter-clockwise (its cells turned as [`turn`] turns
     /// points): the padding is a square around every cell, so this is the footprint of the turned cells.
     fn turned(&self, k: u8) -> Footprint {
-        let w = if k & 1 == 1 { self.h } else { self.w };
+        let cw = self.w - 2 * self.pad;
+        let tw = if k & 1 == 1 {
+            self.cells.len() as i32
+        } else {
+            cw
+        };
         Footprint::of(
-            w,
-            self.padded.turned(self.w, k),
-            self.core.turned(self.w, k),
+            tw,
+            self.cells.turned(cw, k),
+            self.pad,
+            self.area,
             (self.turn + k) & 3,
         )
     }
 
-    /// Cells the footprint covers (its padded area).
-    fn area(&self) -> i64 {
-        self.padded.cells()
+    /// The padded footprint's cells, in its box (the island's own cells start `pad` cells in).
+    #[cfg(test)]
+    fn padded(&self) -> Rows {
+        dilate(&self.cells, self.pad)
     }
 
     /// Cells the island itself touches.
     fn core_area(&self) -> i64 {
-        self.core.cells()
+        self.cells.cells()
     }
+}
+
+/// `cells` grown by a square of `pad` cells around every cell, in a box `2 pad` cells wider and higher (the
+/// cells start `pad` cells in).
+fn dilate(cells: &Rows, pad: i32) -> Rows {
+    let ch = cells.len() as i32;
+    let mut out = Rows::default();
+    let mut buf = Row::new();
+    for y in 0..ch + 2 * pad {
+        // row y holds the grown rows j of the cells with j + pad within pad of y
+        buf.clear();
+        for j in (y - 2 * pad).max(0)..(y + 1).min(ch) {
+            buf.extend(
+                cells
+                    .row(j as usize)
+                    .iter()
+                    .map(|&(a, len)| (a, len + 2 * pad)),
+            );
+        }
+        out.push_merged(&mut buf);
+    }
+    out
 }
 
 /// Rows of spans stored flat: row `r` is `spans[at[r]..at[r + 1]]`.
@@ -300,6 +314,7 @@ impl Default for Rows {
 }
 
 impl Rows {
+    #[inline]
     fn row(&self, r: usize) -> &[(i32, i32)] {
         &self.spans[self.at[r] as usize..self.at[r + 1] as usize]
     }
@@ -425,9 +440,12 @@ impl Rows {
     }
 }
 
-/// The occupancy grid of one attempt: `side × side` cells. Per cell the run it starts: `> 0` that many free
-/// cells from here on in its row, `<= 0` minus the occupied cells from here on. Only the rows that hold an
-/// occupied cell keep their runs (`dirty`); every cell of another row is free, its runs are not stored.
+/// The occupancy grid of one attempt: `side × side` cells, in the coordinates of the footprints' boxes. A cell
+/// is taken where it lies within the padding of a placed island's cells, moved `pad` cells down and left (the
+/// padded footprints placed, an erosion of the free space), so that testing a position tests the island's own
+/// cells only. Per cell the run it starts: `> 0` that many free cells from here on in its row, `<= 0` minus
+/// the taken cells from here on. Only the rows that hold a taken cell keep their runs (`dirty`); every cell of
+/// another row is free, its runs are not stored.
 struct Grid {
     side: i32,
     /// Row `y`'s runs start at `y × stride` (the largest side so far, so a reset writes nothing).
@@ -489,7 +507,7 @@ impl Grid {
                 return Ok(()); // every cell free, and the footprint lies inside the grid
             }
             let base = yr * self.stride;
-            for &(a, len) in f.padded.row(r) {
+            for &(a, len) in f.cells.row(r) {
                 let v = self.run[base + (x + a) as usize] as i32;
                 if v < len {
                     return Err(if v <= 0 { x - v } else { x + v + 1 });
@@ -503,7 +521,7 @@ impl Grid {
         if f.widest.0 != first {
             test(f.widest.0)?;
         }
-        for r in 0..f.h as usize {
+        for r in 0..f.cells.len() {
             if r != f.widest.0 && r != first {
                 test(r)?;
             }
@@ -610,11 +628,38 @@ impl Grid {
         self.longest[y] = free.iter().map(|r| r.1).max().unwrap_or(0);
     }
 
+    /// Take the cells of `[s, e)` in row `y` that are still free.
+    fn take(&mut self, y: usize, s: usize, e: usize) {
+        loop {
+            let free = &self.free[y];
+            let k = free.partition_point(|r| (r.0 + r.1) as usize <= s);
+            let Some(&(fs, flen)) = free.get(k) else {
+                break;
+            };
+            let (fs, fe) = (fs as usize, (fs + flen) as usize);
+            if fs >= e {
+                break;
+            }
+            self.occupy(y, s.max(fs), e.min(fe));
+        }
+    }
+
+    /// Place the footprint `f` with its box's minimum corner at `(x, y)`: take its padded cells moved `pad`
+    /// cells down and left (clipped to the grid), so that a later footprint fits where its own cells meet no
+    /// taken cell, which is where its padded cells meet no island's cells.
     fn place(&mut self, f: &Footprint, x: i32, y: i32) {
-        for r in 0..f.core.len() {
-            for &(a, len) in f.core.row(r) {
-                let s = (x + a) as usize;
-                self.occupy(y as usize + r, s, s + len as usize);
+        let padded = dilate(&f.cells, f.pad);
+        for r in 0..padded.len() {
+            let gy = y - f.pad + r as i32;
+            if gy < 0 {
+                continue;
+            }
+            for &(a, len) in padded.row(r) {
+                let s = (x - f.pad + a).max(0);
+                let e = x - f.pad + a + len;
+                if s < e {
+                    self.take(gy as usize, s as usize, e as usize);
+                }
             }
         }
     }
@@ -631,7 +676,7 @@ enum Attempt {
 }
 
 /// Place every footprint set (one per island, its quarter turns) in `order` into a `side`-cell square on
-/// `grid` (reset here); `square` is the padded footprint of one cell. `larger` is the placement of an
+/// `grid` (reset here); `square` is the footprint of one cell. `larger` is the placement of an
 /// attempt that held every island in a larger square: its islands are taken as they were, in order, for as
 /// long as each lies inside this square, since with the same islands before it an island's lowest position
 /// over its turns is the same in any square that holds it (a smaller square only removes positions).
@@ -666,8 +711,8 @@ fn attempt(
     // per shape, the first position not yet known not to fit: the grid only fills up, so a search for a
     // shape goes on from where the last one for that shape stopped
     let mut from = vec![(0i32, 0i32); shapes];
-    // every footprint holds the padded square of one cell in its lowest row, so no footprint fits lower
-    // than the lowest row in which that square fits
+    // every footprint holds a cell in its lowest row, inside the columns one cell's footprint may take, so
+    // no footprint fits lower than the lowest row in which that one cell fits
     let mut floor = (0, 0);
     for &i in &order[taken..] {
         floor = match grid.lowest(square, side, floor) {
@@ -763,7 +808,7 @@ pub(super) fn place(
         // rasterised once; the turns turn the cells
         let cells = Cells::new(&islands[i], triangles[i], sizes[i], cell);
         shift[i] = cells.corners(sizes[i].as_dvec2(), cell);
-        let base = Footprint::new(&cells, 0, pad_cells);
+        let base = Footprint::new(&cells, pad_cells);
         feet[i] = if rotate {
             let (one, two) = (base.turned(1), base.turned(2));
             let three = one.turned(2);
@@ -781,7 +826,7 @@ pub(super) fn place(
             fs.iter()
                 .map(|f| {
                     let next = ids.len();
-                    *ids.entry((f.w, &f.padded)).or_insert(next)
+                    *ids.entry((f.w, &f.cells)).or_insert(next)
                 })
                 .collect()
         })
@@ -795,7 +840,7 @@ pub(super) fn place(
     // largest footprint first (ties by index)
     let mut by_area: Vec<usize> = order.to_vec();
     let areas: Vec<i64> = (0..islands.len())
-        .map(|i| feet[i].first().map_or(0, Footprint::area))
+        .map(|i| feet[i].first().map_or(0, |f| f.area))
         .collect();
     crate::sort::sort_by(&mut by_area, |&a, &b| {
         areas[b].cmp(&areas[a]).then(a.cmp(&b))
@@ -817,7 +862,6 @@ pub(super) fn place(
                 at: vec![0, 1],
             },
         },
-        0,
         pad_cells,
     );
     for _ in 0..STEPS {
@@ -932,16 +976,18 @@ mod tests {
         // the lower-left half of a 4x4-cell square, padded by one cell
         let uv = vec![Vec2::ZERO, Vec2::new(4.0, 0.0), Vec2::new(0.0, 4.0)];
         let cells = Cells::new(&uv, &[[0, 1, 2]], Vec2::splat(4.0), 1.0);
-        let f = Footprint::new(&cells, 0, 1);
-        // the core: row j covers cells 0..(4 - j) plus the cell the hypotenuse touches at its corner
-        let core: Vec<Row> = (1..6).map(|r| f.core.row(r).to_vec()).collect();
-        assert_eq!(core[0], vec![(1, 5)]);
-        assert_eq!(core[1], vec![(1, 4)]);
-        assert_eq!(core[3], vec![(1, 2)]);
-        assert_eq!(core[4], vec![(1, 1)]);
+        let f = Footprint::new(&cells, 1);
+        // the cells: row j covers cells 0..(4 - j) plus the cell the hypotenuse touches at its corner
+        let core: Vec<Row> = (0..5).map(|r| f.cells.row(r).to_vec()).collect();
+        assert_eq!(core[0], vec![(0, 5)]);
+        assert_eq!(core[1], vec![(0, 4)]);
+        assert_eq!(core[3], vec![(0, 2)]);
+        assert_eq!(core[4], vec![(0, 1)]);
         assert_eq!((f.w, f.h), (7, 7));
-        assert_eq!(f.padded.row(0), &[(0, 7)]);
-        assert_eq!(f.padded.row(6), &[(0, 3)]);
+        let padded = f.padded();
+        assert_eq!(padded.row(0), &[(0, 7)]);
+        assert_eq!(padded.row(6), &[(0, 3)]);
+        assert_eq!(f.area, padded.cells());
     }
 
     /// The rows of a `w × h` bitmap (`bits[j][i]`: cell `i` of row `j`).
@@ -995,7 +1041,7 @@ mod tests {
         let uv = vec![Vec2::ZERO, Vec2::new(5.3, 1.9), Vec2::new(0.4, 2.6)];
         let cells = Cells::new(&uv, &[[0, 1, 2]], size, 1.0);
         let shifts = cells.corners(size.as_dvec2(), 1.0).map(|c| c.as_vec2());
-        let base = Footprint::new(&cells, 0, 0);
+        let base = Footprint::new(&cells, 0);
         for k in 0..4u8 {
             let f = base.turned(k);
             // points of the turned triangle, placed at the shift, lie in marked cells
@@ -1008,7 +1054,7 @@ mod tests {
                         q.x.min(f.w as f32 - 1e-3) as i32,
                         q.y.min(f.h as f32 - 1e-3) as i32,
                     );
-                    let row = f.core.row(j as usize);
+                    let row = f.cells.row(j as usize);
                     assert!(
                         row.iter().any(|&(x, len)| (x..x + len).contains(&i)),
                         "turn {k}: point {q} in cell ({i}, {j}) not marked: {row:?}"
