@@ -7,7 +7,7 @@
 //!
 //! | placement | how | where |
 //! |---|---|---|
-//! | by boxes | a skyline (bottom-left) packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given width; four orders (tallest, widest, largest, longest side first) × 17 strip widths (9 for 300 islands or more placed by shape too) are tried and the placement that fills the square best is kept | here: [`pack`] |
+//! | by boxes | a skyline (bottom-left) packer over the islands' boxes: each island, in order, goes where its top ends lowest in a strip of a given width; four orders (tallest, widest, largest, longest side first) × 17 strip widths (9 for 300 islands or more placed by shape too) are tried and the placement that fills the square best is kept, at a gap between boxes iterated towards the padding at the scale the square gives (`GapIteration`; the layout kept is the smallest that keeps the whole padding) | here: [`pack`] |
 //! | by shapes | every island rasterised at the texel size (conservatively: a cell it touches is its), grown by the padding, and placed bottom-left over its four quarter turns into an occupancy grid, largest first, in the smallest square found; small islands go into the bays and corners of large ones | `raster`, via [`pack_shapes`], kept only when its square is smaller than the boxes' |
 //!
 //! A 90° rotation is applied to islands taller than wide when [`PackOptions::rotate`] is set, so shelves stay
@@ -120,12 +120,87 @@ const ORDERS: usize = 4;
 /// the placement gives), the first at no gap.
 const GAP_STEPS: usize = 4;
 
+/// Box placements towards the gap's fixed point before placement by shape, from [`MANY_ISLANDS`] on (placement
+/// by shape sets its own padding and takes the boxes' square only as its start); the rest of the
+/// [`GAP_STEPS`] follow where the boxes' layout is kept.
+const GAP_STEPS_SHAPES: usize = 2;
+
 /// Box placements tried at most after [`GAP_STEPS`] while none kept the whole padding (the extent grew with
 /// the gap): the gap grows past the fixed point by [`GAP_GROWTH`], doubled at each.
 const GAP_STEPS_MORE: usize = 6;
 
 /// See [`GAP_STEPS_MORE`].
 const GAP_GROWTH: f32 = 0.01;
+
+/// The iteration of the skyline's gap towards its fixed point (the gap in island units is the padding
+/// `pad_uv` at the scale the placement gives): the last placement, and the smallest one that keeps the whole
+/// padding.
+struct GapIteration {
+    pad_uv: f32,
+    gap: f32,
+    last: Boxes,
+    kept: Option<Boxes>,
+    /// Placements made.
+    placed: usize,
+    converged: bool,
+}
+
+impl GapIteration {
+    /// The first placement, at no gap.
+    fn new(pad_uv: f32, boxes: &impl Fn(f32) -> Boxes) -> GapIteration {
+        let mut it = GapIteration {
+            pad_uv,
+            gap: 0.0,
+            last: boxes(0.0),
+            kept: None,
+            placed: 1,
+            converged: false,
+        };
+        it.keep();
+        it
+    }
+
+    /// Keep the last placement if it keeps the padding and is the smallest that does.
+    fn keep(&mut self) {
+        let b = &self.last;
+        if b.gap >= self.pad_uv * b.extent * (1.0 - 1e-6)
+            && self.kept.as_ref().is_none_or(|k| b.extent < k.extent)
+        {
+            self.kept = Some(b.clone());
+        }
+    }
+
+    /// Place at the gap the last placement asks for until `n` placements were made or the gap is its
+    /// fixed point.
+    fn run(&mut self, n: usize, boxes: &impl Fn(f32) -> Boxes) {
+        while self.placed < n && !self.converged {
+            let gap = self.pad_uv * self.last.extent;
+            if (gap - self.gap).abs() <= 1e-6 * gap.max(1e-30) {
+                self.converged = true;
+                break;
+            }
+            self.gap = gap;
+            self.last = boxes(gap);
+            self.placed += 1;
+            self.keep();
+        }
+    }
+
+    /// While no placement kept the whole padding (the extent grew with the gap), place with the gap grown
+    /// past the fixed point, by [`GAP_GROWTH`] doubled at each step, [`GAP_STEPS_MORE`] times at most.
+    fn grow(&mut self, boxes: &impl Fn(f32) -> Boxes) {
+        for more in 1..=GAP_STEPS_MORE {
+            if self.kept.is_some() {
+                break;
+            }
+            self.gap = self.pad_uv
+                * self.last.extent
+                * (1.0 + GAP_GROWTH * (2f32.powi(more as i32) - 1.0));
+            self.last = boxes(self.gap);
+            self.keep();
+        }
+    }
+}
 
 /// One box placement: the square side reached, the gap it kept, each island's offset and whether it turned.
 #[derive(Clone)]
@@ -336,37 +411,25 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
         }
         best.expect("ROW_WIDTHS > 0")
     };
-    // the padding holds where the gap placed is at least the padding at the scale the extent gives; the
-    // smallest placement that keeps it is kept
-    let keep = |b: &Boxes, kept: &mut Option<Boxes>| {
-        if b.gap >= pad_uv * b.extent * (1.0 - 1e-6)
-            && kept.as_ref().is_none_or(|k| b.extent < k.extent)
-        {
-            *kept = Some(b.clone());
-        }
-    };
-    let mut kept: Option<Boxes> = None;
-    let mut gap = 0.0f32;
-    let mut last = boxes(gap);
-    for _ in 1..GAP_STEPS {
-        keep(&last, &mut kept);
-        let new_gap = pad_uv * last.extent;
-        if (new_gap - gap).abs() <= 1e-6 * new_gap.max(1e-30) {
-            break;
-        }
-        gap = new_gap;
-        last = boxes(gap);
-    }
-    keep(&last, &mut kept);
-    // placement by shape starts from the last square the boxes reached, and has to beat it
+    let mut gaps = GapIteration::new(pad_uv, &boxes);
+    // placement by shape starts from the square the boxes reached after a few steps, and has to beat it;
+    // the boxes' iteration goes on only where their layout is kept
     let by_shape = shapes.and_then(|tris| {
+        gaps.run(
+            if islands.len() >= MANY_ISLANDS {
+                GAP_STEPS_SHAPES
+            } else {
+                GAP_STEPS
+            },
+            &boxes,
+        );
         let order: Vec<usize> = (0..islands.len()).filter(placed).collect();
         raster::place(
             islands,
             tris,
             &sizes,
             &order,
-            last.extent,
+            gaps.last.extent,
             opts.padding,
             opts.resolution,
             opts.rotate,
@@ -375,17 +438,9 @@ fn pack_impl(islands: &mut [Vec<Vec2>], triangles: Option<&[&[[u32; 3]]]>, opts:
     let (mut offsets, mut turns, scale) = match by_shape {
         Some((offsets, turns, extent)) => (offsets, turns, 1.0 / extent.max(1e-30)),
         None => {
-            // while no placement kept the whole padding (the extent grew with the gap), the gap grows
-            // past the fixed point
-            for more in 1..=GAP_STEPS_MORE {
-                if kept.is_some() {
-                    break;
-                }
-                gap = pad_uv * last.extent * (1.0 + GAP_GROWTH * (2f32.powi(more as i32) - 1.0));
-                last = boxes(gap);
-                keep(&last, &mut kept);
-            }
-            let b = kept.unwrap_or(last);
+            gaps.run(GAP_STEPS, &boxes);
+            gaps.grow(&boxes);
+            let b = gaps.kept.unwrap_or(gaps.last);
             let turns = b.turned.iter().map(|&t| t as u8).collect();
             (b.offsets, turns, 1.0 / b.extent.max(1e-30))
         }

@@ -57,11 +57,11 @@ const STEPS: usize = 3;
 /// A further placement is tried only while the tries before it spent at most this much search work (see
 /// [`WORK`]): a try is a whole greedy placement, and where it is expensive (many islands) a smaller square
 /// gains the pack little. On val (`dreamuv bench --pack ../shared/datasets/oad --split val`, 173 meshes)
-/// packing by shape takes 0.7x the time of no bound (2.45x the boxes' time against 3.39x, runs of the same
-/// build) at the same mean pack, 0.7315; the 10k-vertex temple, whose first try alone spends more than this,
-/// packs 0.6571 against 0.6581 in 0.55-0.6x the time (`dreamuv bench --pack tests/fixtures/bench`). 40k and
-/// 80k packed no tighter in more time (2.89x and 2.90x the boxes' time against 2.63x, builds before the
-/// boxes' padding fix of the parent module).
+/// packing by shape takes 0.75x the time of no bound (1.78-1.90x the boxes' time against 2.43-2.44x, runs
+/// of the same build) at a mean pack of 0.7317 against 0.7315; the 10k-vertex temple, whose first try alone
+/// spends more than this, packs 0.6593 against 0.6598 in 0.6x the time (`dreamuv bench --pack
+/// tests/fixtures/bench`). 40k and 80k packed no tighter in more time (2.89x and 2.90x the boxes' time
+/// against 2.63x for 20k, an earlier build).
 const TRY_WORK: u64 = 20_000;
 
 /// The first side tried, as a fraction of the box packing's.
@@ -616,11 +616,14 @@ impl Grid {
                 *v = (s - fs - x) as i16;
             }
         } else {
-            // the occupied run ending at s - 1 now goes on to e
-            let mut x = s;
-            while x > 0 && run[x - 1] <= 0 {
-                run[x - 1] = run[x] - 1;
-                x -= 1;
+            // the occupied run ending at s - 1 (from the end of the free run before, or the row's start)
+            // now goes on to e
+            let a = k
+                .checked_sub(1)
+                .map_or(0, |j| (free[j].0 + free[j].1) as usize);
+            let at_s = run[s];
+            for (x, v) in run[a..s].iter_mut().enumerate() {
+                *v = at_s - (s - a - x) as i16;
             }
         }
         let parts = [(fs, s), (e, fe)].map(|(a, b)| (a < b).then_some((a as i32, (b - a) as i32)));
