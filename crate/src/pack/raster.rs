@@ -91,6 +91,8 @@ struct Footprint {
     h: i32,
     pad: i32,
     cells: Rows,
+    /// The padded footprint's cells, in its box, once known (made when the footprint is first placed).
+    padded: std::cell::OnceCell<Rows>,
     /// The cells of the padded footprint (the same at every turn).
     area: i64,
     /// The row of the cells holding their longest span, that span's start and length: candidate positions
@@ -217,8 +219,10 @@ impl Footprint {
     /// The footprint of `cells` (the island unturned) padded by `pad` cells: a square of `pad` around every
     /// cell, so the padding holds along both axes.
     fn new(cells: &Cells, pad: i32) -> Footprint {
-        let area = dilate(&cells.rows, pad).cells();
-        Footprint::of(cells.w, cells.rows.clone(), pad, area, 0)
+        let padded = dilate(&cells.rows, pad);
+        let f = Footprint::of(cells.w, cells.rows.clone(), pad, padded.cells(), 0);
+        let _ = f.padded.set(padded);
+        f
     }
 
     /// The footprint of these cells (`cw` wide) padded by `pad`, covering `area` cells padded, the search's
@@ -237,6 +241,7 @@ impl Footprint {
             h: ch as i32 + 2 * pad,
             pad,
             cells,
+            padded: std::cell::OnceCell::new(),
             area,
             widest,
             longest,
@@ -263,10 +268,10 @@ impl Footprint {
         )
     }
 
-    /// The padded footprint's cells, in its box (the island's own cells start `pad` cells in).
-    #[cfg(test)]
-    fn padded(&self) -> Rows {
-        dilate(&self.cells, self.pad)
+    /// The padded footprint's cells, in its box (the island's own cells start `pad` cells in): made once,
+    /// however often the footprint is placed.
+    fn padded(&self) -> &Rows {
+        self.padded.get_or_init(|| dilate(&self.cells, self.pad))
     }
 
     /// Cells the island itself touches.
@@ -651,7 +656,7 @@ impl Grid {
     /// cells down and left (clipped to the grid), so that a later footprint fits where its own cells meet no
     /// taken cell, which is where its padded cells meet no island's cells.
     fn place(&mut self, f: &Footprint, x: i32, y: i32) {
-        let padded = dilate(&f.cells, f.pad);
+        let padded = f.padded();
         for r in 0..padded.len() {
             let gy = y - f.pad + r as i32;
             if gy < 0 {
