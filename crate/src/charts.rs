@@ -94,7 +94,8 @@ pub struct Chart {
     pub uv: Vec<Vec2>,
     /// Boundary loops over local vertices (empty when closed or non-manifold).
     pub boundary: Vec<Vec<u32>>,
-    /// Disk, disk with holes, closed, ...
+    /// Disk, disk with holes, closed, ...: with `boundary`, what [`classify`] finds for `triangles`, which
+    /// [`Chart::patch`] and [`Chart::surface`] take as they are.
     pub topology: Topology,
     /// V - E + F.
     pub euler: i64,
@@ -135,14 +136,35 @@ impl Chart {
         count_flipped(&self.uv, &self.triangles)
     }
 
-    /// The chart's surface with every check a flattener needs ([`Patch::new`] with the chart's id).
+    /// The chart's surface with every check a flattener needs ([`Patch::new`] with the chart's id; a disk's
+    /// boundary loops are the chart's own, found with its topology).
     pub fn patch(&self) -> Result<Patch<'_>> {
+        if self.is_flattenable() {
+            return Patch::classified(
+                self.id,
+                &self.positions,
+                &self.triangles,
+                self.boundary.clone(),
+            );
+        }
         Patch::new(self.id, &self.positions, &self.triangles)
     }
 
-    /// The chart's surface with the index and manifold checks only ([`Patch::surface`] with the chart's id).
+    /// The chart's surface with the index and manifold checks only ([`Patch::surface`] with the chart's id;
+    /// the boundary loops are the chart's own where its topology was found).
     pub fn surface(&self) -> Result<Patch<'_>> {
-        Patch::surface(self.id, &self.positions, &self.triangles)
+        if matches!(self.topology, Topology::NonManifold(_)) {
+            return Patch::surface(self.id, &self.positions, &self.triangles);
+        }
+        check_indices(self.id, self.positions.len(), &self.triangles)?;
+        let proper = self.triangles.clone();
+        Ok(Patch::of_proper(
+            self.id,
+            &self.positions,
+            &self.triangles,
+            proper,
+            self.boundary.clone(),
+        ))
     }
 }
 
@@ -194,6 +216,35 @@ impl<'a> Patch<'a> {
             .filter(|t| !repeats_vertex(t))
             .collect();
         let loops = boundary_loops(&proper, n).map_err(|e| Error::chart(id, e))?;
+        Ok(Patch::of_proper(id, positions, triangles, proper, loops))
+    }
+
+    /// [`Patch::new`] of triangles [`classify`] found to be a disk (or a disk with holes), with the boundary
+    /// loops it returned: the same patch, without following the loops again.
+    pub(crate) fn classified(
+        id: usize,
+        positions: &'a [Vec3],
+        triangles: &'a [[u32; 3]],
+        loops: Vec<Vec<u32>>,
+    ) -> Result<Self> {
+        check_finite(id, positions)?;
+        check_indices(id, positions.len(), triangles)?;
+        debug_assert!(!triangles.iter().any(repeats_vertex));
+        let mut patch = Patch::of_proper(id, positions, triangles, triangles.to_vec(), loops);
+        patch.check_flattenable()?;
+        patch.flattenable = true;
+        Ok(patch)
+    }
+
+    /// The patch of `proper` (the triangles without a repeated vertex) and their boundary `loops`.
+    fn of_proper(
+        id: usize,
+        positions: &'a [Vec3],
+        triangles: &'a [[u32; 3]],
+        proper: Vec<[u32; 3]>,
+        loops: Vec<Vec<u32>>,
+    ) -> Self {
+        let n = positions.len();
         let mut used = vec![false; n];
         for t in &proper {
             for &v in t {
@@ -201,7 +252,7 @@ impl<'a> Patch<'a> {
             }
         }
         let area_3d = proper.iter().map(|t| tri_area_3d(positions, t)).sum();
-        Ok(Patch {
+        Patch {
             id,
             positions,
             triangles,
@@ -210,7 +261,7 @@ impl<'a> Patch<'a> {
             loops,
             area_3d,
             flattenable: false,
-        })
+        }
     }
 
     /// The chart's id, named by every error about it.

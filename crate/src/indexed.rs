@@ -28,16 +28,30 @@ use crate::metrics::{self, Metrics};
 use crate::unwrap::{self, UnwrapOptions, Unwrapped};
 use crate::{Error, Mesh, Result, UvLayout};
 
-/// What [`unwrap_arrays`] returns: the layout as indexed arrays, the whole unwrap (chart reports, warnings,
-/// the layout per face) and the layout's metrics ([`crate::metrics::evaluate`] on the input triangles).
+/// What [`unwrap_arrays`] returns: the layout as indexed arrays and the whole unwrap (chart reports, warnings,
+/// the layout per face), with the welded mesh it was made on for its scores ([`ArraysUnwrap::metrics`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArraysUnwrap {
     /// New UVs, indices and vertex map.
     pub arrays: IndexedLayout,
     /// The unwrap itself.
     pub unwrapped: Unwrapped,
-    /// Its scores.
-    pub metrics: Metrics,
+    /// The mesh of the arrays (positions joined and welded) that was unwrapped.
+    pub mesh: Mesh,
+}
+
+impl ArraysUnwrap {
+    /// The layout's scores ([`crate::metrics::evaluate`] on the input triangles): made when asked for, since
+    /// they take about a twentieth of a large mesh's unwrap.
+    pub fn metrics(&self) -> Metrics {
+        let layout = &self.unwrapped.layout;
+        metrics::evaluate(
+            &self.mesh.positions,
+            &self.mesh.faces,
+            &layout.uv,
+            &layout.faces,
+        )
+    }
 }
 
 /// A layout as indexed arrays: what [`split`] returns.
@@ -156,16 +170,10 @@ pub fn unwrap_arrays_with(
         ..opts.clone()
     };
     let unwrapped = unwrap::unwrap_mesh_with(&mesh, &opts, model, progress)?;
-    let metrics = metrics::evaluate(
-        &mesh.positions,
-        &mesh.faces,
-        &unwrapped.layout.uv,
-        &unwrapped.layout.faces,
-    );
     Ok(ArraysUnwrap {
         arrays: split(&mesh, &unwrapped.layout)?,
         unwrapped,
-        metrics,
+        mesh,
     })
 }
 
@@ -284,7 +292,7 @@ mod tests {
             nu * (nv + 1),
             "the seam column joined"
         );
-        assert_eq!(out.metrics.flipped_faces, 0);
+        assert_eq!(out.metrics().flipped_faces, 0);
         assert_eq!(out.arrays.indices.len(), indices.len());
     }
 
@@ -293,12 +301,13 @@ mod tests {
         let (p, t) = crate::classic::testmesh::cube();
         let positions: Vec<f32> = p.iter().flat_map(|v| v.to_array()).collect();
         let indices: Vec<u32> = t.iter().flatten().copied().collect();
+        let unwrap = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
+        assert_eq!(unwrap.metrics().flipped_faces, 0);
         let ArraysUnwrap {
             arrays: out,
             unwrapped: full,
-            metrics,
-        } = unwrap_arrays(&positions, &indices, &Default::default(), None).unwrap();
-        assert_eq!(metrics.flipped_faces, 0);
+            ..
+        } = unwrap;
         assert_eq!(out.indices.len(), indices.len());
         assert_eq!(out.uvs.len(), 2 * out.vertex_map.len());
         // a closed cube needs seams: more vertices than the input's 8, fewer than a vertex per corner

@@ -457,14 +457,7 @@ pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>
         };
     }
     let sign = majority(uv, tris);
-    let (mut flipped, mut degenerate) = (0, 0);
-    for t in tris {
-        match orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) {
-            0 => degenerate += 1,
-            x if x == -sign => flipped += 1,
-            _ => {}
-        }
-    }
+    let (flipped, degenerate) = orientation_counts(uv, tris, sign);
     let positive_loops = loops
         .iter()
         .filter(|lp| {
@@ -487,6 +480,29 @@ pub(crate) fn check_with_loops(uv: &[Vec2], tris: &[[u32; 3]], loops: &[Vec<u32>
         crossings: count_crossings(uv, loops),
         extra_positive_loops: positive_loops.saturating_sub(1),
     }
+}
+
+/// The flipped triangles (against the majority orientation `sign`) and those of zero UV area, exactly.
+fn orientation_counts(uv: &[Vec2], tris: &[[u32; 3]], sign: i64) -> (usize, usize) {
+    let (mut flipped, mut degenerate) = (0, 0);
+    for t in tris {
+        match orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) {
+            0 => degenerate += 1,
+            x if x == -sign => flipped += 1,
+            _ => {}
+        }
+    }
+    (flipped, degenerate)
+}
+
+/// [`Validity::flipped`] as [`check`] finds it for a patch of these triangles (indices in range; one with a
+/// repeated vertex is not flipped), without the boundary loops or the rest of the check.
+pub(crate) fn flipped_count(uv: &[Vec2], tris: &[[u32; 3]]) -> usize {
+    let proper = || tris.iter().filter(|t| !crate::mesh::repeats_vertex(t));
+    if proper().flatten().any(|&v| !uv[v as usize].is_finite()) {
+        return 0;
+    }
+    orientation_counts(uv, tris, majority(uv, tris)).0
 }
 
 /// The triangles of zero UV area (exactly, as [`Validity::degenerate`] counts them), without the rest of

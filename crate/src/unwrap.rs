@@ -464,6 +464,11 @@ fn to_stored_grid(uv: &mut [Vec2]) {
 /// left to [`detach_flipped`].
 fn recheck_after_packing(charts: &[Chart], uvs: &mut [Vec<Vec2>]) {
     for (chart, uv) in charts.iter().zip(uvs.iter_mut()) {
+        let (n, tris) = (chart.positions.len(), &chart.triangles);
+        let in_range = uv.len() == n && tris.iter().flatten().all(|&v| (v as usize) < n);
+        if in_range && post::flipped_count(uv, tris) == 0 {
+            continue; // what the first check below finds for most charts, without their surface
+        }
         let Ok(patch) = chart.surface() else {
             continue;
         };

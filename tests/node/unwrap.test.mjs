@@ -451,6 +451,11 @@ test("unwrapArrays(): positions and indices in, new UVs, indices and a vertex ma
   // plain arrays give the same layout
   const again = u.unwrapArrays({ positions: Array.from(positions), indices: Array.from(indices) }, { method: "lscm+rectify" });
   assert.deepEqual(Array.from(again.uvs), Array.from(out.uvs));
+  // without the scores: the same layout, no metrics
+  const unscored = u.unwrapArrays({ positions, indices }, { method: "lscm+rectify", metrics: false });
+  assert.deepEqual(Array.from(unscored.uvs), Array.from(out.uvs));
+  assert.equal(unscored.metrics, undefined);
+  assert.ok(!("metrics" in unscored));
   // bad arrays are named
   assert.throws(() => u.unwrapArrays({ positions, indices: new Uint32Array([0, 1, 99]) }), /index 99 is past the 8 vertices/);
   assert.throws(() => u.unwrapArrays({ positions: positions.subarray(0, 7), indices }), /positions/);

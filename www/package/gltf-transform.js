@@ -90,7 +90,7 @@ async function unwrapGroup(document, prims, options) {
     v += p.position.getCount();
     t += p.indices.length;
   }
-  const out = await unwrapArrays({ positions, indices }, engine);
+  const out = await unwrapArrays({ positions, indices }, { ...engine, metrics: false }); // a transform returns no scores
   const buffer = document.getRoot().listBuffers()[0] ?? document.createBuffer();
   for (const p of parts) {
     // this primitive's new vertices, numbered in order of first use by its triangles

@@ -14,6 +14,8 @@ export interface UnwrapOptions {
   max_charts?: number;
   /** An unwrapper made with model weights (`new Unwrapper(await loadWeights())`) for the learned methods. */
   unwrapper?: Unwrapper;
+  /** `unwrapArrays`: score the layout (the result's `metrics`, about a twentieth of a large mesh's time). Default true. */
+  metrics?: boolean;
   [key: string]: unknown;
 }
 
@@ -25,7 +27,8 @@ export interface ArraysResult {
   /** New vertex -> input vertex. */
   vertexMap: Uint32Array;
   charts: Array<{ id: number; faces: number; method: string; fallback: string | null }>;
-  metrics: Record<string, number>;
+  /** The layout's scores; left out with `options.metrics: false`. */
+  metrics?: Record<string, number>;
   warnings: string[];
   method: string;
 }

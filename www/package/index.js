@@ -57,7 +57,7 @@ export async function unwrapperFor(options = {}) {
  * counter-clockwise triangle). Returns `{ uvs, indices, vertexMap, charts, metrics, warnings, method }`:
  * `uvs` 2 per new vertex (v up), `vertexMap` new vertex -> input vertex (carry the other attributes with it).
  * `options` are the engine's unwrap options (`method`, `pack`, `seams`, ...), plus `unwrapper` to use one
- * made with weights.
+ * made with weights and `metrics: false` to leave the scores out (they take about a twentieth of the time).
  */
 export async function unwrapArrays(mesh, options = {}, onProgress) {
   const { unwrapper, ...engine } = options;

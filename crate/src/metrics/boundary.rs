@@ -63,18 +63,25 @@ fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
 
 /// Walk the boundary edges into closed loops and open paths, each edge used once.
 fn walk(edges: &[(u32, u32)], uv: &dyn Fn(u32) -> DVec2) -> Vec<Path> {
-    let mut at: HashMap<u32, Vec<usize>> =
-        HashMap::with_capacity_and_hasher(edges.len() * 2, Default::default());
-    for (i, &(a, b)) in edges.iter().enumerate() {
-        at.entry(a).or_default().push(i);
-        at.entry(b).or_default().push(i);
-    }
+    // per vertex, the edges at it in edge order
+    let keys = edges
+        .iter()
+        .map(|&(a, b)| a.max(b) as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let ends = edges
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &(a, b))| [(a as usize, i as u32), (b as usize, i as u32)]);
+    let (start, of) = crate::sort::buckets(keys, ends);
+    let at = |v: u32| &of[start[v as usize] as usize..start[v as usize + 1] as usize];
     let mut used = vec![false; edges.len()];
     // Choose the next edge at `cur`, arriving from `prev`; `forward` = walking in face winding direction.
     let pick = |used: &[bool], prev: u32, cur: u32, forward: bool| -> Option<usize> {
         let dir_in = uv(cur) - uv(prev);
         let mut best: Option<(bool, f64, usize)> = None;
-        for &e in at.get(&cur).map(Vec::as_slice).unwrap_or(&[]) {
+        for &e in at(cur) {
+            let e = e as usize;
             if used[e] {
                 continue;
             }

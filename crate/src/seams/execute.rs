@@ -343,12 +343,13 @@ impl<'a> Exec<'a> {
         (positions, tris, welded)
     }
 
-    fn check(&self, faces: &[u32]) -> Flat {
+    /// How the chart (local faces) flattens ([`flat_of`]; `rect`: its bounding rectangle measured too).
+    fn check(&self, faces: &[u32], rect: bool) -> Flat {
         if faces.len() > MAX_CHECKED_FACES {
             return Flat::BAD;
         }
         let (p, t, _) = self.patch(faces);
-        flat_of(&p, &t, false)
+        flat_of(&p, &t, false, rect)
     }
 
     fn passes(&self, f: &Flat) -> bool {
@@ -363,12 +364,12 @@ impl<'a> Exec<'a> {
     /// Check a chart (local faces); where it fails, open its holes, else leave it to the heuristic (see the
     /// module docs). Charts that pass go to `out`, charts left to the heuristic to `heuristic`.
     fn settle(&mut self, faces: Vec<u32>, out: &mut Vec<Vec<u32>>, heuristic: &mut Vec<Vec<u32>>) {
-        if faces.len() <= 1 || self.passes(&self.check(&faces)) {
+        if faces.len() <= 1 || self.passes(&self.check(&faces, false)) {
             out.push(faces);
             return;
         }
         // holes: open each with its cheapest cut to the outer loop
-        if self.bridge(&faces) && self.passes(&self.check(&faces)) {
+        if self.bridge(&faces) && self.passes(&self.check(&faces, false)) {
             out.push(faces);
             return;
         }
@@ -376,7 +377,7 @@ impl<'a> Exec<'a> {
         // opens it into one disk, kept when that disk flattens validly within the bound and is not a long
         // strip (a torus becomes one rectangle), else cut across into pieces that all pass
         if let Some(mut opened) = self.open_to_disk(&faces) {
-            if opened.ratio <= MAX_OPENED_ASPECT && self.passes(&self.check(&faces)) {
+            if opened.ratio <= MAX_OPENED_ASPECT && self.passes(&self.check(&faces, false)) {
                 out.push(faces);
                 return;
             }
@@ -386,7 +387,7 @@ impl<'a> Exec<'a> {
                 let (long, at) = (&opened.long, &mut opened.cut);
                 if let Some(parts) = self.split_strip(&faces, long, pieces as usize, at) {
                     let fits = |q: &Vec<u32>| {
-                        let f = self.check(q);
+                        let f = self.check(q, true);
                         self.passes(&f) && f.aspect <= MAX_OPENED_ASPECT
                     };
                     if parts.iter().all(fits) {

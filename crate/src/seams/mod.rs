@@ -542,7 +542,7 @@ struct Flat {
 
 fn flatten_stats(mesh: &Mesh, faces: &[u32]) -> Flat {
     let (positions, tris) = submesh(mesh, faces);
-    flat_of(&positions, &tris, false)
+    flat_of(&positions, &tris, false, true)
 }
 
 impl Flat {
@@ -556,18 +556,23 @@ impl Flat {
 }
 
 /// How a chart (its own vertices and triangles) flattens with LSCM: [`Flat::BAD`] unless it is a disk (or,
-/// with `holes`, a disk with holes) whose flattening is valid.
-fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool) -> Flat {
+/// with `holes`, a disk with holes) whose flattening is valid. Without `rect` the bounding rectangle is not
+/// measured (`rect` and `aspect` are infinite), for checks that look at validity and distortion alone.
+fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool, rect: bool) -> Flat {
     let bad = Flat::BAD;
-    match classify(tris, positions.len()).0 {
+    let (topology, loops, _) = classify(tris, positions.len());
+    match topology {
         Topology::Disk => {}
         Topology::DiskWithHoles { .. } if holes => {}
         _ => return bad,
     }
-    let Ok(chart) = Patch::new(0, positions, tris) else {
+    let Ok(chart) = Patch::classified(0, positions, tris, loops) else {
         return bad;
     };
-    let Ok(mut uv) = crate::classic::lscm(&chart) else {
+    // a flat chart's LSCM is its projection onto its plane, up to a similarity, which none of what follows
+    // sees: the projection saves the solve
+    let projected = planar_projection(positions, tris);
+    let Some(mut uv) = projected.or_else(|| crate::classic::lscm(&chart).ok()) else {
         return bad;
     };
     match crate::post::check(&chart, &uv) {
@@ -578,10 +583,18 @@ fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool) -> Flat {
                 && v.extra_positive_loops == 0 => {}
         _ => return bad,
     }
-    crate::classic::scale_to_area(&mut uv, positions, tris);
+    crate::classic::scale_to_known_area(&mut uv, positions, tris, chart.area_3d());
     let [conf, iso] = crate::metrics::mean_distortion(positions, tris, &uv, tris);
     if !(conf.is_finite() && iso.is_finite()) {
         return bad;
+    }
+    if !rect {
+        return Flat {
+            valid: true,
+            conf,
+            iso,
+            ..bad
+        };
     }
     let angle = crate::classic::min_area_rect_angle(&uv);
     let (sn, cs) = angle.sin_cos();
@@ -603,6 +616,36 @@ fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool) -> Flat {
         rect: e.x * e.y,
         aspect: e.max_element() / e.min_element().max(1e-300),
     }
+}
+
+/// Triangles whose unit normals are this close to the first one's (dot product) lie in its plane.
+const PLANAR_COS: f64 = 1.0 - 1e-9;
+
+/// The vertices projected onto the plane of `tris` (counter-clockwise triangles stay counter-clockwise) when
+/// every triangle's normal is that of the first within [`PLANAR_COS`]; `None` for a bent or degenerate one.
+fn planar_projection(positions: &[glam::Vec3], tris: &[[u32; 3]]) -> Option<Vec<glam::Vec2>> {
+    let p = |v: u32| positions[v as usize].as_dvec3();
+    let normal = |t: &[u32; 3]| (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).try_normalize();
+    let first = tris.first()?;
+    let n = normal(first)?;
+    if !tris
+        .iter()
+        .all(|t| normal(t).is_some_and(|m| m.dot(n) >= PLANAR_COS))
+    {
+        return None;
+    }
+    let o = p(first[0]);
+    let u = (p(first[1]) - o).try_normalize()?;
+    let v = n.cross(u);
+    Some(
+        positions
+            .iter()
+            .map(|q| {
+                let d = q.as_dvec3() - o;
+                glam::DVec2::new(d.dot(u), d.dot(v)).as_vec2()
+            })
+            .collect(),
+    )
 }
 
 /// Push `faces` to `out` if it is a disk (or a disk with holes), else split it in two across its longest axis

@@ -53,7 +53,7 @@
 #![warn(missing_docs)]
 
 use js_sys::{Array, Float32Array, Function, Object, Reflect, Uint32Array};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
@@ -212,6 +212,20 @@ impl Unwrapper {
     }
 }
 
+/// Options `unwrapArrays` reads besides [`UnwrapOptions`] (from the same JS object).
+#[derive(Debug, Deserialize)]
+#[serde(default)]
+struct ArraysOptions {
+    /// Score the layout (`metrics` in the result). Default true.
+    metrics: bool,
+}
+
+impl Default for ArraysOptions {
+    fn default() -> Self {
+        ArraysOptions { metrics: true }
+    }
+}
+
 #[wasm_bindgen]
 impl Unwrapper {
     /// Unwrap a mesh given as arrays, as xatlas offers it: `mesh` is `{ positions, indices }`
@@ -221,7 +235,8 @@ impl Unwrapper {
     /// `export`.
     ///
     /// Returns `{ uvs: Float32Array (2 per new vertex, v up), indices: Uint32Array (3 per triangle, in the
-    /// input's order), vertexMap: Uint32Array (new vertex -> input vertex), charts, metrics, warnings, method }`.
+    /// input's order), vertexMap: Uint32Array (new vertex -> input vertex), charts, metrics, warnings, method }`
+    /// (`options.metrics: false`: without `metrics`, which take about a twentieth of a large mesh's time).
     /// Throws naming `positions` or `indices` for arrays of the wrong length, an index past the vertices or a
     /// non-finite coordinate.
     #[wasm_bindgen(js_name = unwrapArrays)]
@@ -233,6 +248,7 @@ impl Unwrapper {
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
         let opts = self.unwrap_options(options)?;
+        let shell: ArraysOptions = from_js_or_default(options, "options")?;
         if opts.method == Method::GT {
             return Err(error_value(
                 "method gt is a file's own layout; arrays have none: pick a method that unwraps",
@@ -279,11 +295,13 @@ impl Unwrapper {
                 )
             },
         );
+        let done = rethrow(result, thrown)?;
+        let m = shell.metrics.then(|| done.metrics());
         let dreamuv::indexed::ArraysUnwrap {
             arrays,
             unwrapped: out,
-            metrics: m,
-        } = rethrow(result, thrown)?;
+            ..
+        } = done;
         let result = Object::new();
         set(
             &result,
@@ -301,7 +319,9 @@ impl Unwrapper {
             &Uint32Array::from(arrays.vertex_map.as_slice()).into(),
         )?;
         set(&result, "charts", &to_js(&out.charts)?)?;
-        set(&result, "metrics", &to_js(&m)?)?;
+        if let Some(m) = m {
+            set(&result, "metrics", &to_js(&m)?)?;
+        }
         set(&result, "warnings", &to_js(&out.warnings)?)?;
         set(&result, "method", &JsValue::from_str(&opts.method.name()))?;
         Ok(result.into())
