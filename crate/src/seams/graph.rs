@@ -564,7 +564,7 @@ impl Directions {
                 return;
             }
             let (axis, mid) = (depth % 3, t.len() / 2);
-            t.select_nth_unstable_by(mid, |&a, &b| {
+            crate::sort::sort_by(t, |&a, &b| {
                 dirs[a as usize][axis].total_cmp(&dirs[b as usize][axis])
             });
             let (left, right) = t.split_at_mut(mid);
@@ -590,7 +590,7 @@ impl Directions {
         let mut near = Vec::new();
         self.collect(&self.tree, 0, away, skip, reach, &mut near);
         out.extend(near);
-        out.sort_unstable();
+        crate::sort::sort(&mut out);
         out
     }
 

@@ -571,8 +571,12 @@ fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool, rect: bool)
     };
     // a flat chart's LSCM is its projection onto its plane, up to a similarity, which none of what follows
     // sees: the projection saves the solve
-    let projected = planar_projection(positions, tris);
-    let Some(mut uv) = projected.or_else(|| crate::classic::lscm(&chart).ok()) else {
+    let uv = if is_flat(positions, tris) {
+        Ok(crate::classic::planar_projection(positions, tris))
+    } else {
+        crate::classic::lscm(&chart)
+    };
+    let Ok(mut uv) = uv else {
         return bad;
     };
     match crate::post::check(&chart, &uv) {
@@ -621,31 +625,16 @@ fn flat_of(positions: &[glam::Vec3], tris: &[[u32; 3]], holes: bool, rect: bool)
 /// Triangles whose unit normals are this close to the first one's (dot product) lie in its plane.
 const PLANAR_COS: f64 = 1.0 - 1e-9;
 
-/// The vertices projected onto the plane of `tris` (counter-clockwise triangles stay counter-clockwise) when
-/// every triangle's normal is that of the first within [`PLANAR_COS`]; `None` for a bent or degenerate one.
-fn planar_projection(positions: &[glam::Vec3], tris: &[[u32; 3]]) -> Option<Vec<glam::Vec2>> {
+/// Every triangle's normal is that of the first within [`PLANAR_COS`] (none degenerate): the chart is flat,
+/// and its projection onto its plane ([`crate::classic::planar_projection`]) is an isometry.
+fn is_flat(positions: &[glam::Vec3], tris: &[[u32; 3]]) -> bool {
     let p = |v: u32| positions[v as usize].as_dvec3();
     let normal = |t: &[u32; 3]| (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).try_normalize();
-    let first = tris.first()?;
-    let n = normal(first)?;
-    if !tris
-        .iter()
+    let Some(n) = tris.first().and_then(normal) else {
+        return false;
+    };
+    tris.iter()
         .all(|t| normal(t).is_some_and(|m| m.dot(n) >= PLANAR_COS))
-    {
-        return None;
-    }
-    let o = p(first[0]);
-    let u = (p(first[1]) - o).try_normalize()?;
-    let v = n.cross(u);
-    Some(
-        positions
-            .iter()
-            .map(|q| {
-                let d = q.as_dvec3() - o;
-                glam::DVec2::new(d.dot(u), d.dot(v)).as_vec2()
-            })
-            .collect(),
-    )
 }
 
 /// Push `faces` to `out` if it is a disk (or a disk with holes), else split it in two across its longest axis

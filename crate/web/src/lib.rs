@@ -53,7 +53,7 @@
 #![warn(missing_docs)]
 
 use js_sys::{Array, Float32Array, Function, Object, Reflect, Uint32Array};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
@@ -212,20 +212,6 @@ impl Unwrapper {
     }
 }
 
-/// Options `unwrapArrays` reads besides [`UnwrapOptions`] (from the same JS object).
-#[derive(Debug, Deserialize)]
-#[serde(default)]
-struct ArraysOptions {
-    /// Score the layout (`metrics` in the result). Default true.
-    metrics: bool,
-}
-
-impl Default for ArraysOptions {
-    fn default() -> Self {
-        ArraysOptions { metrics: true }
-    }
-}
-
 #[wasm_bindgen]
 impl Unwrapper {
     /// Unwrap a mesh given as arrays, as xatlas offers it: `mesh` is `{ positions, indices }`
@@ -248,7 +234,10 @@ impl Unwrapper {
     ) -> JsResult<JsValue> {
         let progress = Progress(on_progress.as_ref());
         let opts = self.unwrap_options(options)?;
-        let shell: ArraysOptions = from_js_or_default(options, "options")?;
+        // `options.metrics`: score the layout (default true)
+        let scored = !options.is_object()
+            || Reflect::get(options, &JsValue::from_str("metrics"))
+                .map_or(true, |m| m.as_bool() != Some(false));
         if opts.method == Method::GT {
             return Err(error_value(
                 "method gt is a file's own layout; arrays have none: pick a method that unwraps",
@@ -296,7 +285,7 @@ impl Unwrapper {
             },
         );
         let done = rethrow(result, thrown)?;
-        let m = shell.metrics.then(|| done.metrics());
+        let m = scored.then(|| done.metrics());
         let dreamuv::indexed::ArraysUnwrap {
             arrays,
             unwrapped: out,
