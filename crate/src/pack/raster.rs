@@ -284,6 +284,10 @@ impl Footprint {
 /// cells start `pad` cells in).
 fn dilate(cells: &Rows, pad: i32) -> Rows {
     let ch = cells.len() as i32;
+    if let Some(w) = cells.whole_width() {
+        // a whole box grows into the whole larger box
+        return Rows::whole(w + 2 * pad, ch + 2 * pad);
+    }
     let mut out = Rows::default();
     let mut buf = Row::new();
     for y in 0..ch + 2 * pad {
@@ -332,6 +336,20 @@ impl Rows {
         self.spans.iter().map(|s| s.1 as i64).sum()
     }
 
+    /// The rows of a whole `w × h` box: one span `(0, w)` each.
+    fn whole(w: i32, h: i32) -> Rows {
+        Rows {
+            spans: vec![(0, w); h.max(0) as usize],
+            at: (0..=h.max(0) as u32).collect(),
+        }
+    }
+
+    /// `Some(w)` when these rows are a whole box `w` cells wide (every row the one span `(0, w)`, `w > 0`).
+    fn whole_width(&self) -> Option<i32> {
+        let w = self.spans.first()?.1;
+        (w > 0 && self.spans.len() == self.len() && self.spans.iter().all(|&s| s == (0, w))).then_some(w)
+    }
+
     fn push_row(&mut self, row: impl IntoIterator<Item = (i32, i32)>) {
         self.spans.extend(row);
         self.at.push(self.spans.len() as u32);
@@ -342,6 +360,14 @@ impl Rows {
     /// `(h - 1 - j, i)` for one turn, `(w - 1 - i, h - 1 - j)` for two, `(j, w - 1 - i)` for three.
     fn turned(&self, w: i32, k: u8) -> Rows {
         let h = self.len() as i32;
+        if k & 3 != 0 && self.whole_width() == Some(w) {
+            // a whole box (islands that fill theirs: most of them) turns into the whole turned box
+            return if k & 1 == 1 {
+                Rows::whole(h, w)
+            } else {
+                Rows::whole(w, h)
+            };
+        }
         let mut out = Rows::default();
         match k & 3 {
             0 => return self.clone(),
@@ -1012,12 +1038,44 @@ mod tests {
     }
 
     #[test]
+    fn padded_cells_are_the_bitmap_grown_by_a_square_around_every_cell() {
+        let mut rng = crate::learned::Rng::new(3);
+        let mut next = move || rng.next_u64();
+        for case in 0..60 {
+            let (w, h, pad) = (
+                1 + (next() % 8) as usize,
+                1 + (next() % 6) as usize,
+                (next() % 3) as usize,
+            );
+            let density = next() % 5; // 4: a whole box
+            let bits: Vec<Vec<bool>> = (0..h)
+                .map(|_| (0..w).map(|_| next() % 4 < density).collect())
+                .collect();
+            let mut want = vec![vec![false; w + 2 * pad]; h + 2 * pad];
+            for (j, row) in bits.iter().enumerate() {
+                for (i, _) in row.iter().enumerate().filter(|(_, &b)| b) {
+                    for y in j..=j + 2 * pad {
+                        for x in i..=i + 2 * pad {
+                            want[y][x] = true;
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                dilate(&rows_of(&bits), pad as i32),
+                rows_of(&want),
+                "case {case}, pad {pad}: {bits:?}"
+            );
+        }
+    }
+
+    #[test]
     fn turned_cells_are_the_bitmap_turned_as_points_turn() {
         let mut rng = crate::learned::Rng::new(1);
         let mut next = move || rng.next_u64();
         for case in 0..40 {
             let (w, h) = (1 + (next() % 9) as usize, 1 + (next() % 7) as usize);
-            let density = next() % 4;
+            let density = next() % 5; // 4: every cell (a whole box)
             let bits: Vec<Vec<bool>> = (0..h)
                 .map(|_| (0..w).map(|_| next() % 4 < density).collect())
                 .collect();
