@@ -228,7 +228,6 @@ fn skyline(
 ) -> Option<(Vec<Vec2>, Vec<bool>, f32)> {
     // the skyline: segments (x start, height), sorted by x, covering [0, strip_w + gap)
     let mut sky: Vec<(f32, f32)> = vec![(0.0, 0.0)];
-    let mut next: Vec<(f32, f32)> = Vec::new();
     let right = strip_w + 2.0 * gap;
     let mut offsets = vec![Vec2::ZERO; sizes.len()];
     let mut turned = vec![false; sizes.len()];
@@ -289,26 +288,26 @@ fn skyline(
         if bound.is_some_and(|b| width.max(height) >= b) {
             return None;
         }
-        // raise the skyline over [x, x + w) to `top`
+        // raise the skyline over [x, x + w) to `top`: the segments starting in it give way to one at `top`,
+        // and the one reaching past its end goes on from there
         let end = x + w;
-        next.clear();
-        let mut right_height = None;
-        for (k, &(sx, sy)) in sky.iter().enumerate() {
-            let sx_end = sky.get(k + 1).map_or(f32::INFINITY, |n| n.0);
-            if sx < x {
-                next.push((sx, sy)); // (the part of it left of x)
-            }
-            if sx < end && sx_end > end {
-                right_height = Some(sy);
+        let (a, b) = (
+            sky.partition_point(|s| s.0 < x),
+            sky.partition_point(|s| s.0 < end),
+        );
+        let right = (b > 0 && sky.get(b).is_none_or(|s| s.0 > end)).then(|| (end, sky[b - 1].1));
+        let added = 1 + right.is_some() as usize;
+        sky.splice(a..b, std::iter::once((x, top)).chain(right));
+        // merge equal neighbours (the first stays): only next to the new segments can there be any
+        let (mut k, mut last) = (a.max(1), a + added);
+        while k <= last && k < sky.len() {
+            if sky[k].1 == sky[k - 1].1 {
+                sky.remove(k);
+                last -= 1;
+            } else {
+                k += 1;
             }
         }
-        next.push((x, top));
-        if let Some(h) = right_height {
-            next.push((end, h));
-        }
-        next.extend(sky.iter().copied().filter(|s| s.0 >= end));
-        next.dedup_by(|b, a| a.1 == b.1); // merge equal neighbours
-        std::mem::swap(&mut sky, &mut next);
     }
     Some((offsets, turned, width.max(height)))
 }

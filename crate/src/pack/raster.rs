@@ -347,7 +347,8 @@ impl Rows {
     /// `Some(w)` when these rows are a whole box `w` cells wide (every row the one span `(0, w)`, `w > 0`).
     fn whole_width(&self) -> Option<i32> {
         let w = self.spans.first()?.1;
-        (w > 0 && self.spans.len() == self.len() && self.spans.iter().all(|&s| s == (0, w))).then_some(w)
+        (w > 0 && self.spans.len() == self.len() && self.spans.iter().all(|&s| s == (0, w)))
+            .then_some(w)
     }
 
     fn push_row(&mut self, row: impl IntoIterator<Item = (i32, i32)>) {
