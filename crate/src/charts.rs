@@ -347,20 +347,29 @@ impl<'a> Patch<'a> {
             return Err(self.err("no triangles"));
         }
         self.require_boundary()?;
-        // Edge-connectivity over triangles: triangles sharing an undirected edge are joined.
+        // Edge-connectivity over triangles: triangles sharing an undirected edge are joined. Each edge use is
+        // bucketed by its lower vertex; in a bucket, the uses of one upper vertex meet at its mark.
         let good = &self.proper;
-        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(good.len() * 3);
-        for (f, t) in good.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                edges.push((a.min(b), a.max(b), f as u32));
-            }
-        }
-        crate::sort::sort(&mut edges);
+        let n = self.positions.len();
+        let corner = |c: u32| (good[(c / 3) as usize], (c % 3) as usize);
+        let ends = |c: u32| {
+            let (t, k) = corner(c);
+            (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))
+        };
+        let (start, uses) = crate::sort::buckets(
+            n,
+            (0..3 * good.len() as u32).map(|c| (ends(c).0 as usize, c)),
+        );
         let mut uf = UnionFind::new(good.len());
-        for w in edges.windows(2) {
-            if (w[0].0, w[0].1) == (w[1].0, w[1].1) {
-                uf.union(w[0].2, w[1].2);
+        let mut mark = vec![(u32::MAX, 0u32); n]; // per upper vertex: (lower vertex, a face with the edge)
+        for lo in 0..n as u32 {
+            for &c in &uses[start[lo as usize] as usize..start[lo as usize + 1] as usize] {
+                let (hi, f) = (ends(c).1 as usize, c / 3);
+                if mark[hi].0 == lo {
+                    uf.union(mark[hi].1, f);
+                } else {
+                    mark[hi] = (lo, f);
+                }
             }
         }
         let components = (0..good.len() as u32).filter(|&f| uf.find(f) == f).count();
@@ -742,6 +751,10 @@ mod tests {
             Vec3::new(0.0, 1.0, 1.0),
         ];
         let r = reason(Patch::new(7, &two, &[[0, 1, 2], [3, 4, 5]]));
+        assert_eq!(r, "2 edge-connected pieces (expected one)");
+        // a closed tetrahedron and a triangle at one of its corners: one boundary loop, two pieces
+        let tetra_and_one = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3], [0, 4, 5]];
+        let r = reason(Patch::new(7, &two, &tetra_and_one));
         assert_eq!(r, "2 edge-connected pieces (expected one)");
         let line = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
         assert_eq!(reason(Patch::new(7, &line, &[[0, 1, 2]])), "zero 3D area");

@@ -373,15 +373,25 @@ impl EdgeGraph {
             .collect();
         let prim = |l: u32| mesh.face_primitive(self.faces[l as usize] as usize);
 
+        // each edge's unit direction, once; from one end `v`, the direction to its other end
+        let unit: Vec<DVec3> = self
+            .edges
+            .iter()
+            .map(|&[x, y]| (pos(y) - pos(x)).normalize_or_zero())
+            .collect();
+        let toward = |o: u32, v: u32| -> DVec3 {
+            let u = unit[o as usize];
+            if self.edges[o as usize][0] == v || u == DVec3::ZERO {
+                u
+            } else {
+                -u
+            }
+        };
         // vertices where many edges meet: their edges' directions in a tree (see `chain` below)
         let fans: HashMap<u32, Directions> = (0..top as u32)
             .filter(|&v| edges_at(v).len() > Directions::MIN_EDGES)
             .map(|v| {
-                let dirs = edges_at(v).iter().map(|&o| {
-                    let [x, y] = self.edges[o as usize];
-                    let w = if x == v { y } else { x };
-                    (pos(w) - pos(v)).normalize_or_zero()
-                });
+                let dirs = edges_at(v).iter().map(|&o| toward(o, v));
                 (v, Directions::new(dirs.collect()))
             })
             .collect();
@@ -445,9 +455,7 @@ impl EdgeGraph {
                     if o as usize == e {
                         return;
                     }
-                    let [x, y] = self.edges[o as usize];
-                    let w = if x == v { y } else { x };
-                    let dd = (pos(w) - pos(v)).normalize_or_zero();
+                    let dd = toward(o, v);
                     let straight = dd.dot(away);
                     if straight > best.0 {
                         best = (straight, dihedral[o as usize].abs());
