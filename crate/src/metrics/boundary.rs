@@ -16,7 +16,6 @@
 //! whose length is the loop's perimeter; otherwise a chain runs from one corner to the next, both included.
 
 use glam::DVec2;
-use rustc_hash::FxHashMap as HashMap;
 
 /// Corner threshold: turning angle above 45 degrees.
 const CORNER: f64 = std::f64::consts::FRAC_PI_4;
@@ -36,27 +35,39 @@ struct Path {
     closed: bool,
 }
 
-/// Boundary edges (used by exactly one face, self-edges skipped) in face winding order.
+/// Boundary edges (used by exactly one face, self-edges skipped) in face winding order, sorted.
 fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
-    // key (min, max) -> (uses, first directed occurrence)
-    let mut uses: HashMap<(u32, u32), (u32, (u32, u32))> =
-        HashMap::with_capacity_and_hasher(faces.len() * 3, Default::default());
-    for f in faces {
-        for k in 0..3 {
-            let (a, b) = (f[k], f[(k + 1) % 3]);
-            if a == b {
-                continue;
+    let n = faces.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+    let ends = |c: u32| {
+        let (t, k) = (faces[c as usize / 3], c as usize % 3);
+        (t[k], t[(k + 1) % 3])
+    };
+    // the edge uses bucketed by their lower vertex; in a bucket, each upper vertex's mark counts its uses
+    let uses = (0..3 * faces.len() as u32).filter_map(|c| {
+        let (a, b) = ends(c);
+        (a != b).then_some((a.min(b) as usize, c))
+    });
+    let (start, uses) = crate::sort::buckets(n, uses);
+    let mut mark = vec![(u32::MAX, 0u32, 0u32); n]; // per upper vertex: (lower vertex, uses, first use)
+    let mut edges = Vec::new();
+    for lo in 0..n {
+        let bucket = &uses[start[lo] as usize..start[lo + 1] as usize];
+        for &c in bucket {
+            let (a, b) = ends(c);
+            let m = &mut mark[a.max(b) as usize];
+            if m.0 == lo as u32 {
+                m.1 += 1;
+            } else {
+                *m = (lo as u32, 1, c);
             }
-            uses.entry((a.min(b), a.max(b)))
-                .and_modify(|e| e.0 += 1)
-                .or_insert((1, (a, b)));
+        }
+        for &c in bucket {
+            let (a, b) = ends(c);
+            if mark[a.max(b) as usize] == (lo as u32, 1, c) {
+                edges.push((a, b));
+            }
         }
     }
-    let mut edges: Vec<(u32, u32)> = uses
-        .into_values()
-        .filter(|(n, _)| *n == 1)
-        .map(|(_, e)| e)
-        .collect();
     crate::sort::sort(&mut edges);
     edges
 }
