@@ -195,6 +195,8 @@ struct Exec<'a> {
     cut: Vec<bool>,
     /// Per edge: must stay cut.
     hard: Vec<bool>,
+    /// Per graph face: its position in the face list [`Exec::patch`] is given (`u32::MAX` between calls).
+    local: std::cell::RefCell<Vec<u32>>,
 }
 
 /// What [`Exec::open_to_disk`] cut: its longest loop (welded vertices in order) and how many times as long
@@ -225,6 +227,7 @@ impl<'a> Exec<'a> {
             opts,
             cut: hard.clone(),
             hard,
+            local: std::cell::RefCell::new(vec![u32::MAX; g.faces.len()]),
         }
     }
 
@@ -298,7 +301,10 @@ impl<'a> Exec<'a> {
     /// A chart (local faces) as its own mesh, split along the cuts inside it: positions, triangles, and per
     /// chart vertex its welded vertex.
     fn patch(&self, faces: &[u32]) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>) {
-        let index: HashMap<u32, usize> = faces.iter().enumerate().map(|(i, &f)| (f, i)).collect();
+        let mut index = self.local.borrow_mut();
+        for (i, &f) in faces.iter().enumerate() {
+            index[f as usize] = i as u32;
+        }
         let mut uf = UnionFind::new(faces.len() * 3);
         let corner = |i: usize, v: u32| -> u32 {
             let t = self.mesh.faces[self.g.faces[faces[i] as usize] as usize];
@@ -311,8 +317,8 @@ impl<'a> Exec<'a> {
                 }
                 let [a, b] = self.g.edge_faces[e as usize];
                 let o = if a == f { b } else { a };
-                let Some(&j) = index.get(&o) else { continue };
-                if j < i {
+                let j = index[o as usize] as usize;
+                if j == u32::MAX as usize || j < i {
                     continue;
                 }
                 for v in self.g.edges[e as usize] {
@@ -320,19 +326,25 @@ impl<'a> Exec<'a> {
                 }
             }
         }
-        let mut id: HashMap<u32, u32> = HashMap::default();
+        for &f in faces {
+            index[f as usize] = u32::MAX;
+        }
+        drop(index);
+        // per corner class (its root), the welded vertex
+        let mut id = vec![u32::MAX; faces.len() * 3];
         let mut welded = Vec::new();
         let mut tris = Vec::with_capacity(faces.len());
         for (i, &f) in faces.iter().enumerate() {
             let t = self.mesh.faces[self.g.faces[f as usize] as usize];
             let mut out = [0u32; 3];
             for k in 0..3 {
-                let r = uf.find((i * 3 + k) as u32);
+                let r = uf.find((i * 3 + k) as u32) as usize;
                 // a face repeating a vertex has one corner per position: keep them apart by corner
-                out[k] = *id.entry(r).or_insert_with(|| {
+                if id[r] == u32::MAX {
                     welded.push(t[k]);
-                    (welded.len() - 1) as u32
-                });
+                    id[r] = (welded.len() - 1) as u32;
+                }
+                out[k] = id[r];
             }
             tris.push(out);
         }
