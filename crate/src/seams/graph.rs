@@ -102,8 +102,8 @@ impl EdgeGraph {
         let mut ids: HashMap<(u32, u32), u32> =
             HashMap::with_capacity_and_hasher(faces.len() * 2, Default::default());
         let mut edges = Vec::new();
-        // per edge: faces seen (up to 2), and how many faces use it each way
-        let mut users: Vec<Vec<(u32, bool)>> = Vec::new();
+        // per edge: how many faces use it (counted up to three) and the first two, each with its way
+        let mut users: Vec<(u8, [(u32, bool); 2])> = Vec::new();
         let mut face_edges = vec![[u32::MAX; 3]; faces.len()];
         for (l, &f) in faces.iter().enumerate() {
             let t = mesh.faces[f as usize];
@@ -115,10 +115,14 @@ impl EdgeGraph {
                 let key = (a.min(b), a.max(b));
                 let e = *ids.entry(key).or_insert_with(|| {
                     edges.push([key.0, key.1]);
-                    users.push(Vec::new());
+                    users.push((0, [(0, false); 2]));
                     (edges.len() - 1) as u32
                 });
-                users[e as usize].push((l as u32, a < b));
+                let (count, first) = &mut users[e as usize];
+                if (*count as usize) < 2 {
+                    first[*count as usize] = (l as u32, a < b);
+                }
+                *count = (*count + 1).min(3);
                 face_edges[l][k] = e;
             }
         }
@@ -127,10 +131,10 @@ impl EdgeGraph {
         let mut interior = vec![false; n];
         let mut non_manifold = vec![false; n];
         for e in 0..n {
-            let u = &users[e];
-            match u.as_slice() {
-                [(f, _)] => edge_faces[e] = [*f, u32::MAX],
-                [(f, fwd), (g, gwd)] => {
+            let (count, u) = &users[e];
+            match (count, u) {
+                (1, [(f, _), _]) => edge_faces[e] = [*f, u32::MAX],
+                (2, [(f, fwd), (g, gwd)]) => {
                     // the face that uses the edge as a → b (a < b) first
                     edge_faces[e] = if *fwd { [*f, *g] } else { [*g, *f] };
                     interior[e] = fwd != gwd && f != g;
@@ -365,12 +369,14 @@ impl EdgeGraph {
             }
         }
         let sym = Symmetry::find(mesh, &self.edges, lo, hi);
-        let edge_id: HashMap<(u32, u32), u32> = self
-            .edges
-            .iter()
-            .enumerate()
-            .map(|(e, &[a, b])| ((a, b), e as u32))
-            .collect();
+        // the edges by their ends, for the mirror test (none without a symmetry, which never asks)
+        let edge_id: HashMap<(u32, u32), u32> = if sym.score == 0.0 {
+            HashMap::default()
+        } else {
+            (self.edges.iter().enumerate())
+                .map(|(e, &[a, b])| ((a, b), e as u32))
+                .collect()
+        };
         let prim = |l: u32| mesh.face_primitive(self.faces[l as usize] as usize);
 
         // each edge's unit direction, once; from one end `v`, the direction to its other end
