@@ -838,6 +838,7 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
     };
     let slits: HashSet<[u32; 2]> = cut.slits.iter().copied().collect();
     let mut next = out.uv.len() as u32;
+    let mut first = vec![u32::MAX; mesh.positions.len()];
     for members in &cut.charts {
         // corners of the chart's faces, joined across the chart's uncut edges: those exactly two of its faces
         // use, once each way (never across an edge the chart's faces use otherwise)
@@ -862,11 +863,13 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
         // its corners, as its edges may join nothing: it stays in its chart instead of becoming an island
         let flat =
             |f: u32| crate::mesh::tri_area_3d(&mesh.positions, &mesh.faces[f as usize]) == 0.0;
-        let mut first: HashMap<u32, u32> = HashMap::default();
+        // (per mesh vertex, the first corner of a face with area at it: `first`, reset after each chart)
         for (i, &f) in members.iter().enumerate() {
             if !flat(f) {
                 for (k, &v) in mesh.faces[f as usize].iter().enumerate() {
-                    first.entry(v).or_insert((i * 3 + k) as u32);
+                    if first[v as usize] == u32::MAX {
+                        first[v as usize] = (i * 3 + k) as u32;
+                    }
                 }
             }
         }
@@ -874,8 +877,8 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
             let t = mesh.faces[f as usize];
             if flat(f) {
                 for (k, &v) in t.iter().enumerate() {
-                    if let Some(&c) = first.get(&v) {
-                        uf.union((i * 3 + k) as u32, c);
+                    if first[v as usize] != u32::MAX {
+                        uf.union((i * 3 + k) as u32, first[v as usize]);
                     }
                 }
             }
@@ -886,15 +889,20 @@ pub fn cut_layout(mesh: &Mesh, base: Option<&UvLayout>, cut: &Cut) -> UvLayout {
                 }
             }
         }
-        let mut id: HashMap<u32, u32> = HashMap::default();
+        for &v in members.iter().flat_map(|&f| &mesh.faces[f as usize]) {
+            first[v as usize] = u32::MAX;
+        }
+        // per corner class (its root), the UV vertex
+        let mut id = vec![u32::MAX; members.len() * 3];
         for (i, &f) in members.iter().enumerate() {
             let mut face = [0u32; 3];
             for (k, slot) in face.iter_mut().enumerate() {
-                let r = uf.find((i * 3 + k) as u32);
-                *slot = *id.entry(r).or_insert_with(|| {
+                let r = uf.find((i * 3 + k) as u32) as usize;
+                if id[r] == u32::MAX {
+                    id[r] = next;
                     next += 1;
-                    next - 1
-                });
+                }
+                *slot = id[r];
             }
             out.faces[f as usize] = face;
         }
