@@ -299,6 +299,8 @@ impl EdgeGraph {
         // vertices: angle sums; valence and boundary from their edges
         let top = self.vertex_start.len().saturating_sub(1);
         let mut angle_sum = vec![0f64; top];
+        // per face with area, its corners' angles (each the angle opposite one of its edges)
+        let mut corner_angle = vec![[f64::NAN; 3]; nf];
         for (l, &f) in self.faces.iter().enumerate() {
             let t = mesh.faces[f as usize];
             if area[l] == 0.0 {
@@ -306,7 +308,8 @@ impl EdgeGraph {
             }
             for k in 0..3 {
                 let (a, b, c) = (pos(t[k]), pos(t[(k + 1) % 3]), pos(t[(k + 2) % 3]));
-                angle_sum[t[k] as usize] += (b - a).angle_between(c - a);
+                corner_angle[l][k] = (b - a).angle_between(c - a);
+                angle_sum[t[k] as usize] += corner_angle[l][k];
             }
         }
         let edges_at = |v: u32| self.edges_at(v);
@@ -402,6 +405,17 @@ impl EdgeGraph {
             })
             .collect();
         let log_faces = (nf as f64).ln() / 10.0;
+        // per face, its area's log over the mean's (once: three edges ask)
+        let log_area: Vec<f64> = area
+            .iter()
+            .map(|&a| {
+                if a > 0.0 {
+                    (a / mean_area).ln().clamp(-6.0, 6.0)
+                } else {
+                    -6.0
+                }
+            })
+            .collect();
         for e in 0..n {
             let [a, b] = self.edges[e];
             let (pa, pb) = (pos(a), pos(b));
@@ -422,14 +436,20 @@ impl EdgeGraph {
                     return 0.0;
                 }
                 let t = mesh.faces[self.faces[x as usize] as usize];
-                let o = t.iter().copied().find(|&v| v != a && v != b).unwrap_or(a);
-                let po = pos(o);
-                (pa - po).angle_between(pb - po) / std::f64::consts::PI
+                let angle = match t.iter().position(|&v| v != a && v != b) {
+                    // the angle is symmetric in its two sides: the corner's, bit for bit
+                    Some(k) if area[x as usize] != 0.0 => corner_angle[x as usize][k],
+                    k => {
+                        let po = pos(k.map_or(a, |k| t[k]));
+                        (pa - po).angle_between(pb - po)
+                    }
+                };
+                angle / std::f64::consts::PI
             };
             let (oa, ob) = (opposite(f), opposite(g));
             let la = |x: u32| -> f64 {
-                if has(x) && area[x as usize] > 0.0 {
-                    (area[x as usize] / mean_area).ln().clamp(-6.0, 6.0)
+                if has(x) {
+                    log_area[x as usize]
                 } else {
                     -6.0
                 }
