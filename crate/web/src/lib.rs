@@ -13,7 +13,7 @@
 //! | `new Unwrapper(weights?)` | an unwrapper; `weights` (model bytes) is optional and not used by the classical methods |
 //! | `u.unwrap(files, options?, onProgress?)` (gltf) | new UVs: `{ glb, uv, charts, metrics, warnings, method, faces }` (`options.layout_only`: no `glb`, `metrics`) |
 //! | `u.exportLast()` (gltf) | the last unwrap's `{ glb, metrics }`, for a result asked for with `layout_only` |
-//! | `u.unwrapArrays({ positions, indices }, options?, onProgress?)` | new UVs for plain arrays, as xatlas: `{ uvs, indices, vertexMap, charts, metrics, warnings, method }` ([`dreamuv::indexed`]) |
+//! | `u.unwrapArrays({ positions, indices }, options?, onProgress?)` | new UVs for plain arrays, as xatlas: `{ uvs, indices, vertexMap, charts, metrics, warnings, method }` ([`dreamuv::indexed`]; `options.metrics: false`: no `metrics`) |
 //! | `u.repack(options?, onProgress?)` (gltf) | the last unwrap packed again with `options.pack` (nothing flattened again) |
 //! | `u.compare(files, options?, onProgress?)` (gltf) | metrics of the file's own UVs and of every classical method |
 //! | `u.evaluate(files, options?)` (gltf) | metrics of the file's own UV set (`options.uv_set`, default 0) |
