@@ -156,15 +156,12 @@ impl Chart {
         if matches!(self.topology, Topology::NonManifold(_)) {
             return Patch::surface(self.id, &self.positions, &self.triangles);
         }
-        check_indices(self.id, self.positions.len(), &self.triangles)?;
-        let proper = self.triangles.clone();
-        Ok(Patch::of_proper(
+        Patch::with_loops(
             self.id,
             &self.positions,
             &self.triangles,
-            proper,
             self.boundary.clone(),
-        ))
+        )
     }
 }
 
@@ -228,12 +225,29 @@ impl<'a> Patch<'a> {
         loops: Vec<Vec<u32>>,
     ) -> Result<Self> {
         check_finite(id, positions)?;
-        check_indices(id, positions.len(), triangles)?;
-        debug_assert!(!triangles.iter().any(repeats_vertex));
-        let mut patch = Patch::of_proper(id, positions, triangles, triangles.to_vec(), loops);
+        let mut patch = Patch::with_loops(id, positions, triangles, loops)?;
         patch.check_flattenable()?;
         patch.flattenable = true;
         Ok(patch)
+    }
+
+    /// [`Patch::surface`] of triangles [`classify`] found to be manifold (no repeated vertex), with the
+    /// boundary loops it returned.
+    fn with_loops(
+        id: usize,
+        positions: &'a [Vec3],
+        triangles: &'a [[u32; 3]],
+        loops: Vec<Vec<u32>>,
+    ) -> Result<Self> {
+        check_indices(id, positions.len(), triangles)?;
+        debug_assert!(!triangles.iter().any(repeats_vertex));
+        Ok(Patch::of_proper(
+            id,
+            positions,
+            triangles,
+            triangles.to_vec(),
+            loops,
+        ))
     }
 
     /// The patch of `proper` (the triangles without a repeated vertex) and their boundary `loops`.
@@ -347,31 +361,12 @@ impl<'a> Patch<'a> {
             return Err(self.err("no triangles"));
         }
         self.require_boundary()?;
-        // Edge-connectivity over triangles: triangles sharing an undirected edge are joined. Each edge use is
-        // bucketed by its lower vertex; in a bucket, the uses of one upper vertex meet at its mark.
+        // Edge-connectivity over triangles: triangles sharing an undirected edge are joined.
         let good = &self.proper;
-        let n = self.positions.len();
-        let corner = |c: u32| (good[(c / 3) as usize], (c % 3) as usize);
-        let ends = |c: u32| {
-            let (t, k) = corner(c);
-            (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))
-        };
-        let (start, uses) = crate::sort::buckets(
-            n,
-            (0..3 * good.len() as u32).map(|c| (ends(c).0 as usize, c)),
-        );
         let mut uf = UnionFind::new(good.len());
-        let mut mark = vec![(u32::MAX, 0u32); n]; // per upper vertex: (lower vertex, a face with the edge)
-        for lo in 0..n as u32 {
-            for &c in &uses[start[lo as usize] as usize..start[lo as usize + 1] as usize] {
-                let (hi, f) = (ends(c).1 as usize, c / 3);
-                if mark[hi].0 == lo {
-                    uf.union(mark[hi].1, f);
-                } else {
-                    mark[hi] = (lo, f);
-                }
-            }
-        }
+        crate::mesh::each_edge_use(good, self.positions.len(), |c, first| {
+            uf.union(first / 3, c / 3)
+        });
         let components = (0..good.len() as u32).filter(|&f| uf.find(f) == f).count();
         if components > 1 {
             return Err(self.err(format!("{components} edge-connected pieces (expected one)")));

@@ -357,6 +357,34 @@ pub(crate) fn edge_uses(tris: impl IntoIterator<Item = [u32; 3]>) -> Vec<EdgeUse
     uses
 }
 
+/// [`edge_uses`] without the sort: each use of an edge by `tris` (the corner `c = 3 f + k`, whose edge runs
+/// from `t[k]` to `t[(k + 1) % 3]`; an edge from a vertex to itself is left out) handed to `each` with the
+/// first use of the same undirected edge (in corner order; itself for the first), the edges in order of
+/// their lower vertex. Linear: the uses are bucketed by their lower vertex, and in a bucket each upper vertex
+/// marks the first use it meets. Every vertex below `n`.
+pub(crate) fn each_edge_use(tris: &[[u32; 3]], n: usize, mut each: impl FnMut(u32, u32)) {
+    let ends = |c: u32| {
+        let (t, k) = (tris[c as usize / 3], c as usize % 3);
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        (a.min(b), a.max(b))
+    };
+    let uses = (0..3 * tris.len() as u32).filter_map(|c| {
+        let (lo, hi) = ends(c);
+        (lo != hi).then_some((lo as usize, c))
+    });
+    let (start, uses) = crate::sort::buckets(n, uses);
+    let mut mark = vec![(u32::MAX, 0u32); n]; // per upper vertex: (lower vertex, first use)
+    for lo in 0..n {
+        for &c in &uses[start[lo] as usize..start[lo + 1] as usize] {
+            let m = &mut mark[ends(c).1 as usize];
+            if m.0 != lo as u32 {
+                *m = (lo as u32, c);
+            }
+            each(c, m.1);
+        }
+    }
+}
+
 /// Topology of a triangle set over `n` vertices: the boundary loops, following each face's winding.
 ///
 /// A boundary edge is a directed edge `(a, b)` of some face whose twin `(b, a)` appears in no face and which

@@ -38,36 +38,13 @@ struct Path {
 /// Boundary edges (used by exactly one face, self-edges skipped) in face winding order, sorted.
 fn boundary_edges(faces: &[[u32; 3]]) -> Vec<(u32, u32)> {
     let n = faces.iter().flatten().max().map_or(0, |&v| v as usize + 1);
-    let ends = |c: u32| {
-        let (t, k) = (faces[c as usize / 3], c as usize % 3);
-        (t[k], t[(k + 1) % 3])
-    };
-    // the edge uses bucketed by their lower vertex; in a bucket, each upper vertex's mark counts its uses
-    let uses = (0..3 * faces.len() as u32).filter_map(|c| {
-        let (a, b) = ends(c);
-        (a != b).then_some((a.min(b) as usize, c))
-    });
-    let (start, uses) = crate::sort::buckets(n, uses);
-    let mut mark = vec![(u32::MAX, 0u32, 0u32); n]; // per upper vertex: (lower vertex, uses, first use)
-    let mut edges = Vec::new();
-    for lo in 0..n {
-        let bucket = &uses[start[lo] as usize..start[lo + 1] as usize];
-        for &c in bucket {
-            let (a, b) = ends(c);
-            let m = &mut mark[a.max(b) as usize];
-            if m.0 == lo as u32 {
-                m.1 += 1;
-            } else {
-                *m = (lo as u32, 1, c);
-            }
-        }
-        for &c in bucket {
-            let (a, b) = ends(c);
-            if mark[a.max(b) as usize] == (lo as u32, 1, c) {
-                edges.push((a, b));
-            }
-        }
-    }
+    // per first use of an edge, how many faces use it
+    let mut uses = vec![0u32; 3 * faces.len()];
+    crate::mesh::each_edge_use(faces, n, |_, first| uses[first as usize] += 1);
+    let mut edges: Vec<(u32, u32)> = (0..3 * faces.len())
+        .filter(|&c| uses[c] == 1)
+        .map(|c| (faces[c / 3][c % 3], faces[c / 3][(c % 3 + 1) % 3]))
+        .collect();
     crate::sort::sort(&mut edges);
     edges
 }
